@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Installs everything nicosim needs on a fresh Debian machine; a second run takes a second.
+#  - Debian packages for off-screen OpenGL (EGL on Mesa, OSMesa as the fallback)
+#  - .venv in the repository root: the CPU build of torch first, then the project (editable)
+#  - librosa's numba kernels compiled once, so no test or job pays for it
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+
+apt_packages=(libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libosmesa6)
+python_bin="${PYTHON:-$(command -v python3.11 || command -v python3)}"
+
+missing=()
+for p in "${apt_packages[@]}"; do
+  dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
+done
+"$python_bin" -m venv --help >/dev/null 2>&1 || missing+=(python3-venv python3-pip)
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "[setup] installing Debian packages: ${missing[*]}"
+  sudo_cmd=""; [ "$(id -u)" -ne 0 ] && sudo_cmd="sudo"
+  $sudo_cmd apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq "${missing[@]}" >/dev/null
+fi
+
+stamp=".venv/.setup-stamp"
+want="$(cat pyproject.toml scripts/setup.sh | sha256sum | cut -d' ' -f1)"
+if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ] && [ -x .venv/bin/nicosim ]; then
+  exit 0
+fi
+
+[ -x .venv/bin/python ] || "$python_bin" -m venv .venv
+export PIP_DISABLE_PIP_VERSION_CHECK=1
+echo "[setup] installing torch==2.13.0 (CPU build) first"
+.venv/bin/python -m pip install -q "torch==2.13.0"
+echo "[setup] installing nicosim and its dependencies into .venv"
+.venv/bin/python -m pip install -q -e ".[dev]"
+echo "[setup] compiling librosa's kernels once"
+.venv/bin/python - <<'PY'
+import numpy as np
+import librosa
+librosa.feature.melspectrogram(y=np.zeros(8000, np.float32), sr=16000, n_fft=1024,
+                               hop_length=125, win_length=160, window="hamming", n_mels=64)
+PY
+echo "$want" > "$stamp"
+echo "[setup] done"
