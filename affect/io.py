@@ -1,0 +1,108 @@
+"""Safe, atomic persistence shared by every saved component (GWR, MCCNN, DDPG, buffers).
+
+Files are written to a temporary sibling and renamed into place, so a crash at any moment
+leaves either the old file or the new one, never half of one. Loading never unpickles:
+``.npz`` archives are read with ``allow_pickle=False`` and torch checkpoints with
+``weights_only=True``. Every archive carries a ``format`` name and a ``version``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+import zipfile
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["SaveFileError", "atomic_write", "load_npz", "read_json", "save_npz", "write_json"]
+
+
+class SaveFileError(ValueError):
+    """A saved file is missing, truncated, corrupt, of another format or of another version."""
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO[Any]]:
+    """Open a temporary file beside ``path``; on success fsync it and rename it over ``path``.
+
+    On any exception the temporary file is removed and ``path`` is left untouched.
+
+    Raises:
+        OSError: the folder does not exist or is not writable (the message names the path).
+    """
+    target = Path(path)
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise OSError(f"cannot write {target}: folder {folder} does not exist")
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, mode) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        Path(tmp).replace(target)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            Path(tmp).unlink()
+        raise
+
+
+def save_npz(
+    path: str | os.PathLike[str], fmt: str, version: int, arrays: Mapping[str, npt.ArrayLike]
+) -> None:
+    """Atomically write ``arrays`` to an uncompressed ``.npz`` tagged with ``fmt`` and ``version``."""
+    payload: dict[str, Any] = {k: np.asarray(v) for k, v in arrays.items()}
+    for k, v in payload.items():
+        if v.dtype == object:
+            raise TypeError(f"array {k!r} has dtype object, which cannot be saved without pickle")
+    payload["__format__"] = np.array(fmt)
+    payload["__version__"] = np.array(version, dtype=np.int64)
+    with atomic_write(path) as fh:
+        np.savez(fh, **payload)
+
+
+def load_npz(path: str | os.PathLike[str], fmt: str, version: int) -> dict[str, np.ndarray]:
+    """Load an archive written by :func:`save_npz`, checking its format and version.
+
+    Raises:
+        SaveFileError: missing, truncated or corrupt file, another format, another version.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise SaveFileError(f"{p}: no such file")
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
+        raise SaveFileError(f"{p}: not a readable {fmt} file ({exc})") from exc
+    got_fmt = str(data.pop("__format__", ""))
+    if got_fmt != fmt:
+        raise SaveFileError(f"{p}: expected a {fmt} file, found format {got_fmt or 'none'!r}")
+    got_version = int(data.pop("__version__", -1))
+    if got_version != version:
+        raise SaveFileError(f"{p}: {fmt} version {got_version}, this code reads version {version}")
+    return data
+
+
+def write_json(path: str | os.PathLike[str], obj: Any) -> None:
+    """Atomically write ``obj`` as indented JSON."""
+    with atomic_write(path, "w") as fh:
+        json.dump(obj, fh, indent=2, sort_keys=False)
+        fh.write("\n")
+
+
+def read_json(path: str | os.PathLike[str]) -> Any:
+    """Read a JSON file; a missing or corrupt file raises :class:`SaveFileError` naming it."""
+    p = Path(path)
+    try:
+        return json.loads(p.read_text())
+    except FileNotFoundError as exc:
+        raise SaveFileError(f"{p}: no such file") from exc
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise SaveFileError(f"{p}: not valid JSON ({exc})") from exc
