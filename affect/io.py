@@ -37,7 +37,7 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO[
         OSError: the folder does not exist or is not writable (the message names the path).
     """
     target = Path(path)
-    folder = target.parent if str(target.parent) else Path(".")
+    folder = target.parent
     if not folder.is_dir():
         raise OSError(f"cannot write {target}: folder {folder} does not exist")
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
@@ -56,7 +56,7 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO[
 def save_npz(
     path: str | os.PathLike[str], fmt: str, version: int, arrays: Mapping[str, npt.ArrayLike]
 ) -> None:
-    """Atomically write ``arrays`` to an uncompressed ``.npz`` tagged with ``fmt`` and ``version``."""
+    """Atomically write ``arrays`` to an uncompressed ``.npz`` tagged with format and version."""
     payload: dict[str, Any] = {k: np.asarray(v) for k, v in arrays.items()}
     for k, v in payload.items():
         if v.dtype == object:
