@@ -1,0 +1,193 @@
+"""Synthetic audio-visual actors, written as a RAVDESS-layout data set of real mp4 files.
+
+Each actor has a face (:mod:`affect.data.synthetic_face`) and a voice
+(:mod:`affect.data.synthetic_voice`) of their own and acts the five emotions in RAVDESS's
+design: two statements, normal and strong intensity (neutral only normal), written as
+``Actor_XX/01-01-EE-II-SS-RR-XX.mp4`` (H.264 video at 25 fps, AAC audio at 48 kHz), so the
+RAVDESS reader and the whole front-end (dlib included) run on them as on the real corpus.
+
+The face moves over the clip: onset from the actor's resting face to the apex, blinks, small
+head motion and roll, lips moving with the syllables. ``difficulty`` (default 1) scales how
+hard the set is: lower and more varied expression intensity, actor idiosyncrasies (a resting
+smile, a low brow), identity spread of faces and voices, pixel and background noise, side
+lighting. At the default neither channel alone is near perfect and the fusion helps.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from affect.data.synthetic_face import (
+    EMOTION_EXPRESSIONS,
+    Expression,
+    Pose,
+    random_identity,
+    render_face,
+)
+from affect.data.synthetic_voice import PROSODY, random_voice, synthesize
+from affect.data.writers import write_mp4
+from affect.emotions import EMOTIONS
+from affect.io import read_json, write_json
+
+__all__ = ["RAVDESS_CODES", "SyntheticConfig", "generate", "render_clip"]
+
+RAVDESS_CODES = {"neutral": 1, "happiness": 3, "sadness": 4, "anger": 5, "surprise": 8}
+"""RAVDESS emotion code of each of the five emotions."""
+_SENTENCES = (np.array([0, 2, 1, 3, 4, 1, 5, 3]), np.array([4, 2, 0, 1, 3, 5, 1, 3]))
+MANIFEST = "synthetic.json"
+
+
+@dataclass(frozen=True)
+class SyntheticConfig:
+    """A synthetic data set."""
+
+    n_actors: int = 16
+    """Actors (RAVDESS has 24)."""
+    repetitions: int = 1
+    """Repetitions of each statement (RAVDESS has 2)."""
+    duration_s: float = 2.5
+    """Clip length in seconds."""
+    fps: float = 25.0
+    """Video frame rate."""
+    width: int = 320
+    """Frame width."""
+    height: int = 240
+    """Frame height."""
+    sample_rate: int = 48000
+    """Audio rate written (RAVDESS's)."""
+    difficulty: float = 1.0
+    """0 = easy and clean; 1 = default; higher is harder."""
+    seed: int = 0
+    """Everything follows from this."""
+
+
+def _clip_rng(cfg: SyntheticConfig, *key: int) -> np.random.Generator:
+    return np.random.default_rng([cfg.seed, *key])
+
+
+def render_clip(
+    cfg: SyntheticConfig, actor: int, emotion: str, intensity: int, statement: int, repetition: int
+) -> tuple[list[np.ndarray], np.ndarray]:
+    """Frames (RGB uint8) and 16 kHz audio of one clip (intensity 1 normal, 2 strong)."""
+    d = cfg.difficulty
+    arng = _clip_rng(cfg, actor)
+    face_id = random_identity(arng, spread=0.5 + 0.5 * d)
+    voice = random_voice(arng, spread=0.5 + 0.5 * d)
+    expressivity = arng.uniform(1.0 - 0.5 * min(d, 1.5), 1.0)
+    quirk = 0.3 * d * arng.standard_normal(6)  # the actor's resting face
+    rest = Expression(quirk[0], quirk[1], 1.0 + 0.3 * quirk[2], quirk[3], 0.0, quirk[4])
+    half_h = arng.uniform(0.26, 0.31) * cfg.height
+    code = EMOTIONS.index(emotion)
+    rng = _clip_rng(cfg, actor, code, intensity, statement, repetition)
+    base = (0.55 if intensity == 1 else 1.0) * expressivity
+    k_face = base * rng.uniform(1.0 - 0.4 * d, 1.0 + 0.15 * d)
+    k_voice = base * rng.uniform(1.0 - 0.4 * d, 1.0 + 0.15 * d)
+    if emotion == "neutral":
+        k_face = k_voice = 0.0
+    speech = synthesize(
+        voice,
+        PROSODY[emotion],
+        k_voice,
+        cfg.duration_s,
+        rng,
+        vowels=_SENTENCES[(statement - 1) % 2],
+    )
+    audio = speech.audio + (0.004 * d) * rng.standard_normal(len(speech.audio)).astype(np.float32)
+    n_frames = round(cfg.duration_s * cfg.fps)
+    onset, rise = rng.uniform(0.05, 0.35), rng.uniform(0.25, 0.55)
+    blinks = rng.uniform(0, cfg.duration_s, rng.poisson(0.4 * cfg.duration_s))
+    walk = np.cumsum(rng.normal(0, 1, (n_frames, 3)), axis=0)
+    walk = walk - walk.mean(axis=0)
+    walk /= np.abs(walk).max(axis=0) + 1e-9
+    light = rng.uniform(-0.7, 0.7) * min(d, 1.0)
+    proto = EMOTION_EXPRESSIONS[emotion]
+    frames: list[np.ndarray] = []
+    for f in range(n_frames):
+        t = f / cfg.fps
+        x = np.clip((t - onset) / rise, 0.0, 1.0)
+        ramp = x * x * (3 - 2 * x) * (1.0 - 0.15 * max(0.0, t - cfg.duration_s + 0.4))
+        e = rest.scaled_add(proto, k_face * ramp)
+        s = int(t * 16000)
+        jaw = float(speech.envelope[s : s + 640].mean()) if s < len(speech.envelope) else 0.0
+        e = e.scaled_add(Expression(mouth_open=1.0), 0.45 * jaw)
+        if np.any(np.abs(blinks - t) < 0.06):
+            e = Expression(e.brow_raise, e.brow_tilt, 0.1, e.smile, e.mouth_open, e.mouth_width)
+        droop = 0.03 * half_h * k_face * ramp if emotion == "sadness" else 0.0
+        pose = Pose(
+            cfg.width / 2 + 6 * walk[f, 0],
+            cfg.height * 0.5 + 4 * walk[f, 1] + droop,
+            half_h,
+            3.0 * walk[f, 2],
+        )
+        img = render_face(face_id, e, pose, (cfg.width, cfg.height), light=light)
+        noise = rng.standard_normal(img.shape, dtype=np.float32) * (2.0 + 4.0 * d)
+        frames.append(np.clip(img + noise, 0, 255).astype(np.uint8))
+    return frames, audio
+
+
+def clip_name(emotion: str, intensity: int, statement: int, repetition: int, actor: int) -> str:
+    """RAVDESS file name: modality 01 (audio-visual), vocal channel 01 (speech)."""
+    return (
+        f"01-01-{RAVDESS_CODES[emotion]:02d}-{intensity:02d}-{statement:02d}-"
+        f"{repetition:02d}-{actor:02d}.mp4"
+    )
+
+
+def clip_plan(cfg: SyntheticConfig) -> list[tuple[int, str, int, int, int]]:
+    """(actor, emotion, intensity, statement, repetition) of every clip, RAVDESS's design."""
+    plan = []
+    for actor in range(1, cfg.n_actors + 1):
+        for emotion in EMOTIONS:
+            for intensity in (1,) if emotion == "neutral" else (1, 2):
+                for statement in (1, 2):
+                    for rep in range(1, cfg.repetitions + 1):
+                        plan.append((actor, emotion, intensity, statement, rep))
+    return plan
+
+
+def generate(
+    root: str | os.PathLike[str], config: SyntheticConfig | None = None, progress: bool = True
+) -> list[Path]:
+    """Write the data set under ``root`` (created); clips already there are kept.
+
+    A ``synthetic.json`` manifest records the config: a folder made with another config is
+    refused rather than mixed.
+
+    Raises:
+        ValueError: ``root`` holds a synthetic set of another config.
+    """
+    import soxr  # ships with librosa
+    from tqdm import tqdm
+
+    cfg = config or SyntheticConfig()
+    out = Path(root)
+    out.mkdir(parents=True, exist_ok=True)
+    manifest = out / MANIFEST
+    if manifest.exists():
+        old = read_json(manifest)
+        if old.get("config") != asdict(cfg):
+            raise ValueError(
+                f"{out}: holds a synthetic set of another config ({manifest}); use an empty folder"
+            )
+    else:
+        write_json(
+            manifest, {"format": "nicosim-synthetic-actors", "version": 1, "config": asdict(cfg)}
+        )
+    paths = []
+    plan = clip_plan(cfg)
+    for actor, emotion, intensity, statement, rep in tqdm(
+        plan, desc="synthetic clips", unit="clip", disable=not progress
+    ):
+        folder = out / f"Actor_{actor:02d}"
+        folder.mkdir(exist_ok=True)
+        path = folder / clip_name(emotion, intensity, statement, rep, actor)
+        if not path.exists():
+            frames, audio16 = render_clip(cfg, actor, emotion, intensity, statement, rep)
+            audio = soxr.resample(audio16, 16000, cfg.sample_rate).astype(np.float32)
+            write_mp4(path, frames, cfg.fps, audio, cfg.sample_rate)
+        paths.append(path)
+    return paths

@@ -1,0 +1,173 @@
+"""Audio front-end: 16 kHz mono, pre-emphasis, 0.5 s windows, 64 x 65 log-mel spectrograms.
+
+The paper's audio channel sees the mel spectrogram of each half second of speech, resampled
+to 16 kHz and pre-emphasised: 1024-point FFT, a 10 ms (160-sample) Hamming window, 64 mel
+bins; with a hop of 125 samples (and centred frames) 8000 samples give 65 frames.
+
+Windows are aligned with the face means: window ``k`` starts at the time of frame
+``12 k`` of the video (``12 k / fps`` seconds) and lasts 0.5 s. For audio alone, windows
+start every 0.48 s. A window that runs past the end of the audio by less than its length is
+padded with silence. Silent windows are allowed: their log-mel is the floor value
+``log(amin)``, never NaN, and :func:`silent_windows` reports them.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from affect.perception.media import MediaError, read_audio
+
+__all__ = [
+    "AudioConfig",
+    "AudioTooShortError",
+    "audio_windows",
+    "clip_mels",
+    "log_mel",
+    "pre_emphasis",
+    "silent_windows",
+    "window_starts",
+]
+
+
+class AudioTooShortError(MediaError):
+    """The audio is shorter than one analysis window."""
+
+
+@dataclass(frozen=True)
+class AudioConfig:
+    """Settings of the audio front-end (the paper's values by default)."""
+
+    sample_rate: int = 16000
+    """Rate the audio is resampled to (Hz)."""
+    window_s: float = 0.5
+    """Length of one analysis window (seconds)."""
+    hop_s: float = 0.48
+    """Start-to-start spacing of windows for audio without video (12 frames at 25 fps)."""
+    pre_emphasis: float = 0.97
+    """Coefficient of the pre-emphasis filter y[n] = x[n] - a x[n-1]."""
+    n_fft: int = 1024
+    """FFT size ("frequency resolution of 1024")."""
+    win_length: int = 160
+    """Hamming window length in samples (10 ms at 16 kHz)."""
+    hop_length: int = 125
+    """STFT hop in samples (8000 / 125 + 1 = 65 frames)."""
+    n_mels: int = 64
+    """Mel bins."""
+    amin: float = 1e-10
+    """Power floor before the logarithm (silence maps to log(amin))."""
+    silence_rms: float = 1e-4
+    """RMS below which a window counts as silent."""
+
+    @property
+    def window_samples(self) -> int:
+        """Samples per window (8000)."""
+        return round(self.window_s * self.sample_rate)
+
+    @property
+    def n_frames(self) -> int:
+        """Spectrogram frames per window (65)."""
+        return self.window_samples // self.hop_length + 1
+
+
+def pre_emphasis(y: npt.NDArray[np.float32], a: float = 0.97) -> npt.NDArray[np.float32]:
+    """First-order high-pass y[n] - a y[n-1] (the first sample is kept)."""
+    out = np.empty_like(y)
+    out[:1] = y[:1]
+    out[1:] = y[1:] - a * y[:-1]
+    return out
+
+
+def window_starts(
+    n_samples: int,
+    config: AudioConfig,
+    fps: float | None = None,
+    frames_per_mean: int = 12,
+    n_windows: int | None = None,
+) -> npt.NDArray[np.int64]:
+    """Start samples of the windows: at the face windows' times when ``fps`` is given.
+
+    Without ``n_windows``, every window that starts inside the audio and is at least half
+    covered by it is returned.
+    """
+    hop = frames_per_mean / fps if fps else config.hop_s
+    if n_windows is None:
+        usable = n_samples - config.window_samples // 2
+        n_windows = (
+            max(0, int(np.floor(usable / (hop * config.sample_rate))) + 1) if usable >= 0 else 0
+        )
+        # The first window must be complete: shorter audio is refused by the caller.
+    return np.round(np.arange(n_windows) * hop * config.sample_rate).astype(np.int64)
+
+
+def log_mel(windows: npt.NDArray[np.float32], config: AudioConfig) -> npt.NDArray[np.float32]:
+    """Natural-log mel power spectrogram of each row of ``windows`` (n x 8000) -> n x 64 x 65."""
+    import librosa  # lazy: librosa's first import and first call are slow (numba)
+
+    mel = librosa.feature.melspectrogram(
+        y=np.ascontiguousarray(windows, dtype=np.float32),
+        sr=config.sample_rate,
+        n_fft=config.n_fft,
+        hop_length=config.hop_length,
+        win_length=config.win_length,
+        window="hamming",
+        n_mels=config.n_mels,
+        power=2.0,
+    )
+    return np.log(np.maximum(mel, config.amin)).astype(np.float32)
+
+
+def audio_windows(
+    y: npt.NDArray[np.float32], starts: npt.NDArray[np.int64], config: AudioConfig
+) -> npt.NDArray[np.float32]:
+    """Cut pre-emphasised windows (n x 8000) at ``starts``, zero-padding past the end."""
+    n = config.window_samples
+    emph = pre_emphasis(np.asarray(y, np.float32), config.pre_emphasis)
+    padded = np.concatenate([emph, np.zeros(n, np.float32)])
+    if len(starts) and starts[-1] > len(emph):
+        raise ValueError(f"window start {starts[-1]} beyond the audio ({len(emph)} samples)")
+    return (
+        np.stack([padded[s : s + n] for s in starts])
+        if len(starts)
+        else np.zeros((0, n), np.float32)
+    )
+
+
+def silent_windows(windows: npt.NDArray[np.float32], config: AudioConfig) -> npt.NDArray[np.bool_]:
+    """Which windows are silent (RMS below ``config.silence_rms``)."""
+    return np.sqrt(np.mean(np.square(windows, dtype=np.float64), axis=1)) < config.silence_rms
+
+
+def clip_mels(
+    path: str | os.PathLike[str],
+    config: AudioConfig | None = None,
+    fps: float | None = None,
+    frames_per_mean: int = 12,
+    n_windows: int | None = None,
+) -> npt.NDArray[np.float32]:
+    """Log-mel windows of a clip's audio (a wav, or a video's audio track): n x 64 x 65.
+
+    Args:
+        path: the audio or video file.
+        config: front-end settings.
+        fps: the video's frame rate, to align windows with its face windows.
+        frames_per_mean: frames per face window.
+        n_windows: how many windows to return (the face windows' count); windows past the end
+            of the audio are padded with silence.
+
+    Raises:
+        MediaError: unreadable file or no audio; AudioTooShortError below one window.
+    """
+    cfg = config or AudioConfig()
+    y = read_audio(path, cfg.sample_rate)
+    if len(y) < cfg.window_samples:
+        raise AudioTooShortError(
+            f"{path}: {len(y) / cfg.sample_rate:.3f} s of audio, shorter than one "
+            f"{cfg.window_s} s window"
+        )
+    starts = window_starts(len(y), cfg, fps, frames_per_mean, n_windows)
+    starts = starts[starts < len(y)]
+    return log_mel(audio_windows(y, starts, cfg), cfg)

@@ -1,0 +1,87 @@
+"""One clip in, aligned network inputs out: face means and log-mel windows per 0.48 s.
+
+Window ``k`` is frames ``12k .. 12k+11`` of the video and the 0.5 s of audio starting at the
+first of them. Windows without enough faces are dropped from both channels, so the two
+inputs of every kept window describe the same moment.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from affect.perception.audio import AudioConfig, clip_mels
+from affect.perception.faces import FaceConfig, FaceDetector, face_windows
+from affect.perception.media import MediaError, iter_frames, probe
+
+__all__ = ["ClipInputs", "clip_inputs"]
+
+
+@dataclass(frozen=True)
+class ClipInputs:
+    """Aligned inputs of one clip."""
+
+    faces: npt.NDArray[np.float32]
+    """Mean faces, (windows, 3, 64, 64) RGB in [0, 1]."""
+    mels: npt.NDArray[np.float32]
+    """Log-mel spectrograms, (windows, 64, 65)."""
+    times: npt.NDArray[np.float64]
+    """Start time of each window in seconds."""
+    n_frames: int
+    """Video frames read."""
+    frames_without_face: int
+    """Frames skipped for want of a face."""
+    windows_dropped: int
+    """Windows dropped for want of faces."""
+
+
+def clip_inputs(
+    video: str | os.PathLike[str],
+    audio: str | os.PathLike[str] | None = None,
+    face_config: FaceConfig | None = None,
+    audio_config: AudioConfig | None = None,
+    detector: FaceDetector | None = None,
+) -> ClipInputs:
+    """Face means and aligned log-mels of a video clip.
+
+    Args:
+        video: the video file (mp4, avi, ...).
+        audio: a separate audio file; by default the video's own audio track.
+        face_config: face front-end settings.
+        audio_config: audio front-end settings.
+        detector: a detector to reuse across clips (built from ``face_config`` otherwise).
+
+    Raises:
+        MediaError: unreadable video or audio, or a video with no audio track and no ``audio``.
+        NoFaceError: too few frames, or no face.
+    """
+    fcfg = face_config or FaceConfig()
+    acfg = audio_config or AudioConfig()
+    vpath = Path(video)
+    info = probe(vpath)
+    if info.fps is None:
+        raise MediaError(f"{vpath}: no video stream")
+    apath = Path(audio) if audio is not None else vpath
+    if audio is None and not info.has_audio:
+        raise MediaError(
+            f"{vpath}: the video has no audio track and no separate audio file was given"
+        )
+    fw = face_windows(iter_frames(vpath), fcfg, str(vpath), detector)
+    n_all = fw.n_frames // fcfg.frames_per_mean
+    mels = clip_mels(apath, acfg, info.fps, fcfg.frames_per_mean, n_all)
+    keep = fw.window_index < len(mels)
+    if not np.any(keep):
+        raise MediaError(f"{apath}: the audio ends before the first face window")
+    idx = fw.window_index[keep]
+    return ClipInputs(
+        faces=fw.means[keep],
+        mels=mels[idx],
+        times=idx * fcfg.frames_per_mean / info.fps,
+        n_frames=fw.n_frames,
+        frames_without_face=fw.frames_without_face,
+        windows_dropped=fw.windows_dropped + int(np.sum(~keep)),
+    )
