@@ -1,0 +1,224 @@
+"""NicoHead: the simulated NICO head with its LED face, neck and cameras.
+
+The head either owns a MuJoCo model and renders it with :class:`mujoco.Renderer`, or wraps a
+dm_control :class:`~dm_control.mujoco.Physics` built from the same scene and renders through
+``physics.render`` (so dm_control tasks show the face). The LED matrices become texture
+images in ``model.tex_data``; a texture is re-uploaded to a GL context only when its LEDs
+changed since that context last saw it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from affect.expression.layout import preset, validate_code
+from nicosim import paths
+from nicosim.errors import UserError
+from nicosim.leds import LedTextures
+from nicosim.wavelet import PANELS, LedFace, rasterize
+
+if TYPE_CHECKING:
+    from dm_control.mujoco import Physics
+
+__all__ = ["MAX_SIZE", "MIN_SIZE", "NeckPose", "NicoHead"]
+
+MIN_SIZE = 16
+MAX_SIZE = 4096
+
+
+@dataclass(frozen=True)
+class NeckPose:
+    """Neck angles in radians: pan (yaw, positive turns the face to the robot's left) and tilt
+    (pitch, positive looks down)."""
+
+    pan: float
+    tilt: float
+
+
+class NicoHead:
+    """The NICO head: set an expression and a neck pose, render any camera off-screen.
+
+    Args:
+        physics: a dm_control Physics of :func:`nicosim.paths.scene_xml` to wrap; without one
+            the head loads the scene itself and renders with :class:`mujoco.Renderer`.
+        code: initial expression code (default: the neutral preset).
+    """
+
+    def __init__(self, physics: Physics | None = None, code: npt.ArrayLike | None = None) -> None:
+        self._physics = physics
+        if physics is not None:
+            self.model: mujoco.MjModel = physics.model.ptr
+            self.data: mujoco.MjData = physics.data.ptr
+        else:
+            self.model = mujoco.MjModel.from_xml_path(str(paths.scene_xml()))
+            self.data = mujoco.MjData(self.model)
+        self.cameras: tuple[str, ...] = tuple(
+            self.model.cam(i).name for i in range(self.model.ncam)
+        )
+        self._textures = LedTextures(self.model, {p: f"{p}_leds" for p in PANELS})
+        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self._seen: dict[int, int] = {}  # id(GL context) -> texture version it holds
+        self._joint = {n: self.model.joint(n) for n in ("head_pan", "head_tilt")}
+        self._code = validate_code(preset("neutral") if code is None else code)
+        self._leds = rasterize(self._code)
+        self._textures.write(self._leds)
+        mujoco.mj_forward(self.model, self.data)
+
+    # -- state ---------------------------------------------------------------------------
+    @property
+    def code(self) -> npt.NDArray[np.float32]:
+        """The current 16-parameter expression code (a copy)."""
+        return self._code.copy()
+
+    @property
+    def leds(self) -> LedFace:
+        """The LED matrices currently shown."""
+        return self._leds
+
+    @property
+    def texture_version(self) -> int:
+        """Counts texture rewrites; it changes only when the LEDs change."""
+        return self._textures.version
+
+    def set_expression(self, code: npt.ArrayLike, *, clip: bool = False) -> bool:
+        """Show a 16-parameter expression code.
+
+        Returns:
+            True when the LEDs changed (and so the textures will be re-uploaded).
+
+        Raises:
+            UserError: wrong length, NaN, or (without ``clip``) values outside [-1, 1].
+        """
+        try:
+            self._code = validate_code(code, clip=clip)
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
+        leds = rasterize(self._code)
+        if leds == self._leds:
+            return False
+        self._leds = leds
+        self._textures.write(leds)
+        return True
+
+    def joint_range(self, name: str) -> tuple[float, float]:
+        """(low, high) of ``head_pan`` or ``head_tilt``, radians."""
+        lo, hi = self._joint[name].range
+        return float(lo), float(hi)
+
+    def set_neck(self, pan: float, tilt: float) -> None:
+        """Pose the neck (radians) and hold it: sets the joints and the actuator targets.
+
+        Raises:
+            UserError: a non-finite angle or one outside the joint's range.
+        """
+        for name, value in (("head_pan", pan), ("head_tilt", tilt)):
+            lo, hi = self.joint_range(name)
+            if not math.isfinite(value) or not lo - 1e-9 <= value <= hi + 1e-9:
+                raise UserError(
+                    f"{name} = {value} rad is outside its range [{lo:.4f}, {hi:.4f}] rad"
+                    f" ([{math.degrees(lo):.0f}, {math.degrees(hi):.0f}] degrees)"
+                )
+            self.data.qpos[self._joint[name].qposadr[0]] = value
+            self.data.qvel[self._joint[name].dofadr[0]] = 0.0
+            self.data.ctrl[self.model.actuator(name).id] = value
+        mujoco.mj_forward(self.model, self.data)
+
+    @property
+    def neck(self) -> NeckPose:
+        """The current neck angles."""
+        qpos = self.data.qpos
+        return NeckPose(
+            pan=float(qpos[self._joint["head_pan"].qposadr[0]]),
+            tilt=float(qpos[self._joint["head_tilt"].qposadr[0]]),
+        )
+
+    # -- rendering -----------------------------------------------------------------------
+    def check_camera(self, camera: str) -> None:
+        """Raise a UserError listing the valid cameras when ``camera`` is not one of them."""
+        if camera not in self.cameras:
+            raise UserError(f"unknown camera {camera!r}; valid cameras: {', '.join(self.cameras)}")
+
+    @staticmethod
+    def check_size(width: int, height: int) -> None:
+        """Raise a UserError for an image size outside [16, 4096] pixels."""
+        for what, v in (("width", width), ("height", height)):
+            if not isinstance(v, int | np.integer) or not MIN_SIZE <= v <= MAX_SIZE:
+                raise UserError(
+                    f"image {what} {v!r} must be an integer in [{MIN_SIZE}, {MAX_SIZE}]"
+                )
+
+    def render(
+        self, camera: str = "front", width: int = 320, height: int = 240
+    ) -> npt.NDArray[np.uint8]:
+        """Render one camera off-screen.
+
+        Returns:
+            (height, width, 3) RGB uint8 image.
+        """
+        self.check_camera(camera)
+        self.check_size(width, height)
+        if self._physics is not None:
+            return self._render_physics(camera, width, height)
+        renderer = self._renderer(width, height)
+        seen = self._seen[id(renderer)]
+        if seen != self._textures.version:
+            renderer._gl_context.make_current()  # the context the renderer draws with
+            self._textures.upload(renderer._mjr_context, since=seen)
+            self._seen[id(renderer)] = self._textures.version
+        renderer.update_scene(self.data, camera)
+        return renderer.render()
+
+    def _renderer(self, width: int, height: int) -> mujoco.Renderer:
+        key = (width, height)
+        if key not in self._renderers:
+            vis = self.model.vis.global_
+            vis.offwidth, vis.offheight = max(vis.offwidth, width), max(vis.offheight, height)
+            try:
+                renderer = mujoco.Renderer(self.model, height, width)
+            except Exception as exc:  # MuJoCo raises plain exceptions for GL failures
+                from nicosim.render import DEBIAN_GL_PACKAGES
+
+                raise UserError(
+                    f"cannot create an off-screen GL context ({exc}); install "
+                    f"`apt-get install {DEBIAN_GL_PACKAGES}` or set MUJOCO_GL=egl|osmesa"
+                ) from exc
+            # A new context uploads every texture as tex_data holds it now.
+            self._renderers[key] = renderer
+            self._seen[id(renderer)] = self._textures.version
+        return self._renderers[key]
+
+    def _render_physics(self, camera: str, width: int, height: int) -> npt.NDArray[np.uint8]:
+        physics: Any = self._physics
+        vis = self.model.vis.global_
+        if width > vis.offwidth or height > vis.offheight:
+            raise UserError(
+                f"{width}x{height} exceeds the physics' off-screen buffer "
+                f"{vis.offwidth}x{vis.offheight}"
+            )
+        contexts = physics.contexts  # created on first use, with the textures as they are now
+        seen = self._seen.get(id(contexts), -1)
+        if seen != self._textures.version:
+            with contexts.gl.make_current() as ctx:
+                # dm_control renders on its own thread: a direct call would do nothing.
+                ctx.call(self._textures.upload, contexts.mujoco.ptr, seen)
+            self._seen[id(contexts)] = self._textures.version
+        return np.asarray(physics.render(height=height, width=width, camera_id=camera))
+
+    def close(self) -> None:
+        """Free the renderers' GL contexts."""
+        for renderer in self._renderers.values():
+            renderer.close()
+        self._renderers.clear()
+        self._seen.clear()
+
+    def __enter__(self) -> NicoHead:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,178 @@
+"""Ricker-wavelet rasteriser: 16 expression parameters -> NICO's boolean LED matrices.
+
+Geometry (the NICO face generator of 2018, as DESIGN.md gives it): the Ricker curve
+``r(t) = (1 - 2 pi^2 f^2 t^2) exp(-pi^2 f^2 t^2)`` with ``f = 0.2`` is sampled over
+``t in [-1, 1)`` for the lips and ``t in [-2, 2)`` for the brows; the stroke passes through
+``(xStretch t + xOffset, yStretch r(t) + yOffset)``; each matrix shows the square
+``[-1.1, 1.1] x [-1.1, 1.1]`` of that plane, y up, row 0 at the top, column 0 at the viewer's
+left. The right brow is the mirror image of its parameters about the face's midline, so equal
+parameters give a symmetric face.
+
+Rasterisation is exact and analytic, column by column: within one LED column the stroke covers
+the y-range the curve spans over that column's x-interval (the curve's end points there, plus
+its extrema at ``t = 0`` and ``t = +-sqrt(3/2) / (pi f)`` when inside), widened by half the
+stroke thickness (lips 1.2 LED rows, brows 0.6). A LED is lit when its centre lies in that
+band; where a thin band passes between two centres, the LED nearest the band's middle is lit,
+so a stroke never has gaps. Everything is vectorised over codes, columns and rows: no Python
+loop runs per pixel, and a batch of codes costs a few dozen numpy calls.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Final
+
+import numpy as np
+import numpy.typing as npt
+
+from affect.expression.layout import CODE_SIZE, PARAMS, validate_code, wavelet_slice
+
+__all__ = [
+    "BROW_SHAPE",
+    "MOUTH_SHAPE",
+    "PANELS",
+    "LedFace",
+    "rasterize",
+    "rasterize_batch",
+    "ricker",
+]
+
+FREQ: Final = 0.2
+VIEW: Final = 1.1
+"""Half-width of the square of the wavelet plane that a matrix shows."""
+BROW_SHAPE: Final = (8, 8)
+MOUTH_SHAPE: Final = (8, 16)
+PANELS: Final = ("left_brow", "right_brow", "mouth")
+LIP_THICKNESS: Final = 1.2
+BROW_THICKNESS: Final = 0.6
+_T_EXTREMA: Final = float(np.sqrt(1.5) / (np.pi * FREQ))  # minima of r(t), about +-1.95
+
+BoolArray = npt.NDArray[np.bool_]
+
+
+def ricker(t: npt.ArrayLike, freq: float = FREQ) -> npt.NDArray[np.float64]:
+    """The Ricker ("Mexican hat") curve r(t) = (1 - 2 a) exp(-a), a = (pi f t)^2."""
+    a = (np.pi * freq * np.asarray(t, dtype=np.float64)) ** 2
+    return (1.0 - 2.0 * a) * np.exp(-a)
+
+
+@dataclass(frozen=True, eq=False)
+class LedFace:
+    """The three LED matrices of NICO's face (boolean, row 0 at the top)."""
+
+    left_brow: BoolArray
+    """8 x 8, the robot's left brow (on the viewer's right)."""
+    right_brow: BoolArray
+    """8 x 8, the robot's right brow, drawn mirrored about the face's midline."""
+    mouth: BoolArray
+    """8 x 16, both lips."""
+
+    def panels(self) -> dict[str, BoolArray]:
+        """The matrices by panel name (see :data:`PANELS`)."""
+        return {"left_brow": self.left_brow, "right_brow": self.right_brow, "mouth": self.mouth}
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, LedFace):
+            return NotImplemented
+        return all(np.array_equal(a, b) for a, b in zip(self.arrays(), other.arrays(), strict=True))
+
+    def __hash__(self) -> int:
+        return hash(b"".join(np.packbits(a).tobytes() for a in self.arrays()))
+
+    def arrays(self) -> tuple[BoolArray, BoolArray, BoolArray]:
+        """(left_brow, right_brow, mouth)."""
+        return (self.left_brow, self.right_brow, self.mouth)
+
+    def to_text(self) -> str:
+        """The matrices as text, ``#`` for a lit LED and ``.`` for an unlit one."""
+        blocks = []
+        for name, m in self.panels().items():
+            rows = ["".join("#" if v else "." for v in row) for row in m]
+            blocks.append(f"{name}:\n" + "\n".join(rows))
+        return "\n".join(blocks)
+
+
+def _stroke(
+    params: npt.NDArray[np.float64], shape: tuple[int, int], t_max: float, thickness: float
+) -> BoolArray:
+    """Rasterise one wavelet for a batch: params (N, 4) -> (N, rows, cols) booleans."""
+    rows, cols = shape
+    ys, yo, xs, xo = (params[:, i, None] for i in range(len(PARAMS)))
+    edges = np.linspace(-VIEW, VIEW, cols + 1)[None, :]
+    # t-interval of each column's x-interval; a vertical stroke (xStretch = 0) fills the column
+    # that contains its x-offset over the whole t-range.
+    flat = np.abs(xs) < 1e-9
+    safe = np.where(flat, 1.0, xs)
+    te = (edges - xo) / safe
+    t_lo = np.clip(np.minimum(te[:, :-1], te[:, 1:]), -t_max, t_max)
+    t_hi = np.clip(np.maximum(te[:, :-1], te[:, 1:]), -t_max, t_max)
+    inside = (edges[:, :-1] <= xo) & (xo < edges[:, 1:])
+    t_lo = np.where(flat, -t_max, t_lo)
+    t_hi = np.where(flat, t_max, t_hi)
+    present = np.where(flat, inside, t_hi > t_lo)
+    # Range of r over [t_lo, t_hi]: end points plus the extrema that fall inside.
+    r_lo, r_hi = ricker(t_lo), ricker(t_hi)
+    r_min = np.minimum(r_lo, r_hi)
+    r_max = np.maximum(r_lo, r_hi)
+    r_max = np.where((t_lo <= 0.0) & (t_hi >= 0.0), 1.0, r_max)
+    r_ext = float(ricker(_T_EXTREMA))
+    has_min = ((t_lo <= _T_EXTREMA) & (t_hi >= _T_EXTREMA)) | (
+        (t_lo <= -_T_EXTREMA) & (t_hi >= -_T_EXTREMA)
+    )
+    r_min = np.where(has_min, r_ext, r_min)
+    y_a, y_b = ys * r_min + yo, ys * r_max + yo
+    y_low, y_high = np.minimum(y_a, y_b), np.maximum(y_a, y_b)
+    # Band in row coordinates (0 at the top edge, row i's centre at i + 0.5).
+    row_h = 2.0 * VIEW / rows
+    half = thickness / 2.0
+    v_lo = (VIEW - y_high) / row_h - half
+    v_hi = (VIEW - y_low) / row_h + half
+    centres = np.arange(rows, dtype=np.float64)[None, :, None] + 0.5
+    lit = (centres >= v_lo[:, None, :]) & (centres <= v_hi[:, None, :])
+    nearest = np.floor((v_lo + v_hi) / 2.0)[:, None, :] == centres - 0.5
+    lit |= nearest & ~lit.any(axis=1, keepdims=True)
+    lit &= present[:, None, :]
+    return lit
+
+
+def rasterize_batch(codes: npt.ArrayLike, *, clip: bool = False) -> tuple[BoolArray, ...]:
+    """Rasterise N codes at once.
+
+    Args:
+        codes: (N, 16) expression codes in [-1, 1].
+        clip: clip values outside [-1, 1] instead of raising.
+
+    Returns:
+        (left_brow (N, 8, 8), right_brow (N, 8, 8), mouth (N, 8, 16)) boolean arrays.
+
+    Raises:
+        ValueError: wrong shape, non-finite values or (without ``clip``) values outside [-1, 1].
+    """
+    arr = np.asarray(codes, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != CODE_SIZE:
+        raise ValueError(f"expression codes must have shape (N, {CODE_SIZE}), got {arr.shape}")
+    if not np.isfinite(arr).all():
+        row = int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])
+        validate_code(arr[row], what=f"expression code #{row}")
+    if clip:
+        arr = np.clip(arr, -1.0, 1.0)
+    elif (np.abs(arr) > 1.0 + 1e-6).any():
+        row = int(np.flatnonzero((np.abs(arr) > 1.0 + 1e-6).any(axis=1))[0])
+        validate_code(arr[row], what=f"expression code #{row}")
+    left = _stroke(arr[:, wavelet_slice("left_brow")], BROW_SHAPE, 2.0, BROW_THICKNESS)
+    right = _stroke(arr[:, wavelet_slice("right_brow")], BROW_SHAPE, 2.0, BROW_THICKNESS)
+    upper = _stroke(arr[:, wavelet_slice("upper_lip")], MOUTH_SHAPE, 1.0, LIP_THICKNESS)
+    lower = _stroke(arr[:, wavelet_slice("lower_lip")], MOUTH_SHAPE, 1.0, LIP_THICKNESS)
+    return left, right[:, :, ::-1], upper | lower
+
+
+def rasterize(code: npt.ArrayLike, *, clip: bool = False) -> LedFace:
+    """Rasterise one 16-parameter expression code into NICO's LED matrices.
+
+    Raises:
+        ValueError: wrong length, NaN or infinite values, or (without ``clip``) values outside
+            [-1, 1]; the message names the parameter.
+    """
+    arr = validate_code(code, clip=clip)
+    left, right, mouth = rasterize_batch(arr[None, :])
+    return LedFace(left_brow=left[0], right_brow=np.ascontiguousarray(right[0]), mouth=mouth[0])
