@@ -9,7 +9,9 @@ changed since that context last saw it.
 
 from __future__ import annotations
 
+import atexit
 import math
+import weakref
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -30,6 +32,27 @@ __all__ = ["MAX_SIZE", "MIN_SIZE", "NeckPose", "NicoHead"]
 
 MIN_SIZE = 16
 MAX_SIZE = 4096
+
+_OPEN_HEADS: weakref.WeakSet[NicoHead] = weakref.WeakSet()
+
+
+def _close_open_heads() -> None:
+    # MuJoCo's EGL module terminates the process-wide EGL display at exit, which breaks
+    # dm_control's own exit-time clean-up when both rendered in one process. This handler is
+    # (re-)registered after every new GL context, so it runs first and frees them all.
+    for head in list(_OPEN_HEADS):
+        head.close()
+        physics = head._physics
+        lock = getattr(physics, "_contexts_lock", None)
+        if lock is not None and getattr(physics, "_contexts", None):
+            with lock:
+                physics._free_rendering_contexts()  # type: ignore[union-attr]
+
+
+def _track(head: NicoHead) -> None:
+    _OPEN_HEADS.add(head)
+    atexit.unregister(_close_open_heads)
+    atexit.register(_close_open_heads)
 
 
 @dataclass(frozen=True)
@@ -188,6 +211,7 @@ class NicoHead:
                     f"cannot create an off-screen GL context ({exc}); install "
                     f"`apt-get install {DEBIAN_GL_PACKAGES}` or set MUJOCO_GL=egl|osmesa"
                 ) from exc
+            _track(self)
             # A new context uploads every texture as tex_data holds it now.
             self._renderers[key] = renderer
             self._seen[id(renderer)] = self._textures.version
@@ -202,6 +226,8 @@ class NicoHead:
                 f"{vis.offwidth}x{vis.offheight}"
             )
         contexts = physics.contexts  # created on first use, with the textures as they are now
+        if id(contexts) not in self._seen:
+            _track(self)
         seen = self._seen.get(id(contexts), -1)
         if seen != self._textures.version:
             with contexts.gl.make_current() as ctx:
