@@ -1,0 +1,363 @@
+"""DDPG actor-critic for expression generation, as the paper specifies (section II-C, Fig. 5).
+
+Actor: the 5-d mood feeds three separate dense layers of 50 units (left brow, right brow,
+mouth), each to its own tanh output layer (4, 4 and 8 parameters), concatenated into the
+16-parameter code. Critic: the mood and the code each through a dense layer of 50 units,
+concatenated, a dense layer of 10, one Q output. Target networks track both by soft updates.
+Every expression is a terminal state, so the discount is 0 and the critic's target is the
+reward itself; the target networks are still kept and updated, as in the paper, and enter the
+target whenever ``gamma > 0``.
+
+Seeded and deterministic on CPU: weights are initialised from the config's seed (without
+touching torch's global generator) and exploration and minibatches draw from numpy
+generators spawned from it. Checkpoints hold the weights, the optimisers, the counters and the
+random states, so a resumed run continues exactly as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import pickle
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+import numpy.typing as npt
+import torch
+from torch import nn
+
+from affect.emotions import NUM_EMOTIONS
+from affect.expression.layout import CODE_SIZE, PARAMS, wavelet_slice
+from affect.expression.noise import make_noise
+from affect.expression.replay_buffer import Batch, ReplayBuffer
+from affect.io import SaveFileError, atomic_write
+
+__all__ = [
+    "BRANCHES",
+    "CHECKPOINT_FORMAT",
+    "CHECKPOINT_VERSION",
+    "DDPG",
+    "Actor",
+    "Critic",
+    "DDPGConfig",
+]
+
+CHECKPOINT_FORMAT: Final = "affect.expression.ddpg"
+CHECKPOINT_VERSION: Final = 1
+FloatArray = npt.NDArray[np.float32]
+
+BRANCHES: Final[tuple[tuple[str, tuple[str, ...]], ...]] = (
+    ("left_brow", ("left_brow",)),
+    ("right_brow", ("right_brow",)),
+    ("mouth", ("upper_lip", "lower_lip")),
+)
+"""The actor's branches and the wavelets each one outputs (the paper's three output layers)."""
+
+
+@dataclass(frozen=True)
+class DDPGConfig:
+    """Hyper-parameters of the agent; the architecture fields follow the paper."""
+
+    branch_units: int = 50
+    """Units of each of the actor's three dense layers (paper: 50)."""
+    critic_units: int = 50
+    """Units of the critic's mood and action dense layers (paper: 50 each)."""
+    critic_joint_units: int = 10
+    """Units of the critic's dense layer after the concatenation (paper: 10)."""
+    gamma: float = 0.0
+    """Discount; 0 because every expression is a terminal state (paper)."""
+    tau: float = 0.05
+    """Soft-update rate of the target networks."""
+    actor_lr: float = 1e-3
+    """Adam learning rate of the actor."""
+    critic_lr: float = 3e-3
+    """Adam learning rate of the critic."""
+    batch_size: int = 128
+    """Minibatch size of one gradient update."""
+    buffer_size: int = 100_000
+    """Capacity of the replay buffer."""
+    noise: str = "gaussian"
+    """Exploration noise, ``"gaussian"`` or ``"ou"`` (Ornstein-Uhlenbeck)."""
+    noise_sigma: float = 0.4
+    """Initial scale of the exploration noise."""
+    noise_sigma_final: float = 0.05
+    """Scale of the exploration noise after ``noise_decay_episodes`` episodes."""
+    noise_decay_episodes: int = 800
+    """Episodes over which the noise scale decays linearly (0: constant)."""
+    updates_per_episode: int = 8
+    """Gradient updates after each episode (both networks and the targets)."""
+    learning_starts: int = 32
+    """Episodes stored before the first gradient update."""
+    seed: int = 0
+    """Seed of the weights, the exploration noise and the minibatches."""
+
+    def __post_init__(self) -> None:
+        positive = (
+            "branch_units",
+            "critic_units",
+            "critic_joint_units",
+            "batch_size",
+            "buffer_size",
+        )
+        for name in positive:
+            if int(getattr(self, name)) <= 0:
+                raise ValueError(f"DDPGConfig.{name} must be positive, got {getattr(self, name)}")
+        if not 0.0 <= self.gamma < 1.0:
+            raise ValueError(f"DDPGConfig.gamma must be in [0, 1), got {self.gamma}")
+        if not 0.0 < self.tau <= 1.0:
+            raise ValueError(f"DDPGConfig.tau must be in (0, 1], got {self.tau}")
+        if self.noise not in ("gaussian", "ou"):
+            raise ValueError(f"DDPGConfig.noise must be 'gaussian' or 'ou', got {self.noise!r}")
+        if min(self.updates_per_episode, self.learning_starts, self.noise_decay_episodes) < 0:
+            raise ValueError("DDPGConfig counts (updates, learning starts, decay) must be >= 0")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The config as plain JSON types."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any], *, where: str = "config") -> DDPGConfig:
+        """Build a config from :meth:`to_dict`'s output, naming unknown fields."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"{where}: unknown DDPG config fields {', '.join(unknown)}")
+        return cls(**d)
+
+
+class Actor(nn.Module):
+    """mood -> three Dense(units)+ReLU branches -> tanh outputs -> the 16-parameter code."""
+
+    _perm: torch.Tensor
+
+    def __init__(self, units: int = 50, state_dim: int = NUM_EMOTIONS) -> None:
+        super().__init__()
+        self.branches = nn.ModuleDict()
+        order: list[int] = []
+        for name, wavelets in BRANCHES:
+            out = len(wavelets) * len(PARAMS)
+            self.branches[name] = nn.Sequential(
+                nn.Linear(state_dim, units), nn.ReLU(), nn.Linear(units, out), nn.Tanh()
+            )
+            for w in wavelets:
+                order.extend(range(CODE_SIZE)[wavelet_slice(w)])
+        if sorted(order) != list(range(CODE_SIZE)):
+            raise AssertionError("actor branches must cover the code exactly once")
+        # Branch outputs, concatenated, hold code entries `order`; this permutation undoes it.
+        self.register_buffer("_perm", torch.tensor(np.argsort(order)), persistent=False)
+        self._identity = order == list(range(CODE_SIZE))
+
+    def forward(self, mood: torch.Tensor) -> torch.Tensor:
+        """Codes in [-1, 1] for a (B, 5) batch of moods."""
+        out = torch.cat([branch(mood) for branch in self.branches.values()], dim=-1)
+        return out if self._identity else out.index_select(-1, self._perm)
+
+
+class Critic(nn.Module):
+    """(mood, code) -> Q: Dense(units) on each, concatenated, Dense(joint), one output."""
+
+    def __init__(
+        self, units: int = 50, joint_units: int = 10, state_dim: int = NUM_EMOTIONS
+    ) -> None:
+        super().__init__()
+        self.mood = nn.Sequential(nn.Linear(state_dim, units), nn.ReLU())
+        self.action = nn.Sequential(nn.Linear(CODE_SIZE, units), nn.ReLU())
+        self.head = nn.Sequential(
+            nn.Linear(2 * units, joint_units), nn.ReLU(), nn.Linear(joint_units, 1)
+        )
+
+    def forward(self, mood: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """Q-values, shape (B,)."""
+        return self.head(torch.cat([self.mood(mood), self.action(action)], dim=-1)).squeeze(-1)
+
+
+class DDPG:
+    """The agent: actor, critic, their targets and optimisers, exploration noise.
+
+    Args:
+        config: hyper-parameters; defaults to :class:`DDPGConfig`'s.
+    """
+
+    def __init__(self, config: DDPGConfig | None = None) -> None:
+        self.config = c = config or DDPGConfig()
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(c.seed)
+            self.actor = Actor(c.branch_units)
+            self.critic = Critic(c.critic_units, c.critic_joint_units)
+        self.actor_target = Actor(c.branch_units)
+        self.critic_target = Critic(c.critic_units, c.critic_joint_units)
+        self.actor_target.load_state_dict(self.actor.state_dict())
+        self.critic_target.load_state_dict(self.critic.state_dict())
+        for p in (*self.actor_target.parameters(), *self.critic_target.parameters()):
+            p.requires_grad_(False)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=c.actor_lr, foreach=True)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=c.critic_lr, foreach=True)
+        noise_seq, sample_seq = np.random.SeedSequence(c.seed).spawn(2)
+        self.noise = make_noise(
+            c.noise,
+            CODE_SIZE,
+            c.noise_sigma,
+            np.random.default_rng(noise_seq),
+            c.noise_sigma_final,
+            c.noise_decay_episodes,
+        )
+        self.sample_rng = np.random.default_rng(sample_seq)
+        self.episodes = 0
+        self.updates = 0
+        self._online: list[torch.Tensor] = [*self.actor.parameters(), *self.critic.parameters()]
+        self._target: list[torch.Tensor] = [
+            *self.actor_target.parameters(),
+            *self.critic_target.parameters(),
+        ]
+
+    # -- acting ---------------------------------------------------------------------------
+    @torch.no_grad()
+    def act_batch(self, moods: npt.ArrayLike) -> FloatArray:
+        """The actor's codes for a (N, 5) batch of moods, without noise."""
+        x = torch.as_tensor(np.asarray(moods, dtype=np.float32))
+        return self.actor(x).numpy()
+
+    def act(self, mood: npt.ArrayLike, explore: bool = False) -> FloatArray:
+        """The code for one mood; with ``explore``, plus exploration noise, clipped to [-1, 1]."""
+        code = self.act_batch(np.asarray(mood, dtype=np.float32)[None])[0]
+        if explore:
+            code = np.clip(code + self.noise(), -1.0, 1.0).astype(np.float32)
+        return code
+
+    @torch.no_grad()
+    def q_values(self, moods: npt.ArrayLike, codes: npt.ArrayLike) -> FloatArray:
+        """The critic's Q-values for N (mood, code) pairs."""
+        m = torch.as_tensor(np.asarray(moods, dtype=np.float32))
+        return self.critic(m, torch.as_tensor(np.asarray(codes, dtype=np.float32))).numpy()
+
+    # -- learning -------------------------------------------------------------------------
+    def update(self, batch: Batch) -> tuple[float, float]:
+        """One gradient step of critic and actor, then a soft update of the targets.
+
+        Returns:
+            (critic loss, actor loss) before the step.
+        """
+        m = torch.from_numpy(batch.moods)
+        a = torch.from_numpy(batch.actions)
+        target = torch.from_numpy(batch.rewards)
+        if self.config.gamma > 0:  # with gamma = 0 every expression is terminal: target = r
+            with torch.no_grad():
+                nxt = torch.from_numpy(batch.next_moods)
+                q_next = self.critic_target(nxt, self.actor_target(nxt))
+                target = target + self.config.gamma * (1 - torch.from_numpy(batch.dones)) * q_next
+        critic_loss = torch.mean((self.critic(m, a) - target) ** 2)
+        self.critic_opt.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self.critic_opt.step()
+
+        actor_loss = -self.critic(m, self.actor(m)).mean()
+        self.actor_opt.zero_grad(set_to_none=True)
+        actor_loss.backward()  # also fills critic grads; they are cleared before its next step
+        self.actor_opt.step()
+
+        with torch.no_grad():
+            torch._foreach_lerp_(self._target, self._online, self.config.tau)
+        self.updates += 1
+        return float(critic_loss.detach()), float(actor_loss.detach())
+
+    def end_episode(self, buffer: ReplayBuffer) -> tuple[float, float] | None:
+        """Count one episode and run the configured updates on ``buffer``.
+
+        Returns:
+            The mean (critic, actor) losses of the updates, or None before ``learning_starts``.
+        """
+        self.episodes += 1
+        self.noise.reset()
+        if len(buffer) < max(1, self.config.learning_starts) or not self.config.updates_per_episode:
+            return None
+        losses = [
+            self.update(buffer.sample(self.config.batch_size, self.sample_rng))
+            for _ in range(self.config.updates_per_episode)
+        ]
+        return float(np.mean([x[0] for x in losses])), float(np.mean([x[1] for x in losses]))
+
+    # -- persistence ----------------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        """Everything a checkpoint holds (tensors and plain types only)."""
+        rng = {"noise": self.noise.get_state(), "sample": self.sample_rng.bit_generator.state}
+        return {
+            "format": CHECKPOINT_FORMAT,
+            "version": CHECKPOINT_VERSION,
+            "config": self.config.to_dict(),
+            "actor": self.actor.state_dict(),
+            "critic": self.critic.state_dict(),
+            "actor_target": self.actor_target.state_dict(),
+            "critic_target": self.critic_target.state_dict(),
+            "actor_opt": self.actor_opt.state_dict(),
+            "critic_opt": self.critic_opt.state_dict(),
+            "episodes": self.episodes,
+            "updates": self.updates,
+            "rng": json.dumps(rng),
+        }
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Atomically write a checkpoint to ``path``."""
+        with atomic_write(path) as fh:
+            torch.save(self.state_dict(), fh)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str], config: DDPGConfig | None = None) -> DDPG:
+        """Read a checkpoint written by :meth:`save`.
+
+        Args:
+            path: the checkpoint.
+            config: when given, the config the caller expects; a checkpoint trained with
+                another one is refused, naming the fields that differ.
+
+        Raises:
+            SaveFileError: missing, truncated or foreign file, another version or config.
+        """
+        p = Path(path)
+        if not p.is_file():
+            raise SaveFileError(f"{p}: no such checkpoint")
+        try:
+            state = torch.load(p, map_location="cpu", weights_only=True)
+        except (
+            RuntimeError,
+            EOFError,
+            OSError,
+            pickle.UnpicklingError,
+            zipfile.BadZipFile,
+            ValueError,
+        ) as exc:
+            raise SaveFileError(f"{p}: not a readable DDPG checkpoint ({exc})") from exc
+        if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+            raise SaveFileError(f"{p}: not a DDPG checkpoint (format {CHECKPOINT_FORMAT!r})")
+        if state.get("version") != CHECKPOINT_VERSION:
+            raise SaveFileError(
+                f"{p}: DDPG checkpoint version {state.get('version')}, "
+                f"this code reads version {CHECKPOINT_VERSION}"
+            )
+        try:
+            saved = DDPGConfig.from_dict(dict(state["config"]), where=str(p))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise SaveFileError(f"{p}: bad DDPG config in checkpoint ({exc})") from exc
+        if config is not None and config != saved:
+            diff = [
+                f"{f.name}={getattr(saved, f.name)!r} (expected {getattr(config, f.name)!r})"
+                for f in dataclasses.fields(DDPGConfig)
+                if getattr(saved, f.name) != getattr(config, f.name)
+            ]
+            raise SaveFileError(f"{p}: checkpoint has another config: {', '.join(diff)}")
+        agent = cls(saved)
+        try:
+            for name in ("actor", "critic", "actor_target", "critic_target"):
+                getattr(agent, name).load_state_dict(state[name])
+            agent.actor_opt.load_state_dict(state["actor_opt"])
+            agent.critic_opt.load_state_dict(state["critic_opt"])
+            rng = json.loads(state["rng"])
+            agent.noise.set_state(rng["noise"])
+            agent.sample_rng.bit_generator.state = rng["sample"]
+            agent.episodes, agent.updates = int(state["episodes"]), int(state["updates"])
+        except (KeyError, RuntimeError, TypeError, ValueError) as exc:
+            raise SaveFileError(f"{p}: DDPG checkpoint is incomplete or corrupt ({exc})") from exc
+        return agent

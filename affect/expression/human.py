@@ -1,0 +1,133 @@
+"""A person's reward, asked in the terminal: the paper's online training with users (III-B).
+
+For every expression the rater sees the rendered face (saved as a PNG, its path printed, since
+the simulation is headless), the robot's mood, and answers whether the expression is
+appropriate: yes (the maximum reward), no (no reward) or skip (not rated, not stored). Invalid
+answers are asked again. At the end of input (Ctrl-D, or a closed pipe) the session stops
+cleanly with :class:`~affect.expression.rewards.RatingStopped`; every answer already given is
+kept in :attr:`HumanReward.ratings` (and, in the training loop, in the replay buffer on disk).
+
+The face is drawn by an injected ``render_fn(code) -> HxWx3 uint8 image``, so this module runs
+with the simulator (``nicosim``) or with a real robot's camera alike.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Final, TextIO
+
+import imageio.v3 as iio
+import numpy as np
+import numpy.typing as npt
+
+from affect.expression.layout import validate_code
+from affect.expression.moods import describe_mood, validate_mood
+from affect.expression.rewards import RatingStopped, RewardSourceError
+from affect.io import atomic_write
+
+__all__ = ["ANSWERS", "HumanReward", "Rating"]
+
+ANSWERS: Final[dict[str, str]] = {
+    "y": "yes",
+    "yes": "yes",
+    "n": "no",
+    "no": "no",
+    "s": "skip",
+    "skip": "skip",
+}
+"""Accepted answers (any case, surrounding blanks ignored) and what they mean."""
+
+FloatArray = npt.NDArray[np.float32]
+
+
+@dataclass(frozen=True)
+class Rating:
+    """One answer: the mood, the code shown, the answer, its reward (None: skipped), the image."""
+
+    mood: FloatArray
+    code: FloatArray
+    answer: str
+    reward: float | None
+    image: Path
+
+
+class HumanReward:
+    """Reward source that asks a person in the terminal.
+
+    Args:
+        render_fn: draws a code as an RGB image (H x W x 3, uint8).
+        out_dir: folder for the face images (created if missing).
+        input_fn: reads one answer given a prompt (default: :func:`input`); it raises
+            ``EOFError`` at the end of input.
+        stream: where the face path, the mood and messages are printed (default: stdout).
+        yes_reward: reward of a "yes" (the paper gives the maximum).
+        no_reward: reward of a "no" (the paper gives none).
+    """
+
+    name = "human"
+
+    def __init__(
+        self,
+        render_fn: Callable[[FloatArray], np.ndarray],
+        out_dir: str | Path,
+        *,
+        input_fn: Callable[[str], str] = input,
+        stream: TextIO | None = None,
+        yes_reward: float = 1.0,
+        no_reward: float = 0.0,
+    ) -> None:
+        if not (0.0 <= no_reward <= 1.0 and 0.0 <= yes_reward <= 1.0):
+            raise ValueError("human rewards must be in [0, 1]")
+        self.render_fn = render_fn
+        self.out_dir = Path(out_dir)
+        self.input_fn = input_fn
+        self.stream = stream
+        self.rewards = {"yes": float(yes_reward), "no": float(no_reward)}
+        self.ratings: list[Rating] = []
+
+    def _print(self, text: str) -> None:
+        print(text, file=self.stream or sys.stdout, flush=True)
+
+    def _save_face(self, code: FloatArray) -> Path:
+        try:
+            image = np.asarray(self.render_fn(code))
+        except Exception as exc:
+            raise RewardSourceError(f"cannot render the face to rate: {exc}") from exc
+        if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
+            raise RewardSourceError(
+                f"render_fn must return an HxWx3 uint8 image, got {image.dtype} {image.shape}"
+            )
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        path = self.out_dir / f"face_{len(self.ratings) + 1:04d}.png"
+        png = iio.imwrite("<bytes>", image, extension=".png")
+        with atomic_write(path) as fh:
+            fh.write(png)
+        return path
+
+    def ask(self) -> str:
+        """Ask until the answer is yes, no or skip; raise :class:`RatingStopped` at end of input."""
+        while True:
+            try:
+                raw = self.input_fn("Is this expression appropriate for the mood? [y/n/s] ")
+            except EOFError:
+                self._print("\nend of input: stopping; every answer given so far is kept")
+                raise RatingStopped("the rater closed the input") from None
+            answer = ANSWERS.get(raw.strip().lower())
+            if answer is not None:
+                return answer
+            self._print(f"please answer yes, no or skip (y/n/s), not {raw.strip()!r}")
+
+    def rate(self, mood: npt.ArrayLike, code: npt.ArrayLike) -> float | None:
+        """Show the face and the mood, ask, and return the reward (None for skip)."""
+        m = validate_mood(mood)
+        c = validate_code(code)
+        image = self._save_face(c)
+        self._print(f"\nface {len(self.ratings) + 1}: {image}")
+        self._print(f"robot's mood: {describe_mood(m)}")
+        answer = self.ask()
+        reward = self.rewards.get(answer)
+        self.ratings.append(Rating(m, c, answer, reward, image))
+        return reward
