@@ -78,9 +78,18 @@
           <camera name="right_eye" class="eye_camera" pos="0.0765 -0.032 0.097" xyaxes="0 -1 0 0 0 1"/>
           <!-- LED panels sit 0.5 mm in front of the face plate. The robot's left brow is on
                the viewer's right. -->
-          <geom name="left_brow_panel" class="led_panel" pos="0.0725 0.030 0.125" material="left_brow_leds"/>
-          <geom name="right_brow_panel" class="led_panel" pos="0.0725 -0.030 0.125" material="right_brow_leds"/>
-          <geom name="mouth_panel" class="led_panel" mesh="mouth_panel" pos="0.0725 0 0.036" material="mouth_leds"/>
+          <!-- Each panel is a body, so its frame is the panel's (MuJoCo re-orients mesh geoms
+               to their principal axes): origin at the centre of the LED face, the LEDs in its
+               y-z plane, facing +x. -->
+          <body name="left_brow_panel" pos="0.0725 0.030 0.125">
+            <geom name="left_brow_leds" class="led_panel" material="left_brow_leds"/>
+          </body>
+          <body name="right_brow_panel" pos="0.0725 -0.030 0.125">
+            <geom name="right_brow_leds" class="led_panel" material="right_brow_leds"/>
+          </body>
+          <body name="mouth_panel" pos="0.0725 0 0.036">
+            <geom name="mouth_leds" class="led_panel" mesh="mouth_panel" material="mouth_leds"/>
+          </body>
           <site name="face_center" pos="0.072 0 0.085" size="0.002" group="4"/>
         </body>
       </body>
