@@ -144,8 +144,8 @@ class NicoHead:
             lo, hi = self.joint_range(name)
             if not math.isfinite(value) or not lo - 1e-9 <= value <= hi + 1e-9:
                 raise UserError(
-                    f"{name} = {value} rad is outside its range [{lo:.4f}, {hi:.4f}] rad"
-                    f" ([{math.degrees(lo):.0f}, {math.degrees(hi):.0f}] degrees)"
+                    f"{name} = {value:.4g} rad ({math.degrees(value):.1f} degrees) is outside "
+                    f"its range [{math.degrees(lo):.0f}, {math.degrees(hi):.0f}] degrees"
                 )
             self.data.qpos[self._joint[name].qposadr[0]] = value
             self.data.qvel[self._joint[name].dofadr[0]] = 0.0

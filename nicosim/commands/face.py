@@ -1,0 +1,131 @@
+"""``nicosim render``, ``nicosim video`` and ``nicosim demo``: pictures and videos of the face."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from affect.emotions import EMOTIONS, parse_emotion
+from affect.expression.layout import CODE_SIZE, preset, validate_code
+from nicosim.errors import UserError
+
+__all__ = ["register"]
+
+
+def _size(text: str) -> tuple[int, int]:
+    m = re.fullmatch(r"\s*(\d{1,6})\s*[xX,]\s*(\d{1,6})\s*", text)
+    if not m:
+        raise argparse.ArgumentTypeError(f"size {text!r} must look like WIDTHxHEIGHT, e.g. 640x480")
+    return int(m.group(1)), int(m.group(2))
+
+
+def _emotion_code(name: str) -> npt.NDArray[np.float32]:
+    try:
+        return preset(parse_emotion(name))
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+
+
+def _add_view_options(p: argparse.ArgumentParser, default_size: str) -> None:
+    p.add_argument("--camera", default="front",
+                   help="camera: front, three_quarter, wide, left_eye, right_eye (default: front)")
+    p.add_argument("--size", type=_size, default=_size(default_size), metavar="WxH",
+                   help=f"image size in pixels (default: {default_size})")
+    p.add_argument("--neck", type=float, nargs=2, default=(0.0, 0.0), metavar=("PAN", "TILT"),
+                   help="neck pan and tilt in degrees (default: 0 0)")
+
+
+def _head(args: argparse.Namespace) -> Any:
+    from nicosim.head import NicoHead
+
+    head = NicoHead()
+    head.check_camera(args.camera)
+    head.check_size(*args.size)
+    pan, tilt = (math.radians(v) for v in args.neck)
+    head.set_neck(pan, tilt)
+    return head
+
+
+def _render(args: argparse.Namespace) -> int:
+    from nicosim.render import write_png
+
+    if args.code is not None:
+        try:
+            code = validate_code(args.code, clip=args.clip, what="--code")
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
+    else:
+        code = _emotion_code(args.emotion)
+    with _head(args) as head:
+        head.set_expression(code)
+        image = head.render(args.camera, *args.size)
+    write_png(args.out, image)
+    print(f"wrote {args.out} ({args.size[0]}x{args.size[1]}, camera {args.camera})")
+    return 0
+
+
+def _video(args: argparse.Namespace) -> int:
+    from nicosim.render import render_expression_video
+
+    names = [e for e in args.emotions.split(",") if e.strip()]
+    if not names:
+        raise UserError(f"--emotions needs at least one of: {', '.join(EMOTIONS)}")
+    keys = [_emotion_code(n) for n in names]
+    with _head(args) as head:
+        render_expression_video(head, args.out, keys, seconds_per=args.seconds_per, fps=args.fps,
+                                camera=args.camera, size=args.size)
+    seconds = len(keys) * args.seconds_per
+    print(f"wrote {args.out} ({seconds:g} s, {args.fps:g} fps, {len(keys)} key expressions)")
+    return 0
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from nicosim.demo import run_demo
+
+    out = Path(args.out)
+    summary = run_demo(out, size=args.size, seconds_per=args.seconds_per)
+    print(f"wrote the gallery, the transition video and {summary.name} to {out}/")
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add ``render``, ``video`` and ``demo`` to the CLI."""
+    p = sub.add_parser("render", help="render one expression to a PNG",
+                       description="Render NICO's face showing one expression to a PNG image.")
+    what = p.add_mutually_exclusive_group()
+    what.add_argument("--emotion", default="neutral",
+                      help=f"a learned NICO preset: {', '.join(EMOTIONS)} (default: neutral)")
+    what.add_argument("--code", type=float, nargs=CODE_SIZE, metavar="X",
+                      help="16 wavelet parameters in [-1, 1]: left brow, right brow, upper lip, "
+                           "lower lip, each (yStretch, yOffset, xStretch, xOffset)")
+    p.add_argument("--clip", action="store_true", help="clip --code values into [-1, 1]")
+    _add_view_options(p, "640x480")
+    p.add_argument("--out", required=True, help="output PNG file")
+    p.set_defaults(func=_render)
+
+    p = sub.add_parser("video", help="render an MP4 of smooth transitions between emotions",
+                       description="Render an H.264 MP4 of the face moving smoothly through "
+                                   "key expressions (the 16 parameters are interpolated).")
+    p.add_argument("--emotions", default=",".join(EMOTIONS),
+                   help="comma-separated key emotions (default: all five)")
+    p.add_argument("--seconds-per", type=float, default=1.5, help="seconds per key (default: 1.5)")
+    p.add_argument("--fps", type=float, default=25.0, help="frames per second (default: 25)")
+    _add_view_options(p, "640x480")
+    p.add_argument("--out", required=True, help="output .mp4 file")
+    p.set_defaults(func=_video)
+
+    p = sub.add_parser("demo", help="render the gallery of emotions and a transition video",
+                       description="Render the five learned NICO emotions and a mixed one from "
+                                   "several cameras, their LED matrices, a contact sheet and a "
+                                   "transition video into one folder, with an index.md.")
+    p.add_argument("--out", default="out", help="output folder (default: out)")
+    p.add_argument("--size", type=_size, default=_size("640x480"), metavar="WxH",
+                   help="image size (default: 640x480)")
+    p.add_argument("--seconds-per", type=float, default=1.5, help="video seconds per emotion")
+    p.set_defaults(func=_demo)
