@@ -94,6 +94,29 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _golden(args: argparse.Namespace) -> int:
+    from nicosim import golden, paths
+    from nicosim.render import write_png
+
+    folder = Path(args.folder) if args.folder else paths.renders_dir()
+    if args.update:
+        written = golden.write_references(folder)
+        print(f"wrote {len(written)} reference files to {folder}/; look at them before committing")
+        return 0
+    failed = 0
+    for result in golden.compare(folder):
+        status = "ok" if result.ok else "DIFFERS"
+        print(f"{result.name:24s} leds {'equal' if result.leds_equal else 'DIFFER'}  "
+              f"rms {result.rms:6.3f} (tolerance {golden.RMS_TOLERANCE})  {status}")
+        if not result.ok:
+            failed += 1
+            if args.diff_dir:
+                Path(args.diff_dir).mkdir(parents=True, exist_ok=True)
+                write_png(Path(args.diff_dir) / f"{result.name}_expected_actual_diff.png",
+                          result.side_by_side())
+    return 1 if failed else 0
+
+
 def register(sub: Any) -> None:
     """Add ``render``, ``video`` and ``demo`` to the CLI."""
     p = sub.add_parser("render", help="render one expression to a PNG",
@@ -129,3 +152,12 @@ def register(sub: Any) -> None:
                    help="image size (default: 640x480)")
     p.add_argument("--seconds-per", type=float, default=1.5, help="video seconds per emotion")
     p.set_defaults(func=_demo)
+
+    p = sub.add_parser("golden", help="check (or regenerate) the reference renders",
+                       description="Compare the face rendered now with the reference renders "
+                                   "(LED matrices exactly, images by pixel RMS); --update "
+                                   "rewrites the references after an intended change.")
+    p.add_argument("--update", action="store_true", help="rewrite the references")
+    p.add_argument("--folder", help="reference folder (default: the project's renders/)")
+    p.add_argument("--diff-dir", help="write expected|actual|difference images of failures here")
+    p.set_defaults(func=_golden)
