@@ -38,7 +38,8 @@ def led_tile(lit: bool) -> UInt8Image:
         glow = np.clip(1.0 - r, 0.0, 1.0) ** 1.5 * 0.75
         w = np.maximum(core, glow)[..., None]
         rgb = w * LIT_RGB + (1.0 - w) * BACKGROUND_RGB
-        rgb = np.where(core[..., None] > 0.5, np.minimum(255.0, rgb + np.array([0.0, 40.0, 30.0])), rgb)
+        hot = np.minimum(255.0, rgb + np.array([0.0, 40.0, 30.0]))  # a whiter core
+        rgb = np.where(core[..., None] > 0.5, hot, rgb)
     else:
         w = np.clip((0.55 - r) / 0.15, 0.0, 1.0)[..., None]
         rgb = w * UNLIT_RGB + (1.0 - w) * BACKGROUND_RGB

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
-
-import nicosim  # noqa: F401  (chooses the GL back-end before mujoco is imported)
-import mujoco
 import yourdfpy
 
 from nicosim import paths
@@ -49,7 +47,9 @@ def test_urdf_joints_match_mjcf(models: tuple) -> None:
     model, _, urdf = models
     for name in ("head_pan", "head_tilt"):
         joint = urdf.joint_map[name]
-        np.testing.assert_allclose([joint.limit.lower, joint.limit.upper], model.joint(name).range, atol=1e-5)
+        np.testing.assert_allclose(
+            [joint.limit.lower, joint.limit.upper], model.joint(name).range, atol=1e-5
+        )
         np.testing.assert_allclose(joint.axis, model.joint(name).axis, atol=1e-9)
 
 
@@ -71,7 +71,9 @@ def test_forward_kinematics_agree(models: tuple) -> None:
             err_mm = 1000 * np.linalg.norm(t_urdf[:3, 3] - t_mj[:3, 3])
             err_deg = _angle_deg(t_urdf[:3, :3].T @ t_mj[:3, :3])
             assert err_mm < 1.0, f"{link}: {err_mm:.3f} mm apart at pan={pan:.3f}, tilt={tilt:.3f}"
-            assert err_deg < 0.5, f"{link}: {err_deg:.3f} deg apart at pan={pan:.3f}, tilt={tilt:.3f}"
+            assert err_deg < 0.5, (
+                f"{link}: {err_deg:.3f} deg apart at pan={pan:.3f}, tilt={tilt:.3f}"
+            )
 
 
 def test_eye_cameras_look_forward(models: tuple) -> None:
