@@ -44,8 +44,16 @@ def contact_sheet(
         h = tile.shape[0]
         scale = max(0.5, h / 480.0)
         cv2.rectangle(tile, (0, 0), (tile.shape[1], int(34 * scale)), (40, 40, 44), -1)
-        cv2.putText(tile, label, (int(10 * scale), int(24 * scale)), cv2.FONT_HERSHEY_SIMPLEX,
-                    0.7 * scale, (245, 245, 245), max(1, int(2 * scale)), cv2.LINE_AA)
+        cv2.putText(
+            tile,
+            label,
+            (int(10 * scale), int(24 * scale)),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.7 * scale,
+            (245, 245, 245),
+            max(1, int(2 * scale)),
+            cv2.LINE_AA,
+        )
         tiles.append(tile)
     blank = np.full_like(tiles[0], 255)
     while len(tiles) % columns:
@@ -91,8 +99,9 @@ def run_demo(out: Path, size: tuple[int, int] = (640, 480), seconds_per: float =
             stem = name.replace("+", "_")
             front[name] = head.render("front", *size)
             write_png(out / "faces" / f"{stem}_front.png", front[name])
-            write_png(out / "faces" / f"{stem}_three_quarter.png",
-                      head.render("three_quarter", *size))
+            write_png(
+                out / "faces" / f"{stem}_three_quarter.png", head.render("three_quarter", *size)
+            )
             with atomic_write(out / "faces" / f"{stem}_leds.txt", "w") as fh:
                 fh.write(head.leds.to_text() + "\n")
             lines.append(
@@ -101,8 +110,7 @@ def run_demo(out: Path, size: tuple[int, int] = (640, 480), seconds_per: float =
             )
         write_png(out / "gallery.png", contact_sheet(front))
         keys = [codes[e] for e in EMOTIONS] + [codes[EMOTIONS[0]]]
-        render_expression_video(head, out / "faces.mp4", keys, seconds_per=seconds_per,
-                                size=size)
+        render_expression_video(head, out / "faces.mp4", keys, seconds_per=seconds_per, size=size)
     lines += ["", f"Rendered in {time.perf_counter() - started:.1f} s.", ""]
     index = out / "index.md"
     with atomic_write(index, "w") as fh:

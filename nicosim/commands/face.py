@@ -33,12 +33,26 @@ def _emotion_code(name: str) -> npt.NDArray[np.float32]:
 
 
 def _add_view_options(p: argparse.ArgumentParser, default_size: str) -> None:
-    p.add_argument("--camera", default="front",
-                   help="camera: front, three_quarter, wide, left_eye, right_eye (default: front)")
-    p.add_argument("--size", type=_size, default=_size(default_size), metavar="WxH",
-                   help=f"image size in pixels (default: {default_size})")
-    p.add_argument("--neck", type=float, nargs=2, default=(0.0, 0.0), metavar=("PAN", "TILT"),
-                   help="neck pan and tilt in degrees (default: 0 0)")
+    p.add_argument(
+        "--camera",
+        default="front",
+        help="camera: front, three_quarter, wide, left_eye, right_eye (default: front)",
+    )
+    p.add_argument(
+        "--size",
+        type=_size,
+        default=_size(default_size),
+        metavar="WxH",
+        help=f"image size in pixels (default: {default_size})",
+    )
+    p.add_argument(
+        "--neck",
+        type=float,
+        nargs=2,
+        default=(0.0, 0.0),
+        metavar=("PAN", "TILT"),
+        help="neck pan and tilt in degrees (default: 0 0)",
+    )
 
 
 def _head(args: argparse.Namespace) -> Any:
@@ -78,8 +92,15 @@ def _video(args: argparse.Namespace) -> int:
         raise UserError(f"--emotions needs at least one of: {', '.join(EMOTIONS)}")
     keys = [_emotion_code(n) for n in names]
     with _head(args) as head:
-        render_expression_video(head, args.out, keys, seconds_per=args.seconds_per, fps=args.fps,
-                                camera=args.camera, size=args.size)
+        render_expression_video(
+            head,
+            args.out,
+            keys,
+            seconds_per=args.seconds_per,
+            fps=args.fps,
+            camera=args.camera,
+            size=args.size,
+        )
     seconds = len(keys) * args.seconds_per
     print(f"wrote {args.out} ({seconds:g} s, {args.fps:g} fps, {len(keys)} key expressions)")
     return 0
@@ -106,57 +127,89 @@ def _golden(args: argparse.Namespace) -> int:
     failed = 0
     for result in golden.compare(folder):
         status = "ok" if result.ok else "DIFFERS"
-        print(f"{result.name:24s} leds {'equal' if result.leds_equal else 'DIFFER'}  "
-              f"rms {result.rms:6.3f} (tolerance {golden.RMS_TOLERANCE})  {status}")
+        print(
+            f"{result.name:24s} leds {'equal' if result.leds_equal else 'DIFFER'}  "
+            f"rms {result.rms:6.3f} (tolerance {golden.RMS_TOLERANCE})  {status}"
+        )
         if not result.ok:
             failed += 1
             if args.diff_dir:
                 Path(args.diff_dir).mkdir(parents=True, exist_ok=True)
-                write_png(Path(args.diff_dir) / f"{result.name}_expected_actual_diff.png",
-                          result.side_by_side())
+                write_png(
+                    Path(args.diff_dir) / f"{result.name}_expected_actual_diff.png",
+                    result.side_by_side(),
+                )
     return 1 if failed else 0
 
 
 def register(sub: Any) -> None:
     """Add ``render``, ``video`` and ``demo`` to the CLI."""
-    p = sub.add_parser("render", help="render one expression to a PNG",
-                       description="Render NICO's face showing one expression to a PNG image.")
+    p = sub.add_parser(
+        "render",
+        help="render one expression to a PNG",
+        description="Render NICO's face showing one expression to a PNG image.",
+    )
     what = p.add_mutually_exclusive_group()
-    what.add_argument("--emotion", default="neutral",
-                      help=f"a learned NICO preset: {', '.join(EMOTIONS)} (default: neutral)")
-    what.add_argument("--code", type=float, nargs=CODE_SIZE, metavar="X",
-                      help="16 wavelet parameters in [-1, 1]: left brow, right brow, upper lip, "
-                           "lower lip, each (yStretch, yOffset, xStretch, xOffset)")
+    what.add_argument(
+        "--emotion",
+        default="neutral",
+        help=f"a learned NICO preset: {', '.join(EMOTIONS)} (default: neutral)",
+    )
+    what.add_argument(
+        "--code",
+        type=float,
+        nargs=CODE_SIZE,
+        metavar="X",
+        help="16 wavelet parameters in [-1, 1]: left brow, right brow, upper lip, "
+        "lower lip, each (yStretch, yOffset, xStretch, xOffset)",
+    )
     p.add_argument("--clip", action="store_true", help="clip --code values into [-1, 1]")
     _add_view_options(p, "640x480")
     p.add_argument("--out", required=True, help="output PNG file")
     p.set_defaults(func=_render)
 
-    p = sub.add_parser("video", help="render an MP4 of smooth transitions between emotions",
-                       description="Render an H.264 MP4 of the face moving smoothly through "
-                                   "key expressions (the 16 parameters are interpolated).")
-    p.add_argument("--emotions", default=",".join(EMOTIONS),
-                   help="comma-separated key emotions (default: all five)")
+    p = sub.add_parser(
+        "video",
+        help="render an MP4 of smooth transitions between emotions",
+        description="Render an H.264 MP4 of the face moving smoothly through "
+        "key expressions (the 16 parameters are interpolated).",
+    )
+    p.add_argument(
+        "--emotions",
+        default=",".join(EMOTIONS),
+        help="comma-separated key emotions (default: all five)",
+    )
     p.add_argument("--seconds-per", type=float, default=1.5, help="seconds per key (default: 1.5)")
     p.add_argument("--fps", type=float, default=25.0, help="frames per second (default: 25)")
     _add_view_options(p, "640x480")
     p.add_argument("--out", required=True, help="output .mp4 file")
     p.set_defaults(func=_video)
 
-    p = sub.add_parser("demo", help="render the gallery of emotions and a transition video",
-                       description="Render the five learned NICO emotions and a mixed one from "
-                                   "several cameras, their LED matrices, a contact sheet and a "
-                                   "transition video into one folder, with an index.md.")
+    p = sub.add_parser(
+        "demo",
+        help="render the gallery of emotions and a transition video",
+        description="Render the five learned NICO emotions and a mixed one from "
+        "several cameras, their LED matrices, a contact sheet and a "
+        "transition video into one folder, with an index.md.",
+    )
     p.add_argument("--out", default="out", help="output folder (default: out)")
-    p.add_argument("--size", type=_size, default=_size("640x480"), metavar="WxH",
-                   help="image size (default: 640x480)")
+    p.add_argument(
+        "--size",
+        type=_size,
+        default=_size("640x480"),
+        metavar="WxH",
+        help="image size (default: 640x480)",
+    )
     p.add_argument("--seconds-per", type=float, default=1.5, help="video seconds per emotion")
     p.set_defaults(func=_demo)
 
-    p = sub.add_parser("golden", help="check (or regenerate) the reference renders",
-                       description="Compare the face rendered now with the reference renders "
-                                   "(LED matrices exactly, images by pixel RMS); --update "
-                                   "rewrites the references after an intended change.")
+    p = sub.add_parser(
+        "golden",
+        help="check (or regenerate) the reference renders",
+        description="Compare the face rendered now with the reference renders "
+        "(LED matrices exactly, images by pixel RMS); --update "
+        "rewrites the references after an intended change.",
+    )
     p.add_argument("--update", action="store_true", help="rewrite the references")
     p.add_argument("--folder", help="reference folder (default: the project's renders/)")
     p.add_argument("--diff-dir", help="write expected|actual|difference images of failures here")
