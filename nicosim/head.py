@@ -229,11 +229,14 @@ class NicoHead:
         if id(contexts) not in self._seen:
             _track(self)
         seen = self._seen.get(id(contexts), -1)
-        if seen != self._textures.version:
-            with contexts.gl.make_current() as ctx:
-                # dm_control renders on its own thread: a direct call would do nothing.
+        with contexts.gl.make_current() as ctx:
+            # dm_control skips making its context current when its own bookkeeping says it
+            # already is; a mujoco.Renderer on this thread may have switched contexts since.
+            ctx.call(contexts.gl._platform_make_current)
+            if seen != self._textures.version:
+                # dm_control may render on its own thread: a direct call would do nothing.
                 ctx.call(self._textures.upload, contexts.mujoco.ptr, seen)
-            self._seen[id(contexts)] = self._textures.version
+        self._seen[id(contexts)] = self._textures.version
         return np.asarray(physics.render(height=height, width=width, camera_id=camera))
 
     def close(self) -> None:
