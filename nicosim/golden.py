@@ -21,7 +21,7 @@ __all__ = ["RMS_TOLERANCE", "SIZE", "Comparison", "compare", "reference_names", 
 
 SIZE = (320, 240)
 CAMERA = "front"
-RMS_TOLERANCE = 3.0
+RMS_TOLERANCE = 1.5
 """Largest pixel RMS (0-255 scale, all channels) between a render and its reference."""
 
 
