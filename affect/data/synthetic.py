@@ -16,17 +16,21 @@ lighting. At the default neither channel alone is near perfect and the fusion he
 from __future__ import annotations
 
 import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from affect.data.synthetic_face import (
     EMOTION_EXPRESSIONS,
     Expression,
     Pose,
+    draw_features,
+    finish,
     random_identity,
-    render_face,
+    render_head,
 )
 from affect.data.synthetic_voice import PROSODY, random_voice, synthesize
 from affect.data.writers import write_mp4
@@ -106,6 +110,10 @@ def render_clip(
     light = rng.uniform(-0.7, 0.7) * min(d, 1.0)
     proto = EMOTION_EXPRESSIONS[emotion]
     frames: list[np.ndarray] = []
+    noise = np.empty((cfg.height, cfg.width, 3), np.int16)
+    centre = Pose(cfg.width / 2, cfg.height / 2, half_h)
+    head = render_head(face_id, centre, (cfg.width, cfg.height), light=light)
+    cv2.setRNGSeed(int(rng.integers(2**31)))
     for f in range(n_frames):
         t = f / cfg.fps
         x = np.clip((t - onset) / rise, 0.0, 1.0)
@@ -117,15 +125,13 @@ def render_clip(
         if np.any(np.abs(blinks - t) < 0.06):
             e = Expression(e.brow_raise, e.brow_tilt, 0.1, e.smile, e.mouth_open, e.mouth_width)
         droop = 0.03 * half_h * k_face * ramp if emotion == "sadness" else 0.0
-        pose = Pose(
-            cfg.width / 2 + 6 * walk[f, 0],
-            cfg.height * 0.5 + 4 * walk[f, 1] + droop,
-            half_h,
-            3.0 * walk[f, 2],
-        )
-        img = render_face(face_id, e, pose, (cfg.width, cfg.height), light=light)
-        noise = rng.standard_normal(img.shape, dtype=np.float32) * (2.0 + 4.0 * d)
-        frames.append(np.clip(img + noise, 0, 255).astype(np.uint8))
+        pose = Pose(centre.cx, centre.cy, half_h, 3.0 * walk[f, 2])
+        img = head.copy()
+        draw_features(img, face_id, e, pose)
+        img = finish(img, pose, 6 * walk[f, 0], 4 * walk[f, 1] + droop)
+        # OpenCV's generator: 4x faster than NumPy's; seeded per clip above.
+        cv2.randn(noise, 0.0, 2.0 + 4.0 * d)  # type: ignore[call-overload]
+        frames.append(cv2.add(img, noise, dtype=cv2.CV_8U))
     return frames, audio
 
 
@@ -150,17 +156,26 @@ def clip_plan(cfg: SyntheticConfig) -> list[tuple[int, str, int, int, int]]:
 
 
 def generate(
-    root: str | os.PathLike[str], config: SyntheticConfig | None = None, progress: bool = True
+    root: str | os.PathLike[str],
+    config: SyntheticConfig | None = None,
+    progress: bool = True,
+    workers: int = 2,
 ) -> list[Path]:
     """Write the data set under ``root`` (created); clips already there are kept.
 
     A ``synthetic.json`` manifest records the config: a folder made with another config is
     refused rather than mixed.
 
+    Args:
+        root: the data folder.
+        config: what to generate.
+        progress: show a progress bar.
+        workers: threads writing clips (every clip is seeded on its own, so the files do
+            not depend on this).
+
     Raises:
         ValueError: ``root`` holds a synthetic set of another config.
     """
-    import soxr  # ships with librosa
     from tqdm import tqdm
 
     cfg = config or SyntheticConfig()
@@ -177,17 +192,33 @@ def generate(
         write_json(
             manifest, {"format": "nicosim-synthetic-actors", "version": 1, "config": asdict(cfg)}
         )
-    paths = []
-    plan = clip_plan(cfg)
-    for actor, emotion, intensity, statement, rep in tqdm(
-        plan, desc="synthetic clips", unit="clip", disable=not progress
-    ):
-        folder = out / f"Actor_{actor:02d}"
-        folder.mkdir(exist_ok=True)
-        path = folder / clip_name(emotion, intensity, statement, rep, actor)
-        if not path.exists():
-            frames, audio16 = render_clip(cfg, actor, emotion, intensity, statement, rep)
-            audio = soxr.resample(audio16, 16000, cfg.sample_rate).astype(np.float32)
-            write_mp4(path, frames, cfg.fps, audio, cfg.sample_rate)
+    todo, paths = [], []
+    for actor, emotion, intensity, statement, rep in clip_plan(cfg):
+        path = out / f"Actor_{actor:02d}" / clip_name(emotion, intensity, statement, rep, actor)
         paths.append(path)
+        if not path.exists():
+            todo.append((cfg, path, actor, emotion, intensity, statement, rep))
+    bar = tqdm(total=len(todo), desc="synthetic clips", unit="clip", disable=not progress)
+    if workers > 1 and len(todo) > 1:
+        # Threads: OpenCV, NumPy and x264 release the GIL, and unlike processes they need no
+        # __main__ guard in the caller's script. OpenCV's generator is per thread, seeded per
+        # clip, so the files do not depend on the thread that wrote them.
+        with ThreadPoolExecutor(workers) as pool:
+            for _ in pool.map(_write_clip, todo):
+                bar.update(1)
+    else:
+        for job in todo:
+            _write_clip(job)
+            bar.update(1)
+    bar.close()
     return paths
+
+
+def _write_clip(job: tuple[SyntheticConfig, Path, int, str, int, int, int]) -> None:
+    import soxr  # ships with librosa
+
+    cfg, path, actor, emotion, intensity, statement, rep = job
+    path.parent.mkdir(parents=True, exist_ok=True)
+    frames, audio16 = render_clip(cfg, actor, emotion, intensity, statement, rep)
+    audio = soxr.resample(audio16, 16000, cfg.sample_rate).astype(np.float32)
+    write_mp4(path, frames, cfg.fps, audio, cfg.sample_rate, preset="ultrafast")

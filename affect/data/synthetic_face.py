@@ -21,8 +21,11 @@ __all__ = [
     "Expression",
     "FaceIdentity",
     "Pose",
+    "draw_features",
+    "finish",
     "random_identity",
     "render_face",
+    "render_head",
 ]
 
 SKIN_TONES = np.array(
@@ -174,6 +177,22 @@ def render_face(
         light: side-lighting strength in [-1, 1] (shading from left or right).
         background: grey level of the backdrop.
     """
+    img = render_head(ident, pose, size, light, background)
+    draw_features(img, ident, expr, pose)
+    return finish(img, pose, 0.0, 0.0)
+
+
+def render_head(
+    ident: FaceIdentity,
+    pose: Pose,
+    size: tuple[int, int],
+    light: float = 0.0,
+    background: float = 115.0,
+) -> npt.NDArray[np.uint8]:
+    """Backdrop, neck, hair and the shaded face oval, without the moving features.
+
+    A clip draws this once and moves it with :func:`finish`: the shading is the costly part.
+    """
     w, hgt = size
     cx, cy, h = pose.cx, pose.cy, pose.half_height
     fw = ident.width * h
@@ -204,6 +223,16 @@ def render_face(
     cv2.ellipse(
         img, _pt(cx, cy, h, 0, -0.72), (round(fw * 0.95), round(h * 0.35)), 0, 180, 360, hair, -1
     )  # fringe
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def draw_features(
+    img: npt.NDArray[np.uint8], ident: FaceIdentity, expr: Expression, pose: Pose
+) -> None:
+    """Draw eyes, brows, nose and mouth of ``expr`` on ``img`` (in place)."""
+    cx, cy, h = pose.cx, pose.cy, pose.half_height
+    skin = np.array(ident.skin, np.float32)
+    hair = tuple(float(c) for c in ident.hair)
     ey = ident.eye_y
     for s in (-1, 1):
         ex = s * ident.eye_dx
@@ -280,13 +309,21 @@ def render_face(
             (40, 22, 25),
             -1,
         )
-    out = np.clip(img, 0, 255).astype(np.uint8)  # uint8 warps and blurs are far faster
-    if pose.roll_deg:
-        m = cv2.getRotationMatrix2D((cx, cy), pose.roll_deg, 1.0)
-        out = cv2.warpAffine(
-            out, m, (w, hgt), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT
+
+
+def finish(img: npt.NDArray[np.uint8], pose: Pose, dx: float, dy: float) -> npt.NDArray[np.uint8]:
+    """Roll the head by ``pose.roll_deg`` about its centre, shift it by (dx, dy), blur."""
+    h, w = img.shape[:2]
+    out = img
+    if pose.roll_deg or dx or dy:
+        m = cv2.getRotationMatrix2D((pose.cx, pose.cy), pose.roll_deg, 1.0)
+        m[:, 2] += (dx, dy)
+        # uint8 warps and blurs are several times faster than float ones
+        out = np.asarray(
+            cv2.warpAffine(img, m, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT),
+            np.uint8,
         )
-    return cv2.GaussianBlur(out, (0, 0), max(0.8, h / 70.0))
+    return np.asarray(cv2.GaussianBlur(out, (0, 0), max(0.8, pose.half_height / 70.0)), np.uint8)
 
 
 @functools.lru_cache(maxsize=4)

@@ -162,14 +162,21 @@ def synthesize(
     tilt = voice.tilt_db + k * prosody.tilt_db
     n_harm = int(min(60, (sample_rate / 2 - 200) / f0.min()))
     voiced = np.zeros(n, np.float32)
+    # Harmonic amplitudes change slowly: evaluate them every 2 ms and interpolate.
+    ctrl = np.arange(0, n, 32)
+    t_all = np.arange(n, dtype=np.float32)
+    phase32 = np.mod(phase, 2 * np.pi).astype(np.float32)  # small angles keep float32 exact
+    f0_c, form_c = f0[ctrl, None], formants[ctrl]
+    width_c = 80 + 0.06 * form_c
+    weights = np.array([1.0, 0.6, 0.3], np.float32)
     for h in range(1, n_harm + 1):
-        fh = h * f0
-        gain = (h ** (tilt / 6.02)) * np.sum(
-            np.exp(-0.5 * ((fh[:, None] - formants) / (80 + 0.06 * formants)) ** 2)
-            * np.array([1.0, 0.6, 0.3], np.float32),
-            axis=1,
+        fh = h * f0_c
+        gain_c = (h ** (tilt / 6.02)) * np.sum(
+            np.exp(-0.5 * ((fh - form_c) / width_c) ** 2) * weights, axis=1
         ) + 0.01
-        voiced += (gain * np.sin(h * phase) * (fh < sample_rate / 2 - 100)).astype(np.float32)
+        gain_c *= fh[:, 0] < sample_rate / 2 - 100
+        gain = np.interp(t_all, ctrl.astype(np.float32), gain_c).astype(np.float32)
+        voiced += gain * np.sin(h * phase32)
     voiced /= np.sqrt(np.mean(voiced[env > 0.3] ** 2) + 1e-12) if np.any(env > 0.3) else 1.0
     noise = rng.standard_normal(n).astype(np.float32)
     hiss = np.diff(noise, prepend=0.0).astype(np.float32) * 0.5  # consonant/breath: bright

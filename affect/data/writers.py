@@ -27,6 +27,7 @@ def write_mp4(
     audio: npt.NDArray[np.floating] | None = None,
     sample_rate: int = 48000,
     crf: int = 20,
+    preset: str = "veryfast",
 ) -> None:
     """Write RGB frames (and optional mono audio in [-1, 1]) as an H.264/AAC mp4.
 
@@ -37,6 +38,7 @@ def write_mp4(
         audio: mono float samples, or None for a video without an audio track.
         sample_rate: sample rate of ``audio``.
         crf: x264 constant rate factor (lower is better quality).
+        preset: x264 speed preset.
 
     Raises:
         ValueError: no frames, frames of different or odd sizes.
@@ -50,7 +52,7 @@ def write_mp4(
         vs = out.add_stream("libx264", rate=frame_rate_fraction(fps))
         vs.width, vs.height, vs.pix_fmt = w, h, "yuv420p"
         # One thread keeps the encoding deterministic and polite on a shared machine.
-        vs.options = {"crf": str(crf), "preset": "veryfast", "threads": "1"}
+        vs.options = {"crf": str(crf), "preset": preset, "threads": "1"}
         as_ = None
         if audio is not None:
             as_ = out.add_stream("aac", rate=sample_rate, layout="mono")
@@ -62,11 +64,11 @@ def write_mp4(
         out.mux(vs.encode(None))
         if as_ is not None and audio is not None:
             pcm = np.clip(np.asarray(audio, dtype=np.float32), -1.0, 1.0)[None, :]
-            frame = av.AudioFrame.from_ndarray(
+            aframe = av.AudioFrame.from_ndarray(
                 np.ascontiguousarray(pcm), format="fltp", layout="mono"
             )
-            frame.sample_rate = sample_rate
-            out.mux(as_.encode(frame))
+            aframe.sample_rate = sample_rate
+            out.mux(as_.encode(aframe))
             out.mux(as_.encode(None))
 
 

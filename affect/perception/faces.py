@@ -103,7 +103,7 @@ class FaceDetector:
 
             self._impl = dlib.get_frontal_face_detector()
         elif self.config.detector == "haar":
-            path = cv2.data.haarcascades + "haarcascade_frontalface_default.xml"
+            path = cv2.data.haarcascades + "haarcascade_frontalface_default.xml"  # type: ignore[attr-defined]
             self._impl = cv2.CascadeClassifier(path)
             if self._impl.empty():
                 raise RuntimeError(f"OpenCV's Haar cascade is missing ({path}); need opencv<5")
@@ -126,7 +126,7 @@ class FaceDetector:
         s = self._scale()
         img = frame
         if s < 1.0:
-            img = cv2.resize(frame, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
+            img = np.asarray(cv2.resize(frame, None, fx=s, fy=s, interpolation=cv2.INTER_AREA))
         return [b.scaled(1.0 / s) for b in self._raw(np.ascontiguousarray(img))]
 
     def detect(self, frame: npt.NDArray[np.uint8], previous: Box | None = None) -> Box | None:
@@ -149,7 +149,7 @@ class FaceDetector:
         s = min(1.0, 1.15 * _DLIB_WINDOW / max(prev.size, 1))
         roi = frame[y0:y1, x0:x1]
         if s < 1.0:
-            roi = cv2.resize(roi, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
+            roi = np.asarray(cv2.resize(roi, None, fx=s, fy=s, interpolation=cv2.INTER_AREA))
         boxes = self._raw(np.ascontiguousarray(roi))
         if not boxes:
             return None
@@ -167,7 +167,7 @@ def crop_face(frame: npt.NDArray[np.uint8], box: Box, size: int = 64) -> npt.NDA
     patch = frame[y0:y1, x0:x1]
     if patch.size == 0:
         raise NoFaceError(f"face box {box} lies outside the {w}x{h} frame")
-    return cv2.resize(patch, (size, size), interpolation=cv2.INTER_AREA)
+    return np.asarray(cv2.resize(patch, (size, size), interpolation=cv2.INTER_AREA), np.uint8)
 
 
 @dataclass(frozen=True)

@@ -89,7 +89,7 @@ def iter_frames(path: str | os.PathLike[str]) -> Iterator[npt.NDArray[np.uint8]]
         index = 0
         try:
             for frame in c.decode(stream):
-                yield frame.to_ndarray(format="rgb24")
+                yield np.asarray(frame.to_ndarray(format="rgb24"), np.uint8)
                 index += 1
         except _FFmpegError as exc:
             raise MediaError(f"{p}: video decoding failed at frame {index} ({exc})") from exc

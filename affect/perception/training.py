@@ -1,0 +1,222 @@
+"""Training the MCCNN: channel pre-training, then joint training, validated on held-out actors.
+
+The paper pre-trains each channel on its own (vision on FABO, audio on SAVEE) and then trains
+the whole network on audio-visual clips. Here each channel is first trained through its own
+5-way head, then the fused network (both channels, the 300-d layer and its head) is trained
+end to end at a lower learning rate. Validation actors are never seen in training; the
+figures reported are those of the last epoch of each stage (no choice of epoch on the
+validation set), the channels' as they stand after their pre-training.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from affect.emotions import NUM_EMOTIONS
+from affect.perception.features import FeatureSet
+from affect.perception.mccnn import MCCNN, MCCNNConfig
+
+__all__ = ["TrainConfig", "TrainResult", "confusion", "split_by_actor", "train_mccnn"]
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Schedule and optimiser of the MCCNN training."""
+
+    epochs_vision: int = 8
+    """Epochs of vision-channel pre-training."""
+    epochs_audio: int = 8
+    """Epochs of audio-channel pre-training."""
+    epochs_joint: int = 5
+    """Epochs of joint training of the whole network."""
+    batch_size: int = 32
+    """Windows per step."""
+    lr: float = 1e-3
+    """Adam learning rate of the pre-training."""
+    lr_joint: float = 3e-4
+    """Adam learning rate of the joint training."""
+    weight_decay: float = 1e-4
+    """L2 penalty (Adam's weight decay)."""
+    val_fraction: float = 0.25
+    """Fraction of actors held out for validation."""
+    augment: bool = True
+    """Random mirror and shift of faces, random gain of log-mels."""
+    seed: int = 0
+    """Seeds weights, batches, augmentation and the actor split."""
+    threads: int = 2
+    """Torch CPU threads."""
+
+
+@dataclass
+class TrainResult:
+    """A trained network and its record."""
+
+    model: MCCNN
+    """The trained network (eval mode)."""
+    history: list[dict[str, Any]] = field(default_factory=list)
+    """One row per epoch: stage, epoch, train loss, validation accuracy."""
+    metrics: dict[str, Any] = field(default_factory=dict)
+    """Final validation accuracies and counts."""
+    confusions: dict[str, npt.NDArray[np.int64]] = field(default_factory=dict)
+    """Validation confusion matrices (true x predicted) of fused, vision and audio."""
+
+
+def split_by_actor(
+    actors: list[str], val_fraction: float, seed: int
+) -> tuple[list[str], list[str]]:
+    """(training actors, validation actors): a seeded split, at least one actor each."""
+    names = sorted(set(actors))
+    if len(names) < 2:
+        raise ValueError(f"need at least 2 actors to hold one out, got {len(names)}")
+    n_val = min(len(names) - 1, max(1, round(val_fraction * len(names))))
+    order = np.random.default_rng(seed).permutation(len(names))
+    val = sorted(names[i] for i in order[:n_val])
+    return [a for a in names if a not in val], val
+
+
+def confusion(truth: Iterable[int], pred: Iterable[int]) -> npt.NDArray[np.int64]:
+    """Counts of (true, predicted) emotion pairs."""
+    m = np.zeros((NUM_EMOTIONS, NUM_EMOTIONS), np.int64)
+    for t, p in zip(truth, pred, strict=True):
+        m[t, p] += 1
+    return m
+
+
+def _augment(faces: Tensor, mels: Tensor, gen: torch.Generator) -> tuple[Tensor, Tensor]:
+    n = len(faces)
+    flip = torch.rand(n, generator=gen) < 0.5
+    faces = torch.where(flip[:, None, None, None], faces.flip(-1), faces)
+    dx, dy = (int(v) for v in torch.randint(-3, 4, (2,), generator=gen))
+    faces = torch.roll(faces, shifts=(dy, dx), dims=(-2, -1))
+    gain = torch.randn(n, 1, 1, generator=gen) * 0.3  # +-0.3 in log power: about +-1.3 dB
+    return faces, mels + gain
+
+
+def _batches(n: int, size: int, gen: torch.Generator) -> list[Tensor]:
+    return list(torch.randperm(n, generator=gen).split(size))
+
+
+def _predict(
+    fn: Callable[[Tensor, Tensor], Tensor], faces: Tensor, mels: Tensor, model: nn.Module
+) -> npt.NDArray[np.int64]:
+    model.eval()
+    with torch.no_grad():
+        out = [
+            fn(faces[i : i + 128], mels[i : i + 128]).argmax(1) for i in range(0, len(faces), 128)
+        ]
+    model.train()
+    return torch.cat(out).numpy().astype(np.int64)
+
+
+def train_mccnn(
+    data: FeatureSet,
+    config: TrainConfig | None = None,
+    net: MCCNNConfig | None = None,
+    progress: bool = True,
+) -> TrainResult:
+    """Train an MCCNN on ``data``, validating on held-out actors.
+
+    Raises:
+        ValueError: fewer than two actors, or no training or validation window.
+    """
+    from tqdm import tqdm
+
+    cfg = config or TrainConfig()
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    torch.use_deterministic_algorithms(True)
+    gen = torch.Generator().manual_seed(cfg.seed)
+    train_actors, val_actors = split_by_actor(data.actors, cfg.val_fraction, cfg.seed)
+    is_val = np.isin(np.asarray(data.actors), val_actors)
+    faces, mels = torch.from_numpy(data.faces), torch.from_numpy(data.mels)
+    labels = torch.from_numpy(data.labels)
+    tr, va = torch.from_numpy(np.flatnonzero(~is_val)), torch.from_numpy(np.flatnonzero(is_val))
+    model = MCCNN(net)
+    model.set_input_stats(faces[tr], mels[tr])
+    result = TrainResult(model)
+    y_val = data.labels[is_val]
+
+    heads: dict[str, Callable[[Tensor, Tensor], Tensor]] = {
+        "vision": lambda f, m: model.vision_logits(f),
+        "audio": lambda f, m: model.audio_logits(m),
+        "fused": lambda f, m: model(f, m)[1],
+    }
+    params = {
+        "vision": [
+            *model.vision.parameters(),
+            *model.vision_dense.parameters(),
+            *model.vision_head.parameters(),
+        ],
+        "audio": [
+            *model.audio.parameters(),
+            *model.audio_dense.parameters(),
+            *model.audio_head.parameters(),
+        ],
+        "fused": [
+            *model.vision.parameters(),
+            *model.vision_dense.parameters(),
+            *model.audio.parameters(),
+            *model.audio_dense.parameters(),
+            *model.fusion.parameters(),
+            *model.head.parameters(),
+        ],
+    }
+    stages = [
+        ("vision", cfg.epochs_vision, cfg.lr),
+        ("audio", cfg.epochs_audio, cfg.lr),
+        ("fused", cfg.epochs_joint, cfg.lr_joint),
+    ]
+    total = sum(e for _, e, _ in stages) * math.ceil(len(tr) / cfg.batch_size)
+    bar = tqdm(total=total, desc="training", unit="batch", disable=not progress)
+    model.train()
+    for stage, epochs, lr in stages:
+        opt = torch.optim.Adam(params[stage], lr=lr, weight_decay=cfg.weight_decay)
+        acc = float("nan")
+        for epoch in range(1, epochs + 1):
+            losses = []
+            for b in _batches(len(tr), cfg.batch_size, gen):
+                idx = tr[b]
+                f, m = faces[idx], mels[idx]
+                if cfg.augment:
+                    f, m = _augment(f, m, gen)
+                loss = F.cross_entropy(heads[stage](f, m), labels[idx])
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                opt.step()
+                losses.append(float(loss))
+                bar.update(1)
+            pred = _predict(heads[stage], faces[va], mels[va], model)
+            acc = float(np.mean(pred == y_val)) if len(y_val) else float("nan")
+            result.history.append(
+                {
+                    "stage": stage,
+                    "epoch": epoch,
+                    "loss": float(np.mean(losses)),
+                    "val_accuracy": acc,
+                }
+            )
+            bar.set_postfix(stage=stage, loss=f"{np.mean(losses):.3f}", val=f"{acc:.3f}")
+        result.metrics[f"val_accuracy_{'fused' if stage == 'fused' else stage}"] = acc
+        result.confusions[stage] = confusion(
+            y_val, _predict(heads[stage], faces[va], mels[va], model)
+        )
+    bar.close()
+    model.eval()
+    result.metrics.update(
+        {
+            "train_actors": train_actors,
+            "val_actors": val_actors,
+            "train_windows": len(tr),
+            "val_windows": len(va),
+        }
+    )
+    return result
