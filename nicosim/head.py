@@ -23,7 +23,7 @@ from affect.expression.layout import preset, validate_code
 from nicosim import paths
 from nicosim.errors import UserError
 from nicosim.leds import LedTextures
-from nicosim.wavelet import PANELS, LedFace, rasterize
+from nicosim.wavelet import LedFace, rasterize
 
 if TYPE_CHECKING:
     from dm_control.mujoco import Physics
@@ -84,7 +84,7 @@ class NicoHead:
         self.cameras: tuple[str, ...] = tuple(
             self.model.cam(i).name for i in range(self.model.ncam)
         )
-        self._textures = LedTextures(self.model, {p: f"{p}_leds" for p in PANELS})
+        self._textures = LedTextures(self.model)
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
         self._seen: dict[int, int] = {}  # id(GL context) -> texture version it holds
         self._joint = {n: self.model.joint(n) for n in ("head_pan", "head_tilt")}
@@ -213,6 +213,8 @@ class NicoHead:
                 ) from exc
             _track(self)
             # A new context uploads every texture as tex_data holds it now.
+            renderer._gl_context.make_current()
+            self._textures.prepare(renderer._mjr_context)
             self._renderers[key] = renderer
             self._seen[id(renderer)] = self._textures.version
         return self._renderers[key]

@@ -1,26 +1,39 @@
-"""Texture images of NICO's LED panels and their life in a MuJoCo model.
+"""Texture of NICO's LED panels and its life in a MuJoCo model.
 
-Each LED is a tile of :data:`TEXELS` x :data:`TEXELS` texels: a lit LED is a bright red dot with
-a soft glow, an unlit one a faint dot, barely darker than the face behind it (as on the real
-face, where the LEDs shine through a white mask). Images are composed from two precomputed
-full-panel images with one ``np.where``, so a changing face costs microseconds, not a loop.
+The three panels share one RGB texture atlas (``face_leds`` in nico_head.xml): the left and
+right brows side by side in the top half, the mouth in the bottom half. Each LED is a tile of
+:data:`TEXELS` x :data:`TEXELS` texels: a lit LED is a bright red dot with a soft glow, an unlit
+one a faint dot barely darker than the face (as on the real face, where the LEDs shine
+through a white mask).
+
+Changing LEDs must cost little next to a frame. ``mjr_uploadTexture`` re-specifies the whole
+texture and rebuilds every mipmap level (about 0.5 ms on llvmpipe), so a change is uploaded
+with ``glTexSubImage2D`` for just the panels that changed, and only the first
+:data:`MIP_LEVELS` mipmap levels are kept (enough for the panel's on-screen sizes).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from functools import cache
+from typing import Final
 
 import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from nicosim.wavelet import LedFace
+from nicosim.wavelet import BROW_SHAPE, MOUTH_SHAPE, LedFace
 
-__all__ = ["LIT_RGB", "TEXELS", "UNLIT_RGB", "LedTextures", "led_tile", "panel_image"]
+__all__ = ["ATLAS_SHAPE", "MIP_LEVELS", "PANEL_ORIGIN", "TEXELS", "LedTextures", "panel_image"]
 
-TEXELS = 16
+TEXELS: Final = 8
 """Texels per LED along each side."""
+MIP_LEVELS: Final = 2
+"""Mipmap levels below the base kept up to date (the panels are seldom minified more)."""
+ATLAS_SHAPE: Final = (TEXELS * (BROW_SHAPE[0] + MOUTH_SHAPE[0]), TEXELS * MOUTH_SHAPE[1])
+PANEL_ORIGIN: Final = {"left_brow": (0, 0), "right_brow": (0, TEXELS * BROW_SHAPE[1]),
+                       "mouth": (TEXELS * BROW_SHAPE[0], 0)}
+"""(row, column) texel of each panel's top-left corner in the atlas."""
+
 LIT_RGB = np.array([255, 36, 24], dtype=np.float64)
 UNLIT_RGB = np.array([214, 204, 202], dtype=np.float64)
 BACKGROUND_RGB = np.array([238, 236, 234], dtype=np.float64)
@@ -29,81 +42,110 @@ UInt8Image = npt.NDArray[np.uint8]
 
 
 @cache
-def led_tile(lit: bool) -> UInt8Image:
-    """One LED's tile (TEXELS x TEXELS x 3): a dot with a soft edge, glowing when lit."""
+def _tiles() -> UInt8Image:
+    """(2, TEXELS, TEXELS, 3): the unlit and the lit LED tile."""
     c = (np.arange(TEXELS) + 0.5) / TEXELS - 0.5
     r = np.hypot(c[:, None], c[None, :]) * 2.0  # 0 at the centre, 1 at the tile's edge midpoint
-    if lit:
-        core = np.clip((0.62 - r) / 0.12, 0.0, 1.0)
-        glow = np.clip(1.0 - r, 0.0, 1.0) ** 1.5 * 0.75
-        w = np.maximum(core, glow)[..., None]
-        rgb = w * LIT_RGB + (1.0 - w) * BACKGROUND_RGB
-        hot = np.minimum(255.0, rgb + np.array([0.0, 40.0, 30.0]))  # a whiter core
-        rgb = np.where(core[..., None] > 0.5, hot, rgb)
-    else:
-        w = np.clip((0.55 - r) / 0.15, 0.0, 1.0)[..., None]
-        rgb = w * UNLIT_RGB + (1.0 - w) * BACKGROUND_RGB
-    return np.round(rgb).astype(np.uint8)
-
-
-@cache
-def _full(shape: tuple[int, int], lit: bool) -> UInt8Image:
-    tile = led_tile(lit)
-    img = np.tile(tile, (shape[0], shape[1], 1))
-    img.setflags(write=False)
-    return img
+    core = np.clip((0.66 - r) / 0.16, 0.0, 1.0)[..., None]
+    glow = (np.clip(1.0 - r, 0.0, 1.0) ** 1.5 * 0.7)[..., None]
+    w = np.maximum(core, glow)
+    lit = w * LIT_RGB + (1.0 - w) * BACKGROUND_RGB
+    lit = core * np.minimum(255.0, lit + np.array([0.0, 40.0, 30.0])) + (1.0 - core) * lit
+    faint = np.clip((0.55 - r) / 0.2, 0.0, 1.0)[..., None]
+    unlit = faint * UNLIT_RGB + (1.0 - faint) * BACKGROUND_RGB
+    tiles = np.round(np.stack([unlit, lit])).astype(np.uint8)
+    tiles.setflags(write=False)
+    return tiles
 
 
 def panel_image(matrix: npt.NDArray[np.bool_]) -> UInt8Image:
     """Texture image (rows*TEXELS, cols*TEXELS, 3) of one LED matrix, row 0 at the top."""
     m = np.asarray(matrix, dtype=bool)
-    shape = (int(m.shape[0]), int(m.shape[1]))
-    mask = np.repeat(np.repeat(m, TEXELS, axis=0), TEXELS, axis=1)[..., None]
-    return np.where(mask, _full(shape, True), _full(shape, False))
+    rows, cols = m.shape
+    tiles = _tiles()[m.astype(np.intp)]  # (rows, cols, T, T, 3)
+    return np.ascontiguousarray(tiles.transpose(0, 2, 1, 3, 4)).reshape(rows * TEXELS, cols * TEXELS, 3)
 
 
 class LedTextures:
-    """The LED textures of one MuJoCo model: written to ``tex_data``, uploaded on demand.
+    """The LED atlas of one MuJoCo model: written to ``tex_data``, uploaded on demand.
 
     Args:
-        model: a model with one RGB texture per panel, sized rows*TEXELS x cols*TEXELS.
-        textures: panel name -> texture name.
+        model: a model with the RGB texture ``texture`` of :data:`ATLAS_SHAPE`.
+        texture: name of the atlas texture.
     """
 
-    def __init__(self, model: mujoco.MjModel, textures: Mapping[str, str]) -> None:
+    def __init__(self, model: mujoco.MjModel, texture: str = "face_leds") -> None:
+        tex = model.texture(texture)
+        h, w, c = int(tex.height[0]), int(tex.width[0]), int(tex.nchannel[0])
+        if (h, w) != ATLAS_SHAPE or c != 3:
+            raise ValueError(f"texture {texture!r} is {w}x{h}x{c}, expected "
+                             f"{ATLAS_SHAPE[1]}x{ATLAS_SHAPE[0]}x3 (RGB)")
         self._model = model
-        self._slots: dict[str, tuple[int, slice, tuple[int, int, int]]] = {}
-        for panel, name in textures.items():
-            tex = model.texture(name)
-            h, w, c = int(tex.height[0]), int(tex.width[0]), int(tex.nchannel[0])
-            if c != 3:
-                raise ValueError(f"texture {name!r} must have 3 channels, has {c}")
-            adr = int(tex.adr[0])
-            self._slots[panel] = (int(tex.id), slice(adr, adr + h * w * c), (h, w, c))
+        self.tex_id = int(tex.id)
+        adr = int(tex.adr[0])
+        self._atlas = model.tex_data[adr : adr + h * w * c].reshape(h, w, c)  # a view
         self._matrices: dict[str, npt.NDArray[np.bool_]] = {}
-        self._changed_at: dict[str, int] = dict.fromkeys(self._slots, 0)
+        self._changed_at: dict[str, int] = dict.fromkeys(PANEL_ORIGIN, 0)
         self.version = 0
 
     def write(self, face: LedFace) -> None:
-        """Write the panels whose LEDs differ from what the model holds."""
-        changed = False
-        for panel, matrix in face.panels().items():
-            old = self._matrices.get(panel)
-            if old is not None and np.array_equal(old, matrix):
-                continue
-            _tex_id, span, shape = self._slots[panel]
+        """Write the panels whose LEDs differ from what the atlas holds."""
+        changed = [p for p, m in face.panels().items()
+                   if p not in self._matrices or not np.array_equal(self._matrices[p], m)]
+        if not changed:
+            return
+        self.version += 1
+        for panel in changed:
+            matrix = face.panels()[panel]
             img = panel_image(matrix)
-            if img.shape != shape:
-                raise ValueError(f"panel {panel}: texture is {shape}, LED image is {img.shape}")
-            self._model.tex_data[span] = img.reshape(-1)
+            r0, c0 = PANEL_ORIGIN[panel]
+            self._atlas[r0 : r0 + img.shape[0], c0 : c0 + img.shape[1]] = img
             self._matrices[panel] = matrix.copy()
-            changed = True
-            self._changed_at[panel] = self.version + 1
-        if changed:
-            self.version += 1
+            self._changed_at[panel] = self.version
+
+    def _region(self, since: int) -> tuple[int, int] | None:
+        """Rows [top, bottom) of the atlas holding every panel changed after ``since``."""
+        rows = [(PANEL_ORIGIN[p][0], PANEL_ORIGIN[p][0] + TEXELS * m.shape[0])
+                for p, m in self._matrices.items() if self._changed_at[p] > since]
+        if not rows:
+            return None
+        return min(r[0] for r in rows), max(r[1] for r in rows)
+
+    def prepare(self, context: mujoco.MjrContext) -> None:
+        """Set the atlas' mipmap range in a new context (needs its GL context current), so
+        that every context samples the atlas alike."""
+        _limit_mipmaps(int(context.texture[self.tex_id]))
 
     def upload(self, context: mujoco.MjrContext, since: int = -1) -> None:
-        """Upload the textures changed after version ``since`` (needs the GL context current)."""
-        for panel, (tex_id, _, _) in self._slots.items():
-            if self._changed_at[panel] > since:
-                mujoco.mjr_uploadTexture(self._model, context, tex_id)
+        """Upload what changed after version ``since``; needs ``context``'s GL context current.
+
+        A context that never saw the atlas (``since < 0``) gets a full upload.
+        """
+        if since < 0:
+            mujoco.mjr_uploadTexture(self._model, context, self.tex_id)
+            _limit_mipmaps(int(context.texture[self.tex_id]))
+            return
+        region = self._region(since)
+        if region is None:
+            return
+        top, bottom = region
+        _sub_upload(int(context.texture[self.tex_id]), self._atlas, top, bottom)
+
+
+def _limit_mipmaps(gl_name: int) -> None:
+    from OpenGL import GL
+
+    GL.glBindTexture(GL.GL_TEXTURE_2D, gl_name)
+    GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MAX_LEVEL, MIP_LEVELS)
+
+
+def _sub_upload(gl_name: int, atlas: UInt8Image, top: int, bottom: int) -> None:
+    from OpenGL import GL
+
+    GL.glBindTexture(GL.GL_TEXTURE_2D, gl_name)
+    GL.glPixelStorei(GL.GL_UNPACK_ALIGNMENT, 1)
+    rows = np.ascontiguousarray(atlas[top:bottom])
+    GL.glTexSubImage2D(GL.GL_TEXTURE_2D, 0, 0, top, atlas.shape[1], bottom - top,
+                       GL.GL_RGB, GL.GL_UNSIGNED_BYTE, rows)
+    GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MAX_LEVEL, MIP_LEVELS)
+    GL.glGenerateMipmap(GL.GL_TEXTURE_2D)

@@ -25,7 +25,7 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
-from affect.expression.layout import CODE_SIZE, PARAMS, validate_code, wavelet_slice
+from affect.expression.layout import CODE_SIZE, PARAMS, WAVELETS, validate_code, wavelet_slice
 
 __all__ = [
     "BROW_SHAPE",
@@ -92,18 +92,39 @@ class LedFace:
         return "\n".join(blocks)
 
 
-def _stroke(
-    params: npt.NDArray[np.float64], shape: tuple[int, int], t_max: float, thickness: float
-) -> BoolArray:
-    """Rasterise one wavelet for a batch: params (N, 4) -> (N, rows, cols) booleans."""
-    rows, cols = shape
-    ys, yo, xs, xo = (params[:, i, None] for i in range(len(PARAMS)))
-    edges = np.linspace(-VIEW, VIEW, cols + 1)[None, :]
+def _layout() -> tuple[npt.NDArray[np.float64], ...]:
+    """Column edges, t-range and thickness of the four wavelets, padded to 16 columns.
+
+    All four strokes are rasterised in one vectorised pass: the brows' 8 columns are padded
+    with 8 empty (zero-width) columns, so one call costs as many numpy operations as one
+    wavelet would.
+    """
+    cols = MOUTH_SHAPE[1]
+    brow = np.linspace(-VIEW, VIEW, BROW_SHAPE[1] + 1)
+    brow_edges = np.concatenate([brow, np.full(cols - BROW_SHAPE[1], VIEW)])
+    lip_edges = np.linspace(-VIEW, VIEW, cols + 1)
+    edges = np.stack([brow_edges, brow_edges, lip_edges, lip_edges])
+    t_max = np.array([2.0, 2.0, 1.0, 1.0])[:, None]
+    thickness = np.array([BROW_THICKNESS, BROW_THICKNESS, LIP_THICKNESS, LIP_THICKNESS])[:, None]
+    return edges, t_max, thickness
+
+
+_EDGES, _T_MAX, _THICKNESS = _layout()
+_ROW_CENTRES = np.arange(MOUTH_SHAPE[0], dtype=np.float64)[None, :, None] + 0.5
+_R_EXT = float(ricker(_T_EXTREMA))  # the curve's minimum, about -0.45
+
+
+def _strokes(params: npt.NDArray[np.float64]) -> BoolArray:
+    """Rasterise the four wavelets of N codes: params (N, 4, 4) -> (N, 4, 8, 16) booleans."""
+    n = params.shape[0]
+    p = params.reshape(n * 4, 4)
+    ys, yo, xs, xo = (p[:, i, None] for i in range(len(PARAMS)))
+    edges = np.tile(_EDGES, (n, 1))
+    t_max = np.tile(_T_MAX, (n, 1))
     # t-interval of each column's x-interval; a vertical stroke (xStretch = 0) fills the column
     # that contains its x-offset over the whole t-range.
     flat = np.abs(xs) < 1e-9
-    safe = np.where(flat, 1.0, xs)
-    te = (edges - xo) / safe
+    te = (edges - xo) / np.where(flat, 1.0, xs)
     t_lo = np.clip(np.minimum(te[:, :-1], te[:, 1:]), -t_max, t_max)
     t_hi = np.clip(np.maximum(te[:, :-1], te[:, 1:]), -t_max, t_max)
     inside = (edges[:, :-1] <= xo) & (xo < edges[:, 1:])
@@ -113,26 +134,22 @@ def _stroke(
     # Range of r over [t_lo, t_hi]: end points plus the extrema that fall inside.
     r_lo, r_hi = ricker(t_lo), ricker(t_hi)
     r_min = np.minimum(r_lo, r_hi)
-    r_max = np.maximum(r_lo, r_hi)
-    r_max = np.where((t_lo <= 0.0) & (t_hi >= 0.0), 1.0, r_max)
-    r_ext = float(ricker(_T_EXTREMA))
+    r_max = np.where((t_lo <= 0.0) & (t_hi >= 0.0), 1.0, np.maximum(r_lo, r_hi))
     has_min = ((t_lo <= _T_EXTREMA) & (t_hi >= _T_EXTREMA)) | (
         (t_lo <= -_T_EXTREMA) & (t_hi >= -_T_EXTREMA)
     )
-    r_min = np.where(has_min, r_ext, r_min)
+    r_min = np.where(has_min, _R_EXT, r_min)
     y_a, y_b = ys * r_min + yo, ys * r_max + yo
-    y_low, y_high = np.minimum(y_a, y_b), np.maximum(y_a, y_b)
     # Band in row coordinates (0 at the top edge, row i's centre at i + 0.5).
-    row_h = 2.0 * VIEW / rows
-    half = thickness / 2.0
-    v_lo = (VIEW - y_high) / row_h - half
-    v_hi = (VIEW - y_low) / row_h + half
-    centres = np.arange(rows, dtype=np.float64)[None, :, None] + 0.5
-    lit = (centres >= v_lo[:, None, :]) & (centres <= v_hi[:, None, :])
-    nearest = np.floor((v_lo + v_hi) / 2.0)[:, None, :] == centres - 0.5
+    row_h = 2.0 * VIEW / MOUTH_SHAPE[0]
+    half = np.tile(_THICKNESS, (n, 1)) / 2.0
+    v_lo = (VIEW - np.maximum(y_a, y_b)) / row_h - half
+    v_hi = (VIEW - np.minimum(y_a, y_b)) / row_h + half
+    lit = (_ROW_CENTRES >= v_lo[:, None, :]) & (_ROW_CENTRES <= v_hi[:, None, :])
+    nearest = np.floor((v_lo + v_hi) / 2.0)[:, None, :] == _ROW_CENTRES - 0.5
     lit |= nearest & ~lit.any(axis=1, keepdims=True)
     lit &= present[:, None, :]
-    return lit
+    return lit.reshape(n, 4, MOUTH_SHAPE[0], MOUTH_SHAPE[1])
 
 
 def rasterize_batch(codes: npt.ArrayLike, *, clip: bool = False) -> tuple[BoolArray, ...]:
@@ -159,11 +176,11 @@ def rasterize_batch(codes: npt.ArrayLike, *, clip: bool = False) -> tuple[BoolAr
     elif (np.abs(arr) > 1.0 + 1e-6).any():
         row = int(np.flatnonzero((np.abs(arr) > 1.0 + 1e-6).any(axis=1))[0])
         validate_code(arr[row], what=f"expression code #{row}")
-    left = _stroke(arr[:, wavelet_slice("left_brow")], BROW_SHAPE, 2.0, BROW_THICKNESS)
-    right = _stroke(arr[:, wavelet_slice("right_brow")], BROW_SHAPE, 2.0, BROW_THICKNESS)
-    upper = _stroke(arr[:, wavelet_slice("upper_lip")], MOUTH_SHAPE, 1.0, LIP_THICKNESS)
-    lower = _stroke(arr[:, wavelet_slice("lower_lip")], MOUTH_SHAPE, 1.0, LIP_THICKNESS)
-    return left, right[:, :, ::-1], upper | lower
+    params = np.stack([arr[:, wavelet_slice(w)] for w in WAVELETS], axis=1)
+    lit = _strokes(params)
+    brows = BROW_SHAPE[1]
+    # The right brow is drawn mirrored about the face's midline.
+    return lit[:, 0, :, :brows], lit[:, 1, :, brows - 1 :: -1], lit[:, 2] | lit[:, 3]
 
 
 def rasterize(code: npt.ArrayLike, *, clip: bool = False) -> LedFace:
@@ -173,6 +190,11 @@ def rasterize(code: npt.ArrayLike, *, clip: bool = False) -> LedFace:
         ValueError: wrong length, NaN or infinite values, or (without ``clip``) values outside
             [-1, 1]; the message names the parameter.
     """
-    arr = validate_code(code, clip=clip)
-    left, right, mouth = rasterize_batch(arr[None, :])
-    return LedFace(left_brow=left[0], right_brow=np.ascontiguousarray(right[0]), mouth=mouth[0])
+    arr = validate_code(code, clip=clip).astype(np.float64)
+    lit = _strokes(arr.reshape(1, len(WAVELETS), len(PARAMS)))[0]
+    brows = BROW_SHAPE[1]
+    return LedFace(
+        left_brow=np.ascontiguousarray(lit[0, :, :brows]),
+        right_brow=np.ascontiguousarray(lit[1, :, brows - 1 :: -1]),
+        mouth=lit[2] | lit[3],
+    )

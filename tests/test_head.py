@@ -62,14 +62,16 @@ def test_leds_follow_the_code(neutral: NicoHead) -> None:
 def test_textures_change_only_when_leds_change(
     neutral: NicoHead, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    uploads: list[int] = []
-    real_upload = mujoco.mjr_uploadTexture
+    from nicosim import leds
 
-    def counting_upload(model: mujoco.MjModel, context: mujoco.MjrContext, tex_id: int) -> None:
-        uploads.append(tex_id)
-        real_upload(model, context, tex_id)
+    uploads: list[tuple[int, int]] = []
+    real_upload = leds._sub_upload
 
-    monkeypatch.setattr(mujoco, "mjr_uploadTexture", counting_upload)
+    def counting_upload(gl_name: int, atlas: np.ndarray, top: int, bottom: int) -> None:
+        uploads.append((top, bottom))
+        real_upload(gl_name, atlas, top, bottom)
+
+    monkeypatch.setattr(leds, "_sub_upload", counting_upload)
     neutral.render("front", 320, 240)
     uploads.clear()
     version = neutral.texture_version
@@ -82,12 +84,17 @@ def test_textures_change_only_when_leds_change(
     assert not neutral.set_expression(code)
     neutral.render("front", 320, 240)
     assert uploads == [] and neutral.texture_version == version
-    # Changing only the mouth uploads only the mouth texture.
+    # Changing only the mouth uploads only the mouth's rows of the atlas, once.
     code = preset("neutral")
     code[wavelet_slice("upper_lip")] = preset("happiness")[wavelet_slice("upper_lip")]
     assert neutral.set_expression(code)
+    img = neutral.render("front", 320, 240)
     neutral.render("front", 320, 240)
-    assert uploads == [neutral.model.texture("mouth_leds").id]
+    mouth_top = leds.PANEL_ORIGIN["mouth"][0]
+    assert uploads == [(mouth_top, leds.ATLAS_SHAPE[0])]
+    # What was uploaded is what a fresh context shows.
+    with NicoHead(code=code) as fresh:
+        np.testing.assert_array_equal(fresh.render("front", 320, 240), img)
 
 
 def test_neck_turns_the_head_and_the_eyes(neutral: NicoHead) -> None:

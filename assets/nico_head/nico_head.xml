@@ -16,7 +16,7 @@
           <geom material="shell"/>
         </default>
         <default class="led_panel">
-          <geom type="mesh" mesh="brow_panel"/>
+          <geom type="mesh" material="face_leds"/>
         </default>
       </default>
       <default class="collision">
@@ -36,22 +36,23 @@
     <material name="face" texture="face_mask" emission="1" specular="0" shininess="0"/>
     <material name="joint_cover" rgba="0.25 0.25 0.27 1" specular="0.2" shininess="0.3"/>
     <material name="lens" rgba="0.03 0.03 0.04 1" specular="0.6" shininess="0.8"/>
-    <!-- LED panels: the images are written at run time from the LED matrices
-         (nicosim.wavelet), 16 texels per LED; the flat colour is what a bare viewer shows. -->
-    <texture name="left_brow_leds" type="2d" builtin="flat" width="128" height="128" rgb1="0.9 0.88 0.88"/>
-    <texture name="right_brow_leds" type="2d" builtin="flat" width="128" height="128" rgb1="0.9 0.88 0.88"/>
-    <texture name="mouth_leds" type="2d" builtin="flat" width="256" height="128" rgb1="0.9 0.88 0.88"/>
-    <material name="left_brow_leds" texture="left_brow_leds" emission="1" specular="0" shininess="0"/>
-    <material name="right_brow_leds" texture="right_brow_leds" emission="1" specular="0" shininess="0"/>
-    <material name="mouth_leds" texture="mouth_leds" emission="1" specular="0" shininess="0"/>
-    <!-- Flat quads facing +x; texcoords put texture column 0 at the viewer's left (-y) and
-         row 0 at the top (+z). Brows: 8 x 8 LEDs at a 3.5 mm pitch, mouth: 16 x 8. -->
-    <mesh name="brow_panel" inertia="shell"
+    <!-- LED panels share one texture atlas, written at run time from the LED matrices
+         (nicosim.leds, 8 texels per LED): brows side by side in the top half, the mouth in
+         the bottom half. The flat colour is what a bare viewer shows. -->
+    <texture name="face_leds" type="2d" builtin="flat" width="128" height="128" rgb1="0.933 0.925 0.918"/>
+    <material name="face_leds" texture="face_leds" emission="1" specular="0" shininess="0"/>
+    <!-- Flat quads facing +x (vertices: bottom-left, bottom-right, top-right, top-left as the
+         viewer sees them); texcoords pick each panel's part of the atlas, texture row 0 at
+         the top. Brows: 8 x 8 LEDs at a 3.5 mm pitch, mouth: 16 x 8. -->
+    <mesh name="left_brow_panel" inertia="shell"
           vertex="0 -0.014 -0.014  0 0.014 -0.014  0 0.014 0.014  0 -0.014 0.014"
-          texcoord="0 1  1 1  1 0  0 0" face="0 1 2  0 2 3"/>
+          texcoord="0 0.5  0.5 0.5  0.5 0  0 0" face="0 1 2  0 2 3"/>
+    <mesh name="right_brow_panel" inertia="shell"
+          vertex="0 -0.014 -0.014  0 0.014 -0.014  0 0.014 0.014  0 -0.014 0.014"
+          texcoord="0.5 0.5  1 0.5  1 0  0.5 0" face="0 1 2  0 2 3"/>
     <mesh name="mouth_panel" inertia="shell"
           vertex="0 -0.028 -0.014  0 0.028 -0.014  0 0.028 0.014  0 -0.028 0.014"
-          texcoord="0 1  1 1  1 0  0 0" face="0 1 2  0 2 3"/>
+          texcoord="0 1  1 1  1 0.5  0 0.5" face="0 1 2  0 2 3"/>
   </asset>
 
   <worldbody>
@@ -82,13 +83,13 @@
                to their principal axes): origin at the centre of the LED face, the LEDs in its
                y-z plane, facing +x. -->
           <body name="left_brow_panel" pos="0.0725 0.030 0.125">
-            <geom name="left_brow_leds" class="led_panel" material="left_brow_leds"/>
+            <geom name="left_brow_leds" class="led_panel" mesh="left_brow_panel"/>
           </body>
           <body name="right_brow_panel" pos="0.0725 -0.030 0.125">
-            <geom name="right_brow_leds" class="led_panel" material="right_brow_leds"/>
+            <geom name="right_brow_leds" class="led_panel" mesh="right_brow_panel"/>
           </body>
           <body name="mouth_panel" pos="0.0725 0 0.036">
-            <geom name="mouth_leds" class="led_panel" mesh="mouth_panel" material="mouth_leds"/>
+            <geom name="mouth_leds" class="led_panel" mesh="mouth_panel"/>
           </body>
           <site name="face_center" pos="0.072 0 0.085" size="0.002" group="4"/>
         </body>
