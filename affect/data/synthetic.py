@@ -130,7 +130,8 @@ def render_clip(
         draw_features(img, face_id, e, pose)
         img = finish(img, pose, 6 * walk[f, 0], 4 * walk[f, 1] + droop)
         # OpenCV's generator: 4x faster than NumPy's; seeded per clip above.
-        cv2.randn(noise, 0.0, 2.0 + 4.0 * d)  # type: ignore[call-overload]
+        sigma = 2.0 + 4.0 * d
+        cv2.randn(noise, (0.0, 0.0, 0.0), (sigma, sigma, sigma))  # type: ignore[call-overload]
         frames.append(cv2.add(img, noise, dtype=cv2.CV_8U))
     return frames, audio
 

@@ -192,7 +192,7 @@ def train_mccnn(
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 opt.step()
-                losses.append(float(loss))
+                losses.append(float(loss.detach()))
                 bar.update(1)
             pred = _predict(heads[stage], faces[va], mels[va], model)
             acc = float(np.mean(pred == y_val)) if len(y_val) else float("nan")

@@ -1,0 +1,130 @@
+"""RAVDESS and SAVEE readers on hand-named files in their layouts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from affect.data import read_dataset
+from affect.data.ravdess import parse_name
+from affect.data.savee import read_savee
+from affect.data.writers import write_mp4, write_wav
+from affect.emotions import Emotion
+from affect.perception.clip import clip_inputs
+from affect.perception.faces import FaceConfig
+from tests.perception_fixtures import face_frames, tone, write_avi
+
+FRAMED = FaceConfig(detector="none")
+
+
+def _mp4(path: Path, audio: bool = True) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_mp4(path, face_frames(24), 25.0, tone(1.0) if audio else None, 48000)
+
+
+def _wav(path: Path, seconds: float = 1.0) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_wav(path, tone(seconds), 48000)
+
+
+@pytest.fixture
+def ravdess(tmp_path: Path) -> Path:
+    a = tmp_path / "Actor_05"
+    _mp4(a / "01-01-03-02-01-01-05.mp4")  # happy, audio-visual: kept
+    _mp4(a / "02-01-03-02-01-01-05.mp4", audio=False)  # its video-only twin: left out
+    _mp4(a / "02-01-04-01-02-01-05.mp4", audio=False)  # sad, video-only ...
+    _wav(a / "03-01-04-01-02-01-05.wav")  # ... with its audio-only twin: kept as a pair
+    _wav(a / "03-01-05-01-01-01-05.wav")  # angry audio-only, no video: left out
+    _mp4(a / "01-01-02-01-01-01-05.mp4")  # calm: left out
+    _mp4(a / "01-02-06-01-01-01-05.mp4")  # fearful song: left out
+    _mp4(tmp_path / "Actor_06" / "01-01-08-01-01-02-06.mp4")  # surprised, actor 6: kept
+    _mp4(a / "01-01-09-01-01-01-05.mp4")  # emotion 09 does not exist
+    _mp4(a / "clip_final.mp4")  # not the convention
+    (a / "notes.txt").write_text("not media")
+    return tmp_path
+
+
+def test_ravdess_name_fields() -> None:
+    n = parse_name("03-01-05-02-01-02-24.wav")
+    assert n is not None and (n.modality, n.emotion_code, n.intensity, n.actor) == (3, 5, 2, 24)
+    assert parse_name("03-01-05-02-01-02.wav") is None
+    assert parse_name("04-01-05-02-01-02-24.wav") is None  # no modality 04
+    assert parse_name("01-01-05-03-01-02-24.mp4") is None  # no intensity 03
+
+
+def test_ravdess_reader_keeps_the_five_emotions_and_counts_the_rest(ravdess: Path) -> None:
+    index = read_dataset("ravdess", ravdess)
+    got = {
+        (i.video.name, i.audio.name if i.audio else None, i.emotion, i.actor) for i in index.items
+    }
+    assert got == {
+        ("01-01-03-02-01-01-05.mp4", None, Emotion.HAPPINESS, "05"),
+        ("02-01-04-01-02-01-05.mp4", "03-01-04-01-02-01-05.wav", Emotion.SADNESS, "05"),
+        ("01-01-08-01-01-02-06.mp4", None, Emotion.SURPRISE, "06"),
+    }
+    assert index.skipped["calm (not one of the five emotions)"] == 1
+    assert index.skipped["fearful (not one of the five emotions)"] == 1
+    assert index.skipped["audio-only (no video)"] == 1
+    assert index.skipped["video-only (no audio, or an audio-visual twin)"] == 1
+    assert index.skipped["names not in the RAVDESS convention"] == 2
+    assert {p.name for p in index.unparsed} == {"01-01-09-01-01-01-05.mp4", "clip_final.mp4"}
+    assert index.actors == ["05", "06"]
+    assert "3 clips of 2 actors" in index.summary()
+
+
+def test_ravdess_video_only_clip_uses_its_separate_wav(ravdess: Path) -> None:
+    index = read_dataset("ravdess", ravdess)
+    item = next(i for i in index.items if i.audio is not None)
+    ci = clip_inputs(item.video, item.audio, FRAMED)
+    assert ci.faces.shape == (2, 3, 64, 64) and ci.mels.shape == (2, 64, 65)
+
+
+@pytest.fixture
+def savee(tmp_path: Path) -> Path:
+    v, a = tmp_path / "AudioVisualClip", tmp_path / "AudioData"
+    write_avi(v / "DC" / "h01.avi", face_frames(24))
+    _wav(a / "DC" / "h01.wav")
+    write_avi(v / "DC" / "sa12.avi", face_frames(24, seed=1))
+    _wav(a / "DC" / "sa12.wav")
+    write_avi(v / "JE" / "su03.avi", face_frames(24, seed=2))  # no wav: own (missing) track
+    write_avi(v / "JE" / "d01.avi", face_frames(24))  # disgust: left out
+    write_avi(v / "JE" / "f02.avi", face_frames(24))  # fear: left out
+    write_avi(v / "JE" / "happy1.avi", face_frames(24))  # not the convention
+    _wav(a / "JE" / "n05.wav")  # audio without a video
+    return tmp_path
+
+
+def test_savee_reader_pairs_video_and_audio(savee: Path) -> None:
+    index = read_savee(savee)
+    got = {
+        (i.actor, i.video.name, i.audio.name if i.audio else None, i.emotion) for i in index.items
+    }
+    assert got == {
+        ("DC", "h01.avi", "h01.wav", Emotion.HAPPINESS),
+        ("DC", "sa12.avi", "sa12.wav", Emotion.SADNESS),
+        ("JE", "su03.avi", None, Emotion.SURPRISE),
+    }
+    assert index.skipped["disgust (not one of the five emotions)"] == 1
+    assert index.skipped["fear (not one of the five emotions)"] == 1
+    assert index.skipped["names not in the SAVEE convention"] == 1
+    assert index.skipped["audio without a video"] == 1
+
+
+def test_savee_clips_run_through_the_front_end(savee: Path) -> None:
+    from affect.perception.media import MediaError
+
+    items = {i.video.name: i for i in read_savee(savee).items}
+    ci = clip_inputs(items["sa12.avi"].video, items["sa12.avi"].audio, FRAMED)
+    assert ci.faces.shape == (2, 3, 64, 64) and ci.mels.shape == (2, 64, 65)
+    with pytest.raises(MediaError, match=r"su03.avi: the video has no audio track"):
+        clip_inputs(items["su03.avi"].video, None, FRAMED)
+
+
+def test_missing_folders_are_clear_errors(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError, match="no such data folder"):
+        read_dataset("ravdess", tmp_path / "nope")
+    with pytest.raises(FileNotFoundError, match="no video folder"):
+        read_dataset("savee", tmp_path)
+    with pytest.raises(ValueError, match="unknown data set"):
+        read_dataset("iemocap", tmp_path)
