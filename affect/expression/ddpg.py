@@ -16,6 +16,7 @@ random states, so a resumed run continues exactly as an uninterrupted one.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 import os
@@ -58,6 +59,15 @@ BRANCHES: Final[tuple[tuple[str, tuple[str, ...]], ...]] = (
 """The actor's branches and the wavelets each one outputs (the paper's three output layers)."""
 
 
+ACTIVATIONS: Final[dict[str, type[nn.Module]]] = {
+    "silu": nn.SiLU,
+    "elu": nn.ELU,
+    "tanh": nn.Tanh,
+    "relu": nn.ReLU,
+}
+"""Hidden activations; the paper does not name one (see :class:`DDPGConfig`)."""
+
+
 @dataclass(frozen=True)
 class DDPGConfig:
     """Hyper-parameters of the agent; the architecture fields follow the paper."""
@@ -68,6 +78,8 @@ class DDPGConfig:
     """Units of the critic's mood and action dense layers (paper: 50 each)."""
     critic_joint_units: int = 10
     """Units of the critic's dense layer after the concatenation (paper: 10)."""
+    activation: str = "silu"
+    """Hidden activation of both networks: ``"silu"``, ``"elu"``, ``"tanh"`` or ``"relu"``."""
     gamma: float = 0.0
     """Discount; 0 because every expression is a terminal state (paper)."""
     tau: float = 0.05
@@ -76,6 +88,8 @@ class DDPGConfig:
     """Adam learning rate of the actor."""
     critic_lr: float = 3e-3
     """Adam learning rate of the critic."""
+    preactivation_l2: float = 1e-3
+    """Weight of the actor's penalty on its squared pre-tanh outputs (0: none)."""
     batch_size: int = 128
     """Minibatch size of one gradient update."""
     buffer_size: int = 100_000
@@ -110,6 +124,11 @@ class DDPGConfig:
             raise ValueError(f"DDPGConfig.gamma must be in [0, 1), got {self.gamma}")
         if not 0.0 < self.tau <= 1.0:
             raise ValueError(f"DDPGConfig.tau must be in (0, 1], got {self.tau}")
+        if self.activation not in ACTIVATIONS:
+            raise ValueError(
+                f"DDPGConfig.activation must be one of {', '.join(ACTIVATIONS)}, "
+                f"got {self.activation!r}"
+            )
         if self.noise not in ("gaussian", "ou"):
             raise ValueError(f"DDPGConfig.noise must be 'gaussian' or 'ou', got {self.noise!r}")
         if min(self.updates_per_episode, self.learning_starts, self.noise_decay_episodes) < 0:
@@ -129,20 +148,30 @@ class DDPGConfig:
         return cls(**d)
 
 
+def _small_init(layer: nn.Linear, bound: float = 3e-3) -> None:
+    # As in the DDPG paper (Lillicrap et al. 2016): output layers start near zero, so the
+    # tanh starts in its linear range and the first Q estimates are unbiased.
+    nn.init.uniform_(layer.weight, -bound, bound)
+    nn.init.uniform_(layer.bias, -bound, bound)
+
+
 class Actor(nn.Module):
-    """mood -> three Dense(units)+ReLU branches -> tanh outputs -> the 16-parameter code."""
+    """mood -> three Dense(units) branches -> tanh outputs -> the 16-parameter code."""
 
     _perm: torch.Tensor
 
-    def __init__(self, units: int = 50, state_dim: int = NUM_EMOTIONS) -> None:
+    def __init__(
+        self, units: int = 50, state_dim: int = NUM_EMOTIONS, activation: str = "silu"
+    ) -> None:
         super().__init__()
+        act = ACTIVATIONS[activation]
         self.branches = nn.ModuleDict()
         order: list[int] = []
         for name, wavelets in BRANCHES:
             out = len(wavelets) * len(PARAMS)
-            self.branches[name] = nn.Sequential(
-                nn.Linear(state_dim, units), nn.ReLU(), nn.Linear(units, out), nn.Tanh()
-            )
+            head = nn.Linear(units, out)
+            _small_init(head)
+            self.branches[name] = nn.Sequential(nn.Linear(state_dim, units), act(), head)
             for w in wavelets:
                 order.extend(range(CODE_SIZE)[wavelet_slice(w)])
         if sorted(order) != list(range(CODE_SIZE)):
@@ -151,24 +180,33 @@ class Actor(nn.Module):
         self.register_buffer("_perm", torch.tensor(np.argsort(order)), persistent=False)
         self._identity = order == list(range(CODE_SIZE))
 
-    def forward(self, mood: torch.Tensor) -> torch.Tensor:
-        """Codes in [-1, 1] for a (B, 5) batch of moods."""
+    def preactivations(self, mood: torch.Tensor) -> torch.Tensor:
+        """The output layers' values before the tanh, in code order, for a (B, 5) batch."""
         out = torch.cat([branch(mood) for branch in self.branches.values()], dim=-1)
         return out if self._identity else out.index_select(-1, self._perm)
+
+    def forward(self, mood: torch.Tensor) -> torch.Tensor:
+        """Codes in [-1, 1] for a (B, 5) batch of moods."""
+        return torch.tanh(self.preactivations(mood))
 
 
 class Critic(nn.Module):
     """(mood, code) -> Q: Dense(units) on each, concatenated, Dense(joint), one output."""
 
     def __init__(
-        self, units: int = 50, joint_units: int = 10, state_dim: int = NUM_EMOTIONS
+        self,
+        units: int = 50,
+        joint_units: int = 10,
+        state_dim: int = NUM_EMOTIONS,
+        activation: str = "silu",
     ) -> None:
         super().__init__()
-        self.mood = nn.Sequential(nn.Linear(state_dim, units), nn.ReLU())
-        self.action = nn.Sequential(nn.Linear(CODE_SIZE, units), nn.ReLU())
-        self.head = nn.Sequential(
-            nn.Linear(2 * units, joint_units), nn.ReLU(), nn.Linear(joint_units, 1)
-        )
+        act = ACTIVATIONS[activation]
+        self.mood = nn.Sequential(nn.Linear(state_dim, units), act())
+        self.action = nn.Sequential(nn.Linear(CODE_SIZE, units), act())
+        out = nn.Linear(joint_units, 1)
+        _small_init(out)
+        self.head = nn.Sequential(nn.Linear(2 * units, joint_units), act(), out)
 
     def forward(self, mood: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """Q-values, shape (B,)."""
@@ -186,12 +224,10 @@ class DDPG:
         self.config = c = config or DDPGConfig()
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(c.seed)
-            self.actor = Actor(c.branch_units)
-            self.critic = Critic(c.critic_units, c.critic_joint_units)
-        self.actor_target = Actor(c.branch_units)
-        self.critic_target = Critic(c.critic_units, c.critic_joint_units)
-        self.actor_target.load_state_dict(self.actor.state_dict())
-        self.critic_target.load_state_dict(self.critic.state_dict())
+            self.actor = Actor(c.branch_units, activation=c.activation)
+            self.critic = Critic(c.critic_units, c.critic_joint_units, activation=c.activation)
+        self.actor_target = copy.deepcopy(self.actor)
+        self.critic_target = copy.deepcopy(self.critic)
         for p in (*self.actor_target.parameters(), *self.critic_target.parameters()):
             p.requires_grad_(False)
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=c.actor_lr, foreach=True)
@@ -254,7 +290,10 @@ class DDPG:
         critic_loss.backward()
         self.critic_opt.step()
 
-        actor_loss = -self.critic(m, self.actor(m)).mean()
+        z = self.actor.preactivations(m)
+        actor_loss = -self.critic(m, torch.tanh(z)).mean()
+        if self.config.preactivation_l2 > 0:  # keeps the tanh out of saturation (no gradient)
+            actor_loss = actor_loss + self.config.preactivation_l2 * (z * z).mean()
         self.actor_opt.zero_grad(set_to_none=True)
         actor_loss.backward()  # also fills critic grads; they are cleared before its next step
         self.actor_opt.step()
