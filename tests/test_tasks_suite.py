@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import dm_env
 import numpy as np
@@ -170,7 +171,7 @@ def test_express_bad_actions_and_reward_sources() -> None:
         tasks.load("nico_head", "express", task_kwargs={"moods": -np.eye(5)})
 
 
-def test_express_mood_file(tmp_path) -> None:
+def test_express_mood_file(tmp_path: Path) -> None:
     from affect.expression.moods import save_moods
 
     path = tmp_path / "story_moods.npz"
