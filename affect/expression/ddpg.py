@@ -84,7 +84,7 @@ class DDPGConfig:
     """Discount; 0 because every expression is a terminal state (paper)."""
     tau: float = 0.05
     """Soft-update rate of the target networks."""
-    actor_lr: float = 1e-3
+    actor_lr: float = 5e-4
     """Adam learning rate of the actor."""
     critic_lr: float = 3e-3
     """Adam learning rate of the critic."""
@@ -102,7 +102,7 @@ class DDPGConfig:
     """Scale of the exploration noise after ``noise_decay_episodes`` episodes."""
     noise_decay_episodes: int = 800
     """Episodes over which the noise scale decays linearly (0: constant)."""
-    updates_per_episode: int = 8
+    updates_per_episode: int = 4
     """Gradient updates after each episode (both networks and the targets)."""
     learning_starts: int = 32
     """Episodes stored before the first gradient update."""

@@ -25,7 +25,7 @@ TRAINABLES: dict[str, tuple[str, str]] = {
         "nicosim.commands.perception",
         "the audio-visual emotion perception network (MCCNN) on synthetic actors, RAVDESS or SAVEE",
     ),
-    # "expression": ("nicosim.commands.<module>", "<one-line help>"),  <- expression learning
+    "expression": ("nicosim.commands.train_expression", "the DDPG expression generator (paper)"),
 }
 """name -> (module, help) of everything ``nicosim train`` can train."""
 
