@@ -242,7 +242,7 @@ def write_mp4(
             total=total,
             desc=f"video {target.name}",
             unit="frame",
-            disable=not progress,
+            disable=None if progress else True,  # None: off when stderr is not a terminal
             leave=False,
         ):
             if stream is None:

@@ -110,7 +110,7 @@ def from_wavelets(wavelets: dict[str, Wavelet | tuple[float, float, float, float
     missing = [w for w in WAVELETS if w not in wavelets]
     if missing:
         raise ValueError(f"missing wavelets: {', '.join(missing)}")
-    parts = []
+    parts: list[float] = []
     for w in WAVELETS:
         v = wavelets[w]
         parts.extend(v.as_tuple() if isinstance(v, Wavelet) else tuple(v))
