@@ -70,7 +70,9 @@ def clip_inputs(
         raise MediaError(
             f"{vpath}: the video has no audio track and no separate audio file was given"
         )
-    fw = face_windows(iter_frames(vpath), fcfg, str(vpath), detector)
+    # A framed clip only ever needs crop-sized frames: let the decoder scale them.
+    size = (fcfg.crop_size, fcfg.crop_size) if fcfg.detector == "none" else None
+    fw = face_windows(iter_frames(vpath, size), fcfg, str(vpath), detector)
     n_all = fw.n_frames // fcfg.frames_per_mean
     mels = clip_mels(apath, acfg, info.fps, fcfg.frames_per_mean, n_all)
     keep = fw.window_index < len(mels)

@@ -74,8 +74,15 @@ def probe(path: str | os.PathLike[str]) -> ClipInfo:
         return ClipInfo(p, fps, width, height, bool(c.streams.audio), duration)
 
 
-def iter_frames(path: str | os.PathLike[str]) -> Iterator[npt.NDArray[np.uint8]]:
+def iter_frames(
+    path: str | os.PathLike[str], size: tuple[int, int] | None = None
+) -> Iterator[npt.NDArray[np.uint8]]:
     """Yield the video frames of ``path`` as RGB ``uint8`` arrays (height x width x 3).
+
+    Args:
+        path: the video.
+        size: (width, height) to scale frames to inside the decoder (area averaging), which
+            is much cheaper than converting full frames and resizing them afterwards.
 
     Raises:
         MediaError: no video stream, or a decoding error (the message gives the frame index).
@@ -89,7 +96,11 @@ def iter_frames(path: str | os.PathLike[str]) -> Iterator[npt.NDArray[np.uint8]]
         index = 0
         try:
             for frame in c.decode(stream):
-                yield np.asarray(frame.to_ndarray(format="rgb24"), np.uint8)
+                if size is None:
+                    yield np.asarray(frame.to_ndarray(format="rgb24"), np.uint8)
+                else:
+                    small = frame.reformat(size[0], size[1], "rgb24", interpolation="AREA")
+                    yield np.asarray(small.to_ndarray(), np.uint8)
                 index += 1
         except _FFmpegError as exc:
             raise MediaError(f"{p}: video decoding failed at frame {index} ({exc})") from exc

@@ -114,6 +114,8 @@ def train_command(args: argparse.Namespace) -> int:
         face_cfg = FaceConfig(detector=args.detector, min_face=args.min_face)
     except (FileNotFoundError, ValueError) as exc:
         raise UserError(str(exc)) from exc
+    if not index.items:
+        raise UserError(f"{data}: no usable {args.dataset} clip ({index.summary()})")
     print(index.summary(), file=sys.stderr)
     t1 = time.perf_counter()
     audio_cfg = AudioConfig()

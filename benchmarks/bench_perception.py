@@ -1,0 +1,116 @@
+"""Speed of the perception front-end and the MCCNN on a 10 s, 640x480, 25 fps clip with sound.
+
+Prints ONE JSON line: seconds per stage (video decoding, face detection, face crops and
+means, audio features, CNN), the whole pipeline as a multiple of real time with dlib
+detection on every frame (``realtime_factor_dlib``) and for the same clip treated as already
+framed on the face (``realtime_factor_framed``, ``detector=none``). The whole-pipeline figures
+are end-to-end wall times of ``clip_inputs`` + ``MCCNN.encode``; the stage times come from a
+second, instrumented pass. The clip is a synthetic actor rendered at 640x480 (face about
+200 px), written as H.264/AAC mp4. Imports, librosa's JIT cache and detector construction are
+warmed up first (a researcher's process pays them once).
+
+    .venv/bin/python benchmarks/bench_perception.py [--seconds 10] [--repeats 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from affect.data.synthetic import SyntheticConfig, render_clip
+from affect.data.writers import write_mp4
+from affect.perception.audio import AudioConfig, clip_mels
+from affect.perception.clip import clip_inputs
+from affect.perception.faces import FaceConfig, FaceDetector, crop_face
+from affect.perception.mccnn import MCCNN
+from affect.perception.media import iter_frames
+
+
+def make_clip(path: Path, seconds: float) -> None:
+    """Render and write the benchmark clip."""
+    import soxr
+
+    cfg = SyntheticConfig(n_actors=1, duration_s=seconds, width=640, height=480, seed=42)
+    frames, audio = render_clip(cfg, 1, "happiness", 2, 1, 1)
+    write_mp4(path, frames, 25.0, soxr.resample(audio, 16000, 48000), 48000)
+
+
+def whole(path: Path, fc: FaceConfig, det: FaceDetector, model: MCCNN) -> tuple[float, int]:
+    """End-to-end wall time of front-end + CNN, and the windows produced."""
+    t = time.perf_counter()
+    ci = clip_inputs(path, None, fc, AudioConfig(), det)
+    model.encode(torch.from_numpy(ci.faces), torch.from_numpy(ci.mels))
+    return time.perf_counter() - t, len(ci.faces)
+
+
+def stages(path: Path, fc: FaceConfig, det: FaceDetector, model: MCCNN) -> dict[str, float]:
+    """Seconds of each stage, measured separately."""
+    t = time.perf_counter()
+    frames = list(iter_frames(path))
+    out = {"decode_s": time.perf_counter() - t}
+    t = time.perf_counter()
+    boxes, prev = [], None
+    for f in frames:
+        prev = det.detect(f, prev)
+        boxes.append(prev)
+    out["detect_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    acc = []
+    for i in range(0, len(frames) - 11, 12):
+        crops = [
+            crop_face(f, b) for f, b in zip(frames[i : i + 12], boxes[i : i + 12], strict=True) if b
+        ]
+        acc.append(np.mean(crops, axis=0, dtype=np.float32).transpose(2, 0, 1) / 255.0)
+    faces = torch.from_numpy(np.stack(acc).astype(np.float32))
+    out["crops_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    mels = clip_mels(path, AudioConfig(), 25.0, 12, len(acc))
+    out["audio_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    model.encode(faces, torch.from_numpy(mels))
+    out["cnn_s"] = time.perf_counter() - t
+    return out
+
+
+def main() -> None:
+    """Run the benchmark and print one JSON line."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--repeats", type=int, default=3, help="best of N end-to-end runs")
+    args = ap.parse_args()
+    torch.set_num_threads(2)
+    torch.manual_seed(0)
+    model = MCCNN().eval()
+    with tempfile.TemporaryDirectory() as tmp:
+        clip = Path(tmp) / "bench.mp4"
+        make_clip(clip, args.seconds)
+        warm = Path(tmp) / "warm.mp4"
+        make_clip(warm, 1.0)
+        result: dict[str, object] = {
+            "benchmark": "perception",
+            "clip": {"seconds": args.seconds, "width": 640, "height": 480, "fps": 25},
+            "torch_threads": torch.get_num_threads(),
+            "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
+        }
+        for name, fc in (("dlib", FaceConfig()), ("framed", FaceConfig(detector="none"))):
+            det = FaceDetector(fc)
+            whole(warm, fc, det, model)  # warm-up: imports, JIT cache, allocations
+            best, windows = min(whole(clip, fc, det, model) for _ in range(args.repeats))
+            st = stages(clip, fc, det, model)
+            result[name] = {k: round(v, 3) for k, v in st.items()} | {
+                "whole_s": round(best, 3),
+                "windows": windows,
+            }
+            result[f"realtime_factor_{name}"] = round(args.seconds / best, 2)
+        print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
