@@ -1,0 +1,165 @@
+"""The DDPG agent: the paper's architecture, learning, determinism, checkpoints, noise."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from affect.expression.ddpg import DDPG, Actor, Critic, DDPGConfig
+from affect.expression.layout import wavelet_slice
+from affect.expression.moods import plausible_moods, softmax_noise_moods, training_moods
+from affect.expression.noise import GaussianNoise, OrnsteinUhlenbeckNoise, make_noise
+from affect.expression.replay_buffer import ReplayBuffer
+from affect.expression.rewards import SymmetryReward
+from affect.io import SaveFileError
+
+REWARD = SymmetryReward()
+torch.set_num_threads(1)  # tiny networks: threads only add overhead
+
+
+def _train(
+    agent: DDPG, episodes: int, seed: int = 0, buffer: ReplayBuffer | None = None
+) -> tuple[ReplayBuffer, list[float]]:
+    rng = np.random.default_rng(seed)
+    moods = training_moods(rng, n_data=200, n_noise=100)
+    buffer = ReplayBuffer(10_000) if buffer is None else buffer
+    rewards: list[float] = []
+    for _ in range(episodes):
+        mood = moods[rng.integers(len(moods))]
+        code = agent.act(mood, explore=True)
+        rewards.append(REWARD(mood, code))
+        buffer.add(mood, code, rewards[-1])
+        agent.end_episode(buffer)
+    return buffer, rewards
+
+
+def _shapes(module: torch.nn.Module) -> list[tuple[int, ...]]:
+    return [tuple(p.shape) for p in module.parameters()]
+
+
+def test_architecture_is_the_papers() -> None:
+    actor, critic = Actor(), Critic()
+    # Three branches: Dense(5 -> 50) then their own output layers of 4, 4 and 8 units.
+    assert _shapes(actor) == [(50, 5), (50,), (4, 50), (4,), (50, 5), (50,), (4, 50), (4,),
+                              (50, 5), (50,), (8, 50), (8,)]  # fmt: skip
+    # Critic: mood -> 50, action -> 50, concatenated -> 10 -> 1.
+    assert _shapes(critic) == [(50, 5), (50,), (50, 16), (50,), (10, 100), (10,), (1, 10), (1,)]
+    codes = actor(torch.rand(7, 5))
+    assert codes.shape == (7, 16) and codes.abs().max() <= 1.0
+    assert critic(torch.rand(7, 5), codes).shape == (7,)
+    # The mouth branch drives exactly the lips: perturbing it moves nothing else.
+    with torch.no_grad():
+        before = actor(torch.full((1, 5), 0.2))
+        head = actor.branches["mouth"][2]  # type: ignore[index]
+        assert isinstance(head, torch.nn.Linear)
+        head.bias.add_(0.5)
+        changed = (actor(torch.full((1, 5), 0.2)) != before)[0].numpy()
+    lips = np.zeros(16, bool)
+    lips[wavelet_slice("upper_lip")] = lips[wavelet_slice("lower_lip")] = True
+    np.testing.assert_array_equal(changed, lips)
+
+
+def test_config_is_frozen_and_validated() -> None:
+    config = DDPGConfig()
+    assert config.gamma == 0.0 and config.branch_units == 50 and config.critic_joint_units == 10
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        config.gamma = 0.5  # type: ignore[misc]
+    for bad in ({"gamma": 1.0}, {"tau": 0.0}, {"batch_size": 0}, {"noise": "pink"},
+                {"activation": "gelu"}):  # fmt: skip
+        with pytest.raises(ValueError, match="DDPGConfig"):
+            DDPGConfig(**bad)
+
+
+def test_same_seed_same_agent_and_targets_track_softly() -> None:
+    a, b = DDPG(DDPGConfig(seed=3)), DDPG(DDPGConfig(seed=3))
+    _, ra = _train(a, 45)
+    _, rb = _train(b, 45)
+    assert ra == rb
+    for pa, pb in zip(a.actor.parameters(), b.actor.parameters(), strict=True):
+        assert torch.equal(pa, pb)
+    c = DDPG(DDPGConfig(seed=4))
+    assert not torch.equal(next(c.actor.parameters()), next(a.actor.parameters()))
+    # Targets moved toward the online networks but did not jump onto them (tau < 1).
+    online, target = next(a.critic.parameters()), next(a.critic_target.parameters())
+    assert not torch.equal(online, target)
+    assert not torch.equal(target, next(DDPG(DDPGConfig(seed=3)).critic_target.parameters()))
+
+
+@pytest.mark.slow
+def test_learns_the_symmetry_reward() -> None:
+    agent = DDPG(DDPGConfig(seed=0))
+    _, rewards = _train(agent, 400)
+    rng = np.random.default_rng(99)
+    moods = np.concatenate([plausible_moods(50, rng), softmax_noise_moods(50, rng)])
+    learned = REWARD.batch(moods, agent.act_batch(moods)).mean()
+    random = REWARD.batch(moods, rng.uniform(-1, 1, (100, 16))).mean()
+    assert np.mean(rewards[-100:]) > np.mean(rewards[:100]) + 0.2
+    assert learned > random + 0.35
+
+
+def test_checkpoint_round_trip_resumes_exactly(tmp_path: Path) -> None:
+    agent = DDPG(DDPGConfig(seed=1))
+    buffer, _ = _train(agent, 50)
+    agent.save(tmp_path / "agent.pt")
+    buffer.save(tmp_path / "buffer.npz")
+    again = DDPG.load(tmp_path / "agent.pt", DDPGConfig(seed=1))
+    buffer2 = ReplayBuffer.load(tmp_path / "buffer.npz")
+    assert again.episodes == 50 and again.updates == agent.updates
+    moods = np.eye(5, dtype=np.float32)
+    np.testing.assert_array_equal(again.act_batch(moods), agent.act_batch(moods))
+    # Continuing both gives identical agents: optimiser, noise and sampling states came along.
+    _, ra = _train(agent, 20, seed=5, buffer=buffer)
+    _, rb = _train(again, 20, seed=5, buffer=buffer2)
+    assert ra == rb
+    np.testing.assert_array_equal(again.act_batch(moods), agent.act_batch(moods))
+
+
+def test_bad_checkpoints_are_refused(tmp_path: Path) -> None:
+    path = tmp_path / "agent.pt"
+    DDPG(DDPGConfig(seed=1)).save(path)
+    with pytest.raises(SaveFileError, match=r"another config: seed=1 \(expected 2\)"):
+        DDPG.load(path, DDPGConfig(seed=2))
+    truncated = tmp_path / "truncated.pt"
+    truncated.write_bytes(path.read_bytes()[:500])
+    with pytest.raises(SaveFileError, match=r"truncated\.pt: not a readable DDPG checkpoint"):
+        DDPG.load(truncated)
+    foreign = tmp_path / "foreign.pt"
+    torch.save({"format": "something.else", "version": 1}, foreign)
+    with pytest.raises(SaveFileError, match="not a DDPG checkpoint"):
+        DDPG.load(foreign)
+    with pytest.raises(SaveFileError, match="no such checkpoint"):
+        DDPG.load(tmp_path / "missing.pt")
+    # A failed save leaves the previous checkpoint intact.
+    agent = DDPG(DDPGConfig(seed=1))
+
+    def disk_full() -> dict[str, object]:
+        raise OSError("disk full")
+
+    agent.state_dict = disk_full  # type: ignore[method-assign]
+    with pytest.raises(OSError, match="disk full"):
+        agent.save(path)
+    assert DDPG.load(path).config.seed == 1
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_noise() -> None:
+    g = GaussianNoise(16, 0.4, np.random.default_rng(0), sigma_final=0.1, decay_steps=10)
+    assert g.sigma == pytest.approx(0.4)
+    draws = np.stack([g() for _ in range(10)])
+    assert g.sigma == pytest.approx(0.1) and draws.shape == (10, 16)
+    state = g.get_state()
+    nxt = g()
+    g.set_state(state)
+    np.testing.assert_array_equal(g(), nxt)
+    ou = make_noise("ou", 4, 0.3, np.random.default_rng(1))
+    assert isinstance(ou, OrnsteinUhlenbeckNoise)
+    x1, x2 = ou(), ou()
+    assert not np.array_equal(x1, x2)
+    ou.reset()
+    np.testing.assert_array_equal(ou.x, 0)
+    with pytest.raises(ValueError, match="unknown noise kind"):
+        make_noise("pink", 4, 0.3, np.random.default_rng(1))
