@@ -20,8 +20,6 @@ import copy
 import dataclasses
 import json
 import os
-import pickle
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
@@ -360,14 +358,7 @@ class DDPG:
             raise SaveFileError(f"{p}: no such checkpoint")
         try:
             state = torch.load(p, map_location="cpu", weights_only=True)
-        except (
-            RuntimeError,
-            EOFError,
-            OSError,
-            pickle.UnpicklingError,
-            zipfile.BadZipFile,
-            ValueError,
-        ) as exc:
+        except Exception as exc:  # torch's unpickler raises many types on corrupt input
             raise SaveFileError(f"{p}: not a readable DDPG checkpoint ({exc})") from exc
         if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
             raise SaveFileError(f"{p}: not a DDPG checkpoint (format {CHECKPOINT_FORMAT!r})")
