@@ -51,9 +51,11 @@ class SyntheticConfig:
 
     n_actors: int = 16
     """Actors (RAVDESS has 24)."""
+    statements: int = 2
+    """Statements acted (RAVDESS has 2)."""
     repetitions: int = 1
     """Repetitions of each statement (RAVDESS has 2)."""
-    duration_s: float = 2.5
+    duration_s: float = 2.0
     """Clip length in seconds."""
     fps: float = 25.0
     """Video frame rate."""
@@ -68,6 +70,17 @@ class SyntheticConfig:
     seed: int = 0
     """Everything follows from this."""
 
+    def __post_init__(self) -> None:
+        # RAVDESS names have two digits per field and statements 01/02 only.
+        if not 1 <= self.n_actors <= 99:
+            raise ValueError(f"n_actors must be in 1..99, got {self.n_actors}")
+        if not 1 <= self.statements <= 2:
+            raise ValueError(f"statements must be 1 or 2, got {self.statements}")
+        if not 1 <= self.repetitions <= 99:
+            raise ValueError(f"repetitions must be in 1..99, got {self.repetitions}")
+        if self.duration_s < 0.5 or self.width % 2 or self.height % 2 or self.difficulty < 0:
+            raise ValueError("need duration_s >= 0.5, even width and height, difficulty >= 0")
+
 
 def _clip_rng(cfg: SyntheticConfig, *key: int) -> np.random.Generator:
     return np.random.default_rng([cfg.seed, *key])
@@ -81,15 +94,15 @@ def render_clip(
     arng = _clip_rng(cfg, actor)
     face_id = random_identity(arng, spread=0.5 + 0.5 * d)
     voice = random_voice(arng, spread=0.5 + 0.5 * d)
-    expressivity = arng.uniform(1.0 - 0.5 * min(d, 1.5), 1.0)
-    quirk = 0.3 * d * arng.standard_normal(6)  # the actor's resting face
+    expressivity = arng.uniform(1.0 - 0.3 * min(d, 2.0), 1.0)
+    quirk = 0.15 * d * arng.standard_normal(6)  # the actor's resting face
     rest = Expression(quirk[0], quirk[1], 1.0 + 0.3 * quirk[2], quirk[3], 0.0, quirk[4])
     half_h = arng.uniform(0.26, 0.31) * cfg.height
     code = EMOTIONS.index(emotion)
     rng = _clip_rng(cfg, actor, code, intensity, statement, repetition)
-    base = (0.55 if intensity == 1 else 1.0) * expressivity
-    k_face = base * rng.uniform(1.0 - 0.4 * d, 1.0 + 0.15 * d)
-    k_voice = base * rng.uniform(1.0 - 0.4 * d, 1.0 + 0.15 * d)
+    base = (0.7 if intensity == 1 else 1.0) * expressivity
+    k_face = base * rng.uniform(1.0 - 0.25 * d, 1.0 + 0.1 * d)
+    k_voice = base * rng.uniform(1.0 - 0.25 * d, 1.0 + 0.1 * d)
     if emotion == "neutral":
         k_face = k_voice = 0.0
     speech = synthesize(
@@ -102,7 +115,7 @@ def render_clip(
     )
     audio = speech.audio + (0.004 * d) * rng.standard_normal(len(speech.audio)).astype(np.float32)
     n_frames = round(cfg.duration_s * cfg.fps)
-    onset, rise = rng.uniform(0.05, 0.35), rng.uniform(0.25, 0.55)
+    onset, rise = rng.uniform(0.0, 0.25), rng.uniform(0.2, 0.45)
     blinks = rng.uniform(0, cfg.duration_s, rng.poisson(0.4 * cfg.duration_s))
     walk = np.cumsum(rng.normal(0, 1, (n_frames, 3)), axis=0)
     walk = walk - walk.mean(axis=0)
@@ -121,7 +134,7 @@ def render_clip(
         e = rest.scaled_add(proto, k_face * ramp)
         s = int(t * 16000)
         jaw = float(speech.envelope[s : s + 640].mean()) if s < len(speech.envelope) else 0.0
-        e = e.scaled_add(Expression(mouth_open=1.0), 0.45 * jaw)
+        e = e.scaled_add(Expression(mouth_open=1.0), 0.35 * jaw)
         if np.any(np.abs(blinks - t) < 0.06):
             e = Expression(e.brow_raise, e.brow_tilt, 0.1, e.smile, e.mouth_open, e.mouth_width)
         droop = 0.03 * half_h * k_face * ramp if emotion == "sadness" else 0.0
@@ -150,7 +163,7 @@ def clip_plan(cfg: SyntheticConfig) -> list[tuple[int, str, int, int, int]]:
     for actor in range(1, cfg.n_actors + 1):
         for emotion in EMOTIONS:
             for intensity in (1,) if emotion == "neutral" else (1, 2):
-                for statement in (1, 2):
+                for statement in range(1, cfg.statements + 1):
                     for rep in range(1, cfg.repetitions + 1):
                         plan.append((actor, emotion, intensity, statement, rep))
     return plan

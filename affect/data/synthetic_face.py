@@ -259,8 +259,8 @@ def draw_features(
         )
         if lid > 0.25:
             cv2.circle(img, _pt(cx, cy, h, ex, ey), max(1, round(h * 0.045)), (45, 38, 35), -1)
-        by = ey - ident.brow_gap - 0.09 * expr.brow_raise
-        inner = by + 0.07 * (-expr.brow_tilt)  # inner end down for anger, up for sadness
+        by = ey - ident.brow_gap - 0.13 * expr.brow_raise
+        inner = by + 0.1 * (-expr.brow_tilt)  # inner end down for anger, up for sadness
         brow = [
             _pt(cx, cy, h, s * (ident.eye_dx - 0.17), inner),
             _pt(cx, cy, h, s * ident.eye_dx, by - 0.03),
@@ -288,8 +288,8 @@ def draw_features(
         -1,
     )
     my, mw = ident.mouth_y, ident.mouth_w * (1.0 + 0.3 * expr.mouth_width)
-    corner = my - 0.09 * expr.smile
-    jaw = 0.12 * max(0.0, expr.mouth_open)
+    corner = my - 0.13 * expr.smile
+    jaw = 0.16 * max(0.0, expr.mouth_open)
     upper = [(-mw, corner), (-0.4 * mw, my - 0.03), (0.4 * mw, my - 0.03), (mw, corner)]
     lower = [
         (mw, corner),
@@ -316,8 +316,8 @@ def finish(img: npt.NDArray[np.uint8], pose: Pose, dx: float, dy: float) -> npt.
     h, w = img.shape[:2]
     out = img
     if pose.roll_deg or dx or dy:
-        m = cv2.getRotationMatrix2D((pose.cx, pose.cy), pose.roll_deg, 1.0)
-        m[:, 2] += (dx, dy)
+        m = np.asarray(cv2.getRotationMatrix2D((pose.cx, pose.cy), pose.roll_deg, 1.0))
+        m[:, 2] += np.array([dx, dy])
         # uint8 warps and blurs are several times faster than float ones
         out = np.asarray(
             cv2.warpAffine(img, m, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT),

@@ -140,7 +140,7 @@ class FaceDetector:
 
     def _detect_near(self, frame: npt.NDArray[np.uint8], prev: Box) -> Box | None:
         h, w = frame.shape[:2]
-        pad = 0.4 * prev.size
+        pad = 0.3 * prev.size  # the head moves a few pixels between frames
         x0, y0 = max(0, int(prev.left - pad)), max(0, int(prev.top - pad))
         x1, y1 = min(w, int(prev.right + pad)), min(h, int(prev.bottom + pad))
         if x1 - x0 < 16 or y1 - y0 < 16:

@@ -113,6 +113,8 @@ def extract_dataset(
             return ci.faces, ci.mels
         except (MediaError, NoFaceError, OSError) as exc:
             return str(exc)
+        except Exception as exc:  # a bug, not bad data: stop, but say which clip
+            raise RuntimeError(f"{item.video}: unexpected error in the front-end: {exc!r}") from exc
 
     faces: list[np.ndarray] = []
     mels: list[np.ndarray] = []

@@ -141,25 +141,36 @@ class MCCNN(nn.Module):
         self.face_stats.copy_(torch.stack([faces.mean(), faces.std().clamp_min(1e-6)]))
         self.mel_stats.copy_(torch.stack([mels.mean(), mels.std().clamp_min(1e-6)]))
 
+    def vision_trunk(self, faces: Tensor) -> Tensor:
+        """Flattened output of the vision convolutions for faces (N x 3 x 64 x 64)."""
+        return self.vision((faces - self.face_stats[0]) / self.face_stats[1])
+
+    def audio_trunk(self, mels: Tensor) -> Tensor:
+        """Flattened output of the audio convolutions for log-mels (N x 64 x 65)."""
+        return self.audio(((mels - self.mel_stats[0]) / self.mel_stats[1]).unsqueeze(1))
+
     def vision_code(self, faces: Tensor) -> Tensor:
-        """The 400-d vision representation of faces (N x 3 x 64 x 64)."""
-        x = (faces - self.face_stats[0]) / self.face_stats[1]
-        return F.relu(self.vision_dense(self.drop(self.vision(x))))
+        """The 400-d vision representation of faces."""
+        return F.relu(self.vision_dense(self.drop(self.vision_trunk(faces))))
 
     def audio_code(self, mels: Tensor) -> Tensor:
-        """The 400-d audio representation of log-mels (N x 64 x 65)."""
-        x = ((mels - self.mel_stats[0]) / self.mel_stats[1]).unsqueeze(1)
-        return F.relu(self.audio_dense(self.drop(self.audio(x))))
+        """The 400-d audio representation of log-mels."""
+        return F.relu(self.audio_dense(self.drop(self.audio_trunk(mels))))
+
+    def from_trunks(self, vision: Tensor, audio: Tensor) -> tuple[Tensor, Tensor]:
+        """(features, fused logits) from the two trunks' outputs."""
+        v = F.relu(self.vision_dense(self.drop(vision)))
+        a = F.relu(self.audio_dense(self.drop(audio)))
+        feats = F.relu(self.fusion(self.drop(torch.cat([v, a], dim=1))))
+        return feats, self.head(self.drop(feats))
 
     def features(self, faces: Tensor, mels: Tensor) -> Tensor:
         """The fused 300-d features."""
-        both = torch.cat([self.vision_code(faces), self.audio_code(mels)], dim=1)
-        return F.relu(self.fusion(self.drop(both)))
+        return self.forward(faces, mels)[0]
 
     def forward(self, faces: Tensor, mels: Tensor) -> tuple[Tensor, Tensor]:
         """(300-d features, fused emotion logits)."""
-        feats = self.features(faces, mels)
-        return feats, self.head(self.drop(feats))
+        return self.from_trunks(self.vision_trunk(faces), self.audio_trunk(mels))
 
     def vision_logits(self, faces: Tensor) -> Tensor:
         """Logits of the vision channel alone (its pre-training head)."""

@@ -36,13 +36,17 @@ class TrainConfig:
     """Epochs of vision-channel pre-training."""
     epochs_audio: int = 8
     """Epochs of audio-channel pre-training."""
-    epochs_joint: int = 5
-    """Epochs of joint training of the whole network."""
+    epochs_joint: int = 10
+    """Epochs of joint training."""
+    joint_convs: bool = False
+    """Also fine-tune the convolutions in the joint stage (the paper's choice; about four
+    times slower on a CPU). By default the joint stage trains both channels' dense layers,
+    the 300-d fusion layer and its head on the pre-trained convolutions' outputs."""
     batch_size: int = 32
     """Windows per step."""
     lr: float = 1e-3
     """Adam learning rate of the pre-training."""
-    lr_joint: float = 3e-4
+    lr_joint: float = 5e-4
     """Adam learning rate of the joint training."""
     weight_decay: float = 1e-4
     """L2 penalty (Adam's weight decay)."""
@@ -101,6 +105,15 @@ def _augment(faces: Tensor, mels: Tensor, gen: torch.Generator) -> tuple[Tensor,
     return faces, mels + gain
 
 
+def _trunks(model: MCCNN, faces: Tensor, mels: Tensor) -> tuple[Tensor, Tensor]:
+    model.eval()
+    with torch.no_grad():
+        v = torch.cat([model.vision_trunk(faces[i : i + 128]) for i in range(0, len(faces), 128)])
+        a = torch.cat([model.audio_trunk(mels[i : i + 128]) for i in range(0, len(mels), 128)])
+    model.train()
+    return v, a
+
+
 def _batches(n: int, size: int, gen: torch.Generator) -> list[Tensor]:
     return list(torch.randperm(n, generator=gen).split(size))
 
@@ -145,30 +158,24 @@ def train_mccnn(
     result = TrainResult(model)
     y_val = data.labels[is_val]
 
-    heads: dict[str, Callable[[Tensor, Tensor], Tensor]] = {
-        "vision": lambda f, m: model.vision_logits(f),
-        "audio": lambda f, m: model.audio_logits(m),
-        "fused": lambda f, m: model(f, m)[1],
-    }
+    def heads(stage: str) -> Callable[[Tensor, Tensor], Tensor]:
+        if stage == "vision":
+            return lambda f, m: model.vision_logits(f)
+        if stage == "audio":
+            return lambda f, m: model.audio_logits(m)
+        if cfg.joint_convs:
+            return lambda f, m: model(f, m)[1]
+        return lambda v, a: model.from_trunks(v, a)[1]  # inputs are the trunks' outputs
+
+    dense = [*model.fusion.parameters(), *model.head.parameters()]
+    vis, aud = [*model.vision.parameters()], [*model.audio.parameters()]
+    vis_d, aud_d = [*model.vision_dense.parameters()], [*model.audio_dense.parameters()]
     params = {
-        "vision": [
-            *model.vision.parameters(),
-            *model.vision_dense.parameters(),
-            *model.vision_head.parameters(),
-        ],
-        "audio": [
-            *model.audio.parameters(),
-            *model.audio_dense.parameters(),
-            *model.audio_head.parameters(),
-        ],
-        "fused": [
-            *model.vision.parameters(),
-            *model.vision_dense.parameters(),
-            *model.audio.parameters(),
-            *model.audio_dense.parameters(),
-            *model.fusion.parameters(),
-            *model.head.parameters(),
-        ],
+        "vision": [*vis, *vis_d, *model.vision_head.parameters()],
+        "audio": [*aud, *aud_d, *model.audio_head.parameters()],
+        "fused": [*vis, *aud, *vis_d, *aud_d, *dense]
+        if cfg.joint_convs
+        else [*vis_d, *aud_d, *dense],
     }
     stages = [
         ("vision", cfg.epochs_vision, cfg.lr),
@@ -179,36 +186,38 @@ def train_mccnn(
     bar = tqdm(total=total, desc="training", unit="batch", disable=not progress)
     model.train()
     for stage, epochs, lr in stages:
-        opt = torch.optim.Adam(params[stage], lr=lr, weight_decay=cfg.weight_decay)
+        x1, x2, augment = faces, mels, cfg.augment
+        if stage == "fused" and not cfg.joint_convs:
+            # Frozen convolutions: their outputs are computed once (dropout acts after them).
+            (x1, x2), augment = _trunks(model, faces, mels), False
+        head = heads(stage)
+        opt = torch.optim.Adam(params[stage], lr=lr, weight_decay=cfg.weight_decay, foreach=True)
         acc = float("nan")
         for epoch in range(1, epochs + 1):
             losses = []
             for b in _batches(len(tr), cfg.batch_size, gen):
                 idx = tr[b]
-                f, m = faces[idx], mels[idx]
-                if cfg.augment:
+                f, m = x1[idx], x2[idx]
+                if augment:
                     f, m = _augment(f, m, gen)
-                loss = F.cross_entropy(heads[stage](f, m), labels[idx])
+                loss = F.cross_entropy(head(f, m), labels[idx])
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 opt.step()
                 losses.append(float(loss.detach()))
                 bar.update(1)
-            pred = _predict(heads[stage], faces[va], mels[va], model)
+            pred = _predict(head, x1[va], x2[va], model)
             acc = float(np.mean(pred == y_val)) if len(y_val) else float("nan")
-            result.history.append(
-                {
-                    "stage": stage,
-                    "epoch": epoch,
-                    "loss": float(np.mean(losses)),
-                    "val_accuracy": acc,
-                }
-            )
-            bar.set_postfix(stage=stage, loss=f"{np.mean(losses):.3f}", val=f"{acc:.3f}")
-        result.metrics[f"val_accuracy_{'fused' if stage == 'fused' else stage}"] = acc
-        result.confusions[stage] = confusion(
-            y_val, _predict(heads[stage], faces[va], mels[va], model)
-        )
+            row = {
+                "stage": stage,
+                "epoch": epoch,
+                "loss": float(np.mean(losses)),
+                "val_accuracy": acc,
+            }
+            result.history.append(row)
+            bar.set_postfix(stage=stage, loss=f"{row['loss']:.3f}", val=f"{acc:.3f}")
+        result.metrics[f"val_accuracy_{stage}"] = acc
+        result.confusions[stage] = confusion(y_val, _predict(head, x1[va], x2[va], model))
     bar.close()
     model.eval()
     result.metrics.update(
