@@ -8,6 +8,15 @@ Every expression is a terminal state, so the discount is 0 and the critic's targ
 reward itself; the target networks are still kept and updated, as in the paper, and enter the
 target whenever ``gamma > 0``.
 
+Choices the paper leaves open, made and measured here (1000 episodes, normalised score on
+held-out moods, see ``benchmarks/bench_expression.py``): hidden units are SiLU, because a ReLU
+critic couples mood and action only at its kinks, and with the paper's 10-unit joint layer it
+could not represent where the best face lies for a given mood (score about 0.5 with ReLU, about
+0.9 with SiLU); output layers start near zero (as in Lillicrap et al.) and a small penalty on
+the actor's pre-tanh values keeps the tanh out of saturation, where a wrong early step would
+otherwise freeze a parameter at -1 or 1; exploration noise decays from 0.3 to 0.2 and stays
+there, so the critic keeps seeing the neighbourhood of the actor's faces.
+
 Seeded and deterministic on CPU: weights are initialised from the config's seed (without
 touching torch's global generator) and exploration and minibatches draw from numpy
 generators spawned from it. Checkpoints hold the weights, the optimisers, the counters and the
@@ -94,9 +103,9 @@ class DDPGConfig:
     """Capacity of the replay buffer."""
     noise: str = "gaussian"
     """Exploration noise, ``"gaussian"`` or ``"ou"`` (Ornstein-Uhlenbeck)."""
-    noise_sigma: float = 0.4
+    noise_sigma: float = 0.3
     """Initial scale of the exploration noise."""
-    noise_sigma_final: float = 0.05
+    noise_sigma_final: float = 0.2
     """Scale of the exploration noise after ``noise_decay_episodes`` episodes."""
     noise_decay_episodes: int = 800
     """Episodes over which the noise scale decays linearly (0: constant)."""
