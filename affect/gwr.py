@@ -101,6 +101,9 @@ class GWRConfig:
     """Present each epoch's samples in a fresh random (seeded) order."""
     dtype: Literal["float32", "float64"] = "float32"
     """Floating type of weights and counters: float32 is fast, float64 exact."""
+    edge_aging: Literal["winner", "all"] = "winner"
+    """'winner': the winner's edges age each step, pruned at once (Marsland et al., 2002);
+    'all': every edge ages each step, pruned after each epoch (Parisi's gwr-tb)."""
 
     def __post_init__(self) -> None:
         def check(ok: bool, name: str, expected: str) -> None:
@@ -131,6 +134,7 @@ class GWRConfig:
         check(isinstance(self.normalize, bool), "normalize", "a bool")
         check(isinstance(self.shuffle, bool), "shuffle", "a bool")
         check(self.dtype in ("float32", "float64"), "dtype", "'float32' or 'float64'")
+        check(self.edge_aging in ("winner", "all"), "edge_aging", "'winner' or 'all'")
 
 
 class GWR:
@@ -165,6 +169,7 @@ class GWR:
         np.fill_diagonal(self._label_steps, cfg.label_increment)
         # Per-node storage, preallocated to a capacity that doubles (see _allocate).
         self._n: int = 0
+        self._t: int = 0  # steps taken, the clock of edge_aging='all'
         self._W: np.ndarray  # (cap, dim + 1): weights, then |w|^2
         self._h: np.ndarray  # (cap,): firing counters
         self._c: np.ndarray  # (cap,) int32: wins, for edge ages
@@ -220,6 +225,8 @@ class GWR:
                 shuffle = self.config.shuffle
                 order = self._rng.permutation(len(x)).tolist() if shuffle else range(len(x))
                 self._train(xa, xx, labs, order)
+                if self.config.edge_aging == "all":
+                    self._prune_all()
         return self
 
     def _train(
@@ -242,15 +249,17 @@ class GWR:
         n = self._n
         W, h, c, adj, stamp, hist = self._W, self._h, self._c, self._adj, self._stamp, self._hist
         Wv = W[:n]
-        vecdot, count_nonzero, neg_inf = np.vecdot, np.count_nonzero, -np.inf
+        dot, vecdot, count_nonzero, neg_inf = np.dot, np.vecdot, np.count_nonzero, -np.inf
+        age_all = cfg.edge_aging == "all"
+        t = self._t
         for i in order:
             x = xa[i]
-            v = Wv @ x  # w.x - |w|^2 / 2 for every node
+            v = dot(Wv, x)  # w.x - |w|^2 / 2 for every node
             b = int(v.argmax())
-            d2 = xx[i] - 2.0 * float(v[b])
+            d2 = xx[i] - 2.0 * v.item(b)
             v[b] = neg_inf
             s = int(v.argmax())
-            hb = float(h[b])
+            hb = h.item(b)
             if hb < h_t and n < max_nodes and math.exp(-math.sqrt(max(d2, 0.0))) < a_t:
                 if n == len(h):
                     self._n = n
@@ -269,17 +278,20 @@ class GWR:
                     hist[r, labs[i]] = inc
                 adj[b, s] = adj[s, b] = False
                 adj[b, r] = adj[r, b] = adj[s, r] = adj[r, s] = adj[r, r] = True
-                stamp[b, r] = stamp[r, b] = c[b]
-                stamp[s, r] = stamp[r, s] = c[s]
+                if age_all:
+                    stamp[b, r] = stamp[r, b] = stamp[s, r] = stamp[r, s] = t
+                else:
+                    stamp[b, r] = stamp[r, b] = c.item(b)
+                    stamp[s, r] = stamp[r, s] = c.item(s)
                 stamp[r, r] = _SELF_STAMP
                 n += 1
                 Wv = W[:n]
-                idx = adj[b, :n].nonzero()[0]
+                idx = adj[b].nonzero()[0]  # rows are all False beyond n
             else:
                 adj[b, s] = adj[s, b] = True
-                stamp[b, s] = stamp[s, b] = c[b] + c[s]
+                stamp[b, s] = stamp[s, b] = t if age_all else c.item(b) + c.item(s)
                 # b is marked as its own neighbour, so idx holds b and its neighbours, sorted.
-                idx = adj[b, :n].nonzero()[0]
+                idx = adj[b].nonzero()[0]
                 p = int(idx.searchsorted(b))
                 Wi = W.take(idx, 0)
                 hi = h.take(idx)
@@ -296,8 +308,11 @@ class GWR:
                     row = hist[b]
                     row += steps[labs[i]]
                     np.maximum(row, 0.0, out=row)
+            if age_all:  # every edge ages: one more step (pruned after the epoch)
+                t += 1
+                continue
             # Age b's edges (one more win for b) and drop those now older than max_age.
-            cb = int(c[b]) + 1
+            cb = c.item(b) + 1
             c[b] = cb
             old = stamp[b].take(idx) - c.take(idx) < cb - max_age
             if count_nonzero(old):
@@ -308,6 +323,7 @@ class GWR:
             elif cb >= _REBASE_AT:
                 self._rebase(b, idx)
         self._n = n
+        self._t = t
 
     # -------------------------------------------------------------------- graph bookkeeping
 
@@ -373,6 +389,22 @@ class GWR:
         adj[: last + 1, last] = False
         self._n = last
 
+    def _prune_all(self) -> None:
+        """edge_aging='all', after an epoch: drop edges older than max_age, then lonely nodes."""
+        n = self._n
+        adj, stamp = self._adj[:n, :n], self._stamp[:n, :n]
+        old = adj & (stamp < self._t - self.config.max_age)  # self-loops are never old
+        if old.any():
+            adj[old] = False
+            lonely = np.flatnonzero(adj.sum(axis=1) == 1)
+            for j in lonely[::-1].tolist():
+                self._remove_node(j)
+        if self._t >= _REBASE_AT:  # keep int32 stamps far from overflow; ages unchanged
+            n = self._n
+            edges = self._adj[:n, :n] & (self._stamp[:n, :n] != _SELF_STAMP)
+            self._stamp[:n, :n][edges] -= self._t
+            self._t = 0
+
     def _rebase(self, b: int, idx: np.ndarray) -> None:
         """Subtract node ``b``'s win counter from it and its edges' stamps (ages unchanged)."""
         others = idx[idx != b]
@@ -407,8 +439,11 @@ class GWR:
         """Edges as ``(pairs, ages)``: pairs ``(E, 2)`` with ``i < j``, sorted; ages ``(E,)``."""
         n = self._n
         i, j = np.triu(self._adj[:n, :n], k=1).nonzero()
-        c = self._c.astype(np.int64)
-        ages = c[i] + c[j] - self._stamp[i, j]
+        if self.config.edge_aging == "all":
+            ages = self._t - self._stamp[i, j].astype(np.int64)
+        else:
+            c = self._c.astype(np.int64)
+            ages = c[i] + c[j] - self._stamp[i, j]
         return np.stack([i, j], axis=1).astype(np.int64), ages
 
     def preprocess(self, X: npt.ArrayLike) -> np.ndarray:
@@ -631,5 +666,8 @@ class GWR:
         net._adj[np.arange(n), np.arange(n)] = True
         net._stamp[np.arange(n), np.arange(n)] = _SELF_STAMP
         net._adj[i, j] = net._adj[j, i] = True
-        net._stamp[i, j] = net._stamp[j, i] = wins[i] + wins[j] - ages
+        if net.config.edge_aging == "all":  # the clock restarts at 0: stamps are -age
+            net._stamp[i, j] = net._stamp[j, i] = -ages
+        else:
+            net._stamp[i, j] = net._stamp[j, i] = wins[i] + wins[j] - ages
         return net

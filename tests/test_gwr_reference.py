@@ -70,9 +70,17 @@ class ReferenceGWR:
                     else:
                         self.hist[b][k] = max(0.0, self.hist[b][k] - cfg.label_decrement)
         for e in list(self.ages):
-            if b in e:
+            if b in e or cfg.edge_aging == "all":
                 self.ages[e] += 1
-        for e in [e for e, age in self.ages.items() if age > cfg.max_age]:
+        if cfg.edge_aging == "winner":
+            self.prune()
+
+    def end_epoch(self) -> None:
+        if self.cfg.edge_aging == "all":
+            self.prune()
+
+    def prune(self) -> None:
+        for e in [e for e, age in self.ages.items() if age > self.cfg.max_age]:
             del self.ages[e]
             self.events["edge_drop"] += 1
         degree = [0] * len(self.w)
@@ -117,17 +125,15 @@ def _assert_same(net: GWR, ref: ReferenceGWR, step: int, atol: float) -> None:
     np.testing.assert_allclose(net.label_histograms, ref.hist, rtol=0, atol=1e-12, err_msg=where)
 
 
-@pytest.mark.parametrize(
-    ("dtype", "steps", "atol"), [("float64", 1500, 1e-9), ("float32", 1500, 1e-5)]
-)
-def test_matches_reference_step_by_step(dtype: str, steps: int, atol: float) -> None:
+@pytest.mark.parametrize(("dtype", "atol"), [("float64", 1e-9), ("float32", 1e-5)])
+def test_matches_reference_step_by_step(dtype: str, atol: float) -> None:
     cfg = GWRConfig(max_age=6, max_nodes=40, shuffle=False, dtype=dtype, activity_threshold=0.6)
-    x_raw, lab = _clustered(seed=3, m=steps, dim=12)
+    x_raw, lab = _clustered(seed=3, m=1500, dim=12)
     net = GWR(12, cfg, seed=5).partial_fit(x_raw, lab, epochs=0)  # just the two initial nodes
     x = net.preprocess(x_raw).astype(np.float64)
     ref = ReferenceGWR(cfg, net.weights, net.label_histograms)
     _assert_same(net, ref, 0, atol)
-    for t in range(steps):
+    for t in range(len(x)):
         net.partial_fit(x_raw[t], lab[t : t + 1])
         ref.step(x[t], int(lab[t]))
         _assert_same(net, ref, t + 1, atol)
@@ -135,6 +141,30 @@ def test_matches_reference_step_by_step(dtype: str, steps: int, atol: float) -> 
     assert ref.events["insert"] >= 30 and ref.events["edge_drop"] >= 100
     assert ref.events["node_drop"] >= 3
     assert net.num_nodes == cfg.max_nodes
+
+
+def test_matches_reference_epoch_by_epoch_with_global_aging() -> None:
+    """edge_aging='all': every edge ages every step, and pruning waits for the epoch's end."""
+    cfg = GWRConfig(
+        max_age=20,
+        max_nodes=60,
+        shuffle=False,
+        dtype="float64",
+        edge_aging="all",
+        activity_threshold=0.6,
+    )
+    x_raw, lab = _clustered(seed=4, m=1200, dim=12)
+    net = GWR(12, cfg, seed=2).partial_fit(x_raw, lab, epochs=0)
+    x = net.preprocess(x_raw).astype(np.float64)
+    ref = ReferenceGWR(cfg, net.weights, net.label_histograms)
+    for start in range(0, len(x), 30):  # epochs of 30 samples
+        net.partial_fit(x_raw[start : start + 30], lab[start : start + 30])
+        for t in range(start, min(start + 30, len(x))):
+            ref.step(x[t], int(lab[t]))
+        ref.end_epoch()
+        _assert_same(net, ref, start + 30, 1e-9)
+    assert ref.events["insert"] >= 30 and ref.events["edge_drop"] >= 30
+    assert ref.events["node_drop"] >= 3
 
 
 def test_matches_reference_without_labels_and_with_growth() -> None:

@@ -1,0 +1,154 @@
+"""affect.gwr on real data (scikit-learn's handwritten digits), its bounds, and its bad inputs."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from sklearn.datasets import load_digits
+from sklearn.model_selection import train_test_split
+
+from affect.gwr import GWR, GWRConfig
+
+DIGITS = GWRConfig(num_labels=10)
+
+
+@pytest.fixture(scope="module")
+def digits() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    x, y = load_digits(return_X_y=True)
+    x_train, x_test, y_train, y_test = train_test_split(
+        x, y, test_size=0.3, random_state=0, stratify=y
+    )
+    return x_train, x_test, y_train, y_test
+
+
+@pytest.fixture(scope="module")
+def trained(digits: tuple[np.ndarray, ...]) -> GWR:
+    x_train, _, y_train, _ = digits
+    return GWR(64, DIGITS, seed=0).fit(x_train, y_train, epochs=5)
+
+
+def _state(net: GWR) -> tuple[np.ndarray, ...]:
+    pairs, ages = net.edges()
+    return net.weights, net.firing_counters, net.label_histograms, pairs, ages
+
+
+def _assert_same_state(a: GWR, b: GWR) -> None:
+    for x, y in zip(_state(a), _state(b), strict=True):
+        np.testing.assert_array_equal(x, y)
+
+
+# ------------------------------------------------------------------------------- real data
+
+
+def test_digits_held_out_accuracy(digits: tuple[np.ndarray, ...], trained: GWR) -> None:
+    _, x_test, _, y_test = digits
+    accuracy = float((trained.predict(x_test) == y_test).mean())
+    assert accuracy >= 0.9, accuracy
+    assert (trained.node_labels() >= 0).all()  # every node saw a labelled sample
+
+
+def test_quantization_error_falls_with_epochs(digits: tuple[np.ndarray, ...]) -> None:
+    x_train, x_test, y_train, _ = digits
+    net = GWR(64, DIGITS, seed=1)
+    errors = []
+    for epochs in (1, 1, 2, 4):  # checkpoints after 1, 2, 4 and 8 epochs
+        net.partial_fit(x_train, y_train, epochs=epochs)
+        errors.append(net.quantization_error(x_train))
+    assert all(later < earlier for earlier, later in itertools.pairwise(errors)), errors
+    assert errors[-1] < 0.9 * errors[0], errors
+    assert net.quantization_error(x_test) < 0.5  # unit-norm digits: far below the radius 1
+
+
+def test_node_count_never_exceeds_the_bound(digits: tuple[np.ndarray, ...]) -> None:
+    x_train, _, y_train, _ = digits
+    cfg = GWRConfig(num_labels=10, max_nodes=60)
+    net = GWR(64, cfg, seed=0)
+    sizes = []
+    for start in range(0, len(x_train), 100):
+        net.partial_fit(x_train[start : start + 100], y_train[start : start + 100], epochs=2)
+        sizes.append(net.num_nodes)
+    assert max(sizes) == cfg.max_nodes  # reached, never passed
+    assert net.weights.shape == (cfg.max_nodes, 64)
+    assert net._h.shape[0] <= cfg.max_nodes  # storage grows only up to the bound
+
+
+def test_same_seed_same_network(digits: tuple[np.ndarray, ...]) -> None:
+    x_train, _, y_train, _ = digits
+    a = GWR(64, DIGITS, seed=7).fit(x_train[:500], y_train[:500], epochs=2)
+    b = GWR(64, DIGITS, seed=7).fit(x_train[:500], y_train[:500], epochs=2)
+    _assert_same_state(a, b)
+    c = GWR(64, DIGITS, seed=np.random.default_rng(7)).fit(x_train[:500], y_train[:500], 2)
+    d = GWR(64, DIGITS, seed=np.random.default_rng(7)).fit(x_train[:500], y_train[:500], 2)
+    _assert_same_state(c, d)
+    e = GWR(64, DIGITS, seed=8).fit(x_train[:500], y_train[:500], epochs=2)
+    assert e.num_nodes != a.num_nodes or not np.array_equal(e.weights, a.weights)
+
+
+# ---------------------------------------------------------------------------------- queries
+
+
+def test_best_matching_units_agree_with_brute_force(
+    digits: tuple[np.ndarray, ...], trained: GWR
+) -> None:
+    _, x_test, _, _ = digits
+    idx, dist = trained.best_matching_units(x_test[:50], k=3)
+    x = trained.preprocess(x_test[:50]).astype(np.float64)
+    full = np.linalg.norm(x[:, None, :] - trained.weights[None].astype(np.float64), axis=2)
+    np.testing.assert_allclose(dist, np.sort(full, axis=1)[:, :3], atol=1e-9)
+    np.testing.assert_array_equal(idx[:, 0], full.argmin(axis=1))
+    assert (np.diff(dist, axis=1) >= 0).all()
+    one, _ = trained.best_matching_units(x_test[0], k=1)  # a single sample
+    assert one.shape == (1, 1) and one[0, 0] == idx[0, 0]
+
+
+def test_affect_vector_is_the_fraction_of_nodes_per_label(trained: GWR) -> None:
+    vector = trained.affect_vector()
+    expected = np.bincount(trained.node_labels(), minlength=10) / trained.num_nodes
+    np.testing.assert_allclose(vector, expected)
+    assert vector.sum() == pytest.approx(1.0)
+
+
+def test_empty_or_unlabelled_network_has_a_zero_affect_vector() -> None:
+    net = GWR(8)
+    np.testing.assert_array_equal(net.affect_vector(), np.zeros(5))
+    rng = np.random.default_rng(0)
+    net.fit(rng.standard_normal((40, 8)), epochs=2)
+    np.testing.assert_array_equal(net.affect_vector(), np.zeros(5))
+    assert (net.node_labels() == -1).all()
+    assert (net.predict(rng.standard_normal((3, 8))) == -1).all()
+
+
+def test_inputs_are_scaled_to_unit_norm_or_checked() -> None:
+    net = GWR(3)
+    x = net.preprocess([[3.0, 4.0, 0.0], [0.0, 0.0, 0.0]])
+    np.testing.assert_allclose(x, [[0.6, 0.8, 0.0], [0.0, 0.0, 0.0]], rtol=1e-6)
+    raw = GWR(3, GWRConfig(normalize=False))
+    np.testing.assert_allclose(raw.preprocess([[0.3, 0.4, 0.0]]), [[0.3, 0.4, 0.0]], rtol=1e-6)
+    with pytest.raises(ValueError, match=r"row 1 has L2 norm 5 > 1.*normalize"):
+        raw.preprocess([[0.3, 0.4, 0.0], [3.0, 4.0, 0.0]])
+
+
+@pytest.mark.parametrize("aging", ["winner", "all"])
+def test_no_edge_outlives_max_age(digits: tuple[np.ndarray, ...], aging: str) -> None:
+    x_train, _, y_train, _ = digits
+    cfg = GWRConfig(num_labels=10, max_age=10, edge_aging=aging)  # type: ignore[arg-type]
+    net = GWR(64, cfg, seed=0).fit(x_train[:400], y_train[:400], epochs=3)
+    pairs, ages = net.edges()
+    assert len(pairs) and ages.max() <= cfg.max_age and ages.min() >= 0
+    degree = np.bincount(pairs.ravel(), minlength=net.num_nodes)
+    assert (degree > 0).all()  # no node is left without edges
+
+
+def test_stamp_rebase_keeps_edge_ages(digits: tuple[np.ndarray, ...]) -> None:
+    """The int32 age stamps are rebased long before overflow; ages must not change."""
+    x_train, _, y_train, _ = digits
+    net = GWR(64, DIGITS, seed=0).fit(x_train[:300], y_train[:300], epochs=2)
+    before = net.edges()
+    for b in range(net.num_nodes):
+        net._rebase(b, net._adj[b].nonzero()[0])
+    after = net.edges()
+    np.testing.assert_array_equal(before[0], after[0])
+    np.testing.assert_array_equal(before[1], after[1])
+    assert (net._c[: net.num_nodes] == 0).all()
