@@ -76,7 +76,8 @@ def emotion_labels(labels: npt.ArrayLike, what: str = "labels") -> np.ndarray:
     if arr.dtype.kind == "b" or arr.dtype.kind == "f":
         raise ValueError(f"{what}: expected emotion names or integer indices, got {arr.dtype}")
     out = np.empty(len(arr), dtype=np.int64)
-    for k, name in enumerate(arr.tolist()):
+    # As objects, a mixed list keeps its ints as ints (a str array would hold "4").
+    for k, name in enumerate(np.asarray(labels, dtype=object).tolist()):
         try:
             out[k] = int(parse_emotion(name))
         except ValueError as exc:

@@ -1,0 +1,261 @@
+"""affect.intrinsic: the modulation rule, its effect on the mood, per-user state and bad input.
+
+The features are procedural stand-ins for the MCCNN's 300-d dense layer: non-negative (ReLU)
+vectors around a shared base, one direction per emotion and a small offset per actor, with
+noise as large as the emotion signal, so that emotions overlap in raw distance but a GWR still
+separates them, as the real features do.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from affect.emotions import VALENCE, Emotion
+from affect.gwr import GWRConfig
+from affect.intrinsic import (
+    AffectiveMemory,
+    IntrinsicConfig,
+    IntrinsicEmotions,
+    Mood,
+    PerceptionConfig,
+    PerceptionMemory,
+    dominant_valence,
+    emotion_labels,
+    modulate,
+)
+from affect.io import SaveFileError, load_npz, save_npz
+
+DIM = 300
+ANGER, HAPPY, SAD = int(Emotion.ANGER), int(Emotion.HAPPINESS), int(Emotion.SADNESS)
+
+
+class Features:
+    """Window features of five emotions acted by eight actors."""
+
+    def __init__(self, seed: int = 0) -> None:
+        rng = np.random.default_rng(seed)
+        self.base = rng.standard_normal(DIM)
+        self.emotion = rng.standard_normal((5, DIM))
+        self.actor = rng.standard_normal((8, DIM))
+
+    def windows(self, emotions: list[int], actor: int, rng: np.random.Generator) -> np.ndarray:
+        mean = self.base + 0.7 * self.emotion[emotions] + 0.3 * self.actor[actor]
+        return np.maximum(mean + rng.standard_normal((len(emotions), DIM)), 0.0)
+
+
+@pytest.fixture(scope="module")
+def features() -> Features:
+    return Features()
+
+
+@pytest.fixture(scope="module")
+def perception(features: Features) -> PerceptionMemory:
+    rng = np.random.default_rng(1)
+    emotions = [e for e in range(5) for _ in range(80)]
+    x = np.concatenate([features.windows(emotions[k::8], k, rng) for k in range(8)])
+    y = np.concatenate([emotions[k::8] for k in range(8)])
+    return PerceptionMemory(DIM, PerceptionConfig(epochs=10), seed=0).fit(x, y)
+
+
+# ------------------------------------------------------------------------- modulation rule
+
+
+def test_dominant_valence_rule() -> None:
+    assert dominant_valence([0.1, 0.6, 0.1, 0.1, 0.1], 0.1) == 1
+    assert dominant_valence([0.3, 0.2, 0.3, 0.1, 0.1], 0.1) == -1
+    assert dominant_valence([0.2, 0.35, 0.1, 0.2, 0.15], 0.1) == 0  # lead 0.05 < margin
+    assert dominant_valence([0.0, 0.0, 0.0, 0.5, 0.5], 0.0) == 0  # surprise, neutral: neither
+    assert dominant_valence(np.zeros(5), 0.1) == 0  # an empty memory
+    with pytest.raises(ValueError, match=r"fractions sum to 2"):
+        dominant_valence([1.0, 1.0, 0.0, 0.0, 0.0], 0.1)
+    with pytest.raises(ValueError, match=r"expected 5 non-negative fractions"):
+        dominant_valence([0.5, 0.5], 0.1)
+
+
+def test_modulate_copies_only_the_dominant_valence() -> None:
+    x = np.arange(10.0).reshape(5, 2)
+    labels = [ANGER, HAPPY, SAD, int(Emotion.SURPRISE), int(Emotion.NEUTRAL)]
+    positive = [0.0, 1.0, 0.0, 0.0, 0.0]
+    mx, ml = modulate(x, labels, positive, copies=3, margin=0.1)
+    np.testing.assert_array_equal(ml, [ANGER, HAPPY, HAPPY, HAPPY, SAD, 3, 4])
+    np.testing.assert_array_equal(mx[1:4], [x[1]] * 3)
+    _, ml = modulate(x, labels, [0.5, 0.0, 0.5, 0.0, 0.0], copies=2, margin=0.1)
+    np.testing.assert_array_equal(ml, [ANGER, ANGER, HAPPY, SAD, SAD, 3, 4])
+    _, ml = modulate(x, labels, [0.0, 0.0, 0.0, 0.5, 0.5], copies=3, margin=0.1)
+    np.testing.assert_array_equal(ml, labels)  # no dominant valence: no copies
+    _, ml = modulate(x, labels, positive, copies=1, margin=0.1)
+    np.testing.assert_array_equal(ml, labels)
+
+
+def test_emotion_labels_accept_names_and_indices() -> None:
+    np.testing.assert_array_equal(emotion_labels(["Anger", "happiness", 4]), [0, 1, 4])
+    with pytest.raises(ValueError, match=r"labels\[1\]: unknown emotion 'joy'"):
+        emotion_labels(["anger", "joy"])
+    with pytest.raises(ValueError, match=r"labels\[2\] = 7: expected an emotion index 0..4"):
+        emotion_labels([0, 1, 7])
+    with pytest.raises(ValueError, match=r"expected emotion names or integer indices"):
+        emotion_labels([0.5, 1.0])
+
+
+# ----------------------------------------------------------------- modulation's effect
+
+
+HAPPY_DIALOGUE = [HAPPY] * 12
+MIXED_DIALOGUE = [HAPPY] * 6 + [SAD] * 6
+OUTLIER_DIALOGUE = [HAPPY] * 5 + [ANGER] + [HAPPY] * 6
+USERS = range(8)
+
+
+@pytest.fixture(scope="module")
+def stories(features: Features, perception: PerceptionMemory) -> dict[str, np.ndarray]:
+    """Per user and modulation (3 copies, or 1 = none): after three happy dialogues, the mood
+    after a fourth that is happy, mixed or happy but for one angry window."""
+    out: dict[str, list[object]] = {}
+    for copies in (1, 3):
+        for user in USERS:
+            rng = np.random.default_rng(100 + user)
+            me = IntrinsicEmotions(perception, IntrinsicConfig(copies=copies), seed=user)
+            for _ in range(3):
+                state = me.interact(features.windows(HAPPY_DIALOGUE, user, rng))
+            out.setdefault(f"valence{copies}", []).append(state.valence)
+            for name, dialogue in (
+                ("happy", HAPPY_DIALOGUE),
+                ("mixed", MIXED_DIALOGUE),
+                ("outlier", OUTLIER_DIALOGUE),
+            ):
+                branch = copy.deepcopy(me, memo={id(perception): perception})
+                windows = features.windows(dialogue, user, np.random.default_rng(200 + user))
+                out.setdefault(f"{name}{copies}", []).append(branch.interact(windows).mood)
+    return {k: np.array(v) for k, v in out.items()}
+
+
+@pytest.mark.slow
+def test_positive_memory_pulls_the_mood_toward_positive(stories: dict[str, np.ndarray]) -> None:
+    assert (stories["valence3"] == 1).all()  # the memory of a happy user is positive
+    modulated = stories["mixed3"] @ VALENCE
+    plain = stories["mixed1"] @ VALENCE
+    assert modulated.mean() > plain.mean() + 0.1, (modulated, plain)
+    assert (modulated > plain).sum() > len(USERS) // 2, (modulated, plain)
+
+
+@pytest.mark.slow
+def test_outlier_window_changes_the_mood_less(stories: dict[str, np.ndarray]) -> None:
+    modulated = np.abs(stories["outlier3"] - stories["happy3"]).sum(axis=1)
+    plain = np.abs(stories["outlier1"] - stories["happy1"]).sum(axis=1)
+    assert plain.mean() > 0.1, plain  # without modulation the outlier does show
+    assert modulated.mean() < 0.6 * plain.mean(), (modulated, plain)
+
+
+# ---------------------------------------------------------------- one user, step by step
+
+
+def test_interaction_returns_both_affect_vectors(
+    features: Features, perception: PerceptionMemory
+) -> None:
+    me = IntrinsicEmotions(perception, seed=4)
+    np.testing.assert_array_equal(me.memory.affect_vector(), np.zeros(5))  # empty: all zero
+    np.testing.assert_array_equal(me.mood.affect_vector(), np.zeros(5))
+    rng = np.random.default_rng(5)
+    state = me.interact(features.windows([SAD] * 10 + [ANGER] * 2, 1, rng))
+    for vector in (state.memory, state.mood):
+        assert vector.shape == (5,) and (vector >= 0).all()
+        assert vector.sum() == pytest.approx(1.0)
+    assert state.memory[SAD] > 0.5 and state.mood[SAD] > 0.5
+    assert state.valence == -1 and me.interactions == 1
+    assert me.memory.gwr.num_nodes >= 2 and me.mood.gwr.num_nodes >= 2
+
+
+def test_interrupted_session_resumes_exactly(
+    features: Features, perception: PerceptionMemory, tmp_path: Path
+) -> None:
+    dialogues = [HAPPY_DIALOGUE, MIXED_DIALOGUE, OUTLIER_DIALOGUE]
+    windows = [features.windows(d, 2, np.random.default_rng(k)) for k, d in enumerate(dialogues)]
+    straight = IntrinsicEmotions(perception, seed=9)
+    expected = [straight.interact(w) for w in windows]
+    first = IntrinsicEmotions(perception, seed=9)
+    first.interact(windows[0])
+    first.interact(windows[1])
+    first.save(tmp_path / "user.npz")
+    resumed = IntrinsicEmotions.load(tmp_path / "user.npz", perception)
+    assert resumed.interactions == 2 and resumed.config == straight.config
+    last = resumed.interact(windows[2])
+    np.testing.assert_array_equal(last.memory, expected[2].memory)
+    np.testing.assert_array_equal(last.mood, expected[2].mood)
+    for a, b in ((resumed.memory.gwr, straight.memory.gwr), (resumed.mood.gwr, straight.mood.gwr)):
+        np.testing.assert_array_equal(a.weights, b.weights)
+        np.testing.assert_array_equal(a.edges()[1], b.edges()[1])
+
+
+def test_user_file_errors(features: Features, perception: PerceptionMemory, tmp_path: Path) -> None:
+    me = IntrinsicEmotions(perception, seed=1)
+    me.interact(features.windows(HAPPY_DIALOGUE, 0, np.random.default_rng(0)))
+    path = tmp_path / "user.npz"
+    me.save(path)
+    other = PerceptionMemory(DIM, PerceptionConfig(epochs=1), seed=3)
+    other.fit(
+        features.windows([0, 1, 2, 3, 4] * 4, 0, np.random.default_rng(1)), [0, 1, 2, 3, 4] * 4
+    )
+    with pytest.raises(SaveFileError, match=r"saved with another perception network"):
+        IntrinsicEmotions.load(path, other)
+    arrays = load_npz(path, IntrinsicEmotions.FORMAT, IntrinsicEmotions.VERSION)
+    bad = {**arrays, "mood.weights": arrays["mood.weights"][:1]}
+    save_npz(tmp_path / "bad.npz", IntrinsicEmotions.FORMAT, IntrinsicEmotions.VERSION, bad)
+    with pytest.raises(SaveFileError, match=r"bad\.npz \(mood\): not a valid nicosim\.gwr"):
+        IntrinsicEmotions.load(tmp_path / "bad.npz", perception)
+    bad = {**arrays, "config": np.array('{"copies": 0}')}
+    save_npz(tmp_path / "cfg.npz", IntrinsicEmotions.FORMAT, IntrinsicEmotions.VERSION, bad)
+    with pytest.raises(SaveFileError, match=r"cfg\.npz: not a valid nicosim\.intrinsic file"):
+        IntrinsicEmotions.load(tmp_path / "cfg.npz", perception)
+    path.write_bytes(path.read_bytes()[:500])
+    with pytest.raises(SaveFileError, match=r"user\.npz: not a readable nicosim\.intrinsic"):
+        IntrinsicEmotions.load(path, perception)
+
+
+def test_bad_interaction_input(features: Features, perception: PerceptionMemory) -> None:
+    me = IntrinsicEmotions(perception, seed=0)
+    windows = features.windows(HAPPY_DIALOGUE, 0, np.random.default_rng(0))
+    with pytest.raises(ValueError, match=r"expected features of shape \(windows >= 1, 300\)"):
+        me.interact(windows[:0])
+    with pytest.raises(ValueError, match=r"expected shape \(m, 300\)"):
+        me.interact(windows[:, :299])
+    windows[3, 7] = np.nan
+    with pytest.raises(ValueError, match=r"NaN or infinite values, the first at row 3, column 7"):
+        me.interact(windows)
+    assert me.interactions == 0 and me.memory.gwr.num_nodes == 0  # nothing half-done
+
+
+def test_perception_memory(
+    features: Features, perception: PerceptionMemory, tmp_path: Path
+) -> None:
+    windows = features.windows([ANGER, HAPPY, SAD], 3, np.random.default_rng(3))
+    winners = perception.winners(windows)
+    assert winners.prototypes.shape == (3, 2, DIM) and winners.labels.shape == (3, 2)
+    np.testing.assert_array_equal(winners.labels[:, 0], [ANGER, HAPPY, SAD])
+    x, labels = winners.flat()
+    assert x.shape == (6, DIM) and labels.tolist() == winners.labels.ravel().tolist()
+    perception.save(tmp_path / "perception.npz")
+    back = PerceptionMemory.load(tmp_path / "perception.npz", PerceptionConfig(epochs=10))
+    assert back.fingerprint() == perception.fingerprint()
+    np.testing.assert_array_equal(back.winners(windows).nodes, winners.nodes)
+    with pytest.raises(ValueError, match=r"fit it before asking for 2 winners"):
+        PerceptionMemory(DIM).winners(windows)
+    with pytest.raises(ValueError, match=r"perception labels\[1\]: unknown emotion 'calm'"):
+        PerceptionMemory(DIM).fit(windows, ["anger", "calm", "sadness"])
+
+
+def test_bad_configs() -> None:
+    ten = GWRConfig(num_labels=10)
+    with pytest.raises(ValueError, match=r"num_labels = 10: expected 5"):
+        AffectiveMemory(DIM, ten)
+    with pytest.raises(ValueError, match=r"Mood copies = 0"):
+        Mood(DIM, copies=0)
+    with pytest.raises(ValueError, match=r"IntrinsicConfig.dominance_margin = 2"):
+        IntrinsicConfig(dominance_margin=2)
+    with pytest.raises(ValueError, match=r"PerceptionConfig.winners = 0"):
+        PerceptionConfig(winners=0)
+    with pytest.raises(ValueError, match=r"memory labels\[0\] = 5"):
+        AffectiveMemory(DIM).update(np.zeros((2, DIM)), [5, 0])
