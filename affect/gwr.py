@@ -14,8 +14,12 @@ plainly written reference in ``tests/test_gwr_reference.py`` follows it line by 
    neighbours); habituate their firing counters, ``h += tau * (kappa * (1 - h) - 1)`` (``tau_b``,
    ``tau_n``); add ``label_increment`` to ``b``'s histogram at ``l`` and take
    ``label_decrement`` from its other bins, floored at 0.
-4. Age every edge of ``b`` by one; remove edges older than ``max_age`` and the nodes they leave
-   without edges (highest index first; the last node moves into a removed node's slot).
+4. Age the edges: with ``edge_aging='winner'`` (Marsland et al.) every edge of ``b`` by one,
+   then remove edges older than ``max_age`` and the nodes they leave without edges (highest
+   index first; the last node moves into a removed node's slot). With ``edge_aging='all'``
+   (Parisi's gwr-tb) every edge by one, and that removal waits for the end of each epoch.
+
+The label histograms never steer training; they only name the nodes (:meth:`GWR.node_labels`).
 
 Input scaling: the activity ``exp(-distance)`` needs distances of order one, but raw 300-d CNN
 features lie tens of units apart, where every activity is ~0 and the network would insert a node
@@ -29,8 +33,9 @@ Speed: distances to all nodes are one matrix-vector product. The weight matrix c
 ``w.x - |w|^2 / 2``, largest at the nearest node, and ``|x - w_b|^2 = |x|^2 - 2 (W @ [x, -1/2])_b``.
 Edge ages are stamps: node ``i`` counts its wins ``c_i`` and edge ``i-j`` stores ``c_i + c_j``
 at its last refresh, so its age is ``c_i + c_j - stamp_ij`` and ageing the winner's edges is one
-counter increment. Every node is marked as its own neighbour, so the winner and its neighbours
-are moved by one gather and one scatter. All arrays grow by capacity doubling.
+counter increment (with ``edge_aging='all'`` the stamp is the step count and ageing is free).
+Every node is marked as its own neighbour, so the winner and its neighbours are moved by one
+gather and one scatter. All arrays grow by capacity doubling.
 """
 
 from __future__ import annotations
@@ -174,7 +179,7 @@ class GWR:
         self._h: np.ndarray  # (cap,): firing counters
         self._c: np.ndarray  # (cap,) int32: wins, for edge ages
         self._adj: np.ndarray  # (cap, cap) bool: edges, and every node's self-loop marker
-        self._stamp: np.ndarray  # (cap, cap) int32: c_i + c_j at an edge's last refresh
+        self._stamp: np.ndarray  # (cap, cap) int32: c_i + c_j (or t) at an edge's refresh
         self._hist: np.ndarray  # (cap, num_labels): label histograms
         self._reset()
 
@@ -183,7 +188,8 @@ class GWR:
     def fit(self, X: npt.ArrayLike, labels: npt.ArrayLike | None = None, epochs: int = 50) -> GWR:
         """Forget all nodes, then train on ``X`` for ``epochs`` epochs (see :meth:`partial_fit`).
 
-        The default of 50 epochs is the paper's, for all three of its networks.
+        The default of 50 epochs is the paper's, for all three of its networks. The random
+        stream is not rewound: a second ``fit`` of the same object draws fresh numbers.
         """
         self._reset()
         return self.partial_fit(X, labels, epochs)
@@ -330,6 +336,7 @@ class GWR:
     def _reset(self) -> None:
         """Drop all nodes and shrink the storage to its starting capacity."""
         self._n = 0
+        self._t = 0
         self._allocate(min(16, self.config.max_nodes))
 
     def _allocate(self, cap: int) -> None:

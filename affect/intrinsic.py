@@ -18,7 +18,10 @@ presentations go, with the nodes they leave alone. The mood thus keeps the nodes
 input in proportion to how often they came; copies raise the dominant valence's share of that
 input, pulling the mood toward the user's long-term behaviour, and a single outlier window, one
 presentation in many, seldom keeps its node. The memory ages only the winner's edges (Marsland
-et al., 2002), so it keeps what it has learnt of the user across interactions.
+et al., 2002), so it keeps what it has learnt of the user across interactions. A consequence:
+the mood lets go of the previous dialogue within the first epoch of the next; its continuity
+across dialogues comes through the memory's modulation (as in the paper's conclusion, the mood
+takes the long view only through "the resultant affective memory").
 
 Valence comes from :data:`affect.emotions.VALENCE` (anger, sadness -1; happiness +1; surprise,
 neutral 0). "Dominated" means the fraction of memory nodes of one valence exceeds that of the
@@ -189,7 +192,10 @@ class PerceptionMemory:
         gwr = GWR.load(path)
         base = config if config is not None else PerceptionConfig()
         net = cls.__new__(cls)
-        net.config = PerceptionConfig(gwr=gwr.config, epochs=base.epochs, winners=base.winners)
+        try:
+            net.config = PerceptionConfig(gwr=gwr.config, epochs=base.epochs, winners=base.winners)
+        except ValueError as exc:
+            raise SaveFileError(f"{path}: not a perception network ({exc})") from exc
         net.gwr = gwr
         return net
 

@@ -152,3 +152,20 @@ def test_stamp_rebase_keeps_edge_ages(digits: tuple[np.ndarray, ...]) -> None:
     np.testing.assert_array_equal(before[0], after[0])
     np.testing.assert_array_equal(before[1], after[1])
     assert (net._c[: net.num_nodes] == 0).all()
+
+
+def test_step_clock_rebase_keeps_edge_ages(digits: tuple[np.ndarray, ...]) -> None:
+    """edge_aging='all' stamps edges with the step count; rebasing it must not change ages."""
+    x_train, _, y_train, _ = digits
+    cfg = GWRConfig(num_labels=10, edge_aging="all")
+    net = GWR(64, cfg, seed=0).fit(x_train[:300], y_train[:300], epochs=2)
+    before = net.edges()
+    n, shift = net.num_nodes, 2**28  # as if 2**28 more steps had run, every edge refreshed too
+    edges = net._adj[:n, :n] & ~np.eye(n, dtype=bool)
+    net._stamp[:n, :n][edges] += shift
+    net._t += shift
+    net._prune_all()
+    assert net._t == 0
+    after = net.edges()
+    np.testing.assert_array_equal(before[0], after[0])
+    np.testing.assert_array_equal(before[1], after[1])
