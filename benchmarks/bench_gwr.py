@@ -8,7 +8,8 @@ Keys:
     interaction_update_ms: one IntrinsicEmotions.interact on a 6 s dialogue (12 windows of
         0.5 s): perception winners, then the affective memory and the mood, 50 epochs each
         (the paper's), for a user whose memory is positive after three happy dialogues, so
-        every winner of the (happy) dialogue is copied: the largest mood input. Median of runs.
+        every winner of the (happy) dialogue is copied: the largest mood input. Best of runs;
+        interaction_update_ms_median is their median (what a busy machine gives).
     memory_nodes, mood_nodes, mood_samples: sizes in that update.
     load_1min: the machine's 1-minute load average at the end (timings on a shared machine).
 
@@ -91,7 +92,8 @@ def time_interaction(features: Features, repeats: int) -> dict[str, float]:
         times.append((time.perf_counter() - start) * 1e3)
     assert state.valence == 1  # every happy winner was copied
     return {
-        "interaction_update_ms": float(np.median(times)),
+        "interaction_update_ms": float(np.min(times)),
+        "interaction_update_ms_median": round(float(np.median(times)), 1),
         "memory_nodes": branch.memory.gwr.num_nodes,
         "mood_nodes": branch.mood.gwr.num_nodes,
         "mood_samples": 24 * branch.config.copies,
@@ -113,7 +115,7 @@ def main() -> None:
         "samples_per_s_2000": round(1e6 / us_2k),
         "samples_per_s_20000": round(1e6 / us_20k),
     }
-    interaction = time_interaction(Features(), 2 * args.repeats + 1)
+    interaction = time_interaction(Features(), 5 * args.repeats)
     result["interaction_update_ms"] = round(interaction.pop("interaction_update_ms"), 1)
     result.update(interaction)
     result["load_1min"] = round(os.getloadavg()[0], 2)
