@@ -44,8 +44,8 @@ def _shapes(module: torch.nn.Module) -> list[tuple[int, ...]]:
 def test_architecture_is_the_papers() -> None:
     actor, critic = Actor(), Critic()
     # Three branches: Dense(5 -> 50) then their own output layers of 4, 4 and 8 units.
-    assert _shapes(actor) == [(50, 5), (50,), (4, 50), (4,), (50, 5), (50,), (4, 50), (4,),
-                              (50, 5), (50,), (8, 50), (8,)]  # fmt: skip
+    assert _shapes(actor) == [(50, 5), (50,)] * 3 + [(4, 50), (4,), (4, 50), (4,), (8, 50), (8,)]
+    assert list(actor.hidden) == list(actor.out) == ["left_brow", "right_brow", "mouth"]
     # Critic: mood -> 50, action -> 50, concatenated -> 10 -> 1.
     assert _shapes(critic) == [(50, 5), (50,), (50, 16), (50,), (10, 100), (10,), (1, 10), (1,)]
     codes = actor(torch.rand(7, 5))
@@ -54,7 +54,7 @@ def test_architecture_is_the_papers() -> None:
     # The mouth branch drives exactly the lips: perturbing it moves nothing else.
     with torch.no_grad():
         before = actor(torch.full((1, 5), 0.2))
-        head = actor.branches["mouth"][2]  # type: ignore[index]
+        head = actor.out["mouth"]
         assert isinstance(head, torch.nn.Linear)
         head.bias.add_(0.5)
         changed = (actor(torch.full((1, 5), 0.2)) != before)[0].numpy()

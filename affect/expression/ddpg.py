@@ -29,14 +29,16 @@ import copy
 import dataclasses
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Final
+from typing import Any, Final, cast
 
 import numpy as np
 import numpy.typing as npt
 import torch
 from torch import nn
+from torch.nn import functional as F
 
 from affect.emotions import NUM_EMOTIONS
 from affect.expression.layout import CODE_SIZE, PARAMS, wavelet_slice
@@ -66,11 +68,11 @@ BRANCHES: Final[tuple[tuple[str, tuple[str, ...]], ...]] = (
 """The actor's branches and the wavelets each one outputs (the paper's three output layers)."""
 
 
-ACTIVATIONS: Final[dict[str, type[nn.Module]]] = {
-    "silu": nn.SiLU,
-    "elu": nn.ELU,
-    "tanh": nn.Tanh,
-    "relu": nn.ReLU,
+ACTIVATIONS: Final[dict[str, Callable[[torch.Tensor], torch.Tensor]]] = {
+    "silu": F.silu,
+    "elu": F.elu,
+    "tanh": torch.tanh,
+    "relu": F.relu,
 }
 """Hidden activations; the paper does not name one (see :class:`DDPGConfig`)."""
 
@@ -91,9 +93,9 @@ class DDPGConfig:
     """Discount; 0 because every expression is a terminal state (paper)."""
     tau: float = 0.05
     """Soft-update rate of the target networks."""
-    actor_lr: float = 5e-4
+    actor_lr: float = 2.5e-4
     """Adam learning rate of the actor."""
-    critic_lr: float = 3e-3
+    critic_lr: float = 1.5e-3
     """Adam learning rate of the critic."""
     preactivation_l2: float = 1e-3
     """Weight of the actor's penalty on its squared pre-tanh outputs (0: none)."""
@@ -109,7 +111,7 @@ class DDPGConfig:
     """Scale of the exploration noise after ``noise_decay_episodes`` episodes."""
     noise_decay_episodes: int = 800
     """Episodes over which the noise scale decays linearly (0: constant)."""
-    updates_per_episode: int = 4
+    updates_per_episode: int = 8
     """Gradient updates after each episode (both networks and the targets)."""
     learning_starts: int = 32
     """Episodes stored before the first gradient update."""
@@ -155,15 +157,21 @@ class DDPGConfig:
         return cls(**d)
 
 
-def _small_init(layer: nn.Linear, bound: float = 3e-3) -> None:
+def _small_init(layer: nn.Linear, bound: float = 3e-3) -> nn.Linear:
     # As in the DDPG paper (Lillicrap et al. 2016): output layers start near zero, so the
     # tanh starts in its linear range and the first Q estimates are unbiased.
     nn.init.uniform_(layer.weight, -bound, bound)
     nn.init.uniform_(layer.bias, -bound, bound)
+    return layer
 
 
 class Actor(nn.Module):
-    """mood -> three Dense(units) branches -> tanh outputs -> the 16-parameter code."""
+    """mood -> three separate Dense(units) branches -> tanh outputs -> the 16-parameter code.
+
+    Each branch (left brow, right brow, mouth) has its own hidden layer and output layer. For
+    speed the three are evaluated as one matrix product each: the hidden weights stacked, the
+    output weights as a block-diagonal matrix, which keeps the branches exactly separate.
+    """
 
     _perm: torch.Tensor
 
@@ -171,14 +179,13 @@ class Actor(nn.Module):
         self, units: int = 50, state_dim: int = NUM_EMOTIONS, activation: str = "silu"
     ) -> None:
         super().__init__()
-        act = ACTIVATIONS[activation]
-        self.branches = nn.ModuleDict()
+        self.act = ACTIVATIONS[activation]
+        self.hidden = nn.ModuleDict()
+        self.out = nn.ModuleDict()
         order: list[int] = []
         for name, wavelets in BRANCHES:
-            out = len(wavelets) * len(PARAMS)
-            head = nn.Linear(units, out)
-            _small_init(head)
-            self.branches[name] = nn.Sequential(nn.Linear(state_dim, units), act(), head)
+            self.hidden[name] = nn.Linear(state_dim, units)
+            self.out[name] = _small_init(nn.Linear(units, len(wavelets) * len(PARAMS)))
             for w in wavelets:
                 order.extend(range(CODE_SIZE)[wavelet_slice(w)])
         if sorted(order) != list(range(CODE_SIZE)):
@@ -189,8 +196,13 @@ class Actor(nn.Module):
 
     def preactivations(self, mood: torch.Tensor) -> torch.Tensor:
         """The output layers' values before the tanh, in code order, for a (B, 5) batch."""
-        out = torch.cat([branch(mood) for branch in self.branches.values()], dim=-1)
-        return out if self._identity else out.index_select(-1, self._perm)
+        hidden = [cast(nn.Linear, m) for m in self.hidden.values()]
+        out = [cast(nn.Linear, m) for m in self.out.values()]
+        w1 = torch.cat([layer.weight for layer in hidden])
+        h = self.act(F.linear(mood, w1, torch.cat([layer.bias for layer in hidden])))
+        w2 = torch.block_diag(*[layer.weight for layer in out])
+        z = F.linear(h, w2, torch.cat([layer.bias for layer in out]))
+        return z if self._identity else z.index_select(-1, self._perm)
 
     def forward(self, mood: torch.Tensor) -> torch.Tensor:
         """Codes in [-1, 1] for a (B, 5) batch of moods."""
@@ -208,16 +220,36 @@ class Critic(nn.Module):
         activation: str = "silu",
     ) -> None:
         super().__init__()
-        act = ACTIVATIONS[activation]
-        self.mood = nn.Sequential(nn.Linear(state_dim, units), act())
-        self.action = nn.Sequential(nn.Linear(CODE_SIZE, units), act())
-        out = nn.Linear(joint_units, 1)
-        _small_init(out)
-        self.head = nn.Sequential(nn.Linear(2 * units, joint_units), act(), out)
+        self.act = ACTIVATIONS[activation]
+        self.mood = nn.Linear(state_dim, units)
+        self.action = nn.Linear(CODE_SIZE, units)
+        self.joint = nn.Linear(2 * units, joint_units)
+        self.q = _small_init(nn.Linear(joint_units, 1))
+
+    def mood_features(self, mood: torch.Tensor) -> torch.Tensor:
+        """The mood branch's output (shared by the two passes of an update)."""
+        return self.act(self.mood(mood))
+
+    def q_from_features(
+        self, mood_features: torch.Tensor, action: torch.Tensor, frozen: bool = False
+    ) -> torch.Tensor:
+        """Q-values from the mood features; with ``frozen`` no gradient reaches the weights.
+
+        The frozen pass lets the actor's loss share one backward pass with the critic's: the
+        gradient flows through the critic into the action but leaves the critic untouched.
+        """
+
+        def lin(layer: nn.Linear, x: torch.Tensor) -> torch.Tensor:
+            if frozen:
+                return F.linear(x, layer.weight.detach(), layer.bias.detach())
+            return F.linear(x, layer.weight, layer.bias)
+
+        h = torch.cat([mood_features, self.act(lin(self.action, action))], dim=-1)
+        return lin(self.q, self.act(lin(self.joint, h))).squeeze(-1)
 
     def forward(self, mood: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """Q-values, shape (B,)."""
-        return self.head(torch.cat([self.mood(mood), self.action(action)], dim=-1)).squeeze(-1)
+        return self.q_from_features(self.mood_features(mood), action)
 
 
 class DDPG:
@@ -237,8 +269,15 @@ class DDPG:
         self.critic_target = copy.deepcopy(self.critic)
         for p in (*self.actor_target.parameters(), *self.critic_target.parameters()):
             p.requires_grad_(False)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=c.actor_lr, foreach=True)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=c.critic_lr, foreach=True)
+        # One optimiser, two learning rates: both networks step together (fused Adam is one
+        # kernel for all tensors, far cheaper than a Python loop over these small layers).
+        self.optimizer = torch.optim.Adam(
+            [
+                {"params": list(self.actor.parameters()), "lr": c.actor_lr},
+                {"params": list(self.critic.parameters()), "lr": c.critic_lr},
+            ],
+            fused=True,
+        )
         noise_seq, sample_seq = np.random.SeedSequence(c.seed).spawn(2)
         self.noise = make_noise(
             c.noise,
@@ -281,6 +320,9 @@ class DDPG:
     def update(self, batch: Batch) -> tuple[float, float]:
         """One gradient step of critic and actor, then a soft update of the targets.
 
+        As the paper describes it: the gradients of both networks are computed (the actor's
+        through the critic as it is before this step), both are updated, then the targets.
+
         Returns:
             (critic loss, actor loss) before the step.
         """
@@ -292,18 +334,15 @@ class DDPG:
                 nxt = torch.from_numpy(batch.next_moods)
                 q_next = self.critic_target(nxt, self.actor_target(nxt))
                 target = target + self.config.gamma * (1 - torch.from_numpy(batch.dones)) * q_next
-        critic_loss = torch.mean((self.critic(m, a) - target) ** 2)
-        self.critic_opt.zero_grad(set_to_none=True)
-        critic_loss.backward()
-        self.critic_opt.step()
-
+        h = self.critic.mood_features(m)
+        critic_loss = torch.mean((self.critic.q_from_features(h, a) - target) ** 2)
         z = self.actor.preactivations(m)
-        actor_loss = -self.critic(m, torch.tanh(z)).mean()
+        actor_loss = -self.critic.q_from_features(h.detach(), torch.tanh(z), frozen=True).mean()
         if self.config.preactivation_l2 > 0:  # keeps the tanh out of saturation (no gradient)
             actor_loss = actor_loss + self.config.preactivation_l2 * (z * z).mean()
-        self.actor_opt.zero_grad(set_to_none=True)
-        actor_loss.backward()  # also fills critic grads; they are cleared before its next step
-        self.actor_opt.step()
+        self.optimizer.zero_grad(set_to_none=True)
+        (critic_loss + actor_loss).backward()  # the two losses share no parameters
+        self.optimizer.step()
 
         with torch.no_grad():
             torch._foreach_lerp_(self._target, self._online, self.config.tau)
@@ -338,8 +377,7 @@ class DDPG:
             "critic": self.critic.state_dict(),
             "actor_target": self.actor_target.state_dict(),
             "critic_target": self.critic_target.state_dict(),
-            "actor_opt": self.actor_opt.state_dict(),
-            "critic_opt": self.critic_opt.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
             "episodes": self.episodes,
             "updates": self.updates,
             "rng": json.dumps(rng),
@@ -391,8 +429,7 @@ class DDPG:
         try:
             for name in ("actor", "critic", "actor_target", "critic_target"):
                 getattr(agent, name).load_state_dict(state[name])
-            agent.actor_opt.load_state_dict(state["actor_opt"])
-            agent.critic_opt.load_state_dict(state["critic_opt"])
+            agent.optimizer.load_state_dict(state["optimizer"])
             rng = json.loads(state["rng"])
             agent.noise.set_state(rng["noise"])
             agent.sample_rng.bit_generator.state = rng["sample"]
