@@ -200,8 +200,11 @@ class NicoHead:
     def _renderer(self, width: int, height: int) -> mujoco.Renderer:
         key = (width, height)
         if key not in self._renderers:
+            # The off-screen buffer is sized from the model when a context is made: one of
+            # exactly the image's size renders faster than a larger one (less to clear).
             vis = self.model.vis.global_
-            vis.offwidth, vis.offheight = max(vis.offwidth, width), max(vis.offheight, height)
+            saved = (vis.offwidth, vis.offheight)
+            vis.offwidth, vis.offheight = width, height
             try:
                 renderer = mujoco.Renderer(self.model, height, width)
             except Exception as exc:  # MuJoCo raises plain exceptions for GL failures
@@ -211,6 +214,8 @@ class NicoHead:
                     f"cannot create an off-screen GL context ({exc}); install "
                     f"`apt-get install {DEBIAN_GL_PACKAGES}` or set MUJOCO_GL=egl|osmesa"
                 ) from exc
+            finally:
+                vis.offwidth, vis.offheight = saved
             _track(self)
             # A new context uploads every texture as tex_data holds it now.
             renderer._gl_context.make_current()
