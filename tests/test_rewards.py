@@ -93,7 +93,7 @@ def test_x_stretch_sign_is_free_and_x_offset_is_penalised() -> None:
     flipped[wavelet_slice("upper_lip").start + 2] *= -1
     assert REWARD(one_hot(1), flipped) == pytest.approx(1.0)
     shifted = code.copy()
-    shifted[wavelet_slice("left_brow").start + 3] = 0.4
+    shifted[wavelet_slice("left_brow").start + 3] = RewardConfig().offset_tolerance
     per = REWARD.per_wavelet(one_hot(1), shifted)
     assert per["left_brow"] == pytest.approx(0.5, abs=1e-6)
     assert all(per[w] == pytest.approx(1.0) for w in WAVELETS if w != "left_brow")

@@ -38,7 +38,7 @@ A wavelet's score is Lorentzian in the distance of its four parameters from thei
 ``1 / (1 + sum_p (d_p / tolerance_p)^2)``: 1 on target, 1/2 when one parameter is off by its
 tolerance, near 0 when the shape is wrong (a U for an arch), with gradients that do not vanish
 far away. The reward is the mean of the four wavelet scores. Uniformly random codes score about
-0.12, the NICO presets at least 0.93 for their own emotion, and a pure face at most 0.74 for
+0.16, the NICO presets at least 0.95 for their own emotion, and a pure face at most 0.75 for
 another pure mood (surprise and happiness share three wavelets); see ``tests/test_rewards.py``.
 """
 
@@ -95,11 +95,15 @@ EXPRESSION_TABLE: Final[dict[str, dict[str, Target]]] = {
 
 @dataclass(frozen=True)
 class RewardConfig:
-    """Tolerances of the symmetry reward (defaults: 0.4 for every parameter)."""
+    """Tolerances of the symmetry reward (defaults: 0.5 for every parameter).
 
-    stretch_tolerance: float = 0.4
+    0.5 is about two LED rows of an 8-row matrix (which spans 2.2 units of the wavelet plane):
+    the faces differ visibly at that error, and finer differences are barely resolved.
+    """
+
+    stretch_tolerance: float = 0.5
     """Error of a stretch (alone) at which its wavelet scores 1/2."""
-    offset_tolerance: float = 0.4
+    offset_tolerance: float = 0.5
     """Error of an offset (alone) at which its wavelet scores 1/2."""
 
     def __post_init__(self) -> None:
