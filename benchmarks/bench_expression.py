@@ -11,11 +11,13 @@ Prints ONE JSON line with
   learned actor, of :func:`~affect.expression.rewards.optimal_code` and of uniform codes;
 * ``normalized_score``: (learned - random) / (optimal - random);
 * ``reward_learned_pure``: the learned actor's reward for each of the five pure moods;
+* ``normalized_score_seeds`` / ``normalized_score_mean``: the same score for ``--seeds`` seeds
+  (0, 1, ...) of agent and task, each a full pre-training (the first is the one above);
 * ``ours_seconds_equal_work`` / ``sb3_seconds_equal_work`` / ``speedup_vs_sb3``: 1000 episodes
   on the Gymnasium adapter with one gradient update per episode (batch 128, same noise), ours
   against stable-baselines3's DDPG (optional dependency; null when it is not installed).
   SB3's networks get the same widths in its own MLP shape: actor [150] (our three branches of
-  50), critic [100, 10].
+  50), critic [100, 10]. Timings are the best of ``--repeats`` interleaved runs.
 
 Run: ``MUJOCO_GL=egl python benchmarks/bench_expression.py [--episodes 1000] [--seed 0]``.
 Both sides run with one torch thread (the networks are tiny).
@@ -124,6 +126,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seeds", type=int, default=3, help="seeds for the score's spread")
+    parser.add_argument("--repeats", type=int, default=3, help="timing repeats (best is kept)")
     args = parser.parse_args()
     torch.set_num_threads(1)
     config = dataclasses.replace(DDPGConfig(), seed=args.seed)
@@ -135,8 +139,24 @@ def main() -> None:
     rewards = pretrain(env, agent, buffer, args.episodes, [], progress=False)
     pretrain_s = time.perf_counter() - start
 
-    ours = ours_on_gym(args.episodes, config)
-    sb3 = sb3_on_gym(args.episodes, config)
+    scores = [quality(agent, args.seed)["normalized_score"]]
+    for seed in range(args.seed + 1, args.seed + args.seeds):
+        other = DDPG(dataclasses.replace(config, seed=seed))
+        env = tasks.load("nico_head", "express", task_kwargs={"random": seed})
+        pretrain(env, other, ReplayBuffer(config.buffer_size), args.episodes, [], progress=False)
+        scores.append(quality(other, seed)["normalized_score"])
+
+    # Interleaved repeats, best of each: the machine is shared, and the minimum is the run
+    # least disturbed by other load (both sides get the same chances).
+    ours_runs: list[float] = []
+    sb3_runs: list[float] = []
+    for _ in range(args.repeats):
+        ours_runs.append(ours_on_gym(args.episodes, config))
+        sb3_time = sb3_on_gym(args.episodes, config)
+        if sb3_time is not None:
+            sb3_runs.append(sb3_time)
+    ours = min(ours_runs)
+    sb3 = min(sb3_runs) if sb3_runs else None
     result = {
         "env_steps_per_s": round(steps, 1),
         "pretrain_seconds": round(pretrain_s, 2),
@@ -144,6 +164,8 @@ def main() -> None:
         "updates_per_episode": config.updates_per_episode,
         "final_avg_reward_last100": round(float(np.mean(rewards[-100:])), 4),
         **quality(agent, args.seed),
+        "normalized_score_seeds": scores,
+        "normalized_score_mean": round(float(np.mean(scores)), 4),
         "ours_seconds_equal_work": round(ours, 2),
         "sb3_seconds_equal_work": None if sb3 is None else round(sb3, 2),
         "speedup_vs_sb3": None if sb3 is None else round(sb3 / ours, 2),

@@ -68,6 +68,7 @@ def test_bad_input_is_one_line_exit_2(tmp_path: Path, capsys: pytest.CaptureFixt
     assert "continues a pre-trained agent" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 @pytest.mark.render
 def test_human_ratings_from_stdin_survive_end_of_input(tmp_path: Path) -> None:
     out = tmp_path / "run"
