@@ -35,8 +35,9 @@ PANEL_ORIGIN: Final = {"left_brow": (0, 0), "right_brow": (0, TEXELS * BROW_SHAP
 """(row, column) texel of each panel's top-left corner in the atlas."""
 
 LIT_RGB = np.array([255, 36, 24], dtype=np.float64)
-UNLIT_RGB = np.array([214, 204, 202], dtype=np.float64)
-BACKGROUND_RGB = np.array([238, 236, 234], dtype=np.float64)
+UNLIT_RGB = np.array([226, 218, 216], dtype=np.float64)
+BACKGROUND_RGB = np.array([255, 255, 255], dtype=np.float64)
+"""The face mask's colour (white: its emissive material saturates)."""
 
 UInt8Image = npt.NDArray[np.uint8]
 

@@ -30,16 +30,16 @@
 
   <asset>
     <material name="shell" rgba="0.86 0.86 0.84 1" specular="0.1" shininess="0.2"/>
-    <!-- The face mask is back-lit like the LED panels: a texture under a saturated (emissive)
-         material shows its texels unshaded, so mask and panels have exactly one colour. -->
-    <texture name="face_mask" type="2d" builtin="flat" width="8" height="8" rgb1="0.933 0.925 0.918"/>
-    <material name="face" texture="face_mask" emission="1" specular="0" shininess="0"/>
+    <!-- The face mask is back-lit: its emission saturates the colour to white, the colour of
+         the LED atlas' background, so the panels blend into the mask exactly. (Untextured:
+         a texture on this large surface would double its cost on a software rasteriser.) -->
+    <material name="face" rgba="1 1 1 1" emission="1" specular="0" shininess="0"/>
     <material name="joint_cover" rgba="0.25 0.25 0.27 1" specular="0.2" shininess="0.3"/>
     <material name="lens" rgba="0.03 0.03 0.04 1" specular="0.6" shininess="0.8"/>
     <!-- LED panels share one texture atlas, written at run time from the LED matrices
          (nicosim.leds, 8 texels per LED): brows side by side in the top half, the mouth in
          the bottom half. The flat colour is what a bare viewer shows. -->
-    <texture name="face_leds" type="2d" builtin="flat" width="128" height="128" rgb1="0.933 0.925 0.918"/>
+    <texture name="face_leds" type="2d" builtin="flat" width="128" height="128" rgb1="1 1 1"/>
     <material name="face_leds" texture="face_leds" emission="1" specular="0" shininess="0"/>
     <!-- Flat quads facing +x (vertices: bottom-left, bottom-right, top-right, top-left as the
          viewer sees them); texcoords pick each panel's part of the atlas, texture row 0 at
