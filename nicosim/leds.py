@@ -8,8 +8,9 @@ through a white mask).
 
 Changing LEDs must cost little next to a frame. ``mjr_uploadTexture`` re-specifies the whole
 texture and rebuilds every mipmap level (about 0.5 ms on llvmpipe), so a change is uploaded
-with ``glTexSubImage2D`` for just the panels that changed, and only the first
-:data:`MIP_LEVELS` mipmap levels are kept (enough for the panel's on-screen sizes).
+with ``glTexSubImage2D`` for just the rows of the panels that changed, and the atlas is
+sampled without mipmaps (bilinear): regenerating them would cost three times the upload, and
+the soft LED dots, 8 texels wide, stay clean when the panels are drawn down to half size.
 """
 
 from __future__ import annotations
@@ -23,15 +24,16 @@ import numpy.typing as npt
 
 from nicosim.wavelet import BROW_SHAPE, MOUTH_SHAPE, LedFace
 
-__all__ = ["ATLAS_SHAPE", "MIP_LEVELS", "PANEL_ORIGIN", "TEXELS", "LedTextures", "panel_image"]
+__all__ = ["ATLAS_SHAPE", "PANEL_ORIGIN", "TEXELS", "LedTextures", "panel_image"]
 
 TEXELS: Final = 8
 """Texels per LED along each side."""
-MIP_LEVELS: Final = 2
-"""Mipmap levels below the base kept up to date (the panels are seldom minified more)."""
 ATLAS_SHAPE: Final = (TEXELS * (BROW_SHAPE[0] + MOUTH_SHAPE[0]), TEXELS * MOUTH_SHAPE[1])
-PANEL_ORIGIN: Final = {"left_brow": (0, 0), "right_brow": (0, TEXELS * BROW_SHAPE[1]),
-                       "mouth": (TEXELS * BROW_SHAPE[0], 0)}
+PANEL_ORIGIN: Final = {
+    "left_brow": (0, 0),
+    "right_brow": (0, TEXELS * BROW_SHAPE[1]),
+    "mouth": (TEXELS * BROW_SHAPE[0], 0),
+}
 """(row, column) texel of each panel's top-left corner in the atlas."""
 
 LIT_RGB = np.array([255, 36, 24], dtype=np.float64)
@@ -64,7 +66,8 @@ def panel_image(matrix: npt.NDArray[np.bool_]) -> UInt8Image:
     m = np.asarray(matrix, dtype=bool)
     rows, cols = m.shape
     tiles = _tiles()[m.astype(np.intp)]  # (rows, cols, T, T, 3)
-    return np.ascontiguousarray(tiles.transpose(0, 2, 1, 3, 4)).reshape(rows * TEXELS, cols * TEXELS, 3)
+    image = np.ascontiguousarray(tiles.transpose(0, 2, 1, 3, 4))
+    return image.reshape(rows * TEXELS, cols * TEXELS, 3)
 
 
 class LedTextures:
@@ -79,8 +82,10 @@ class LedTextures:
         tex = model.texture(texture)
         h, w, c = int(tex.height[0]), int(tex.width[0]), int(tex.nchannel[0])
         if (h, w) != ATLAS_SHAPE or c != 3:
-            raise ValueError(f"texture {texture!r} is {w}x{h}x{c}, expected "
-                             f"{ATLAS_SHAPE[1]}x{ATLAS_SHAPE[0]}x3 (RGB)")
+            raise ValueError(
+                f"texture {texture!r} is {w}x{h}x{c}, expected "
+                f"{ATLAS_SHAPE[1]}x{ATLAS_SHAPE[0]}x3 (RGB)"
+            )
         self._model = model
         self.tex_id = int(tex.id)
         adr = int(tex.adr[0])
@@ -91,8 +96,11 @@ class LedTextures:
 
     def write(self, face: LedFace) -> None:
         """Write the panels whose LEDs differ from what the atlas holds."""
-        changed = [p for p, m in face.panels().items()
-                   if p not in self._matrices or not np.array_equal(self._matrices[p], m)]
+        changed = [
+            p
+            for p, m in face.panels().items()
+            if p not in self._matrices or not np.array_equal(self._matrices[p], m)
+        ]
         if not changed:
             return
         self.version += 1
@@ -106,16 +114,19 @@ class LedTextures:
 
     def _region(self, since: int) -> tuple[int, int] | None:
         """Rows [top, bottom) of the atlas holding every panel changed after ``since``."""
-        rows = [(PANEL_ORIGIN[p][0], PANEL_ORIGIN[p][0] + TEXELS * m.shape[0])
-                for p, m in self._matrices.items() if self._changed_at[p] > since]
+        rows = [
+            (PANEL_ORIGIN[p][0], PANEL_ORIGIN[p][0] + TEXELS * m.shape[0])
+            for p, m in self._matrices.items()
+            if self._changed_at[p] > since
+        ]
         if not rows:
             return None
         return min(r[0] for r in rows), max(r[1] for r in rows)
 
     def prepare(self, context: mujoco.MjrContext) -> None:
-        """Set the atlas' mipmap range in a new context (needs its GL context current), so
-        that every context samples the atlas alike."""
-        _limit_mipmaps(int(context.texture[self.tex_id]))
+        """Sample the atlas without mipmaps in a new context (needs its GL context current),
+        so that every context shows it alike."""
+        _no_mipmaps(int(context.texture[self.tex_id]))
 
     def upload(self, context: mujoco.MjrContext, since: int = -1) -> None:
         """Upload what changed after version ``since``; needs ``context``'s GL context current.
@@ -124,7 +135,7 @@ class LedTextures:
         """
         if since < 0:
             mujoco.mjr_uploadTexture(self._model, context, self.tex_id)
-            _limit_mipmaps(int(context.texture[self.tex_id]))
+            _no_mipmaps(int(context.texture[self.tex_id]))
             return
         region = self._region(since)
         if region is None:
@@ -133,11 +144,11 @@ class LedTextures:
         _sub_upload(int(context.texture[self.tex_id]), self._atlas, top, bottom)
 
 
-def _limit_mipmaps(gl_name: int) -> None:
+def _no_mipmaps(gl_name: int) -> None:
     from OpenGL import GL
 
     GL.glBindTexture(GL.GL_TEXTURE_2D, gl_name)
-    GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MAX_LEVEL, MIP_LEVELS)
+    GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MIN_FILTER, GL.GL_LINEAR)
 
 
 def _sub_upload(gl_name: int, atlas: UInt8Image, top: int, bottom: int) -> None:
@@ -146,7 +157,14 @@ def _sub_upload(gl_name: int, atlas: UInt8Image, top: int, bottom: int) -> None:
     GL.glBindTexture(GL.GL_TEXTURE_2D, gl_name)
     GL.glPixelStorei(GL.GL_UNPACK_ALIGNMENT, 1)
     rows = np.ascontiguousarray(atlas[top:bottom])
-    GL.glTexSubImage2D(GL.GL_TEXTURE_2D, 0, 0, top, atlas.shape[1], bottom - top,
-                       GL.GL_RGB, GL.GL_UNSIGNED_BYTE, rows)
-    GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MAX_LEVEL, MIP_LEVELS)
-    GL.glGenerateMipmap(GL.GL_TEXTURE_2D)
+    GL.glTexSubImage2D(
+        GL.GL_TEXTURE_2D,
+        0,
+        0,
+        top,
+        atlas.shape[1],
+        bottom - top,
+        GL.GL_RGB,
+        GL.GL_UNSIGNED_BYTE,
+        rows,
+    )
