@@ -11,7 +11,9 @@ Keys:
         every winner of the (happy) dialogue is copied: the largest mood input. Best of runs;
         interaction_update_ms_median is their median (what a busy machine gives).
     memory_nodes, mood_nodes, mood_samples: sizes in that update.
-    load_1min: the machine's 1-minute load average at the end (timings on a shared machine).
+    cpu_*: the same timings in this process's CPU time, which waits for a busy core do not
+        inflate (the machine these were written on is shared).
+    load_1min: the machine's 1-minute load average at the end.
 
 The samples are procedural stand-ins for MCCNN features (non-negative, five emotions, eight
 actors, as in tests/test_intrinsic.py). For the epoch timings their noise is 0.22 (not 1.0),
@@ -62,17 +64,18 @@ class Features:
         return self.windows(emotions, rng.integers(0, 8, m), rng), emotions
 
 
-def time_epoch(features: Features, m: int, repeats: int) -> tuple[float, int]:
-    """Best microseconds per sample of one epoch over m samples from an empty network."""
+def time_epoch(features: Features, m: int, repeats: int) -> tuple[float, float, int]:
+    """Best wall and CPU microseconds per sample of one epoch over m samples, and the nodes."""
     x, y = features.sample(m, np.random.default_rng(m))
-    best, nodes = np.inf, 0
+    wall, cpu, nodes = np.inf, np.inf, 0
     for _ in range(repeats):
         net = GWR(DIM, seed=0)
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         net.fit(x, y, epochs=1)
-        best = min(best, (time.perf_counter() - start) / m * 1e6)
+        wall = min(wall, (time.perf_counter() - start) / m * 1e6)
+        cpu = min(cpu, (time.process_time() - start_cpu) / m * 1e6)
         nodes = net.num_nodes
-    return best, nodes
+    return wall, cpu, nodes
 
 
 def time_interaction(features: Features, repeats: int) -> dict[str, float]:
@@ -84,16 +87,18 @@ def time_interaction(features: Features, repeats: int) -> dict[str, float]:
     for _ in range(3):
         user.interact(features.windows(happy, np.zeros(12, int), rng))
     dialogue = features.windows(happy, np.zeros(12, int), rng)
-    times = []
+    times, cpu = [], []
     for _ in range(repeats):
         branch = copy.deepcopy(user, memo={id(perception): perception})
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         state = branch.interact(dialogue)
         times.append((time.perf_counter() - start) * 1e3)
+        cpu.append((time.process_time() - start_cpu) * 1e3)
     assert state.valence == 1  # every happy winner was copied
     return {
         "interaction_update_ms": float(np.min(times)),
         "interaction_update_ms_median": round(float(np.median(times)), 1),
+        "cpu_interaction_update_ms": round(float(np.min(cpu)), 1),
         "memory_nodes": branch.memory.gwr.num_nodes,
         "mood_nodes": branch.mood.gwr.num_nodes,
         "mood_samples": 24 * branch.config.copies,
@@ -105,8 +110,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="repetitions per timing")
     args = parser.parse_args()
     dense = Features(noise=0.22)
-    us_2k, nodes_2k = time_epoch(dense, 2000, args.repeats)
-    us_20k, nodes_20k = time_epoch(dense, 20_000, max(1, args.repeats // 2))
+    us_2k, cpu_2k, nodes_2k = time_epoch(dense, 2000, args.repeats)
+    us_20k, cpu_20k, nodes_20k = time_epoch(dense, 20_000, max(1, args.repeats // 2))
     result = {
         "us_per_sample_2000": round(us_2k, 2),
         "nodes_2000": nodes_2k,
@@ -114,6 +119,8 @@ def main() -> None:
         "nodes_20000": nodes_20k,
         "samples_per_s_2000": round(1e6 / us_2k),
         "samples_per_s_20000": round(1e6 / us_20k),
+        "cpu_us_per_sample_2000": round(cpu_2k, 2),
+        "cpu_us_per_sample_20000": round(cpu_20k, 2),
     }
     interaction = time_interaction(Features(), 5 * args.repeats)
     result["interaction_update_ms"] = round(interaction.pop("interaction_update_ms"), 1)
