@@ -6,7 +6,8 @@ symmetry reward, ``updates_per_episode`` gradient updates after each episode. DI
 
 * ``agent.pt`` and ``replay_buffer.npz``: the checkpoint (atomic, versioned, safe to load);
 * ``progress.npz``: every episode's reward and the task's random state, for ``--resume``;
-* ``reward_curve.png``: the average reward over the episodes (the paper's Fig. 6a);
+* ``reward_curve.png``: the average reward over the episodes (the paper's Fig. 6a), with the
+  reward of the actor without exploration noise on 200 held-out moods every 50 episodes;
 * ``faces/``: the learned faces for the five pure emotions and some mixed moods, one PNG each,
   and ``faces/gallery.png`` with all of them.
 
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Final
 
@@ -64,7 +66,12 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     """Options of ``nicosim train expression``."""
     d = DDPGConfig()
     p.add_argument("--out", type=Path, required=True, help="output folder (checkpoint, plots)")
-    p.add_argument("--episodes", type=int, default=1000, help="total episodes to reach")
+    p.add_argument(
+        "--episodes",
+        type=int,
+        default=1000,
+        help="total episodes to reach (with --reward human: faces to rate)",
+    )
     p.add_argument("--moods", type=Path, help="file of mood vectors (default: plausible moods)")
     p.add_argument("--seed", type=int, default=0, help="seed of the agent and the task")
     p.add_argument(
@@ -95,6 +102,9 @@ def pretrain(
     progress: bool = True,
     on_checkpoint: Any = None,
     checkpoint_every: int = 0,
+    evaluate: Callable[[DDPG], float] | None = None,
+    evals: list[tuple[int, float]] | None = None,
+    eval_every: int = 50,
 ) -> list[float]:
     """Run ``episodes`` one-step episodes of ``env`` with exploration, learning after each.
 
@@ -108,6 +118,10 @@ def pretrain(
         progress: show a tqdm progress bar with the running average reward.
         on_checkpoint: called as ``on_checkpoint()`` every ``checkpoint_every`` episodes.
         checkpoint_every: 0 for never.
+        evaluate: scores the actor without exploration noise (e.g. on held-out moods); it
+            is called every ``eval_every`` episodes and ``(episode, score)`` goes to ``evals``.
+        evals: where the evaluations go.
+        eval_every: episodes between evaluations.
 
     Returns:
         ``rewards``.
@@ -128,6 +142,8 @@ def pretrain(
         if i % 20 == 19 or i == episodes - 1:
             bar.set_postfix(avg_reward=f"{np.nanmean(rewards[-100:]):.3f}")
         bar.update(1)
+        if evaluate is not None and evals is not None and agent.episodes % eval_every == 0:
+            evals.append((agent.episodes, evaluate(agent)))
         if on_checkpoint is not None and checkpoint_every and (i + 1) % checkpoint_every == 0:
             on_checkpoint()
     bar.close()
@@ -141,6 +157,7 @@ class _Run:
         self.out = out
         self.agent, self.buffer = out / "agent.pt", out / "replay_buffer.npz"
         self.progress = out / "progress.npz"
+        self.evals: list[tuple[int, float]] = []
 
     def save(self, agent: DDPG, buffer: ReplayBuffer, rewards: list[float], env: Any) -> None:
         agent.save(self.agent)
@@ -151,6 +168,7 @@ class _Run:
             "episodes": np.int64(agent.episodes),
             "rng_keys": keys, "rng_pos": np.int64(pos),
             "rng_gauss": np.array([has_gauss, gauss], dtype=np.float64),
+            "evals": np.asarray(self.evals, dtype=np.float64).reshape(-1, 2),
         })  # fmt: skip
 
     def load(self, env: Any, config: DDPGConfig | None) -> tuple[DDPG, ReplayBuffer, list[float]]:
@@ -166,10 +184,24 @@ class _Run:
         env.task.random.set_state(
             ("MT19937", p["rng_keys"], int(p["rng_pos"]), int(has_gauss), float(gauss))
         )
+        self.evals = [(int(e), float(v)) for e, v in p.get("evals", np.zeros((0, 2)))]
         return agent, buffer, [float(r) for r in p["rewards"]]
 
 
-def _plot_curve(path: Path, rewards: list[float], window: int = 50) -> None:
+def _held_out_score(seed: int) -> Callable[[DDPG], float]:
+    """Mean scripted reward of the noise-free actor on 200 held-out moods (as the benchmark)."""
+    from affect.expression.moods import plausible_moods, softmax_noise_moods
+    from affect.expression.rewards import SymmetryReward
+
+    rng = np.random.default_rng(seed + 10_000)
+    moods = np.concatenate([plausible_moods(100, rng), softmax_noise_moods(100, rng)])
+    reward = SymmetryReward()
+    return lambda agent: float(reward.batch(moods, agent.act_batch(moods)).mean())
+
+
+def _plot_curve(
+    path: Path, rewards: list[float], evals: list[tuple[int, float]], window: int = 50
+) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -182,7 +214,10 @@ def _plot_curve(path: Path, rewards: list[float], window: int = 50) -> None:
     running = np.array([np.nanmean(r[max(0, i - window + 1) : i + 1]) for i in range(len(r))])
     fig, ax = plt.subplots(figsize=(6, 3.5), dpi=120)
     ax.plot(episodes, r, ".", ms=2, alpha=0.3, color="0.5", label="episode reward")
-    ax.plot(episodes, running, color="C3", lw=2, label=f"average of last {window}")
+    ax.plot(episodes, running, color="C3", lw=2, label=f"average of last {window} (exploring)")
+    if evals:
+        e = np.asarray(evals)
+        ax.plot(e[:, 0], e[:, 1], "o-", ms=3, color="C0", label="actor, held-out moods")
     ax.set(xlabel="episode", ylabel="reward", ylim=(0, 1), title="Expression learning: reward")
     ax.legend(loc="lower right")
     fig.tight_layout()
@@ -268,9 +303,18 @@ def train_command(args: argparse.Namespace) -> int:
           f"({args.reward} reward) into {out}")  # fmt: skip
 
     try:
-        pretrain(env, agent, buffer, todo, rewards, progress=not args.quiet,
-                 on_checkpoint=lambda: run.save(agent, buffer, rewards, env),
-                 checkpoint_every=1 if human else args.checkpoint_every)  # fmt: skip
+        pretrain(
+            env,
+            agent,
+            buffer,
+            todo,
+            rewards,
+            progress=not args.quiet,
+            on_checkpoint=lambda: run.save(agent, buffer, rewards, env),
+            checkpoint_every=1 if human else args.checkpoint_every,
+            evaluate=None if human else _held_out_score(args.seed),
+            evals=run.evals,
+        )
     except RatingStopped:
         run.save(agent, buffer, rewards, env)
         rated = sum(r.reward is not None for r in reward.ratings)
@@ -282,8 +326,11 @@ def train_command(args: argparse.Namespace) -> int:
             raise
         raise UserError(f"{exc}; everything before it is saved in {out}") from None
     run.save(agent, buffer, rewards, env)
-    _plot_curve(out / "reward_curve.png", rewards)
+    _plot_curve(out / "reward_curve.png", rewards, run.evals)
     print(f"average reward of the last 100 episodes: {np.nanmean(rewards[-100:]):.3f}")
+    if run.evals:
+        score = run.evals[-1][1]
+        print(f"reward of the actor without exploration noise, held-out moods: {score:.3f}")
     print(f"saved {run.agent}, {run.buffer}, {out / 'reward_curve.png'}")
     if not args.no_faces:
         faces = _render_gallery(out / "faces", agent)
