@@ -8,6 +8,7 @@ shared and noisy; ratios against the baseline are more telling than absolute rat
     MUJOCO_GL=egl .venv/bin/python benchmarks/bench_render.py
 """
 
+# ruff: noqa: I001  (nicosim must be imported before mujoco: it picks the GL back-end)
 from __future__ import annotations
 
 import json
@@ -61,9 +62,9 @@ def main() -> None:
         bare = mujoco.Renderer(bare_model, height, width)
         static_code = preset("happiness")
 
-        def static(n: int, w: int = width, h: int = height) -> None:
+        def static(n: int, w: int = width, h: int = height, c: np.ndarray = static_code) -> None:
             for _ in range(n):
-                head.set_expression(static_code)
+                head.set_expression(c)
                 head.render("front", w, h)
 
         def changing(n: int, w: int = width, h: int = height) -> None:
@@ -96,8 +97,15 @@ def main() -> None:
         best = float("inf")
         for _ in range(2):
             t = time.perf_counter()
-            render_expression_video(head, Path(tmp) / "faces.mp4", keys, seconds_per=2.0,
-                                    fps=25, size=(640, 480), progress=False)
+            render_expression_video(
+                head,
+                Path(tmp) / "faces.mp4",
+                keys,
+                seconds_per=2.0,
+                fps=25,
+                size=(640, 480),
+                progress=False,
+            )
             best = min(best, time.perf_counter() - t)
     result["video_10s_seconds"] = round(best, 3)
     head.close()

@@ -19,6 +19,7 @@ loop runs per pixel, and a batch of codes costs a few dozen numpy calls.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Final
 
@@ -114,13 +115,18 @@ _ROW_CENTRES = np.arange(MOUTH_SHAPE[0], dtype=np.float64)[None, :, None] + 0.5
 _R_EXT = float(ricker(_T_EXTREMA))  # the curve's minimum, about -0.45
 
 
+@functools.lru_cache(maxsize=8)
+def _tiled(n: int) -> tuple[npt.NDArray[np.float64], ...]:
+    """Column edges, t-range and half thickness for n codes (cached: one code is the hot path)."""
+    return np.tile(_EDGES, (n, 1)), np.tile(_T_MAX, (n, 1)), np.tile(_THICKNESS, (n, 1)) / 2.0
+
+
 def _strokes(params: npt.NDArray[np.float64]) -> BoolArray:
     """Rasterise the four wavelets of N codes: params (N, 4, 4) -> (N, 4, 8, 16) booleans."""
     n = params.shape[0]
     p = params.reshape(n * 4, 4)
     ys, yo, xs, xo = (p[:, i, None] for i in range(len(PARAMS)))
-    edges = np.tile(_EDGES, (n, 1))
-    t_max = np.tile(_T_MAX, (n, 1))
+    edges, t_max, half = _tiled(n)
     # t-interval of each column's x-interval; a vertical stroke (xStretch = 0) fills the column
     # that contains its x-offset over the whole t-range.
     flat = np.abs(xs) < 1e-9
@@ -142,10 +148,9 @@ def _strokes(params: npt.NDArray[np.float64]) -> BoolArray:
     y_a, y_b = ys * r_min + yo, ys * r_max + yo
     # Band in row coordinates (0 at the top edge, row i's centre at i + 0.5).
     row_h = 2.0 * VIEW / MOUTH_SHAPE[0]
-    half = np.tile(_THICKNESS, (n, 1)) / 2.0
     v_lo = (VIEW - np.maximum(y_a, y_b)) / row_h - half
     v_hi = (VIEW - np.minimum(y_a, y_b)) / row_h + half
-    lit = (_ROW_CENTRES >= v_lo[:, None, :]) & (_ROW_CENTRES <= v_hi[:, None, :])
+    lit = (v_lo[:, None, :] <= _ROW_CENTRES) & (_ROW_CENTRES <= v_hi[:, None, :])
     nearest = np.floor((v_lo + v_hi) / 2.0)[:, None, :] == _ROW_CENTRES - 0.5
     lit |= nearest & ~lit.any(axis=1, keepdims=True)
     lit &= present[:, None, :]
