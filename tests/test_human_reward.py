@@ -71,6 +71,11 @@ def test_end_of_input_stops_and_keeps_answers(tmp_path: Path, render_fn: Callabl
         human.rate(one_hot(3), preset("surprise"))
     assert [r.answer for r in human.ratings] == ["yes"]
     assert "end of input: stopping" in out.getvalue()
+    # A later session in the same folder numbers its faces on, keeping the earlier images.
+    later = HumanReward(render_fn, tmp_path, input_fn=_answers("n"), stream=io.StringIO())
+    later.rate(one_hot(0), preset("anger"))
+    assert later.ratings[0].image.name == "face_0003.png"
+    assert len(list(tmp_path.glob("face_*.png"))) == 3
 
 
 def test_bad_input_is_refused_before_asking(tmp_path: Path, render_fn: Callable) -> None:

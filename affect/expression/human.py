@@ -87,6 +87,9 @@ class HumanReward:
         self.stream = stream
         self.rewards = {"yes": float(yes_reward), "no": float(no_reward)}
         self.ratings: list[Rating] = []
+        # Continue the numbering of an earlier session's images instead of overwriting them.
+        taken = [int(f.stem[5:]) for f in self.out_dir.glob("face_*.png") if f.stem[5:].isdigit()]
+        self._next = max(taken, default=0) + 1
 
     def _print(self, text: str) -> None:
         print(text, file=self.stream or sys.stdout, flush=True)
@@ -101,7 +104,8 @@ class HumanReward:
                 f"render_fn must return an HxWx3 uint8 image, got {image.dtype} {image.shape}"
             )
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        path = self.out_dir / f"face_{len(self.ratings) + 1:04d}.png"
+        path = self.out_dir / f"face_{self._next:04d}.png"
+        self._next += 1
         png = iio.imwrite("<bytes>", image, extension=".png")
         with atomic_write(path) as fh:
             fh.write(png)
@@ -125,7 +129,7 @@ class HumanReward:
         m = validate_mood(mood)
         c = validate_code(code)
         image = self._save_face(c)
-        self._print(f"\nface {len(self.ratings) + 1}: {image}")
+        self._print(f"\nface {len(self.ratings) + 1} of this session: {image}")
         self._print(f"robot's mood: {describe_mood(m)}")
         answer = self.ask()
         reward = self.rewards.get(answer)
