@@ -211,3 +211,12 @@ def test_inconsistent_graph_in_file(net: GWR, saved: Path, tmp_path: Path) -> No
     with pytest.raises(SaveFileError, match=r"a node without edges"):
         GWR.load(_tampered(saved, tmp_path, edges=pairs[keep], ages=ages[keep]))
     assert zipfile.is_zipfile(saved)  # the original stays intact
+
+
+def test_empty_network_round_trip(tmp_path: Path) -> None:
+    GWR(4, GWRConfig(max_age=7)).save(tmp_path / "empty.npz")
+    back = GWR.load(tmp_path / "empty.npz")
+    assert back.num_nodes == 0 and back.config.max_age == 7
+    np.testing.assert_array_equal(back.affect_vector(), np.zeros(5))
+    back.partial_fit(np.eye(4), epochs=1)  # and it starts training like a new one
+    assert back.num_nodes >= 2
