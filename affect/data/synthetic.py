@@ -92,15 +92,15 @@ def render_clip(
     """Frames (RGB uint8) and 16 kHz audio of one clip (intensity 1 normal, 2 strong)."""
     d = cfg.difficulty
     arng = _clip_rng(cfg, actor)
-    face_id = random_identity(arng, spread=0.5 + 0.5 * d)
-    voice = random_voice(arng, spread=0.5 + 0.5 * d)
+    face_id = random_identity(arng, spread=0.3 + 0.5 * d)
+    voice = random_voice(arng, spread=0.3 + 0.5 * d)
     expressivity = arng.uniform(1.0 - 0.3 * min(d, 2.0), 1.0)
-    quirk = 0.15 * d * arng.standard_normal(6)  # the actor's resting face
+    quirk = 0.12 * d * arng.standard_normal(6)  # the actor's resting face
     rest = Expression(quirk[0], quirk[1], 1.0 + 0.3 * quirk[2], quirk[3], 0.0, quirk[4])
     half_h = arng.uniform(0.26, 0.31) * cfg.height
     code = EMOTIONS.index(emotion)
     rng = _clip_rng(cfg, actor, code, intensity, statement, repetition)
-    base = (0.7 if intensity == 1 else 1.0) * expressivity
+    base = (0.8 if intensity == 1 else 1.0) * expressivity
     k_face = base * rng.uniform(1.0 - 0.25 * d, 1.0 + 0.1 * d)
     k_voice = base * rng.uniform(1.0 - 0.25 * d, 1.0 + 0.1 * d)
     if emotion == "neutral":
@@ -134,16 +134,16 @@ def render_clip(
         e = rest.scaled_add(proto, k_face * ramp)
         s = int(t * 16000)
         jaw = float(speech.envelope[s : s + 640].mean()) if s < len(speech.envelope) else 0.0
-        e = e.scaled_add(Expression(mouth_open=1.0), 0.35 * jaw)
+        e = e.scaled_add(Expression(mouth_open=1.0), 0.25 * jaw)
         if np.any(np.abs(blinks - t) < 0.06):
             e = Expression(e.brow_raise, e.brow_tilt, 0.1, e.smile, e.mouth_open, e.mouth_width)
         droop = 0.03 * half_h * k_face * ramp if emotion == "sadness" else 0.0
-        pose = Pose(centre.cx, centre.cy, half_h, 3.0 * walk[f, 2])
+        pose = Pose(centre.cx, centre.cy, half_h, 2.0 * walk[f, 2])
         img = head.copy()
         draw_features(img, face_id, e, pose)
-        img = finish(img, pose, 6 * walk[f, 0], 4 * walk[f, 1] + droop)
+        img = finish(img, pose, 4 * walk[f, 0], 3 * walk[f, 1] + droop)
         # OpenCV's generator: 4x faster than NumPy's; seeded per clip above.
-        sigma = 2.0 + 4.0 * d
+        sigma = 2.0 + 3.0 * d
         cv2.randn(noise, (0.0, 0.0, 0.0), (sigma, sigma, sigma))  # type: ignore[call-overload]
         frames.append(cv2.add(img, noise, dtype=cv2.CV_8U))
     return frames, audio

@@ -106,7 +106,7 @@ EMOTION_EXPRESSIONS: dict[str, Expression] = {
         brow_raise=-0.8, brow_tilt=-1.0, eye_open=0.75, smile=-0.2, mouth_width=-0.3
     ),
     "happiness": Expression(
-        brow_raise=0.15, eye_open=0.8, smile=1.0, mouth_open=0.25, mouth_width=0.35
+        brow_raise=0.15, eye_open=0.7, smile=1.2, mouth_open=0.3, mouth_width=0.5
     ),
     "sadness": Expression(
         brow_raise=0.1, brow_tilt=1.0, eye_open=0.7, smile=-0.9, mouth_width=-0.1
@@ -232,7 +232,8 @@ def draw_features(
     """Draw eyes, brows, nose and mouth of ``expr`` on ``img`` (in place)."""
     cx, cy, h = pose.cx, pose.cy, pose.half_height
     skin = np.array(ident.skin, np.float32)
-    hair = tuple(float(c) for c in ident.hair)
+    # Brows darker than the hair and the skin, as real brows read against the face.
+    brow_colour = tuple(float(c) for c in np.minimum(ident.hair, skin * 0.45) * 0.7)
     ey = ident.eye_y
     for s in (-1, 1):
         ex = s * ident.eye_dx
@@ -267,7 +268,7 @@ def draw_features(
             _pt(cx, cy, h, s * (ident.eye_dx + 0.18), by + 0.02),
         ]
         cv2.polylines(
-            img, [np.array(brow, np.int32)], False, hair, max(2, round(h * ident.brow_thick))
+            img, [np.array(brow, np.int32)], False, brow_colour, max(2, round(h * ident.brow_thick))
         )
     ny = 0.22
     cv2.line(

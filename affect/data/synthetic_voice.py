@@ -68,16 +68,16 @@ class Prosody:
 
 PROSODY: dict[str, Prosody] = {
     "anger": Prosody(
-        pitch=4.0, range_st=4.0, slope=-0.8, gain_db=8.0, rate=1.2, tilt_db=5.0, breath=0.0
+        pitch=4.0, range_st=4.0, slope=-0.8, gain_db=9.0, rate=1.2, tilt_db=5.0, breath=0.0
     ),
     "happiness": Prosody(
-        pitch=5.0, range_st=6.0, slope=0.6, gain_db=5.0, rate=1.25, tilt_db=2.0, breath=0.02
+        pitch=5.0, range_st=7.0, slope=0.6, gain_db=5.0, rate=1.3, tilt_db=3.0, breath=0.02
     ),
     "sadness": Prosody(
-        pitch=-2.0, range_st=1.0, slope=-0.3, gain_db=-6.0, rate=0.75, tilt_db=-3.0, breath=0.12
+        pitch=-2.0, range_st=1.0, slope=-0.3, gain_db=-8.0, rate=0.7, tilt_db=-4.0, breath=0.15
     ),
     "surprise": Prosody(
-        pitch=8.0, range_st=10.0, slope=1.0, gain_db=2.0, rate=0.8, tilt_db=0.5, breath=0.05
+        pitch=9.0, range_st=11.0, slope=1.0, gain_db=4.0, rate=1.0, tilt_db=1.0, breath=0.05
     ),
     "neutral": Prosody(
         pitch=0.0, range_st=2.0, slope=-0.2, gain_db=0.0, rate=1.0, tilt_db=0.0, breath=0.02

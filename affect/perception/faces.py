@@ -60,12 +60,18 @@ class FaceConfig:
     """Frames averaged into one vision input (12 at 25 fps = 0.48 s)."""
     min_faces_per_window: int = 6
     """A window with fewer detected faces than this is dropped (and counted)."""
+    smoothing: float = 0.6
+    """Weight of the previous frame's box when smoothing boxes over time (0: none). The
+    detector's box jitters by several pixels from frame to frame; unsmoothed, the 12-frame
+    mean of the crops is a blur of misaligned faces."""
 
     def __post_init__(self) -> None:
         if self.detector not in ("dlib", "haar", "none"):
             raise ValueError(f"unknown face detector {self.detector!r}; use dlib, haar or none")
         if not 1 <= self.min_faces_per_window <= self.frames_per_mean:
             raise ValueError("min_faces_per_window must be in 1..frames_per_mean")
+        if not 0.0 <= self.smoothing < 1.0:
+            raise ValueError(f"smoothing must be in [0, 1), got {self.smoothing}")
 
 
 @dataclass(frozen=True)
@@ -156,6 +162,20 @@ class FaceDetector:
         return max(boxes, key=lambda b: b.size).scaled(1.0 / s, x0, y0)
 
 
+def _blend(box: Box, prev: Box, w: float) -> Box:
+    """Exponential smoothing of a box towards the previous one."""
+    return Box(
+        *(
+            round((1 - w) * a + w * b)
+            for a, b in zip(
+                (box.left, box.top, box.right, box.bottom),
+                (prev.left, prev.top, prev.right, prev.bottom),
+                strict=True,
+            )
+        )
+    )
+
+
 def crop_face(frame: npt.NDArray[np.uint8], box: Box, size: int = 64) -> npt.NDArray[np.uint8]:
     """The square around ``box`` (clamped to the frame), resized to ``size`` x ``size`` RGB."""
     h, w = frame.shape[:2]
@@ -215,6 +235,8 @@ def face_windows(
         if box is None:
             missing += 1
         else:
+            if prev is not None and cfg.smoothing > 0:
+                box = _blend(box, prev, cfg.smoothing)
             acc += crop_face(frame, box, cfg.crop_size)
             count += 1
         prev = box

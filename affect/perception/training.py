@@ -1,11 +1,15 @@
 """Training the MCCNN: channel pre-training, then joint training, validated on held-out actors.
 
-The paper pre-trains each channel on its own (vision on FABO, audio on SAVEE) and then trains
-the whole network on audio-visual clips. Here each channel is first trained through its own
-5-way head, then the fused network (both channels, the 300-d layer and its head) is trained
-end to end at a lower learning rate. Validation actors are never seen in training; the
-figures reported are those of the last epoch of each stage (no choice of epoch on the
-validation set), the channels' as they stand after their pre-training.
+The paper pre-trains each channel on its own (vision on FABO, audio on SAVEE), then loads both
+and trains the whole network on audio-visual clips. Here each channel is first trained through
+its own 5-way head on the same clips; then the joint stage trains the fused path (both
+channels' 400-d layers, the 300-d layer and its head). By default the joint stage keeps the
+pre-trained convolutions fixed, which lets their outputs be computed once and makes it about
+four times cheaper on a CPU; ``joint_convs=True`` fine-tunes them too, as the paper does.
+
+Validation actors are never seen in training. The figures reported are those of the last
+epoch of each stage (no epoch is chosen on the validation set); the single-channel figures are
+the channels as they stand after their pre-training, on the same validation windows.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ __all__ = ["TrainConfig", "TrainResult", "confusion", "split_by_actor", "train_m
 class TrainConfig:
     """Schedule and optimiser of the MCCNN training."""
 
-    epochs_vision: int = 8
+    epochs_vision: int = 10
     """Epochs of vision-channel pre-training."""
     epochs_audio: int = 8
     """Epochs of audio-channel pre-training."""
@@ -44,14 +48,16 @@ class TrainConfig:
     the 300-d fusion layer and its head on the pre-trained convolutions' outputs."""
     batch_size: int = 32
     """Windows per step."""
-    lr: float = 1e-3
-    """Adam learning rate of the pre-training."""
+    lr: float = 2e-3
+    """Initial Adam learning rate of the pre-training (cosine decay over each stage)."""
     lr_joint: float = 5e-4
-    """Adam learning rate of the joint training."""
+    """Initial Adam learning rate of the joint training."""
     weight_decay: float = 1e-4
     """L2 penalty (Adam's weight decay)."""
     val_fraction: float = 0.25
     """Fraction of actors held out for validation."""
+    balance_classes: bool = True
+    """Weight the loss by inverse class frequency (RAVDESS has half as many neutral clips)."""
     augment: bool = True
     """Random mirror and shift of faces, random gain of log-mels."""
     seed: int = 0
@@ -157,6 +163,10 @@ def train_mccnn(
     model.set_input_stats(faces[tr], mels[tr])
     result = TrainResult(model)
     y_val = data.labels[is_val]
+    weights = None
+    if cfg.balance_classes:
+        counts = torch.bincount(labels[tr], minlength=model.config.n_classes).float()
+        weights = torch.where(counts > 0, counts.sum() / (len(counts) * counts.clamp_min(1)), 0.0)
 
     def heads(stage: str) -> Callable[[Tensor, Tensor], Tensor]:
         if stage == "vision":
@@ -192,6 +202,8 @@ def train_mccnn(
             (x1, x2), augment = _trunks(model, faces, mels), False
         head = heads(stage)
         opt = torch.optim.Adam(params[stage], lr=lr, weight_decay=cfg.weight_decay, foreach=True)
+        # Cosine decay to zero: the last epoch, whose figures are reported, is a settled one.
+        sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, epochs))
         acc = float("nan")
         for epoch in range(1, epochs + 1):
             losses = []
@@ -200,12 +212,13 @@ def train_mccnn(
                 f, m = x1[idx], x2[idx]
                 if augment:
                     f, m = _augment(f, m, gen)
-                loss = F.cross_entropy(head(f, m), labels[idx])
+                loss = F.cross_entropy(head(f, m), labels[idx], weight=weights)
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 opt.step()
                 losses.append(float(loss.detach()))
                 bar.update(1)
+            sched.step()
             pred = _predict(head, x1[va], x2[va], model)
             acc = float(np.mean(pred == y_val)) if len(y_val) else float("nan")
             row = {
