@@ -64,15 +64,15 @@ def _egl_works() -> bool:
         display_addr
     )
     egl.eglInitialize.argtypes = [vp, ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int)]
-    egl.eglTerminate.argtypes = [vp]
     devices, count = (vp * 8)(), ctypes.c_int()
     if not query(8, devices, ctypes.byref(count)):
         return False
     for i in range(count.value):
         display = get_display(0x313F, devices[i], None)  # EGL_PLATFORM_DEVICE_EXT
         major, minor = ctypes.c_int(), ctypes.c_int()
+        # No eglTerminate: the device display is one per process, shared with MuJoCo's and
+        # dm_control's contexts, and terminating it would break any that already exist.
         if display and egl.eglInitialize(display, ctypes.byref(major), ctypes.byref(minor)):
-            egl.eglTerminate(display)
             return True
     return False
 

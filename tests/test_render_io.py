@@ -42,9 +42,18 @@ def test_no_backend_names_the_debian_packages(monkeypatch: pytest.MonkeyPatch) -
     )
 
 
+@pytest.mark.render
 def test_this_machine_has_a_working_backend() -> None:
-    """The setup installs both back-ends; the probes must find them."""
-    assert render._egl_works() or render._osmesa_works()
+    """The setup installs both back-ends; the probes find them, and probing again while
+    contexts exist leaves those contexts working."""
+    from nicosim.head import NicoHead
+
+    with NicoHead() as head:
+        before = head.render("front", 64, 48)
+        assert render._egl_works() or render._osmesa_works()
+        np.testing.assert_array_equal(head.render("front", 64, 48), before)
+    with NicoHead() as head:  # a new context after the probe
+        np.testing.assert_array_equal(head.render("front", 64, 48), before)
 
 
 def test_sequence_holds_then_eases_between_keys() -> None:
