@@ -33,6 +33,8 @@ export PIP_DISABLE_PIP_VERSION_CHECK=1
 echo "[setup] installing torch==2.13.0 (CPU build) first"
 .venv/bin/python -m pip install -q "torch==2.13.0"
 echo "[setup] installing nicosim and its dependencies into .venv"
+# Only the dev extra: the "bench" extra (stable-baselines3, for bench_expression.py) stays
+# opt-in, `pip install -e ".[bench]"`, so the test setup stays lean.
 .venv/bin/python -m pip install -q -e ".[dev]"
 echo "[setup] compiling librosa's kernels once"
 .venv/bin/python - <<'PY'
