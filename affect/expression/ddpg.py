@@ -1,12 +1,10 @@
-"""DDPG actor-critic for expression generation, as the paper specifies (section II-C, Fig. 5).
+"""DDPG for expression generation, as the paper specifies (section II-C, Fig. 5).
 
-Actor: the 5-d mood feeds three separate dense layers of 50 units (left brow, right brow,
-mouth), each to its own tanh output layer (4, 4 and 8 parameters), concatenated into the
-16-parameter code. Critic: the mood and the code each through a dense layer of 50 units,
-concatenated, a dense layer of 10, one Q output. Target networks track both by soft updates.
-Every expression is a terminal state, so the discount is 0 and the critic's target is the
-reward itself; the target networks are still kept and updated, as in the paper, and enter the
-target whenever ``gamma > 0``.
+The algorithm: config, agent, update, save/load; the actor and critic networks are in
+:mod:`affect.expression.policies` (re-exported here, as stable-baselines3 splits them). Target
+networks track both by soft updates. Every expression is a terminal state, so the discount is 0
+and the critic's target is the reward itself; the target networks are still kept and updated,
+as in the paper, and enter the target whenever ``gamma > 0``.
 
 Choices the paper leaves open, made and measured here (1000 episodes, normalised score on
 held-out moods, see ``benchmarks/bench_expression.py``): hidden units are SiLU, because a ReLU
@@ -29,20 +27,17 @@ import copy
 import dataclasses
 import json
 import os
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Final, cast
+from typing import Any, Final
 
 import numpy as np
 import numpy.typing as npt
 import torch
-from torch import nn
-from torch.nn import functional as F
 
-from affect.emotions import NUM_EMOTIONS
-from affect.expression.layout import CODE_SIZE, PARAMS, wavelet_slice
+from affect.expression.layout import CODE_SIZE
 from affect.expression.noise import make_noise
+from affect.expression.policies import ACTIVATIONS, BRANCHES, Actor, Critic
 from affect.expression.replay_buffer import Batch, ReplayBuffer
 from affect.io import SaveFileError, atomic_write
 
@@ -59,22 +54,6 @@ __all__ = [
 CHECKPOINT_FORMAT: Final = "affect.expression.ddpg"
 CHECKPOINT_VERSION: Final = 1
 FloatArray = npt.NDArray[np.float32]
-
-BRANCHES: Final[tuple[tuple[str, tuple[str, ...]], ...]] = (
-    ("left_brow", ("left_brow",)),
-    ("right_brow", ("right_brow",)),
-    ("mouth", ("upper_lip", "lower_lip")),
-)
-"""The actor's branches and the wavelets each one outputs (the paper's three output layers)."""
-
-
-ACTIVATIONS: Final[dict[str, Callable[[torch.Tensor], torch.Tensor]]] = {
-    "silu": F.silu,
-    "elu": F.elu,
-    "tanh": torch.tanh,
-    "relu": F.relu,
-}
-"""Hidden activations; the paper does not name one (see :class:`DDPGConfig`)."""
 
 
 @dataclass(frozen=True)
@@ -155,101 +134,6 @@ class DDPGConfig:
         if unknown:
             raise ValueError(f"{where}: unknown DDPG config fields {', '.join(unknown)}")
         return cls(**d)
-
-
-def _small_init(layer: nn.Linear, bound: float = 3e-3) -> nn.Linear:
-    # As in the DDPG paper (Lillicrap et al. 2016): output layers start near zero, so the
-    # tanh starts in its linear range and the first Q estimates are unbiased.
-    nn.init.uniform_(layer.weight, -bound, bound)
-    nn.init.uniform_(layer.bias, -bound, bound)
-    return layer
-
-
-class Actor(nn.Module):
-    """mood -> three separate Dense(units) branches -> tanh outputs -> the 16-parameter code.
-
-    Each branch (left brow, right brow, mouth) has its own hidden layer and output layer. For
-    speed the three are evaluated as one matrix product each: the hidden weights stacked, the
-    output weights as a block-diagonal matrix, which keeps the branches exactly separate.
-    """
-
-    _perm: torch.Tensor
-
-    def __init__(
-        self, units: int = 50, state_dim: int = NUM_EMOTIONS, activation: str = "silu"
-    ) -> None:
-        super().__init__()
-        self.act = ACTIVATIONS[activation]
-        self.hidden = nn.ModuleDict()
-        self.out = nn.ModuleDict()
-        order: list[int] = []
-        for name, wavelets in BRANCHES:
-            self.hidden[name] = nn.Linear(state_dim, units)
-            self.out[name] = _small_init(nn.Linear(units, len(wavelets) * len(PARAMS)))
-            for w in wavelets:
-                order.extend(range(CODE_SIZE)[wavelet_slice(w)])
-        if sorted(order) != list(range(CODE_SIZE)):
-            raise AssertionError("actor branches must cover the code exactly once")
-        # Branch outputs, concatenated, hold code entries `order`; this permutation undoes it.
-        self.register_buffer("_perm", torch.tensor(np.argsort(order)), persistent=False)
-        self._identity = order == list(range(CODE_SIZE))
-
-    def preactivations(self, mood: torch.Tensor) -> torch.Tensor:
-        """The output layers' values before the tanh, in code order, for a (B, 5) batch."""
-        hidden = [cast(nn.Linear, m) for m in self.hidden.values()]
-        out = [cast(nn.Linear, m) for m in self.out.values()]
-        w1 = torch.cat([layer.weight for layer in hidden])
-        h = self.act(F.linear(mood, w1, torch.cat([layer.bias for layer in hidden])))
-        w2 = torch.block_diag(*[layer.weight for layer in out])
-        z = F.linear(h, w2, torch.cat([layer.bias for layer in out]))
-        return z if self._identity else z.index_select(-1, self._perm)
-
-    def forward(self, mood: torch.Tensor) -> torch.Tensor:
-        """Codes in [-1, 1] for a (B, 5) batch of moods."""
-        return torch.tanh(self.preactivations(mood))
-
-
-class Critic(nn.Module):
-    """(mood, code) -> Q: Dense(units) on each, concatenated, Dense(joint), one output."""
-
-    def __init__(
-        self,
-        units: int = 50,
-        joint_units: int = 10,
-        state_dim: int = NUM_EMOTIONS,
-        activation: str = "silu",
-    ) -> None:
-        super().__init__()
-        self.act = ACTIVATIONS[activation]
-        self.mood = nn.Linear(state_dim, units)
-        self.action = nn.Linear(CODE_SIZE, units)
-        self.joint = nn.Linear(2 * units, joint_units)
-        self.q = _small_init(nn.Linear(joint_units, 1))
-
-    def mood_features(self, mood: torch.Tensor) -> torch.Tensor:
-        """The mood branch's output (shared by the two passes of an update)."""
-        return self.act(self.mood(mood))
-
-    def q_from_features(
-        self, mood_features: torch.Tensor, action: torch.Tensor, frozen: bool = False
-    ) -> torch.Tensor:
-        """Q-values from the mood features; with ``frozen`` no gradient reaches the weights.
-
-        The frozen pass lets the actor's loss share one backward pass with the critic's: the
-        gradient flows through the critic into the action but leaves the critic untouched.
-        """
-
-        def lin(layer: nn.Linear, x: torch.Tensor) -> torch.Tensor:
-            if frozen:
-                return F.linear(x, layer.weight.detach(), layer.bias.detach())
-            return F.linear(x, layer.weight, layer.bias)
-
-        h = torch.cat([mood_features, self.act(lin(self.action, action))], dim=-1)
-        return lin(self.q, self.act(lin(self.joint, h))).squeeze(-1)
-
-    def forward(self, mood: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        """Q-values, shape (B,)."""
-        return self.q_from_features(self.mood_features(mood), action)
 
 
 class DDPG:
