@@ -98,7 +98,7 @@ class ExpressEnv(gymnasium.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]
 
     def close(self) -> None:
         """Free the renderer."""
-        self._env.physics.head.close()
+        self._env.physics.close_head()
 
 
 if ENV_ID not in gymnasium.registry:

@@ -56,30 +56,67 @@ def get_model_and_assets() -> tuple[str, dict[str, bytes]]:
 
 
 class Physics(mujoco.Physics):
-    """Physics of the NICO head with accessors for the face and the mood it shows."""
+    """Physics of the NICO head with accessors for the face and the mood it shows.
+
+    The LEDs follow the code lazily: :meth:`set_expression` validates and stores the code, and
+    the head rasterises it and rewrites the LED texture only when something looks at the face
+    (:attr:`head`, :meth:`leds`, :meth:`face_pixels`, :meth:`render`). Without pixel
+    observations nothing does, so a training step skips two rasterisations and texture writes
+    (the reset's neutral face and the action's) that no one would see; whatever is observed is
+    the same as with an eager update.
+    """
 
     _head: NicoHead | None = None
     _mood: npt.NDArray[np.float32] | None = None
+    _code: npt.NDArray[np.float32] | None = None
+    _code_shown: bool = True
 
     @property
     def head(self) -> NicoHead:
-        """The :class:`~nicosim.head.NicoHead` wrapping this physics (made on first use)."""
+        """The :class:`~nicosim.head.NicoHead` wrapping this physics, showing the current code.
+
+        Made on first use; each access brings its LEDs up to date with :meth:`set_expression`.
+        """
         if self._head is None:
             self._head = NicoHead(self)
+        if not self._code_shown and self._code is not None:
+            self._head.set_expression(self._code)
+            self._code_shown = True
         return self._head
 
     def expression(self) -> npt.NDArray[np.float32]:
-        """The 16-parameter code the LEDs show now."""
-        return self.head.code
+        """The 16-parameter code the LEDs show now (a copy)."""
+        if self._code is None:
+            return self.head.code
+        return self._code.copy()
 
     def set_expression(self, code: npt.ArrayLike, clip: bool = False) -> None:
-        """Show a code on the LEDs (validated; out-of-range values clipped if ``clip``)."""
-        self.head.set_expression(code, clip=clip)
+        """Show a code on the LEDs (validated; out-of-range values clipped if ``clip``).
+
+        Raises:
+            UserError: wrong length, NaN, or (without ``clip``) values outside [-1, 1].
+        """
+        try:
+            self._code = validate_code(code, clip=clip)
+        except ValueError as exc:  # the same message as NicoHead.set_expression's
+            raise UserError(str(exc)) from None
+        self._code_shown = False
 
     def leds(self) -> np.ndarray:
         """All LEDs as one flat boolean vector: left brow, right brow, mouth (row-major)."""
         face = self.head.leds
         return np.concatenate([face.left_brow.ravel(), face.right_brow.ravel(), face.mouth.ravel()])
+
+    def render(self, *args: Any, **kwargs: Any) -> Any:
+        """dm_control's render, with the LED texture showing the current code first."""
+        if not self._code_shown:
+            _ = self.head  # rasterises the pending code into the texture
+        return super().render(*args, **kwargs)
+
+    def close_head(self) -> None:
+        """Free the head's renderers, if a head was ever made."""
+        if self._head is not None:
+            self._head.close()
 
     def mood(self) -> npt.NDArray[np.float32]:
         """The mood of the current episode (a copy); uniform before the first episode."""
