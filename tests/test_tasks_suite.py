@@ -192,3 +192,21 @@ def test_pixels_show_the_face() -> None:
     happy = env.step(preset("happiness")).observation["pixels"]
     assert first.shape == happy.shape == (48, 64, 3) and happy.dtype == np.uint8
     assert np.abs(first.astype(int) - happy.astype(int)).sum() > 0
+
+
+def test_lazy_leds_show_the_last_code() -> None:
+    # Without pixels the task defers rasterising; anything that looks must see the last code.
+    from nicosim.wavelet import rasterize
+
+    env = tasks.load("nico_head", "express", task_kwargs={"random": 0})
+    for code in (preset("happiness"), preset("sadness")):
+        env.reset()
+        env.step(code)
+        face = rasterize(code)
+        assert env.physics.head.leds == face
+        expected = np.concatenate(
+            [face.left_brow.ravel(), face.right_brow.ravel(), face.mouth.ravel()]
+        )
+        np.testing.assert_array_equal(env.physics.leds(), expected)
+    env.reset()  # the neutral face of a new episode, also when looked at through the head
+    assert env.physics.head.leds == rasterize(preset("neutral"))
