@@ -48,10 +48,12 @@ class TrainConfig:
     the 300-d fusion layer and its head on the pre-trained convolutions' outputs."""
     batch_size: int = 32
     """Windows per step."""
-    lr: float = 2e-3
-    """Initial Adam learning rate of the pre-training (cosine decay over each stage)."""
+    lr_vision: float = 2e-3
+    """Peak Adam learning rate of the vision pre-training (one cycle: warm-up, cosine decay)."""
+    lr_audio: float = 1e-3
+    """Peak Adam learning rate of the audio pre-training."""
     lr_joint: float = 5e-4
-    """Initial Adam learning rate of the joint training."""
+    """Peak Adam learning rate of the joint training."""
     weight_decay: float = 1e-4
     """L2 penalty (Adam's weight decay)."""
     val_fraction: float = 0.25
@@ -105,6 +107,11 @@ def _augment(faces: Tensor, mels: Tensor, gen: torch.Generator) -> tuple[Tensor,
     n = len(faces)
     flip = torch.rand(n, generator=gen) < 0.5
     faces = torch.where(flip[:, None, None, None], faces.flip(-1), faces)
+    # Brightness and contrast per face: skin tone and lighting are identity, not emotion.
+    contrast = 1.0 + 0.25 * (2 * torch.rand(n, 1, 1, 1, generator=gen) - 1)
+    bright = 0.1 * (2 * torch.rand(n, 1, 1, 1, generator=gen) - 1)
+    tint = 1.0 + 0.08 * (2 * torch.rand(n, 3, 1, 1, generator=gen) - 1)
+    faces = (faces * contrast * tint + bright).clamp(0.0, 1.0)
     dx, dy = (int(v) for v in torch.randint(-3, 4, (2,), generator=gen))
     faces = torch.roll(faces, shifts=(dy, dx), dims=(-2, -1))
     gain = torch.randn(n, 1, 1, generator=gen) * 0.3  # +-0.3 in log power: about +-1.3 dB
@@ -188,8 +195,8 @@ def train_mccnn(
         else [*vis_d, *aud_d, *dense],
     }
     stages = [
-        ("vision", cfg.epochs_vision, cfg.lr),
-        ("audio", cfg.epochs_audio, cfg.lr),
+        ("vision", cfg.epochs_vision, cfg.lr_vision),
+        ("audio", cfg.epochs_audio, cfg.lr_audio),
         ("fused", cfg.epochs_joint, cfg.lr_joint),
     ]
     total = sum(e for _, e, _ in stages) * math.ceil(len(tr) / cfg.batch_size)
@@ -202,8 +209,12 @@ def train_mccnn(
             (x1, x2), augment = _trunks(model, faces, mels), False
         head = heads(stage)
         opt = torch.optim.Adam(params[stage], lr=lr, weight_decay=cfg.weight_decay, foreach=True)
-        # Cosine decay to zero: the last epoch, whose figures are reported, is a settled one.
-        sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, epochs))
+        # One cycle per stage: a warm-up (a full-rate first step can kill every ReLU of the
+        # 400-unit layers), then a cosine decay, so the reported last epoch is a settled one.
+        steps = max(1, epochs * math.ceil(len(tr) / cfg.batch_size))
+        sched = torch.optim.lr_scheduler.OneCycleLR(
+            opt, max_lr=lr, total_steps=steps, pct_start=0.2, cycle_momentum=False
+        )
         acc = float("nan")
         for epoch in range(1, epochs + 1):
             losses = []
@@ -216,9 +227,9 @@ def train_mccnn(
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 opt.step()
+                sched.step()
                 losses.append(float(loss.detach()))
                 bar.update(1)
-            sched.step()
             pred = _predict(head, x1[va], x2[va], model)
             acc = float(np.mean(pred == y_val)) if len(y_val) else float("nan")
             row = {
