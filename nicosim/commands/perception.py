@@ -1,4 +1,6 @@
-"""Audio-visual emotion perception: ``nicosim train perception`` and ``nicosim encode CLIP``.
+"""Train the audio-visual emotion perception network (MCCNN); encode clips with it.
+
+``nicosim train perception`` and ``nicosim encode CLIP``.
 
 Training writes, in ``--out``: ``mccnn.pt`` (the checkpoint), ``metrics.json`` (held-out
 accuracies of the fused network and of each channel, the split, the skipped clips, timings,

@@ -30,6 +30,10 @@ TRAINABLES: dict[str, tuple[str, str]] = {
 """name -> (module, help) of everything ``nicosim train`` can train."""
 
 
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Option defaults in the help, examples in the epilog kept as written."""
+
+
 def register(subparsers: Any) -> None:
     """Add ``train`` and one sub-command per trainable."""
     parser = subparsers.add_parser(
@@ -44,7 +48,7 @@ def register(subparsers: Any) -> None:
             name,
             help=help_text,
             description=(module.__doc__ or help_text).strip().splitlines()[0],
-            formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+            formatter_class=_Formatter,
         )
         module.add_train_arguments(child)
         child.set_defaults(func=module.train_command)
