@@ -36,6 +36,7 @@ import numpy.typing as npt
 import torch
 
 from affect.expression.layout import CODE_SIZE
+from affect.expression.losses import losses_and_grads
 from affect.expression.noise import make_noise
 from affect.expression.policies import ACTIVATIONS, BRANCHES, Actor, Critic
 from affect.expression.replay_buffer import Batch, ReplayBuffer
@@ -218,20 +219,26 @@ class DDPG:
                 nxt = torch.from_numpy(batch.next_moods)
                 q_next = self.critic_target(nxt, self.actor_target(nxt))
                 target = target + self.config.gamma * (1 - torch.from_numpy(batch.dones)) * q_next
-        h = self.critic.mood_features(m)
-        critic_loss = torch.mean((self.critic.q_from_features(h, a) - target) ** 2)
-        z = self.actor.preactivations(m)
-        actor_loss = -self.critic.q_from_features(h.detach(), torch.tanh(z), frozen=True).mean()
-        if self.config.preactivation_l2 > 0:  # keeps the tanh out of saturation (no gradient)
-            actor_loss = actor_loss + self.config.preactivation_l2 * (z * z).mean()
-        self.optimizer.zero_grad(set_to_none=True)
-        (critic_loss + actor_loss).backward()  # the two losses share no parameters
+        # Critic loss: mean (Q(m, a) - target)^2. Actor loss: -Q(m, actor(m)) through the
+        # critic as it is (no gradient reaches the critic), plus the pre-tanh penalty that keeps
+        # the tanh out of saturation. The two share no parameters; their gradients are written
+        # out in `losses` (an autograd graph costs more than these tiny networks' arithmetic)
+        # and every parameter's .grad is overwritten, so no zero_grad is needed.
+        critic_loss, actor_loss = losses_and_grads(
+            self.actor,
+            self.critic,
+            self.config.activation,
+            m,
+            a,
+            target,
+            self.config.preactivation_l2,
+        )
         self.optimizer.step()
 
         with torch.no_grad():
             torch._foreach_lerp_(self._target, self._online, self.config.tau)
         self.updates += 1
-        return float(critic_loss.detach()), float(actor_loss.detach())
+        return float(critic_loss), float(actor_loss)
 
     def end_episode(self, buffer: ReplayBuffer) -> tuple[float, float] | None:
         """Count one episode and run the configured updates on ``buffer``.

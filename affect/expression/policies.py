@@ -82,13 +82,27 @@ class Actor(nn.Module):
 
     def preactivations(self, mood: torch.Tensor) -> torch.Tensor:
         """The output layers' values before the tanh, in code order, for a (B, 5) batch."""
-        hidden = [cast(nn.Linear, m) for m in self.hidden.values()]
-        out = [cast(nn.Linear, m) for m in self.out.values()]
+        hidden, out = self.layers()
         w1 = torch.cat([layer.weight for layer in hidden])
         h = self.act(F.linear(mood, w1, torch.cat([layer.bias for layer in hidden])))
         w2 = torch.block_diag(*[layer.weight for layer in out])
         z = F.linear(h, w2, torch.cat([layer.bias for layer in out]))
         return z if self._identity else z.index_select(-1, self._perm)
+
+    def layers(self) -> tuple[list[nn.Linear], list[nn.Linear]]:
+        """The branches' hidden and output layers, in :data:`BRANCHES` order."""
+        hidden = [cast(nn.Linear, m) for m in self.hidden.values()]
+        return hidden, [cast(nn.Linear, m) for m in self.out.values()]
+
+    @property
+    def identity_order(self) -> bool:
+        """Whether the branches' outputs, concatenated, are already in code order."""
+        return self._identity
+
+    @property
+    def code_order(self) -> torch.Tensor:
+        """Indices that put the concatenated branch outputs in code order."""
+        return self._perm
 
     def forward(self, mood: torch.Tensor) -> torch.Tensor:
         """Codes in [-1, 1] for a (B, 5) batch of moods."""
