@@ -163,3 +163,36 @@ def test_noise() -> None:
     np.testing.assert_array_equal(ou.x, 0)
     with pytest.raises(ValueError, match="unknown noise kind"):
         make_noise("pink", 4, 0.3, np.random.default_rng(1))
+
+
+@pytest.mark.parametrize("activation", ["silu", "elu", "tanh", "relu"])
+@pytest.mark.parametrize("permuted", [False, True])
+def test_written_out_gradients_equal_autograds(activation: str, permuted: bool) -> None:
+    from affect.expression.losses import losses_and_grads
+
+    agent = DDPG(DDPGConfig(activation=activation, seed=5))
+    actor, critic = agent.actor, agent.critic
+    if permuted:  # the code-order path, which the paper's branch layout never needs
+        actor._identity = False
+        actor._perm = torch.randperm(16, generator=torch.Generator().manual_seed(0))
+    rng = np.random.default_rng(1)
+    m = torch.from_numpy(rng.dirichlet(np.ones(5), 64).astype(np.float32))
+    a = torch.from_numpy(rng.uniform(-1, 1, (64, 16)).astype(np.float32))
+    r = torch.from_numpy(rng.uniform(0, 1, 64).astype(np.float32))
+    l2 = 1e-2
+    # The reference: the same losses through autograd (the actor's via a frozen critic).
+    h = critic.mood_features(m)
+    critic_loss = torch.mean((critic.q_from_features(h, a) - r) ** 2)
+    z = actor.preactivations(m)
+    q = critic.q_from_features(h.detach(), torch.tanh(z), frozen=True)
+    actor_loss = -q.mean() + l2 * (z * z).mean()
+    (critic_loss + actor_loss).backward()
+    params = [*actor.parameters(), *critic.parameters()]
+    want = [p.grad.clone() for p in params if p.grad is not None]
+    assert len(want) == len(params)
+    got_losses = losses_and_grads(actor, critic, activation, m, a, r, l2)
+    assert float(got_losses[0]) == pytest.approx(critic_loss.item(), rel=1e-6)
+    assert float(got_losses[1]) == pytest.approx(actor_loss.item(), rel=1e-6)
+    for p, g in zip(params, want, strict=True):
+        assert p.grad is not None and p.grad.shape == p.shape
+        torch.testing.assert_close(p.grad, g, rtol=1e-5, atol=1e-6 * float(g.abs().max()) + 1e-12)
