@@ -22,15 +22,20 @@ _DESCRIPTION = """\
 nicosim: a headless simulation of the NICO robot head and its LED face.
 
 NICO shows emotions with three LED matrices (two 8x8 brows, one 16x8 mouth) lit by four Ricker
-wavelets, 16 numbers in [-1, 1]. nicosim renders that face in MuJoCo without a screen, learns
-which faces express the robot's mood, and replays interaction stories through the whole
-affect pipeline.
+wavelets, 16 numbers in [-1, 1]. nicosim renders that face in MuJoCo without a screen,
+trains the perception of a user's audio-visual clips, and learns which faces express the
+robot's mood.
 
 examples:
   nicosim demo --out out/                        gallery of the five emotions and a video
   nicosim render --emotion happiness --out face.png
   nicosim render --code 1 0 1 0 1 0 1 0 -1 -.5 1 0 -1 -.5 1 0 --out c.png
   nicosim video --emotions anger,happiness,neutral --seconds-per 1.5 --out faces.mp4
+  nicosim train perception --out runs/perception  the MCCNN on generated synthetic actors
+  nicosim encode clip.mp4 --checkpoint runs/perception/mccnn.pt   300-d features per 0.5 s
+  nicosim train expression --out runs/expression  DDPG pre-training of the face (1000 episodes)
+
+`nicosim COMMAND --help` explains each command's options.
 """
 
 
