@@ -196,3 +196,30 @@ def test_written_out_gradients_equal_autograds(activation: str, permuted: bool) 
     for p, g in zip(params, want, strict=True):
         assert p.grad is not None and p.grad.shape == p.shape
         torch.testing.assert_close(p.grad, g, rtol=1e-5, atol=1e-6 * float(g.abs().max()) + 1e-12)
+
+
+def test_direct_fused_adam_step_equals_optimizer_step(tmp_path: Path) -> None:
+    # The update calls Adam's fused kernel itself; it must leave what optimizer.step() would.
+    def run(direct: bool, episodes: int = 60) -> DDPG:
+        agent = DDPG(DDPGConfig(seed=2, learning_starts=8, updates_per_episode=2))
+        if not direct:
+            agent._adam_step.step = agent.optimizer.step  # type: ignore[method-assign]
+        _train(agent, episodes)
+        return agent
+
+    fast, slow = run(True), run(False)
+    assert fast._adam_step._groups is not None  # the direct path was taken
+    for p, q in zip(fast._online, slow._online, strict=True):
+        assert torch.equal(p, q)
+    a, b = fast.optimizer.state_dict()["state"], slow.optimizer.state_dict()["state"]
+    for k in a:
+        for name in ("step", "exp_avg", "exp_avg_sq"):
+            assert torch.equal(a[k][name], b[k][name])
+    # After a load (new state tensors) the direct path follows the loaded state.
+    fast.save(tmp_path / "a.pt")
+    loaded = DDPG.load(tmp_path / "a.pt")
+    _train(loaded, 20, seed=1)  # a fresh buffer past learning_starts: updates run
+    _train(slow, 20, seed=1)
+    assert loaded.updates == slow.updates > fast.updates
+    for p, q in zip(loaded._online, slow._online, strict=True):
+        assert torch.equal(p, q)

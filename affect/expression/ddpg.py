@@ -35,6 +35,7 @@ import numpy as np
 import numpy.typing as npt
 import torch
 
+from affect.expression.fused_adam import FusedAdamStep
 from affect.expression.layout import CODE_SIZE
 from affect.expression.losses import losses_and_grads
 from affect.expression.noise import make_noise
@@ -163,6 +164,7 @@ class DDPG:
             ],
             fused=True,
         )
+        self._adam_step = FusedAdamStep(self.optimizer)
         noise_seq, sample_seq = np.random.SeedSequence(c.seed).spawn(2)
         self.noise = make_noise(
             c.noise,
@@ -233,7 +235,7 @@ class DDPG:
             target,
             self.config.preactivation_l2,
         )
-        self.optimizer.step()
+        self._adam_step.step()  # optimizer.step(), minus its per-step Python bookkeeping
 
         with torch.no_grad():
             torch._foreach_lerp_(self._target, self._online, self.config.tau)
