@@ -18,8 +18,10 @@ from torch.optim import optimizer as _optim
 
 __all__ = ["FusedAdamStep"]
 
-_Group = tuple[dict[str, Any], list[torch.Tensor], list[torch.Tensor], list[torch.Tensor]]
-"""A param group with its state tensors: (group, exp_avgs, exp_avg_sqs, steps)."""
+_Group = tuple[
+    dict[str, Any], list[torch.Tensor], list[torch.Tensor], list[torch.Tensor], torch.Tensor
+]
+"""A param group with its state tensors: (group, exp_avgs, exp_avg_sqs, steps, step vector)."""
 
 
 class FusedAdamStep:
@@ -61,19 +63,20 @@ class FusedAdamStep:
         groups = []
         for g in self.optimizer.param_groups:
             states = [self.optimizer.state[p] for p in g["params"]]
-            groups.append(
-                (
-                    g,
-                    [s["exp_avg"] for s in states],
-                    [s["exp_avg_sq"] for s in states],
-                    [s["step"] for s in states],
-                )
-            )
+            # The step counters become views of one vector, so that one add_ counts them all
+            # (a foreach add over 0-d CPU tensors costs a dispatch per tensor). Each is still
+            # its own element, so optimizer.step() and state_dict() see the same values.
+            counts = torch.stack([st["step"] for st in states])
+            for i, st in enumerate(states):
+                st["step"] = counts[i]
+            exp_avgs = [st["exp_avg"] for st in states]
+            exp_avg_sqs = [st["exp_avg_sq"] for st in states]
+            groups.append((g, exp_avgs, exp_avg_sqs, [st["step"] for st in states], counts))
         return groups
 
     def _stale(self, groups: list[_Group]) -> bool:
         # load_state_dict replaces the state tensors; one lookup per group notices it.
-        for g, exp_avgs, _, _ in groups:
+        for g, exp_avgs, *_ in groups:
             if self.optimizer.state.get(g["params"][0], {}).get("exp_avg") is not exp_avgs[0]:
                 return True
         return False
@@ -86,9 +89,11 @@ class FusedAdamStep:
         if self._groups is None or any(x is None for gs in grads for x in gs):
             self.optimizer.step()  # the first step creates the state; or other options
             return
-        for (g, exp_avgs, exp_avg_sqs, steps), group_grads in zip(self._groups, grads, strict=True):
+        for (g, exp_avgs, exp_avg_sqs, steps, counts), group_grads in zip(
+            self._groups, grads, strict=True
+        ):
             beta1, beta2 = g["betas"]
-            torch._foreach_add_(steps, 1)
+            counts.add_(1)  # every element of `steps`
             torch._fused_adam_(
                 g["params"],
                 cast(list[torch.Tensor], group_grads),
