@@ -1,13 +1,14 @@
 """Speed of the perception front-end and the MCCNN on a 10 s, 640x480, 25 fps clip with sound.
 
-Prints ONE JSON line: seconds per stage (video decoding, face detection, face crops and
-means, audio features, CNN), the whole pipeline as a multiple of real time with dlib
-detection on every frame (``realtime_factor_dlib``) and for the same clip treated as already
-framed on the face (``realtime_factor_framed``, ``detector=none``). The whole-pipeline figures
-are end-to-end wall times of ``clip_inputs`` + ``MCCNN.encode``; the stage times come from a
-second, instrumented pass. The clip is a synthetic actor rendered at 640x480 (face about
-200 px), written as H.264/AAC mp4. Imports, librosa's JIT cache and detector construction are
-warmed up first (a researcher's process pays them once).
+Prints ONE JSON line. Per pass (dlib detection on every frame, and the same clip treated as
+already framed on the face, ``detector=none``): seconds of each stage from an instrumented
+pass (video decoding, face detection, face crops and means, audio features, CNN), and the
+end-to-end wall time (best of ``--repeats``) of the front-end, i.e. ``clip_inputs``: decoding,
+detection, crops, 12-frame means, audio decoding and log-mels; and of front-end plus
+``MCCNN.encode``. ``realtime_factor_dlib`` and ``realtime_factor_framed`` are clip seconds over
+front-end seconds; ``*_with_cnn`` include the CNN. The clip is a synthetic actor rendered at
+640x480 (face about 200 px), written as H.264/AAC mp4. Imports, librosa's JIT cache and the
+detector's construction are warmed up first (a process pays them once).
 
     .venv/bin/python benchmarks/bench_perception.py [--seconds 10] [--repeats 3]
 """
@@ -42,18 +43,21 @@ def make_clip(path: Path, seconds: float) -> None:
     write_mp4(path, frames, 25.0, soxr.resample(audio, 16000, 48000), 48000)
 
 
-def whole(path: Path, fc: FaceConfig, det: FaceDetector, model: MCCNN) -> tuple[float, int]:
-    """End-to-end wall time of front-end + CNN, and the windows produced."""
+def whole(path: Path, fc: FaceConfig, det: FaceDetector, model: MCCNN) -> tuple[float, float, int]:
+    """End-to-end wall times of the front-end (decoding included) and of the CNN, and windows."""
     t = time.perf_counter()
     ci = clip_inputs(path, None, fc, AudioConfig(), det)
+    t_front = time.perf_counter() - t
+    t = time.perf_counter()
     model.encode(torch.from_numpy(ci.faces), torch.from_numpy(ci.mels))
-    return time.perf_counter() - t, len(ci.faces)
+    return t_front, time.perf_counter() - t, len(ci.faces)
 
 
 def stages(path: Path, fc: FaceConfig, det: FaceDetector, model: MCCNN) -> dict[str, float]:
     """Seconds of each stage, measured separately."""
     t = time.perf_counter()
-    frames = list(iter_frames(path))
+    framed = fc.detector == "none"  # the pipeline lets the decoder scale framed clips
+    frames = list(iter_frames(path, (fc.crop_size, fc.crop_size) if framed else None))
     out = {"decode_s": time.perf_counter() - t}
     t = time.perf_counter()
     boxes, prev = [], None
@@ -102,13 +106,17 @@ def main() -> None:
         for name, fc in (("dlib", FaceConfig()), ("framed", FaceConfig(detector="none"))):
             det = FaceDetector(fc)
             whole(warm, fc, det, model)  # warm-up: imports, JIT cache, allocations
-            best, windows = min(whole(clip, fc, det, model) for _ in range(args.repeats))
+            runs = [whole(clip, fc, det, model) for _ in range(args.repeats)]
+            front = min(r[0] for r in runs)
+            both = min(r[0] + r[1] for r in runs)
             st = stages(clip, fc, det, model)
             result[name] = {k: round(v, 3) for k, v in st.items()} | {
-                "whole_s": round(best, 3),
-                "windows": windows,
+                "front_end_s": round(front, 3),
+                "with_cnn_s": round(both, 3),
+                "windows": runs[0][2],
             }
-            result[f"realtime_factor_{name}"] = round(args.seconds / best, 2)
+            result[f"realtime_factor_{name}"] = round(args.seconds / front, 2)
+            result[f"realtime_factor_{name}_with_cnn"] = round(args.seconds / both, 2)
         print(json.dumps(result))
 
 

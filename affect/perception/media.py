@@ -82,7 +82,8 @@ def iter_frames(
     Args:
         path: the video.
         size: (width, height) to scale frames to inside the decoder (area averaging), which
-            is much cheaper than converting full frames and resizing them afterwards.
+            is much cheaper than converting full frames and resizing them afterwards (and
+            skips the deblocking filter).
 
     Raises:
         MediaError: no video stream, or a decoding error (the message gives the frame index).
@@ -93,6 +94,10 @@ def iter_frames(
             raise MediaError(f"{p}: no video stream")
         stream = c.streams.video[0]
         stream.thread_type = "AUTO"
+        if size is not None:
+            # Frames bound for a small size do not need H.264's deblocking (about 15% of
+            # the decoding time); the block edges it smooths vanish in the downscaling.
+            stream.codec_context.options = {"skip_loop_filter": "all"}
         index = 0
         try:
             for frame in c.decode(stream):
