@@ -1,7 +1,9 @@
 """DDPG for expression generation, as the paper specifies (section II-C, Fig. 5).
 
 The algorithm: config, agent, update, save/load; the actor and critic networks are in
-:mod:`affect.expression.policies` (re-exported here, as stable-baselines3 splits them). Target
+:mod:`affect.expression.policies` (re-exported here, as stable-baselines3 splits them), the
+losses' gradients in :mod:`affect.expression.losses` and the optimiser step in
+:mod:`affect.expression.fused_adam` (both written for speed on these tiny networks). Target
 networks track both by soft updates. Every expression is a terminal state, so the discount is 0
 and the critic's target is the reward itself; the target networks are still kept and updated,
 as in the paper, and enter the target whenever ``gamma > 0``.
@@ -226,14 +228,9 @@ class DDPG:
         # the tanh out of saturation. The two share no parameters; their gradients are written
         # out in `losses` (an autograd graph costs more than these tiny networks' arithmetic)
         # and every parameter's .grad is overwritten, so no zero_grad is needed.
+        c = self.config
         critic_loss, actor_loss = losses_and_grads(
-            self.actor,
-            self.critic,
-            self.config.activation,
-            m,
-            a,
-            target,
-            self.config.preactivation_l2,
+            self.actor, self.critic, c.activation, m, a, target, c.preactivation_l2
         )
         self._adam_step.step()  # optimizer.step(), minus its per-step Python bookkeeping
 
