@@ -1,4 +1,4 @@
-"""The synthetic actors: real RAVDESS-layout mp4 files, seeded, differing in identity and emotion."""
+"""Synthetic actors: real RAVDESS-layout mp4 files, seeded, differing in identity and emotion."""
 
 from __future__ import annotations
 
@@ -57,7 +57,7 @@ def test_actors_differ_and_expressions_move() -> None:
     face = (slice(50, 190), slice(90, 230))
     assert np.abs(a1[0][face].astype(float) - a2[0][face]).mean() > 10  # another face
     s, voice_s = render_clip(cfg, 1, "surprise", 2, 1, 1)
-    n, voice_n = render_clip(cfg, 1, "neutral", 1, 1, 1)
+    n, _ = render_clip(cfg, 1, "neutral", 1, 1, 1)
     change_s = np.abs(s[-1].astype(float) - s[0]).mean()
     change_n = np.abs(n[-1].astype(float) - n[0]).mean()
     assert change_s > change_n  # the surprise face moves away from rest

@@ -33,7 +33,10 @@ def test_dlib_on_a_downscaled_frame_maps_the_box_back() -> None:
     box = det.detect(big)
     assert box is not None
     want = ASTRONAUT_DLIB.scaled(2.0)
-    assert max(abs(a - b) for a, b in zip(box.__dict__.values(), want.__dict__.values())) <= 4
+    assert (
+        max(abs(a - b) for a, b in zip(box.__dict__.values(), want.__dict__.values(), strict=True))
+        <= 4
+    )
 
 
 def test_tracking_finds_the_face_again_near_the_previous_box() -> None:

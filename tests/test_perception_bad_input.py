@@ -103,5 +103,6 @@ def test_folder_without_a_usable_clip(tmp_path: Path) -> None:
     with pytest.raises(NoUsableDataError, match=r"no usable ravdess clip"):
         extract_dataset(index, FRAMED, AudioConfig(), progress=False)
     (tmp_path / "Actor_01" / "01-01-03-01-01-01-01.mp4").write_bytes(b"broken")
-    with pytest.raises(NoUsableDataError, match=r"none of 1 clips could be used \(.*01-01-03-01-01-01-01.mp4: "):
+    broken = r"none of 1 clips could be used \(.*01-01-03-01-01-01-01.mp4: "
+    with pytest.raises(NoUsableDataError, match=broken):
         extract_dataset(read_dataset("ravdess", tmp_path), FRAMED, AudioConfig(), progress=False)

@@ -22,7 +22,7 @@ def framed_set(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("framed")
     codes = {"neutral": 1, "happiness": 3, "sadness": 4, "anger": 5, "surprise": 8}
     for actor in (1, 2, 3):
-        for k, (emotion, code) in enumerate(codes.items()):
+        for k, code in enumerate(codes.values()):
             path = root / f"Actor_{actor:02d}" / f"01-01-{code:02d}-01-01-01-{actor:02d}.mp4"
             path.parent.mkdir(parents=True, exist_ok=True)
             frames = face_frames(36, seed=10 * actor + k)
