@@ -121,13 +121,16 @@ def losses_and_grads(
     if not actor.identity_order:  # back from code order to the branches' order
         dz = dz.index_select(-1, torch.argsort(actor.code_order))
     dg_pre = act_grad(dz @ w2, g_pre, g)
-    dw1 = dg_pre.t() @ moods
-    db1 = dg_pre.sum(0)
+    dw1, db1 = dg_pre.t() @ moods, dg_pre.sum(0)
+    # One product for the block-diagonal output weights, as autograd's block_diag backward
+    # takes it: each branch's gradient is its diagonal block.
+    dw2, db2 = dz.t() @ g, dz.sum(0)
     row, col = 0, 0
     for hid, lin in zip(hidden, out, strict=True):
         n_hidden, n_out = hid.out_features, lin.out_features
         hid.weight.grad = dw1[col : col + n_hidden]
         hid.bias.grad = db1[col : col + n_hidden]
-        _set_grads(lin, dz[:, row : row + n_out], g[:, col : col + n_hidden])
+        lin.weight.grad = dw2[row : row + n_out, col : col + n_hidden].contiguous()
+        lin.bias.grad = db2[row : row + n_out]
         row, col = row + n_out, col + n_hidden
     return critic_loss, actor_loss
