@@ -17,7 +17,10 @@ Prints ONE JSON line with
   on the Gymnasium adapter with one gradient update per episode (batch 128, same noise), ours
   against stable-baselines3's DDPG (optional dependency; null when it is not installed).
   SB3's networks get the same widths in its own MLP shape: actor [150] (our three branches of
-  50), critic [100, 10]. Timings are the best of ``--repeats`` interleaved runs.
+  50), critic [100, 10]. Timings are the best of ``--repeats`` interleaved runs;
+* ``ours_cpu_seconds_equal_work`` / ``sb3_cpu_seconds_equal_work`` / ``speedup_vs_sb3_cpu``:
+  the same runs' process CPU time (``time.process_time``, best of the repeats), which other
+  load on a shared machine disturbs less than the wall time (both sides use one thread).
 
 Run: ``MUJOCO_GL=egl python benchmarks/bench_expression.py [--episodes 1000] [--seed 0]``.
 Both sides run with one torch thread (the networks are tiny).
@@ -70,7 +73,7 @@ def quality(agent: DDPG, seed: int) -> dict[str, Any]:
     }
 
 
-def ours_on_gym(episodes: int, config: DDPGConfig) -> float:
+def ours_on_gym(episodes: int, config: DDPGConfig) -> tuple[float, float]:
     import gymnasium as gym
 
     import nicosim.gym  # noqa: F401
@@ -78,7 +81,7 @@ def ours_on_gym(episodes: int, config: DDPGConfig) -> float:
     env = gym.make("nicosim/Express-v0", random=config.seed)
     agent = DDPG(dataclasses.replace(config, updates_per_episode=1))
     buffer = ReplayBuffer(config.buffer_size)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     obs, _ = env.reset(seed=config.seed)
     for _ in range(episodes):
         action = agent.act(obs, explore=True)
@@ -86,10 +89,10 @@ def ours_on_gym(episodes: int, config: DDPGConfig) -> float:
         buffer.add(obs, action, float(reward))
         agent.end_episode(buffer)
         obs, _ = env.reset()
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - cpu
 
 
-def sb3_on_gym(episodes: int, config: DDPGConfig) -> float | None:
+def sb3_on_gym(episodes: int, config: DDPGConfig) -> tuple[float, float] | None:
     try:
         from stable_baselines3 import DDPG as SB3DDPG
         from stable_baselines3.common.noise import NormalActionNoise
@@ -117,9 +120,9 @@ def sb3_on_gym(episodes: int, config: DDPGConfig) -> float | None:
         device="cpu",
         verbose=0,
     )
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     model.learn(total_timesteps=episodes)
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - cpu
 
 
 def main() -> None:
@@ -148,15 +151,16 @@ def main() -> None:
 
     # Interleaved repeats, best of each: the machine is shared, and the minimum is the run
     # least disturbed by other load (both sides get the same chances).
-    ours_runs: list[float] = []
-    sb3_runs: list[float] = []
+    ours_runs: list[tuple[float, float]] = []
+    sb3_runs: list[tuple[float, float]] = []
     for _ in range(args.repeats):
         ours_runs.append(ours_on_gym(args.episodes, config))
         sb3_time = sb3_on_gym(args.episodes, config)
         if sb3_time is not None:
             sb3_runs.append(sb3_time)
-    ours = min(ours_runs)
-    sb3 = min(sb3_runs) if sb3_runs else None
+    ours, ours_cpu = min(r[0] for r in ours_runs), min(r[1] for r in ours_runs)
+    sb3 = min(r[0] for r in sb3_runs) if sb3_runs else None
+    sb3_cpu = min(r[1] for r in sb3_runs) if sb3_runs else None
     result = {
         "env_steps_per_s": round(steps, 1),
         "pretrain_seconds": round(pretrain_s, 2),
@@ -169,6 +173,9 @@ def main() -> None:
         "ours_seconds_equal_work": round(ours, 2),
         "sb3_seconds_equal_work": None if sb3 is None else round(sb3, 2),
         "speedup_vs_sb3": None if sb3 is None else round(sb3 / ours, 2),
+        "ours_cpu_seconds_equal_work": round(ours_cpu, 2),
+        "sb3_cpu_seconds_equal_work": None if sb3_cpu is None else round(sb3_cpu, 2),
+        "speedup_vs_sb3_cpu": None if sb3_cpu is None else round(sb3_cpu / ours_cpu, 2),
         "torch_threads": torch.get_num_threads(),
     }
     print(json.dumps(result))
