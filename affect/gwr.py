@@ -21,49 +21,28 @@ plainly written reference in ``tests/test_gwr_reference.py`` follows it line by 
 
 The label histograms never steer training; they only name the nodes (:meth:`GWR.node_labels`).
 
-Input scaling: the activity ``exp(-distance)`` needs distances of order one, but raw 300-d CNN
-features lie tens of units apart, where every activity is ~0 and the network would insert a node
-for nearly every sample. So, with ``normalize=True`` (the default), every sample is scaled to unit
-L2 norm (all-zero samples stay at the origin): distances are then at most 2 and activities lie in
-``[exp(-2), 1]``. With ``normalize=False`` samples are used as given and must already lie in the
-unit ball (norm <= 1, as the prototypes of a normalised network do); larger norms are an error.
-
-Speed: distances to all nodes are one matrix-vector product. The weight matrix carries
-``|w|^2`` as an extra column and the input a constant -1/2, so ``W @ [x, -1/2]`` is
-``w.x - |w|^2 / 2``, largest at the nearest node, and ``|x - w_b|^2 = |x|^2 - 2 (W @ [x, -1/2])_b``.
-Edge ages are stamps: node ``i`` counts its wins ``c_i`` and edge ``i-j`` stores ``c_i + c_j``
-at its last refresh, so its age is ``c_i + c_j - stamp_ij`` and ageing the winner's edges is one
-counter increment (with ``edge_aging='all'`` the stamp is the step count and ageing is free).
-Every node is marked as its own neighbour, so the winner and its neighbours are moved by one
-gather and one scatter. All arrays grow by capacity doubling.
+Input scaling is described in :mod:`affect.gwr_inputs`, the storage that makes a step cheap in
+:mod:`affect.gwr_graph`, and the save format in :mod:`affect.gwr_io`.
 """
 
 from __future__ import annotations
 
 import functools
-import json
 import math
-import os
 from collections.abc import Iterable
-from dataclasses import asdict, dataclass, fields
-from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
 from threadpoolctl import ThreadpoolController
 
-from affect.emotions import NUM_EMOTIONS
-from affect.io import SaveFileError, load_npz, save_npz
+from affect.gwr_config import GWRConfig
+from affect.gwr_graph import REBASE_AT, SELF_STAMP
+from affect.gwr_inputs import check_labels, preprocess
+from affect.gwr_io import FORMAT, VERSION, GWRState
 
-__all__ = ["GWR", "GWRConfig"]
+__all__ = ["FORMAT", "GWR", "VERSION", "GWRConfig"]
 
-FORMAT = "nicosim.gwr"
-VERSION = 1
-_NORM_TOLERANCE = 1e-4  # slack for float32 rounding when checking the unit-ball rule
-_SELF_STAMP = 2**30  # stamp of the self-loop marker: its "age" stays negative
-_REBASE_AT = 2**28  # a node's win counter is rebased here so int32 stamps never overflow
 _QUERY_BLOCK = 2048  # samples per block in batch queries, bounding their temporary memory
-_STATE_KEYS = {"config", "dim", "weights", "firing", "wins", "edges", "ages", "histograms", "rng"}
 
 
 @functools.cache
@@ -72,77 +51,7 @@ def _blas_threads() -> ThreadpoolController:
     return ThreadpoolController()
 
 
-@dataclass(frozen=True)
-class GWRConfig:
-    """Hyper-parameters of a :class:`GWR`; defaults suit unit-normalised inputs."""
-
-    activity_threshold: float = 0.85
-    """a_T: insert a node when the winner's activity is below this (gwr-tb's demos: 0.85)."""
-    firing_threshold: float = 0.1
-    """h_T: ... and the winner's firing counter is below this (Marsland et al., 2002)."""
-    epsilon_b: float = 0.1
-    """Learning rate of the winner, scaled by its firing counter (Marsland et al., 2002)."""
-    epsilon_n: float = 0.01
-    """Learning rate of the winner's neighbours, scaled by theirs (Marsland et al., 2002)."""
-    tau_b: float = 0.3
-    """Habituation rate of the winner's firing counter (Parisi's gwr-tb)."""
-    tau_n: float = 0.1
-    """Habituation rate of the neighbours' firing counters (Parisi's gwr-tb)."""
-    kappa: float = 1.05
-    """Habituation gain; counters decay from 1 toward 1 - 1/kappa (Marsland et al., 2002)."""
-    max_age: int = 50
-    """Edges older than this are removed (the paper's Perception GWR: 50)."""
-    max_nodes: int = 2000
-    """Upper bound on the node count; memory is about 5 N^2 + 4 N (dim + 1) bytes at N nodes."""
-    num_labels: int = NUM_EMOTIONS
-    """Number of label classes of the node histograms (the five emotions by default)."""
-    label_increment: float = 1.0
-    """Added to a visited node's histogram bin of the sample's label (gwr-tb's a_inc)."""
-    label_decrement: float = 0.1
-    """Taken from the node's other bins, floored at 0 (gwr-tb's a_dec)."""
-    normalize: bool = True
-    """Scale samples to unit L2 norm; if False, samples must already lie in the unit ball."""
-    shuffle: bool = True
-    """Present each epoch's samples in a fresh random (seeded) order."""
-    dtype: Literal["float32", "float64"] = "float32"
-    """Floating type of weights and counters: float32 is fast, float64 exact."""
-    edge_aging: Literal["winner", "all"] = "winner"
-    """'winner': the winner's edges age each step, pruned at once (Marsland et al., 2002);
-    'all': every edge ages each step, pruned after each epoch (Parisi's gwr-tb)."""
-
-    def __post_init__(self) -> None:
-        def check(ok: bool, name: str, expected: str) -> None:
-            if not ok:
-                raise ValueError(f"GWRConfig.{name} = {getattr(self, name)!r}: expected {expected}")
-
-        def is_int(name: str) -> bool:
-            value = getattr(self, name)
-            return isinstance(value, int | np.integer) and not isinstance(value, bool)
-
-        check(0.0 < self.activity_threshold <= 1.0, "activity_threshold", "a value in (0, 1]")
-        check(0.0 < self.firing_threshold <= 1.0, "firing_threshold", "a value in (0, 1]")
-        check(0.0 < self.epsilon_b <= 1.0, "epsilon_b", "a value in (0, 1]")
-        check(0.0 <= self.epsilon_n <= 1.0, "epsilon_n", "a value in [0, 1]")
-        check(self.kappa > 1.0, "kappa", "a value > 1")
-        for name in ("tau_b", "tau_n"):
-            tau = getattr(self, name)
-            check(tau > 0.0 and tau * self.kappa <= 1.0, name, "a value in (0, 1 / kappa]")
-        check(is_int("max_age") and 1 <= self.max_age <= 2**20, "max_age", "an int in [1, 2**20]")
-        check(
-            is_int("max_nodes") and 2 <= self.max_nodes <= 2**20,
-            "max_nodes",
-            "an int in [2, 2**20]",
-        )
-        check(is_int("num_labels") and self.num_labels >= 1, "num_labels", "an int >= 1")
-        check(self.label_increment > 0.0, "label_increment", "a value > 0")
-        check(self.label_decrement >= 0.0, "label_decrement", "a value >= 0")
-        check(isinstance(self.normalize, bool), "normalize", "a bool")
-        check(isinstance(self.shuffle, bool), "shuffle", "a bool")
-        check(self.dtype in ("float32", "float64"), "dtype", "'float32' or 'float64'")
-        check(self.edge_aging in ("winner", "all"), "edge_aging", "'winner' or 'all'")
-
-
-class GWR:
+class GWR(GWRState):
     """A Growing-When-Required network with per-node label histograms.
 
     Args:
@@ -159,29 +68,10 @@ class GWR:
     def __init__(
         self, dim: int, config: GWRConfig | None = None, seed: int | np.random.Generator = 0
     ) -> None:
-        if isinstance(dim, bool) or not isinstance(dim, int | np.integer) or dim < 1:
-            raise ValueError(f"GWR dim = {dim!r}: expected an integer >= 1")
-        self.dim = int(dim)
-        self.config = config if config is not None else GWRConfig()
-        if not isinstance(self.config, GWRConfig):
-            raise TypeError(f"GWR config: expected a GWRConfig, got {type(self.config).__name__}")
-        if isinstance(seed, np.random.Generator):
-            seed = int(seed.integers(2**63))
-        self._rng = np.random.Generator(np.random.PCG64(seed))
-        self._dtype = np.dtype(self.config.dtype)
+        super().__init__(dim, config, seed)
         cfg = self.config
         self._label_steps = np.full((cfg.num_labels, cfg.num_labels), -cfg.label_decrement)
         np.fill_diagonal(self._label_steps, cfg.label_increment)
-        # Per-node storage, preallocated to a capacity that doubles (see _allocate).
-        self._n: int = 0
-        self._t: int = 0  # steps taken, the clock of edge_aging='all'
-        self._W: np.ndarray  # (cap, dim + 1): weights, then |w|^2
-        self._h: np.ndarray  # (cap,): firing counters
-        self._c: np.ndarray  # (cap,) int32: wins, for edge ages
-        self._adj: np.ndarray  # (cap, cap) bool: edges, and every node's self-loop marker
-        self._stamp: np.ndarray  # (cap, cap) int32: c_i + c_j (or t) at an edge's refresh
-        self._hist: np.ndarray  # (cap, num_labels): label histograms
-        self._reset()
 
     # ----------------------------------------------------------------------------- training
 
@@ -289,7 +179,7 @@ class GWR:
                 else:
                     stamp[b, r] = stamp[r, b] = c.item(b)
                     stamp[s, r] = stamp[r, s] = c.item(s)
-                stamp[r, r] = _SELF_STAMP
+                stamp[r, r] = SELF_STAMP
                 n += 1
                 Wv = W[:n]
                 idx = adj[b].nonzero()[0]  # rows are all False beyond n
@@ -326,189 +216,26 @@ class GWR:
                 self._drop_edges(b, idx[old])
                 n = self._n
                 Wv = W[:n]
-            elif cb >= _REBASE_AT:
+            elif cb >= REBASE_AT:
                 self._rebase(b, idx)
         self._n = n
         self._t = t
 
-    # -------------------------------------------------------------------- graph bookkeeping
-
-    def _reset(self) -> None:
-        """Drop all nodes and shrink the storage to its starting capacity."""
-        self._n = 0
-        self._t = 0
-        self._allocate(min(16, self.config.max_nodes))
-
-    def _allocate(self, cap: int) -> None:
-        """(Re)allocate every per-node array at capacity ``cap``, keeping the first ``_n`` nodes."""
-        n, d, L = self._n, self.dim, self.config.num_labels
-        W = np.zeros((cap, d + 1), dtype=self._dtype)
-        h = np.ones(cap, dtype=self._dtype)
-        c = np.zeros(cap, dtype=np.int32)
-        adj = np.zeros((cap, cap), dtype=bool)
-        stamp = np.zeros((cap, cap), dtype=np.int32)
-        hist = np.zeros((cap, L), dtype=np.float64)
-        if n:
-            W[:n], h[:n], c[:n], hist[:n] = self._W[:n], self._h[:n], self._c[:n], self._hist[:n]
-            adj[:n, :n], stamp[:n, :n] = self._adj[:n, :n], self._stamp[:n, :n]
-        self._W, self._h, self._c, self._adj, self._stamp, self._hist = W, h, c, adj, stamp, hist
-
-    def _grow(self) -> None:
-        """Double the capacity (up to ``max_nodes``)."""
-        self._allocate(min(2 * len(self._h), self.config.max_nodes))
-
-    def _init_nodes(self, x: np.ndarray, lab: np.ndarray | None) -> None:
-        """Start an empty network from two distinct random samples joined by an edge."""
-        pick = self._rng.choice(len(x), size=2, replace=False)
-        d = self.dim
-        self._W[:2, :d] = x[pick]
-        self._W[:2, d] = np.einsum("ij,ij->i", x[pick], x[pick])
-        self._h[:2] = 1.0
-        self._c[:2] = 0
-        self._adj[:2, :2] = True
-        self._stamp[:2, :2] = [[_SELF_STAMP, 0], [0, _SELF_STAMP]]
-        self._hist[:2] = 0.0
-        if lab is not None:
-            self._hist[[0, 1], lab[pick]] = self.config.label_increment
-        self._n = 2
-
-    def _drop_edges(self, b: int, others: np.ndarray) -> None:
-        """Remove the edges ``b-j`` for ``j`` in ``others``, then the nodes left without edges."""
-        adj = self._adj
-        adj[b, others] = False
-        adj[others, b] = False
-        lonely = others[adj[others, : self._n].sum(axis=1) == 1]  # only the self-loop left
-        for j in sorted(lonely.tolist(), reverse=True):
-            self._remove_node(j)
-
-    def _remove_node(self, j: int) -> None:
-        """Remove isolated node ``j``; the last node moves into its slot."""
-        last = self._n - 1
-        adj, stamp = self._adj, self._stamp
-        if j != last:
-            for arr in (self._W, self._h, self._c, self._hist):
-                arr[j] = arr[last]
-            for mat in (adj, stamp):
-                mat[j, : last + 1] = mat[last, : last + 1]
-                mat[: last + 1, j] = mat[: last + 1, last]
-            adj[j, j], stamp[j, j] = True, _SELF_STAMP
-        adj[last, : last + 1] = False
-        adj[: last + 1, last] = False
-        self._n = last
-
-    def _prune_all(self) -> None:
-        """edge_aging='all', after an epoch: drop edges older than max_age, then lonely nodes."""
-        n = self._n
-        adj, stamp = self._adj[:n, :n], self._stamp[:n, :n]
-        old = adj & (stamp < self._t - self.config.max_age)  # self-loops are never old
-        if old.any():
-            adj[old] = False
-            lonely = np.flatnonzero(adj.sum(axis=1) == 1)
-            for j in lonely[::-1].tolist():
-                self._remove_node(j)
-        if self._t >= _REBASE_AT:  # keep int32 stamps far from overflow; ages unchanged
-            n = self._n
-            edges = self._adj[:n, :n] & (self._stamp[:n, :n] != _SELF_STAMP)
-            self._stamp[:n, :n][edges] -= self._t
-            self._t = 0
-
-    def _rebase(self, b: int, idx: np.ndarray) -> None:
-        """Subtract node ``b``'s win counter from it and its edges' stamps (ages unchanged)."""
-        others = idx[idx != b]
-        cb = self._c[b]
-        self._stamp[b, others] -= cb
-        self._stamp[others, b] -= cb
-        self._c[b] = 0
-
     # ----------------------------------------------------------------------------- queries
 
-    @property
-    def num_nodes(self) -> int:
-        """Current number of nodes."""
-        return self._n
-
-    @property
-    def weights(self) -> np.ndarray:
-        """Copy of the node weights, shape ``(num_nodes, dim)``, in the normalised input space."""
-        return self._W[: self._n, : self.dim].copy()
-
-    @property
-    def firing_counters(self) -> np.ndarray:
-        """Copy of the habituating firing counters, in ``(1 - 1/kappa, 1]``."""
-        return self._h[: self._n].copy()
-
-    @property
-    def label_histograms(self) -> np.ndarray:
-        """Copy of the per-node label histograms, shape ``(num_nodes, num_labels)``."""
-        return self._hist[: self._n].copy()
-
-    def edges(self) -> tuple[np.ndarray, np.ndarray]:
-        """Edges as ``(pairs, ages)``: pairs ``(E, 2)`` with ``i < j``, sorted; ages ``(E,)``."""
-        n = self._n
-        i, j = np.triu(self._adj[:n, :n], k=1).nonzero()
-        if self.config.edge_aging == "all":
-            ages = self._t - self._stamp[i, j].astype(np.int64)
-        else:
-            c = self._c.astype(np.int64)
-            ages = c[i] + c[j] - self._stamp[i, j]
-        return np.stack([i, j], axis=1).astype(np.int64), ages
-
     def preprocess(self, X: npt.ArrayLike) -> np.ndarray:
-        """Check samples and bring them into the network's input space (see the module doc).
+        """Check samples and bring them into the network's input space.
 
-        Args:
-            X: shape ``(m, dim)``, or ``(dim,)`` for one sample.
-
-        Returns:
-            Array ``(m, dim)`` of the network's dtype: unit-norm rows if ``normalize``, else ``X``.
+        See :func:`affect.gwr_inputs.preprocess`; ``(dim,)`` is taken as one sample.
 
         Raises:
             ValueError: not numeric, wrong shape, NaN or infinite values, or (``normalize=False``)
                 a row outside the unit ball.
         """
-        x = np.asarray(X)
-        if x.dtype.kind not in "biuf":
-            raise ValueError(f"GWR inputs: expected a numeric array, got dtype {x.dtype}")
-        if x.ndim == 1:
-            x = x[None, :]
-        if x.ndim != 2 or x.shape[1] != self.dim:
-            raise ValueError(
-                f"GWR inputs: expected shape (m, {self.dim}) or ({self.dim},), got {np.shape(X)}"
-            )
-        x = x.astype(np.float64)
-        bad = ~np.isfinite(x)
-        if bad.any():
-            row, col = np.argwhere(bad)[0]
-            raise ValueError(
-                f"GWR inputs: {int(bad.sum())} NaN or infinite values, the first at row {row}, "
-                f"column {col}"
-            )
-        norms = np.sqrt(np.einsum("ij,ij->i", x, x))
-        if self.config.normalize:
-            x = x / np.where(norms > 0.0, norms, 1.0)[:, None]
-        elif len(x) and norms.max() > 1.0 + _NORM_TOLERANCE:
-            row = int(norms.argmax())
-            raise ValueError(
-                f"GWR inputs: row {row} has L2 norm {norms[row]:.4g} > 1, but normalize=False "
-                "expects samples in the unit ball (activity exp(-distance) saturates on unscaled "
-                "features); scale them or use GWRConfig(normalize=True)"
-            )
-        return x.astype(self._dtype)
+        return preprocess(X, self.dim, self.config.normalize, self._dtype)
 
     def _check_labels(self, labels: npt.ArrayLike | None, m: int) -> np.ndarray | None:
-        if labels is None:
-            return None
-        lab = np.asarray(labels)
-        if lab.shape != (m,):
-            raise ValueError(f"GWR labels: expected shape ({m},), one per sample, got {lab.shape}")
-        if m and lab.dtype.kind not in "iu":
-            raise ValueError(f"GWR labels: expected integers, got dtype {lab.dtype}")
-        L = self.config.num_labels
-        out = (lab < 0) | (lab >= L)
-        if out.any():
-            k = int(out.argmax())
-            raise ValueError(f"GWR labels: label {lab[k]} at index {k} is outside 0..{L - 1}")
-        return lab.astype(np.int64)
+        return check_labels(labels, m, self.config.num_labels)
 
     def best_matching_units(self, X: npt.ArrayLike, k: int = 2) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` nearest nodes of each sample, nearest first.
@@ -565,116 +292,3 @@ class GWR:
         counts = np.bincount(labels[labels >= 0], minlength=self.config.num_labels)
         total = counts.sum()
         return counts / total if total else np.zeros(self.config.num_labels)
-
-    def __repr__(self) -> str:
-        return f"GWR(dim={self.dim}, nodes={self._n}, edges={len(self.edges()[1])})"
-
-    # ------------------------------------------------------------------------ persistence
-
-    def save(self, path: str | os.PathLike[str]) -> None:
-        """Atomically write the network, with its random stream, to an ``.npz`` file."""
-        save_npz(path, FORMAT, VERSION, self.state_arrays())
-
-    @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> GWR:
-        """Read a network written by :meth:`save`.
-
-        Raises:
-            SaveFileError: missing, truncated, corrupt or inconsistent file, or another version.
-        """
-        return cls.from_state_arrays(load_npz(path, FORMAT, VERSION), source=str(path))
-
-    def state_arrays(self) -> dict[str, np.ndarray]:
-        """The whole state as plain arrays (no objects), for embedding in another archive."""
-        pairs, ages = self.edges()
-        n = self._n
-        return {
-            "config": np.array(json.dumps(asdict(self.config))),
-            "dim": np.array(self.dim, dtype=np.int64),
-            "weights": self._W[:n, : self.dim].copy(),
-            "firing": self._h[:n].copy(),
-            "wins": self._c[:n].astype(np.int64),
-            "edges": pairs,
-            "ages": ages,
-            "histograms": self._hist[:n].copy(),
-            "rng": np.array(json.dumps(self._rng.bit_generator.state)),
-        }
-
-    @classmethod
-    def from_state_arrays(cls, arrays: dict[str, np.ndarray], source: str = "GWR state") -> GWR:
-        """Rebuild a network from :meth:`state_arrays`, checking every array.
-
-        Raises:
-            SaveFileError: a missing or inconsistent array; the message names ``source``.
-        """
-        missing = sorted(_STATE_KEYS - set(arrays))
-        if missing:
-            raise SaveFileError(f"{source}: not a valid {FORMAT} state (missing {missing})")
-        try:
-            return cls._from_arrays(arrays)
-        except (ValueError, TypeError) as exc:
-            raise SaveFileError(f"{source}: not a valid {FORMAT} state ({exc})") from exc
-
-    @classmethod
-    def _from_arrays(cls, data: dict[str, np.ndarray]) -> GWR:
-        def field(name: str, shape: tuple[int, ...], kind: str) -> np.ndarray:
-            arr = data[name]
-            if arr.shape != shape or arr.dtype.kind not in kind:
-                raise ValueError(
-                    f"{name!r} has shape {arr.shape} and dtype {arr.dtype}, "
-                    f"expected shape {shape} and kind {kind!r}"
-                )
-            if arr.dtype.kind == "f" and not np.isfinite(arr).all():
-                raise ValueError(f"{name!r} holds NaN or infinite values")
-            return arr
-
-        raw: dict[str, Any] = json.loads(str(data["config"]))
-        known = {f.name for f in fields(GWRConfig)}
-        if not isinstance(raw, dict) or set(raw) - known:
-            raise ValueError(f"unknown config entries {sorted(set(raw) - known)}")
-        net = cls(int(field("dim", (), "iu")), GWRConfig(**raw))
-        d, L = net.dim, net.config.num_labels
-        w = data["weights"]
-        n = w.shape[0] if w.ndim == 2 else -1
-        w = field("weights", (n, d), "f")
-        if n == 1 or n > net.config.max_nodes:
-            raise ValueError(f"{n} nodes; expected 0 or 2..max_nodes={net.config.max_nodes}")
-        h = field("firing", (n,), "f")
-        wins = field("wins", (n,), "iu")
-        pairs = data["edges"]
-        pairs = field("edges", (len(pairs), 2) if pairs.ndim == 2 else (-1, 2), "iu")
-        ages = field("ages", (len(pairs),), "iu")
-        hist = field("histograms", (n, L), "f")
-        norms = np.sqrt(np.einsum("ij,ij->i", w.astype(np.float64), w.astype(np.float64)))
-        if n and norms.max() > 1.0 + _NORM_TOLERANCE:
-            raise ValueError("weights outside the unit ball")
-        if ((h <= 0.0) | (h > 1.0)).any() or (hist < 0.0).any():
-            raise ValueError("firing counters outside (0, 1] or negative histogram bins")
-        if (wins < 0).any() or (wins >= _REBASE_AT).any():
-            raise ValueError(f"win counters outside 0..{_REBASE_AT - 1}")
-        i, j = pairs.T.astype(np.int64) if len(pairs) else (np.zeros(0, int), np.zeros(0, int))
-        if ((i < 0) | (i >= j) | (j >= n)).any() or len(np.unique(i * n + j)) != len(i):
-            raise ValueError("edges must be unique pairs i < j of node indices")
-        if (ages < 0).any() or (ages > net.config.max_age).any():
-            raise ValueError(f"edge ages outside 0..max_age={net.config.max_age}")
-        degree = np.bincount(np.concatenate([i, j]), minlength=n)
-        if (degree == 0).any():
-            raise ValueError("a node without edges (the network never keeps one)")
-        state = json.loads(str(data["rng"]))
-        if not isinstance(state, dict) or state.get("bit_generator") != "PCG64":
-            raise ValueError("random state is not a PCG64 state")
-        net._rng.bit_generator.state = state
-        net._n = 0
-        net._allocate(max(min(16, net.config.max_nodes), n))
-        net._n = n
-        net._W[:n, :d] = w
-        net._W[:n, d] = np.einsum("ij,ij->i", net._W[:n, :d], net._W[:n, :d])
-        net._h[:n], net._c[:n], net._hist[:n] = h, wins, hist
-        net._adj[np.arange(n), np.arange(n)] = True
-        net._stamp[np.arange(n), np.arange(n)] = _SELF_STAMP
-        net._adj[i, j] = net._adj[j, i] = True
-        if net.config.edge_aging == "all":  # the clock restarts at 0: stamps are -age
-            net._stamp[i, j] = net._stamp[j, i] = -ages
-        else:
-            net._stamp[i, j] = net._stamp[j, i] = wins[i] + wins[j] - ages
-        return net

@@ -1,0 +1,182 @@
+"""Storage and graph bookkeeping of a GWR: nodes, edges, edge ages, capacity doubling.
+
+Speed: distances to all nodes are one matrix-vector product. The weight matrix carries
+``|w|^2`` as an extra column and the input a constant -1/2, so ``W @ [x, -1/2]`` is
+``w.x - |w|^2 / 2``, largest at the nearest node, and ``|x - w_b|^2 = |x|^2 - 2 (W @ [x, -1/2])_b``.
+Edge ages are stamps: node ``i`` counts its wins ``c_i`` and edge ``i-j`` stores ``c_i + c_j``
+at its last refresh, so its age is ``c_i + c_j - stamp_ij`` and ageing the winner's edges is one
+counter increment (with ``edge_aging='all'`` the stamp is the step count and ageing is free).
+Every node is marked as its own neighbour, so the winner and its neighbours are moved by one
+gather and one scatter. All arrays grow by capacity doubling.
+
+:class:`GWRGraph` holds this state and keeps it consistent (inserting, moving and removing
+nodes, ageing and pruning edges); the learning rule itself is in :mod:`affect.gwr`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from affect.gwr_config import GWRConfig
+
+__all__ = ["REBASE_AT", "SELF_STAMP", "GWRGraph"]
+
+SELF_STAMP = 2**30  # stamp of the self-loop marker: its "age" stays negative
+REBASE_AT = 2**28  # a node's win counter is rebased here so int32 stamps never overflow
+
+
+class GWRGraph:
+    """The state of a GWR network: node arrays and the edge graph (see the module docstring).
+
+    Args:
+        dim: input dimension.
+        config: hyper-parameters (defaults: :class:`GWRConfig`).
+        seed: seed or generator for the network's own random stream.
+    """
+
+    def __init__(
+        self, dim: int, config: GWRConfig | None = None, seed: int | np.random.Generator = 0
+    ) -> None:
+        if isinstance(dim, bool) or not isinstance(dim, int | np.integer) or dim < 1:
+            raise ValueError(f"GWR dim = {dim!r}: expected an integer >= 1")
+        self.dim = int(dim)
+        self.config = config if config is not None else GWRConfig()
+        if not isinstance(self.config, GWRConfig):
+            raise TypeError(f"GWR config: expected a GWRConfig, got {type(self.config).__name__}")
+        if isinstance(seed, np.random.Generator):
+            seed = int(seed.integers(2**63))
+        self._rng = np.random.Generator(np.random.PCG64(seed))
+        self._dtype = np.dtype(self.config.dtype)
+        # Per-node storage, preallocated to a capacity that doubles (see _allocate).
+        self._n: int = 0
+        self._t: int = 0  # steps taken, the clock of edge_aging='all'
+        self._W: np.ndarray  # (cap, dim + 1): weights, then |w|^2
+        self._h: np.ndarray  # (cap,): firing counters
+        self._c: np.ndarray  # (cap,) int32: wins, for edge ages
+        self._adj: np.ndarray  # (cap, cap) bool: edges, and every node's self-loop marker
+        self._stamp: np.ndarray  # (cap, cap) int32: c_i + c_j (or t) at an edge's refresh
+        self._hist: np.ndarray  # (cap, num_labels): label histograms
+        self._reset()
+
+    # -------------------------------------------------------------------- graph bookkeeping
+
+    def _reset(self) -> None:
+        """Drop all nodes and shrink the storage to its starting capacity."""
+        self._n = 0
+        self._t = 0
+        self._allocate(min(16, self.config.max_nodes))
+
+    def _allocate(self, cap: int) -> None:
+        """(Re)allocate every per-node array at capacity ``cap``, keeping the first ``_n`` nodes."""
+        n, d, L = self._n, self.dim, self.config.num_labels
+        W = np.zeros((cap, d + 1), dtype=self._dtype)
+        h = np.ones(cap, dtype=self._dtype)
+        c = np.zeros(cap, dtype=np.int32)
+        adj = np.zeros((cap, cap), dtype=bool)
+        stamp = np.zeros((cap, cap), dtype=np.int32)
+        hist = np.zeros((cap, L), dtype=np.float64)
+        if n:
+            W[:n], h[:n], c[:n], hist[:n] = self._W[:n], self._h[:n], self._c[:n], self._hist[:n]
+            adj[:n, :n], stamp[:n, :n] = self._adj[:n, :n], self._stamp[:n, :n]
+        self._W, self._h, self._c, self._adj, self._stamp, self._hist = W, h, c, adj, stamp, hist
+
+    def _grow(self) -> None:
+        """Double the capacity (up to ``max_nodes``)."""
+        self._allocate(min(2 * len(self._h), self.config.max_nodes))
+
+    def _init_nodes(self, x: np.ndarray, lab: np.ndarray | None) -> None:
+        """Start an empty network from two distinct random samples joined by an edge."""
+        pick = self._rng.choice(len(x), size=2, replace=False)
+        d = self.dim
+        self._W[:2, :d] = x[pick]
+        self._W[:2, d] = np.einsum("ij,ij->i", x[pick], x[pick])
+        self._h[:2] = 1.0
+        self._c[:2] = 0
+        self._adj[:2, :2] = True
+        self._stamp[:2, :2] = [[SELF_STAMP, 0], [0, SELF_STAMP]]
+        self._hist[:2] = 0.0
+        if lab is not None:
+            self._hist[[0, 1], lab[pick]] = self.config.label_increment
+        self._n = 2
+
+    def _drop_edges(self, b: int, others: np.ndarray) -> None:
+        """Remove the edges ``b-j`` for ``j`` in ``others``, then the nodes left without edges."""
+        adj = self._adj
+        adj[b, others] = False
+        adj[others, b] = False
+        lonely = others[adj[others, : self._n].sum(axis=1) == 1]  # only the self-loop left
+        for j in sorted(lonely.tolist(), reverse=True):
+            self._remove_node(j)
+
+    def _remove_node(self, j: int) -> None:
+        """Remove isolated node ``j``; the last node moves into its slot."""
+        last = self._n - 1
+        adj, stamp = self._adj, self._stamp
+        if j != last:
+            for arr in (self._W, self._h, self._c, self._hist):
+                arr[j] = arr[last]
+            for mat in (adj, stamp):
+                mat[j, : last + 1] = mat[last, : last + 1]
+                mat[: last + 1, j] = mat[: last + 1, last]
+            adj[j, j], stamp[j, j] = True, SELF_STAMP
+        adj[last, : last + 1] = False
+        adj[: last + 1, last] = False
+        self._n = last
+
+    def _prune_all(self) -> None:
+        """edge_aging='all', after an epoch: drop edges older than max_age, then lonely nodes."""
+        n = self._n
+        adj, stamp = self._adj[:n, :n], self._stamp[:n, :n]
+        old = adj & (stamp < self._t - self.config.max_age)  # self-loops are never old
+        if old.any():
+            adj[old] = False
+            lonely = np.flatnonzero(adj.sum(axis=1) == 1)
+            for j in lonely[::-1].tolist():
+                self._remove_node(j)
+        if self._t >= REBASE_AT:  # keep int32 stamps far from overflow; ages unchanged
+            n = self._n
+            edges = self._adj[:n, :n] & (self._stamp[:n, :n] != SELF_STAMP)
+            self._stamp[:n, :n][edges] -= self._t
+            self._t = 0
+
+    def _rebase(self, b: int, idx: np.ndarray) -> None:
+        """Subtract node ``b``'s win counter from it and its edges' stamps (ages unchanged)."""
+        others = idx[idx != b]
+        cb = self._c[b]
+        self._stamp[b, others] -= cb
+        self._stamp[others, b] -= cb
+        self._c[b] = 0
+
+    @property
+    def num_nodes(self) -> int:
+        """Current number of nodes."""
+        return self._n
+
+    @property
+    def weights(self) -> np.ndarray:
+        """Copy of the node weights, shape ``(num_nodes, dim)``, in the normalised input space."""
+        return self._W[: self._n, : self.dim].copy()
+
+    @property
+    def firing_counters(self) -> np.ndarray:
+        """Copy of the habituating firing counters, in ``(1 - 1/kappa, 1]``."""
+        return self._h[: self._n].copy()
+
+    @property
+    def label_histograms(self) -> np.ndarray:
+        """Copy of the per-node label histograms, shape ``(num_nodes, num_labels)``."""
+        return self._hist[: self._n].copy()
+
+    def edges(self) -> tuple[np.ndarray, np.ndarray]:
+        """Edges as ``(pairs, ages)``: pairs ``(E, 2)`` with ``i < j``, sorted; ages ``(E,)``."""
+        n = self._n
+        i, j = np.triu(self._adj[:n, :n], k=1).nonzero()
+        if self.config.edge_aging == "all":
+            ages = self._t - self._stamp[i, j].astype(np.int64)
+        else:
+            c = self._c.astype(np.int64)
+            ages = c[i] + c[j] - self._stamp[i, j]
+        return np.stack([i, j], axis=1).astype(np.int64), ages
+
+    def __repr__(self) -> str:
+        return f"GWR(dim={self.dim}, nodes={self._n}, edges={len(self.edges()[1])})"
