@@ -30,6 +30,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -43,6 +44,38 @@ from affect.gwr_io import FORMAT, VERSION, GWRState
 __all__ = ["FORMAT", "GWR", "VERSION", "GWRConfig"]
 
 _QUERY_BLOCK = 2048  # samples per block in batch queries, bounding their temporary memory
+_SMALL_NET = 64  # up to this many nodes, the two best are found in a Python list (faster)
+
+# A winner's neighbourhood: its indices (itself included, sorted) as an array and as a list, the
+# winner's position among them, then work buffers and views for the update (see _train): the
+# weights, their first dim columns and |w|^2 column, the step, the rates as a column and for stores.
+_Hood = tuple[
+    np.ndarray, list[int], int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any
+]
+
+
+def _scalars(a: np.ndarray) -> Any:
+    """A memoryview of ``a``: reads give Python scalars, stores round to ``a``'s dtype."""
+    return a.data
+
+
+def _neighbourhood(row: np.ndarray, b: int, dtype: np.dtype[Any], d: int) -> _Hood:
+    """Node ``b``'s neighbourhood from its adjacency row (see ``_Hood``), with fresh buffers."""
+    idx = row.nonzero()[0]
+    k = len(idx)
+    weights = np.empty((k, d + 1), dtype=dtype)
+    rate = np.empty(k, dtype=dtype)
+    return (
+        idx,
+        idx.tolist(),
+        int(idx.searchsorted(b)),
+        weights,
+        weights[:, :d],
+        weights[:, d],
+        np.empty((k, d + 1), dtype=dtype),
+        rate[:, None],
+        _scalars(rate),
+    )
 
 
 @functools.cache
@@ -128,7 +161,18 @@ class GWR(GWRState):
     def _train(
         self, xa: np.ndarray, xx: list[float], labs: list[int] | None, order: Iterable[int]
     ) -> None:
-        """Run the four steps of the module docstring on ``xa[i]`` for ``i`` in ``order``."""
+        """Run the four steps of the module docstring on ``xa[i]`` for ``i`` in ``order``.
+
+        A step on a small network costs its numpy calls (a microsecond or more each on a busy
+        machine), not its arithmetic, so only the work over ``dim`` stays in numpy: the
+        distances and the weight update, into buffers kept per winner (``hoods``) until an
+        edge or node of its neighbourhood changes. The few scalars per neighbour (firing
+        counters, learning rates, edge ages, label bins) are plain Python through memoryviews
+        of the arrays. That is exact: a float32 product or sum of float32 values computed in
+        float64 and stored as float32 (a memoryview store rounds to nearest) is the correctly
+        rounded float32 result numpy gives; ``sc`` rounds the one intermediate that numpy
+        rounds before the next operation. So results are those of the vectorised step.
+        """
         cfg = self.config
         d = self.dim
         a_t, h_t, max_nodes, max_age = (
@@ -137,31 +181,52 @@ class GWR(GWRState):
             cfg.max_nodes,
             cfg.max_age,
         )
-        eps_b, eps_n, inc = cfg.epsilon_b, cfg.epsilon_n, cfg.label_increment
+        eps_b, inc = cfg.epsilon_b, cfg.label_increment
         # Habituation h += tau (kappa (1 - h) - 1) is affine in h: h' = h * mul + add.
         mul_b, add_b = 1.0 - cfg.tau_b * cfg.kappa, cfg.tau_b * (cfg.kappa - 1.0)
-        mul_n, add_n = 1.0 - cfg.tau_n * cfg.kappa, cfg.tau_n * (cfg.kappa - 1.0)
-        steps = self._label_steps
+        # numpy takes a Python scalar with a float32 array as a float32: round them alike.
+        f = self._dtype.type
+        eps_n = float(f(cfg.epsilon_n))
+        mul_n = float(f(1.0 - cfg.tau_n * cfg.kappa))
+        add_n = float(f(cfg.tau_n * (cfg.kappa - 1.0)))
+        sc = _scalars(np.empty(1, dtype=self._dtype))  # rounds a float to the dtype
+        steps = self._label_steps.tolist()
+        L = cfg.num_labels
         n = self._n
         W, h, c, adj, stamp, hist = self._W, self._h, self._c, self._adj, self._stamp, self._hist
+        hm, cm = _scalars(h), _scalars(c)
+        sm, histm = _scalars(stamp.reshape(-1)), _scalars(hist.reshape(-1))
+        cap = len(h)
         Wv = W[:n]
-        dot, vecdot, count_nonzero, neg_inf = np.dot, np.vecdot, np.count_nonzero, -np.inf
+        dot, vecdot, subtract, neg_inf = np.dot, np.vecdot, np.subtract, -np.inf
         age_all = cfg.edge_aging == "all"
         t = self._t
+        hoods: dict[int, _Hood] = {}  # winner -> its neighbourhood, while its edges last
         for i in order:
             x = xa[i]
             v = dot(Wv, x)  # w.x - |w|^2 / 2 for every node
-            b = int(v.argmax())
-            d2 = xx[i] - 2.0 * v.item(b)
-            v[b] = neg_inf
-            s = int(v.argmax())
-            hb = h.item(b)
+            if n <= _SMALL_NET:  # first maxima, as argmax gives them (float32 -> float exact)
+                vl = v.tolist()
+                top = max(vl)
+                b = vl.index(top)
+                vl[b] = neg_inf
+                s = vl.index(max(vl))
+            else:
+                b = int(v.argmax())
+                top = v.item(b)
+                v[b] = neg_inf
+                s = int(v.argmax())
+            d2 = xx[i] - 2.0 * top
+            hb = hm[b]
             if hb < h_t and n < max_nodes and math.exp(-math.sqrt(max(d2, 0.0))) < a_t:
-                if n == len(h):
+                if n == cap:
                     self._n = n
                     self._grow()
                     W, h, c = self._W, self._h, self._c
                     adj, stamp, hist = self._adj, self._stamp, self._hist
+                    hm, cm = _scalars(h), _scalars(c)
+                    sm, histm = _scalars(stamp.reshape(-1)), _scalars(hist.reshape(-1))
+                    cap = len(h)
                 r = n
                 wr = W[r]
                 np.add(W[b], x, out=wr)
@@ -177,45 +242,57 @@ class GWR(GWRState):
                 if age_all:
                     stamp[b, r] = stamp[r, b] = stamp[s, r] = stamp[r, s] = t
                 else:
-                    stamp[b, r] = stamp[r, b] = c.item(b)
-                    stamp[s, r] = stamp[r, s] = c.item(s)
+                    stamp[b, r] = stamp[r, b] = cm[b]
+                    stamp[s, r] = stamp[r, s] = cm[s]
                 stamp[r, r] = SELF_STAMP
                 n += 1
                 Wv = W[:n]
+                hoods.pop(b, None)
+                hoods.pop(s, None)
                 idx = adj[b].nonzero()[0]  # rows are all False beyond n
+                nbrs = idx.tolist()
             else:
-                adj[b, s] = adj[s, b] = True
-                stamp[b, s] = stamp[s, b] = t if age_all else c.item(b) + c.item(s)
-                # b is marked as its own neighbour, so idx holds b and its neighbours, sorted.
-                idx = adj[b].nonzero()[0]
-                p = int(idx.searchsorted(b))
-                Wi = W.take(idx, 0)
-                hi = h.take(idx)
-                rate = hi * eps_n
-                rate[p] = hb * eps_b
-                Wi += (x - Wi) * rate[:, None]
-                vecdot(Wi[:, :d], Wi[:, :d], out=Wi[:, d])
+                if not adj.item(b, s):  # a new edge: b's and s's neighbourhoods change
+                    adj[b, s] = adj[s, b] = True
+                    hoods.pop(b, None)
+                    hoods.pop(s, None)
+                sm[b * cap + s] = sm[s * cap + b] = t if age_all else cm[b] + cm[s]
+                hood = hoods.get(b)
+                if hood is None:
+                    hood = hoods[b] = _neighbourhood(adj[b], b, W.dtype, d)
+                idx, nbrs, p, Wi, Wi_d, Wi_sq, step, rate_col, rm = hood
+                # Learning rates and habituation of b and its neighbours (b is its own).
+                for q, j in enumerate(nbrs):
+                    hj = hm[j]
+                    rm[q] = hj * eps_n
+                    sc[0] = hj * mul_n
+                    hm[j] = sc[0] + add_n
+                rm[p] = hb * eps_b
+                hm[b] = hb * mul_b + add_b
+                W.take(idx, 0, out=Wi)
+                subtract(x, Wi, out=step)
+                step *= rate_col
+                Wi += step
+                vecdot(Wi_d, Wi_d, out=Wi_sq)
                 W[idx] = Wi
-                hi *= mul_n
-                hi += add_n
-                hi[p] = hb * mul_b + add_b
-                h[idx] = hi
-                if labs is not None:
-                    row = hist[b]
-                    row += steps[labs[i]]
-                    np.maximum(row, 0.0, out=row)
+                if labs is not None:  # bins += steps[label], floored at 0
+                    o = b * L
+                    for k, dk in enumerate(steps[labs[i]]):
+                        histm[o + k] = max(histm[o + k] + dk, 0.0)
             if age_all:  # every edge ages: one more step (pruned after the epoch)
                 t += 1
                 continue
             # Age b's edges (one more win for b) and drop those now older than max_age.
-            cb = c.item(b) + 1
-            c[b] = cb
-            old = stamp[b].take(idx) - c.take(idx) < cb - max_age
-            if count_nonzero(old):
+            cb = cm[b] + 1
+            cm[b] = cb
+            o, limit = b * cap, cb - max_age
+            old = [j for j in nbrs if sm[o + j] - cm[j] < limit]
+            if old:
                 self._n = n
-                self._drop_edges(b, idx[old])
+                self._drop_edges(b, np.array(old, dtype=idx.dtype))
                 n = self._n
                 Wv = W[:n]
+                hoods.clear()  # edges went, and nodes may have moved
             elif cb >= REBASE_AT:
                 self._rebase(b, idx)
         self._n = n
