@@ -13,8 +13,10 @@ the y-range the curve spans over that column's x-interval (the curve's end point
 its extrema at ``t = 0`` and ``t = +-sqrt(3/2) / (pi f)`` when inside), widened by half the
 stroke thickness (lips 1.2 LED rows, brows 0.6). A LED is lit when its centre lies in that
 band; where a thin band passes between two centres, the LED nearest the band's middle is lit,
-so a stroke never has gaps. Everything is vectorised over codes, columns and rows: no Python
-loop runs per pixel, and a batch of codes costs a few dozen numpy calls.
+so a stroke never has gaps. :func:`rasterize_batch` is vectorised over codes, columns and rows
+(a batch costs a few dozen numpy calls); :func:`rasterize`, one code as a frame needs it, runs
+the same arithmetic compiled with numba, so it does not pay numpy's per-call overhead fifty
+times over. The tests check that the two agree exactly.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import functools
 from dataclasses import dataclass
 from typing import Final
 
+import numba
 import numpy as np
 import numpy.typing as npt
 
@@ -157,6 +160,61 @@ def _strokes(params: npt.NDArray[np.float64]) -> BoolArray:
     return lit.reshape(n, 4, MOUTH_SHAPE[0], MOUTH_SHAPE[1])
 
 
+@numba.njit(cache=True)
+def _strokes_one(
+    params: npt.NDArray[np.float64],
+    edges: npt.NDArray[np.float64],
+    t_max: npt.NDArray[np.float64],
+    half: npt.NDArray[np.float64],
+    out: npt.NDArray[np.bool_],
+) -> None:  # pragma: no cover - compiled; checked against _strokes in the tests
+    """:func:`_strokes` for one code, compiled: the same arithmetic, column by column.
+
+    One code per frame is the hot path of rendering and of the tasks, where the vectorised
+    version pays numpy's per-call overhead some fifty times for 48 columns.
+    """
+    rows, cols = out.shape[1], out.shape[2]
+    row_h = 2.0 * VIEW / rows
+    for w in range(4):
+        ys, yo, xs, xo = params[w, 0], params[w, 1], params[w, 2], params[w, 3]
+        tm = t_max[w, 0]
+        flat = abs(xs) < 1e-9
+        for c in range(cols):
+            e0, e1 = edges[w, c], edges[w, c + 1]
+            if flat:
+                t_lo, t_hi = -tm, tm
+                present = e0 <= xo and xo < e1
+            else:
+                a, b = (e0 - xo) / xs, (e1 - xo) / xs
+                t_lo = min(max(min(a, b), -tm), tm)
+                t_hi = min(max(max(a, b), -tm), tm)
+                present = t_hi > t_lo
+            for r in range(rows):
+                out[w, r, c] = False
+            if not present:
+                continue
+            k_lo, k_hi = (np.pi * FREQ * t_lo) ** 2, (np.pi * FREQ * t_hi) ** 2
+            r_lo, r_hi = (1.0 - 2.0 * k_lo) * np.exp(-k_lo), (1.0 - 2.0 * k_hi) * np.exp(-k_hi)
+            r_min = min(r_lo, r_hi)
+            r_max = 1.0 if (t_lo <= 0.0 and t_hi >= 0.0) else max(r_lo, r_hi)
+            if (t_lo <= _T_EXTREMA and t_hi >= _T_EXTREMA) or (
+                t_lo <= -_T_EXTREMA and t_hi >= -_T_EXTREMA
+            ):
+                r_min = _R_EXT
+            y_a, y_b = ys * r_min + yo, ys * r_max + yo
+            v_lo = (VIEW - max(y_a, y_b)) / row_h - half[w, 0]
+            v_hi = (VIEW - min(y_a, y_b)) / row_h + half[w, 0]
+            lit_any = False
+            for r in range(rows):
+                if v_lo <= r + 0.5 <= v_hi:
+                    out[w, r, c] = True
+                    lit_any = True
+            if not lit_any:
+                mid = np.floor((v_lo + v_hi) / 2.0)
+                if 0.0 <= mid < rows:
+                    out[w, int(mid), c] = True
+
+
 def rasterize_batch(codes: npt.ArrayLike, *, clip: bool = False) -> tuple[BoolArray, ...]:
     """Rasterise N codes at once.
 
@@ -196,7 +254,9 @@ def rasterize(code: npt.ArrayLike, *, clip: bool = False) -> LedFace:
             [-1, 1]; the message names the parameter.
     """
     arr = validate_code(code, clip=clip).astype(np.float64)
-    lit = _strokes(arr.reshape(1, len(WAVELETS), len(PARAMS)))[0]
+    lit = np.empty((len(WAVELETS), *MOUTH_SHAPE), dtype=np.bool_)
+    edges, t_max, half = _tiled(1)
+    _strokes_one(arr.reshape(len(WAVELETS), len(PARAMS)), edges, t_max, half, lit)
     brows = BROW_SHAPE[1]
     return LedFace(
         left_brow=np.ascontiguousarray(lit[0, :, :brows]),

@@ -176,8 +176,12 @@ def test_analytic_rasteriser_matches_dense_sampling() -> None:
 
 
 def test_batch_equals_single_codes() -> None:
+    """The vectorised batch path and the compiled one-code path agree exactly."""
     rng = np.random.default_rng(0)
-    codes = rng.uniform(-1, 1, size=(40, 16))
+    codes = rng.uniform(-1, 1, size=(2000, 16)).astype(np.float32)
+    codes[:100, 2] = 0.0  # vertical brows
+    codes[100:200, 10] = 0.0  # vertical lips
+    codes[200:300] = np.round(codes[200:300], 1)  # edges and centres hit exactly
     left, right, mouth = rasterize_batch(codes)
     for i, code in enumerate(codes):
         assert rasterize(code) == LedFace(left[i], right[i], mouth[i])
