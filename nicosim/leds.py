@@ -8,9 +8,11 @@ through a white mask).
 
 Changing LEDs must cost little next to a frame. ``mjr_uploadTexture`` re-specifies the whole
 texture and rebuilds every mipmap level (about 0.5 ms on llvmpipe), so a change is uploaded
-with ``glTexSubImage2D`` for just the rows of the panels that changed, and the atlas is
-sampled without mipmaps (bilinear): regenerating them would cost three times the upload, and
-the soft LED dots, 8 texels wide, stay clean when the panels are drawn down to half size.
+with ``glTexSubImage2D`` for just the rows of the panels that changed. Each context's copy of
+the atlas is re-specified once as RGBA8 (MuJoCo allocates RGB textures, which llvmpipe
+converts on every update and on the next draw, several times the cost of the upload itself),
+and it is sampled without mipmaps (bilinear): regenerating them would cost three times the
+upload, and the soft LED dots, 8 texels wide, stay clean when drawn down to half size.
 """
 
 from __future__ import annotations
@@ -124,9 +126,9 @@ class LedTextures:
         return min(r[0] for r in rows), max(r[1] for r in rows)
 
     def prepare(self, context: mujoco.MjrContext) -> None:
-        """Sample the atlas without mipmaps in a new context (needs its GL context current),
-        so that every context shows it alike."""
-        _no_mipmaps(int(context.texture[self.tex_id]))
+        """Give a new context its own RGBA8 copy of the atlas, sampled without mipmaps (needs
+        its GL context current), so that updates are cheap and every context shows it alike."""
+        _respecify(int(context.texture[self.tex_id]), self._atlas)
 
     def upload(self, context: mujoco.MjrContext, since: int = -1) -> None:
         """Upload what changed after version ``since``; needs ``context``'s GL context current.
@@ -134,8 +136,7 @@ class LedTextures:
         A context that never saw the atlas (``since < 0``) gets a full upload.
         """
         if since < 0:
-            mujoco.mjr_uploadTexture(self._model, context, self.tex_id)
-            _no_mipmaps(int(context.texture[self.tex_id]))
+            self.prepare(context)
             return
         region = self._region(since)
         if region is None:
@@ -144,11 +145,25 @@ class LedTextures:
         _sub_upload(int(context.texture[self.tex_id]), self._atlas, top, bottom)
 
 
-def _no_mipmaps(gl_name: int) -> None:
+def _respecify(gl_name: int, atlas: UInt8Image) -> None:
     from OpenGL import GL
 
     GL.glBindTexture(GL.GL_TEXTURE_2D, gl_name)
+    GL.glPixelStorei(GL.GL_UNPACK_ALIGNMENT, 1)
+    h, w = atlas.shape[:2]
+    GL.glTexImage2D(
+        GL.GL_TEXTURE_2D,
+        0,
+        GL.GL_RGBA8,
+        w,
+        h,
+        0,
+        GL.GL_RGB,
+        GL.GL_UNSIGNED_BYTE,
+        np.ascontiguousarray(atlas),
+    )
     GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MIN_FILTER, GL.GL_LINEAR)
+    GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MAX_LEVEL, 0)
 
 
 def _sub_upload(gl_name: int, atlas: UInt8Image, top: int, bottom: int) -> None:
