@@ -23,7 +23,7 @@ from affect.expression.layout import preset, validate_code
 from nicosim import paths
 from nicosim.errors import UserError
 from nicosim.leds import LedTextures
-from nicosim.wavelet import LedFace, rasterize
+from nicosim.wavelet import LedFace, rasterize, rasterize_valid
 
 if TYPE_CHECKING:
     from dm_control.mujoco import Physics
@@ -122,7 +122,7 @@ class NicoHead:
             self._code = validate_code(code, clip=clip)
         except ValueError as exc:
             raise UserError(str(exc)) from None
-        leds = rasterize(self._code)
+        leds = rasterize_valid(self._code)
         if leds == self._leds:
             return False
         self._leds = leds

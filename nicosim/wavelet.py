@@ -38,6 +38,7 @@ __all__ = [
     "LedFace",
     "rasterize",
     "rasterize_batch",
+    "rasterize_valid",
     "ricker",
 ]
 
@@ -253,7 +254,12 @@ def rasterize(code: npt.ArrayLike, *, clip: bool = False) -> LedFace:
         ValueError: wrong length, NaN or infinite values, or (without ``clip``) values outside
             [-1, 1]; the message names the parameter.
     """
-    arr = validate_code(code, clip=clip).astype(np.float64)
+    return rasterize_valid(validate_code(code, clip=clip))
+
+
+def rasterize_valid(code: npt.NDArray[np.float32]) -> LedFace:
+    """:func:`rasterize` for a code that :func:`validate_code` already returned (no checks)."""
+    arr = code.astype(np.float64)
     lit = np.empty((len(WAVELETS), *MOUTH_SHAPE), dtype=np.bool_)
     edges, t_max, half = _tiled(1)
     _strokes_one(arr.reshape(len(WAVELETS), len(PARAMS)), edges, t_max, half, lit)
