@@ -167,12 +167,16 @@ def _respecify(gl_name: int, atlas: UInt8Image) -> None:
 
 
 def _sub_upload(gl_name: int, atlas: UInt8Image, top: int, bottom: int) -> None:
+    import ctypes
+
     from OpenGL import GL
+    from OpenGL.raw.GL.VERSION import GL_1_1
 
     GL.glBindTexture(GL.GL_TEXTURE_2D, gl_name)
     GL.glPixelStorei(GL.GL_UNPACK_ALIGNMENT, 1)
     rows = np.ascontiguousarray(atlas[top:bottom])
-    GL.glTexSubImage2D(
+    # The raw entry point with a pointer: PyOpenGL's array wrapper costs more than the upload.
+    GL_1_1.glTexSubImage2D(
         GL.GL_TEXTURE_2D,
         0,
         0,
@@ -181,5 +185,5 @@ def _sub_upload(gl_name: int, atlas: UInt8Image, top: int, bottom: int) -> None:
         bottom - top,
         GL.GL_RGB,
         GL.GL_UNSIGNED_BYTE,
-        rows,
+        rows.ctypes.data_as(ctypes.c_void_p),
     )
