@@ -98,19 +98,25 @@ class LedTextures:
 
     def write(self, face: LedFace) -> None:
         """Write the panels whose LEDs differ from what the atlas holds."""
+        panels = face.panels()
         changed = [
             p
-            for p, m in face.panels().items()
+            for p, m in panels.items()
             if p not in self._matrices or not np.array_equal(self._matrices[p], m)
         ]
         if not changed:
             return
         self.version += 1
+        tiles = _tiles()
         for panel in changed:
-            matrix = face.panels()[panel]
-            img = panel_image(matrix)
+            matrix = panels[panel]
+            rows, cols = matrix.shape
             r0, c0 = PANEL_ORIGIN[panel]
-            self._atlas[r0 : r0 + img.shape[0], c0 : c0 + img.shape[1]] = img
+            region = self._atlas[r0 : r0 + rows * TEXELS, c0 : c0 + cols * TEXELS]
+            # Splitting the region's axes into (LED, texel) pairs is a view of the atlas, so
+            # the LED tiles go straight into place: one gather, one strided copy.
+            blocks = region.reshape(rows, TEXELS, cols, TEXELS, 3)
+            blocks[...] = tiles[matrix.astype(np.intp)].transpose(0, 2, 1, 3, 4)
             self._matrices[panel] = matrix.copy()
             self._changed_at[panel] = self.version
 

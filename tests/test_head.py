@@ -155,3 +155,20 @@ def test_bad_camera_size_and_neck(head: NicoHead) -> None:
         head.set_neck(0.0, 2.0)
     with pytest.raises(UserError, match="head_pan"):
         head.set_neck(float("nan"), 0.0)
+
+
+def test_atlas_holds_each_panel_image() -> None:
+    """The texture atlas in model.tex_data holds exactly the panels' LED images."""
+    from nicosim.leds import PANEL_ORIGIN, panel_image
+
+    head = NicoHead(code=preset("surprise"))
+    for emotion in ("anger", "happiness", "neutral"):
+        head.set_expression(preset(emotion))
+        tex = head.model.texture("face_leds")
+        atlas = head.model.tex_data[tex.adr[0] : tex.adr[0] + tex.height[0] * tex.width[0] * 3]
+        atlas = atlas.reshape(tex.height[0], tex.width[0], 3)
+        for name, matrix in head.leds.panels().items():
+            img = panel_image(matrix)
+            r0, c0 = PANEL_ORIGIN[name]
+            region = atlas[r0 : r0 + img.shape[0], c0 : c0 + img.shape[1]]
+            np.testing.assert_array_equal(region, img, err_msg=f"{emotion}: {name}")
