@@ -123,11 +123,8 @@ class NicoHead:
         except ValueError as exc:
             raise UserError(str(exc)) from None
         leds = rasterize_valid(self._code)
-        if leds == self._leds:
-            return False
         self._leds = leds
-        self._textures.write(leds)
-        return True
+        return self._textures.write(leds)  # compares panel by panel, writes what changed
 
     def joint_range(self, name: str) -> tuple[float, float]:
         """(low, high) of ``head_pan`` or ``head_tilt``, radians."""

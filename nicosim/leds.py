@@ -96,8 +96,8 @@ class LedTextures:
         self._changed_at: dict[str, int] = dict.fromkeys(PANEL_ORIGIN, 0)
         self.version = 0
 
-    def write(self, face: LedFace) -> None:
-        """Write the panels whose LEDs differ from what the atlas holds."""
+    def write(self, face: LedFace) -> bool:
+        """Write the panels whose LEDs differ from what the atlas holds; True if any did."""
         panels = face.panels()
         changed = [
             p
@@ -105,7 +105,7 @@ class LedTextures:
             if p not in self._matrices or not np.array_equal(self._matrices[p], m)
         ]
         if not changed:
-            return
+            return False
         self.version += 1
         tiles = _tiles()
         for panel in changed:
@@ -119,6 +119,7 @@ class LedTextures:
             blocks[...] = tiles[matrix.astype(np.intp)].transpose(0, 2, 1, 3, 4)
             self._matrices[panel] = matrix.copy()
             self._changed_at[panel] = self.version
+        return True
 
     def _region(self, since: int) -> tuple[int, int] | None:
         """Rows [top, bottom) of the atlas holding every panel changed after ``since``."""
@@ -178,10 +179,10 @@ def _sub_upload(gl_name: int, atlas: UInt8Image, top: int, bottom: int) -> None:
     from OpenGL import GL
     from OpenGL.raw.GL.VERSION import GL_1_1
 
-    GL.glBindTexture(GL.GL_TEXTURE_2D, gl_name)
-    GL.glPixelStorei(GL.GL_UNPACK_ALIGNMENT, 1)
+    # Raw entry points (and a pointer): PyOpenGL's checking wrappers cost more than the upload.
+    GL_1_1.glBindTexture(GL.GL_TEXTURE_2D, gl_name)
+    GL_1_1.glPixelStorei(GL.GL_UNPACK_ALIGNMENT, 1)
     rows = np.ascontiguousarray(atlas[top:bottom])
-    # The raw entry point with a pointer: PyOpenGL's array wrapper costs more than the upload.
     GL_1_1.glTexSubImage2D(
         GL.GL_TEXTURE_2D,
         0,
