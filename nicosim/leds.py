@@ -63,13 +63,23 @@ def _tiles() -> UInt8Image:
     return tiles
 
 
+def _fill(out: UInt8Image, matrix: npt.NDArray[np.bool_]) -> None:
+    """Write the LED tiles of ``matrix`` into ``out`` (rows*TEXELS, cols*TEXELS, 3), in place.
+
+    Splitting ``out``'s axes into (LED, texel) pairs is a view (``copy=False`` raises if it
+    were not), so the tiles go straight into place: one gather, one strided copy.
+    """
+    rows, cols = matrix.shape
+    blocks = out.reshape(rows, TEXELS, cols, TEXELS, 3, copy=False)
+    blocks[...] = _tiles()[matrix.astype(np.intp)].transpose(0, 2, 1, 3, 4)
+
+
 def panel_image(matrix: npt.NDArray[np.bool_]) -> UInt8Image:
     """Texture image (rows*TEXELS, cols*TEXELS, 3) of one LED matrix, row 0 at the top."""
     m = np.asarray(matrix, dtype=bool)
-    rows, cols = m.shape
-    tiles = _tiles()[m.astype(np.intp)]  # (rows, cols, T, T, 3)
-    image = np.ascontiguousarray(tiles.transpose(0, 2, 1, 3, 4))
-    return image.reshape(rows * TEXELS, cols * TEXELS, 3)
+    image = np.empty((m.shape[0] * TEXELS, m.shape[1] * TEXELS, 3), dtype=np.uint8)
+    _fill(image, m)
+    return image
 
 
 class LedTextures:
@@ -107,16 +117,11 @@ class LedTextures:
         if not changed:
             return False
         self.version += 1
-        tiles = _tiles()
         for panel in changed:
             matrix = panels[panel]
             rows, cols = matrix.shape
             r0, c0 = PANEL_ORIGIN[panel]
-            region = self._atlas[r0 : r0 + rows * TEXELS, c0 : c0 + cols * TEXELS]
-            # Splitting the region's axes into (LED, texel) pairs is a view of the atlas, so
-            # the LED tiles go straight into place: one gather, one strided copy.
-            blocks = region.reshape(rows, TEXELS, cols, TEXELS, 3)
-            blocks[...] = tiles[matrix.astype(np.intp)].transpose(0, 2, 1, 3, 4)
+            _fill(self._atlas[r0 : r0 + rows * TEXELS, c0 : c0 + cols * TEXELS], matrix)
             self._matrices[panel] = matrix.copy()
             self._changed_at[panel] = self.version
         return True

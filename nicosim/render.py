@@ -31,6 +31,7 @@ __all__ = [
     "GLBackendError",
     "atomic_output",
     "expression_sequence",
+    "render_expression_video",
     "select_gl_backend",
     "write_mp4",
     "write_png",
