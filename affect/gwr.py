@@ -27,61 +27,17 @@ Input scaling is described in :mod:`affect.gwr_inputs`, the storage that makes a
 
 from __future__ import annotations
 
-import functools
-import math
-from collections.abc import Iterable
-from typing import Any
-
 import numpy as np
 import numpy.typing as npt
-from threadpoolctl import ThreadpoolController
 
 from affect.gwr_config import GWRConfig
-from affect.gwr_graph import REBASE_AT, SELF_STAMP
 from affect.gwr_inputs import check_labels, preprocess
 from affect.gwr_io import FORMAT, VERSION, GWRState
+from affect.gwr_kernels import kernel_params, train_epoch
 
 __all__ = ["FORMAT", "GWR", "VERSION", "GWRConfig"]
 
 _QUERY_BLOCK = 2048  # samples per block in batch queries, bounding their temporary memory
-_SMALL_NET = 64  # up to this many nodes, the two best are found in a Python list (faster)
-
-# A winner's neighbourhood: its indices (itself included, sorted) as an array and as a list, the
-# winner's position among them, then work buffers and views for the update (see _train): the
-# weights, their first dim columns and |w|^2 column, the step, the rates as a column and for stores.
-_Hood = tuple[
-    np.ndarray, list[int], int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any
-]
-
-
-def _scalars(a: np.ndarray) -> Any:
-    """A memoryview of ``a``: reads give Python scalars, stores round to ``a``'s dtype."""
-    return a.data
-
-
-def _neighbourhood(row: np.ndarray, b: int, dtype: np.dtype[Any], d: int) -> _Hood:
-    """Node ``b``'s neighbourhood from its adjacency row (see ``_Hood``), with fresh buffers."""
-    idx = row.nonzero()[0]
-    k = len(idx)
-    weights = np.empty((k, d + 1), dtype=dtype)
-    rate = np.empty(k, dtype=dtype)
-    return (
-        idx,
-        idx.tolist(),
-        int(idx.searchsorted(b)),
-        weights,
-        weights[:, :d],
-        weights[:, d],
-        np.empty((k, d + 1), dtype=dtype),
-        rate[:, None],
-        _scalars(rate),
-    )
-
-
-@functools.cache
-def _blas_threads() -> ThreadpoolController:
-    """The BLAS thread controller, found once (finding the libraries takes about a millisecond)."""
-    return ThreadpoolController()
 
 
 class GWR(GWRState):
@@ -105,6 +61,7 @@ class GWR(GWRState):
         cfg = self.config
         self._label_steps = np.full((cfg.num_labels, cfg.num_labels), -cfg.label_decrement)
         np.fill_diagonal(self._label_steps, cfg.label_increment)
+        self._kernel_params = kernel_params(cfg)
 
     # ----------------------------------------------------------------------------- training
 
@@ -145,158 +102,46 @@ class GWR(GWRState):
         # Augmented inputs [x, -1/2]: W @ xa is w.x - |w|^2 / 2, as W's last column is |w|^2.
         xa = np.full((len(x), self.dim + 1), -0.5, dtype=self._dtype)
         xa[:, : self.dim] = x
-        xx = np.einsum("ij,ij->i", x, x, dtype=np.float64).tolist()
-        labs = None if lab is None else lab.tolist()
-        # Each step's products are small and sequential: a second BLAS thread only adds hand-off
-        # latency (and, on a busy machine, waits of milliseconds), so training uses one.
-        with _blas_threads().limit(limits=1, user_api="blas"):
-            for _ in range(int(epochs)):
-                shuffle = self.config.shuffle
-                order = self._rng.permutation(len(x)).tolist() if shuffle else range(len(x))
-                self._train(xa, xx, labs, order)
-                if self.config.edge_aging == "all":
-                    self._prune_all()
+        xx = np.einsum("ij,ij->i", x, x, dtype=np.float64)
+        labs = np.zeros(0, dtype=np.int64) if lab is None else lab
+        for _ in range(int(epochs)):
+            if self.config.shuffle:
+                order = self._rng.permutation(len(x)).astype(np.int64, copy=False)
+            else:
+                order = np.arange(len(x), dtype=np.int64)
+            self._train(xa, xx, labs, order)
+            if self.config.edge_aging == "all":
+                self._prune_all()
         return self
 
-    def _train(
-        self, xa: np.ndarray, xx: list[float], labs: list[int] | None, order: Iterable[int]
-    ) -> None:
+    def _train(self, xa: np.ndarray, xx: np.ndarray, labs: np.ndarray, order: np.ndarray) -> None:
         """Run the four steps of the module docstring on ``xa[i]`` for ``i`` in ``order``.
 
-        A step on a small network costs its numpy calls (a microsecond or more each on a busy
-        machine), not its arithmetic, so only the work over ``dim`` stays in numpy: the
-        distances and the weight update, into buffers kept per winner (``hoods``) until an
-        edge or node of its neighbourhood changes. The few scalars per neighbour (firing
-        counters, learning rates, edge ages, label bins) are plain Python through memoryviews
-        of the arrays. That is exact: a float32 product or sum of float32 values computed in
-        float64 and stored as float32 (a memoryview store rounds to nearest) is the correctly
-        rounded float32 result numpy gives; ``sc`` rounds the one intermediate that numpy
-        rounds before the next operation. So results are those of the vectorised step.
+        The steps run compiled (:func:`affect.gwr_kernels.train_epoch`); it returns early only
+        when a node must be inserted into full storage, which is grown here before going on.
         """
-        cfg = self.config
-        d = self.dim
-        a_t, h_t, max_nodes, max_age = (
-            cfg.activity_threshold,
-            cfg.firing_threshold,
-            cfg.max_nodes,
-            cfg.max_age,
-        )
-        eps_b, inc = cfg.epsilon_b, cfg.label_increment
-        # Habituation h += tau (kappa (1 - h) - 1) is affine in h: h' = h * mul + add.
-        mul_b, add_b = 1.0 - cfg.tau_b * cfg.kappa, cfg.tau_b * (cfg.kappa - 1.0)
-        # numpy takes a Python scalar with a float32 array as a float32: round them alike.
-        f = self._dtype.type
-        eps_n = float(f(cfg.epsilon_n))
-        mul_n = float(f(1.0 - cfg.tau_n * cfg.kappa))
-        add_n = float(f(cfg.tau_n * (cfg.kappa - 1.0)))
-        sc = _scalars(np.empty(1, dtype=self._dtype))  # rounds a float to the dtype
-        steps = self._label_steps.tolist()
-        L = cfg.num_labels
-        n = self._n
-        W, h, c, adj, stamp, hist = self._W, self._h, self._c, self._adj, self._stamp, self._hist
-        hm, cm = _scalars(h), _scalars(c)
-        sm, histm = _scalars(stamp.reshape(-1)), _scalars(hist.reshape(-1))
-        cap = len(h)
-        Wv = W[:n]
-        dot, vecdot, subtract, neg_inf = np.dot, np.vecdot, np.subtract, -np.inf
-        age_all = cfg.edge_aging == "all"
-        t = self._t
-        hoods: dict[int, _Hood] = {}  # winner -> its neighbourhood, while its edges last
-        for i in order:
-            x = xa[i]
-            v = dot(Wv, x)  # w.x - |w|^2 / 2 for every node
-            if n <= _SMALL_NET:  # first maxima, as argmax gives them (float32 -> float exact)
-                vl = v.tolist()
-                top = max(vl)
-                b = vl.index(top)
-                vl[b] = neg_inf
-                s = vl.index(max(vl))
-            else:
-                b = int(v.argmax())
-                top = v.item(b)
-                v[b] = neg_inf
-                s = int(v.argmax())
-            d2 = xx[i] - 2.0 * top
-            hb = hm[b]
-            if hb < h_t and n < max_nodes and math.exp(-math.sqrt(max(d2, 0.0))) < a_t:
-                if n == cap:
-                    self._n = n
-                    self._grow()
-                    W, h, c = self._W, self._h, self._c
-                    adj, stamp, hist = self._adj, self._stamp, self._hist
-                    hm, cm = _scalars(h), _scalars(c)
-                    sm, histm = _scalars(stamp.reshape(-1)), _scalars(hist.reshape(-1))
-                    cap = len(h)
-                r = n
-                wr = W[r]
-                np.add(W[b], x, out=wr)
-                wr *= 0.5
-                wr[d] = float(wr[:d] @ wr[:d])
-                h[r] = 1.0
-                c[r] = 0
-                hist[r] = 0.0
-                if labs is not None:
-                    hist[r, labs[i]] = inc
-                adj[b, s] = adj[s, b] = False
-                adj[b, r] = adj[r, b] = adj[s, r] = adj[r, s] = adj[r, r] = True
-                if age_all:
-                    stamp[b, r] = stamp[r, b] = stamp[s, r] = stamp[r, s] = t
-                else:
-                    stamp[b, r] = stamp[r, b] = cm[b]
-                    stamp[s, r] = stamp[r, s] = cm[s]
-                stamp[r, r] = SELF_STAMP
-                n += 1
-                Wv = W[:n]
-                hoods.pop(b, None)
-                hoods.pop(s, None)
-                idx = adj[b].nonzero()[0]  # rows are all False beyond n
-                nbrs = idx.tolist()
-            else:
-                if not adj.item(b, s):  # a new edge: b's and s's neighbourhoods change
-                    adj[b, s] = adj[s, b] = True
-                    hoods.pop(b, None)
-                    hoods.pop(s, None)
-                sm[b * cap + s] = sm[s * cap + b] = t if age_all else cm[b] + cm[s]
-                hood = hoods.get(b)
-                if hood is None:
-                    hood = hoods[b] = _neighbourhood(adj[b], b, W.dtype, d)
-                idx, nbrs, p, Wi, Wi_d, Wi_sq, step, rate_col, rm = hood
-                # Learning rates and habituation of b and its neighbours (b is its own).
-                for q, j in enumerate(nbrs):
-                    hj = hm[j]
-                    rm[q] = hj * eps_n
-                    sc[0] = hj * mul_n
-                    hm[j] = sc[0] + add_n
-                rm[p] = hb * eps_b
-                hm[b] = hb * mul_b + add_b
-                W.take(idx, 0, out=Wi)
-                subtract(x, Wi, out=step)
-                step *= rate_col
-                Wi += step
-                vecdot(Wi_d, Wi_d, out=Wi_sq)
-                W[idx] = Wi
-                if labs is not None:  # bins += steps[label], floored at 0
-                    o = b * L
-                    for k, dk in enumerate(steps[labs[i]]):
-                        histm[o + k] = max(histm[o + k] + dk, 0.0)
-            if age_all:  # every edge ages: one more step (pruned after the epoch)
-                t += 1
-                continue
-            # Age b's edges (one more win for b) and drop those now older than max_age.
-            cb = cm[b] + 1
-            cm[b] = cb
-            o, limit = b * cap, cb - max_age
-            old = [j for j in nbrs if sm[o + j] - cm[j] < limit]
-            if old:
-                self._n = n
-                self._drop_edges(b, np.array(old, dtype=idx.dtype))
-                n = self._n
-                Wv = W[:n]
-                hoods.clear()  # edges went, and nodes may have moved
-            elif cb >= REBASE_AT:
-                self._rebase(b, idx)
-        self._n = n
-        self._t = t
+        pos, end = 0, len(order)
+        while True:
+            pos, self._n, self._t = train_epoch(
+                self._W,
+                self._h,
+                self._c,
+                self._adj,
+                self._stamp,
+                self._hist,
+                xa,
+                xx,
+                labs,
+                self._label_steps,
+                order,
+                pos,
+                self._n,
+                self._t,
+                self._kernel_params,
+            )
+            if pos == end:
+                return
+            self._grow()
 
     # ----------------------------------------------------------------------------- queries
 
