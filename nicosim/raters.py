@@ -1,0 +1,150 @@
+"""Who rates NICO's responses: the participant (scripted or a person) and the annotators.
+
+As in the paper's user study (section III-B): the *participant* rates each face by the emotion
+they intended to portray (the story's), and their rating is the learner's reward; ten
+independent *annotators* see only the recorded interaction, so they judge by the emotion the
+participant actually expressed, each with their own noise: an annotator reads the participant's
+emotion correctly with their own probability (drawn once per annotator from ``accuracy``) and
+otherwise takes it for another one, and lapses (answers at random) with probability ``lapse``.
+Every draw is keyed by (seed, participant, phase, dialogue, annotator), so ratings are the same
+in every run and after a resume.
+"""
+
+from __future__ import annotations
+
+import sys
+import zlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TextIO
+
+import numpy as np
+
+from affect.emotions import EMOTIONS
+from affect.expression.appropriateness import AppropriatenessOracle
+from affect.expression.human import ANSWERS
+from affect.expression.moods import describe_mood
+from affect.expression.rewards import RatingStopped
+
+__all__ = ["AnnotatorPanel", "HumanParticipant", "Rating", "ScriptedParticipant"]
+
+
+@dataclass(frozen=True)
+class Rating:
+    """A participant's rating of one response."""
+
+    appropriate: bool | None
+    """Their yes/no (None: skipped)."""
+    reward: float | None
+    """The learner's reward (None: not stored)."""
+    answer: str
+    """``yes``, ``no``, ``skip``, or ``scripted``."""
+
+
+@dataclass(frozen=True)
+class AnnotatorPanel:
+    """Independent raters who see only what the participant expressed."""
+
+    n: int = 10
+    """Number of annotators (the paper: 10)."""
+    accuracy: tuple[float, float] = (0.75, 0.95)
+    """Range of the annotators' chances of reading the participant's emotion right."""
+    lapse: float = 0.05
+    """Chance of an answer at random."""
+    seed: int = 0
+    """Seeds the annotators and their draws."""
+
+    def __post_init__(self) -> None:
+        lo, hi = self.accuracy
+        if not (self.n >= 1 and 0.0 <= lo <= hi <= 1.0 and 0.0 <= self.lapse <= 1.0):
+            raise ValueError(f"bad annotator panel: n={self.n} {self.accuracy} {self.lapse}")
+
+    def accuracies(self) -> np.ndarray:
+        """Each annotator's chance of reading the participant's emotion right."""
+        lo, hi = self.accuracy
+        return np.random.default_rng([self.seed, 7]).uniform(lo, hi, self.n)
+
+    def rate(
+        self,
+        oracle: AppropriatenessOracle,
+        expressed: str,
+        shown: str,
+        pid: str,
+        phase: str,
+        index: int,
+    ) -> list[bool]:
+        """Each annotator's verdict on showing ``shown`` after a clip expressing ``expressed``."""
+        key = zlib.crc32(f"{pid}/{phase}".encode())
+        out = []
+        for i, acc in enumerate(self.accuracies()):
+            rng = np.random.default_rng([self.seed, key, index, i])
+            seen = expressed
+            if rng.random() >= acc:
+                others = [e for e in EMOTIONS if e != expressed]
+                seen = others[int(rng.integers(len(others)))]
+            verdict = oracle.appropriate(seen, shown)
+            if rng.random() < self.lapse:
+                verdict = bool(rng.random() < 0.5)
+            out.append(verdict)
+        return out
+
+
+class ScriptedParticipant:
+    """The participant as an oracle: judges by their intended emotion; graded reward."""
+
+    name = "scripted"
+
+    def __init__(self, oracle: AppropriatenessOracle) -> None:
+        self.oracle = oracle
+
+    def rate(self, intended: str, code: np.ndarray, **context: object) -> Rating:
+        """Their rating of ``code`` as a response to a dialogue portraying ``intended``."""
+        ok, score, _ = self.oracle.judge(intended, code)
+        return Rating(ok, score, "scripted")
+
+
+class HumanParticipant:
+    """A person at the terminal rates each response: yes (reward 1), no (0) or skip.
+
+    Args:
+        input_fn: reads one answer given a prompt; raises ``EOFError`` at the end of input.
+        stream: where the context is printed (default: stdout).
+    """
+
+    name = "human"
+
+    def __init__(
+        self, input_fn: Callable[[str], str] = input, stream: TextIO | None = None
+    ) -> None:
+        self.input_fn = input_fn
+        self.stream = stream
+
+    def _print(self, text: str) -> None:
+        print(text, file=self.stream or sys.stdout, flush=True)
+
+    def rate(self, intended: str, code: np.ndarray, **context: object) -> Rating:
+        """Show the dialogue, the face's file and the mood; ask until yes, no or skip.
+
+        Raises:
+            RatingStopped: at the end of input (every answer given before is kept).
+        """
+        mood = np.asarray(context.get("mood"), dtype=np.float32)
+        self._print(
+            f"\n{context.get('header', '')}\n  \"{context.get('text', '')}\" "
+            f"(portrays {intended})\n  NICO's face: {context.get('face', '?')}\n"
+            f"  NICO's mood: {describe_mood(mood)}"
+        )
+        while True:
+            try:
+                raw = self.input_fn("Was NICO's expression appropriate? [y/n/s] ")
+            except EOFError:
+                self._print("\nend of input: stopping; every rating given so far is kept")
+                raise RatingStopped("the participant closed the input") from None
+            answer = ANSWERS.get(raw.strip().lower())
+            if answer == "yes":
+                return Rating(True, 1.0, answer)
+            if answer == "no":
+                return Rating(False, 0.0, answer)
+            if answer == "skip":
+                return Rating(None, None, answer)
+            self._print(f"please answer yes, no or skip (y/n/s), not {raw.strip()!r}")

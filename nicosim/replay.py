@@ -1,0 +1,231 @@
+"""Story replay: synthetic participants tell NICO stories, and their ratings close the loop.
+
+:func:`run_replay` reproduces the paper's user study (section III-B) in simulation: each
+participant tells the 21-dialogue training story, during which NICO learns online from their
+ratings, then the 10-dialogue evaluation story, rated by them and by ten annotators. The models
+it needs come from the cache (:mod:`nicosim.replay_models`, built on first use); each
+participant runs in a :class:`~nicosim.replay_session.Session`, in parallel worker processes
+when ``workers`` > 1 (participants are independent, so the results do not depend on it).
+
+``OUT/`` receives, per participant ``OUT/<pid>/``: ``log.jsonl`` (every dialogue), ``faces/``
+(NICO's face after each dialogue), ``mood.png`` (the paper's Fig. 7), ``story.mp4`` (the clip,
+NICO's face and a live mood chart) and ``state/`` (for ``--resume``); across participants:
+``appropriateness.png`` (Fig. 9, with Cohen's kappa), ``moods.png``, ``summary.json`` and
+``index.md``, the page to open first.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import multiprocessing
+import shutil
+import sys
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from affect.data.synthetic import SyntheticConfig
+from affect.expression.appropriateness import AppropriatenessOracle
+from nicosim.errors import UserError
+from nicosim.raters import AnnotatorPanel
+from nicosim.replay_models import Models
+from nicosim.replay_session import Learner
+from nicosim.story import Story
+from nicosim.users import SyntheticUser
+
+__all__ = ["ReplayConfig", "Job", "run_job", "run_replay"]
+
+
+@dataclass(frozen=True)
+class ReplayConfig:
+    """What a replay does (the models are configured by :class:`ModelsConfig`)."""
+
+    seed: int = 0
+    """Seeds participants, annotators and their memories."""
+    reward: str = "scripted"
+    """``scripted`` (the participant's appropriateness oracle) or ``human`` (the terminal)."""
+    learner: Learner = field(default_factory=Learner)
+    """Online learning settings."""
+    annotators: int = 10
+    """Simulated annotators (the paper: 10)."""
+    face_size: tuple[int, int] = (320, 240)
+    """Size of the face images (width, height)."""
+    video: bool = True
+    """Write each participant's story video."""
+
+
+@dataclass
+class Job:
+    """One participant's work, sent to a worker process."""
+
+    user: SyntheticUser
+    stories: tuple[Story, Story]
+    models: Models
+    config: ReplayConfig
+    oracle: AppropriatenessOracle
+    out: Path
+    recordings: Any
+    """A picklable :class:`~nicosim.users.Recordings`."""
+    run_key: str
+    resume: bool
+    queue: Any = None
+    """Where each completed dialogue's row is put (progress), or None."""
+    input_fn: Callable[[str], str] | None = None
+    """For ``human``: how answers are read (default :func:`input`)."""
+
+
+def run_key(
+    users: list[SyntheticUser],
+    stories: tuple[Story, Story],
+    models: Models,
+    cfg: ReplayConfig,
+    oracle: AppropriatenessOracle,
+) -> str:
+    """Digest of everything that determines a participant's results: resume refuses others."""
+    doc = {
+        "users": [asdict(u) for u in users],
+        "stories": [asdict(s) | {"source": ""} for s in stories],
+        "models": [str(models.perception), str(models.perception_gwr), str(models.agent)],
+        "config": asdict(cfg) | {"video": None},
+        "oracle": oracle.to_json(),
+    }
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def run_job(job: Job) -> list[dict[str, Any]]:
+    """Run one participant (in a worker, or in this process); write their video and figure."""
+    import torch
+
+    import nicosim  # noqa: F401  (chooses the GL back-end before MuJoCo loads)
+    from affect.intrinsic import PerceptionMemory
+    from affect.perception.encoder import Perception
+    from nicosim.raters import HumanParticipant, ScriptedParticipant
+    from nicosim.replay_session import Session
+    from nicosim.replay_state import ParticipantState
+
+    torch.set_num_threads(1)  # tiny networks; the same result with any number of workers
+    folder = job.out / job.user.pid
+    participant: Any = ScriptedParticipant(job.oracle)
+    if job.config.reward == "human":
+        participant = HumanParticipant(job.input_fn or input)
+    session = Session(
+        user=job.user,
+        stories=job.stories,
+        perception=Perception.load(job.models.perception),
+        perception_gwr=PerceptionMemory.load(job.models.perception_gwr),
+        pretrained=job.models.agent,
+        recordings=job.recordings,
+        participant=participant,
+        oracle=job.oracle,
+        annotators=AnnotatorPanel(job.config.annotators, seed=job.config.seed),
+        learner=job.config.learner,
+        folder=folder,
+        state=ParticipantState(folder / "state", job.run_key),
+        face_size=job.config.face_size,
+        on_dialogue=job.queue.put if job.queue is not None else None,
+    )
+    rows = session.run(job.resume)
+    from nicosim.replay_report import plot_mood_evolution
+
+    plot_mood_evolution(rows, folder / "mood.png")
+    if job.config.video:
+        from nicosim.replay_video import write_participant_video
+
+        write_participant_video(rows, folder / "story.mp4", progress=False)
+    return rows
+
+
+def _prepare(out: Path, users: list[SyntheticUser], resume: bool, overwrite: bool) -> None:
+    """Refuse to lose saved state: an earlier replay in ``out`` needs --resume or --overwrite."""
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {out} is a file, not a folder")
+    previous = [u.pid for u in users if (out / u.pid / "state" / "progress.json").is_file()]
+    if previous and not (resume or overwrite):
+        raise UserError(
+            f"{out} holds a replay ({', '.join(previous)}): pass --resume to continue it, "
+            "or --overwrite to start afresh (its state is then deleted)"
+        )
+    if overwrite:
+        for u in users:
+            shutil.rmtree(out / u.pid, ignore_errors=True)
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def run_replay(
+    out: Path,
+    users: list[SyntheticUser],
+    stories: tuple[Story, Story],
+    models: Models,
+    cfg: ReplayConfig,
+    oracle: AppropriatenessOracle,
+    recordings: Any,
+    *,
+    resume: bool = False,
+    overwrite: bool = False,
+    workers: int = 2,
+    progress: bool = True,
+    input_fn: Callable[[str], str] | None = None,
+) -> dict[str, list[dict[str, Any]]]:
+    """Replay the stories for every participant; return their log rows by participant id."""
+    from tqdm import tqdm
+
+    _prepare(out, users, resume, overwrite)
+    key = run_key(users, stories, models, cfg, oracle)
+    total = len(users) * sum(len(s) for s in stories)
+    human = cfg.reward == "human"
+    workers = 1 if human else max(1, min(workers, len(users)))
+    bar = tqdm(total=total, desc="replay", unit="dialogue", disable=not progress or human)
+    jobs = [
+        Job(u, stories, models, cfg, oracle, out, recordings, key, resume, input_fn=input_fn)
+        for u in users
+    ]
+    results: dict[str, list[dict[str, Any]]] = {}
+    if workers == 1:
+        for job in jobs:
+            job.queue = _BarQueue(bar)
+            results[job.user.pid] = run_job(job)
+    else:
+        ctx = multiprocessing.get_context("spawn")  # no inherited GL or torch thread state
+        with ctx.Manager() as manager, ProcessPoolExecutor(workers, mp_context=ctx) as pool:
+            queue = manager.Queue()
+            for job in jobs:
+                job.queue = queue
+            futures = {pool.submit(run_job, job): job.user.pid for job in jobs}
+            pending = set(futures)
+            while pending:
+                while not queue.empty():
+                    queue.get()
+                    bar.update(1)
+                pending = {f for f in pending if not f.done()}
+                if pending:
+                    import time
+
+                    time.sleep(0.1)
+            for f, pid in futures.items():
+                results[pid] = f.result()
+            while not queue.empty():
+                queue.get()
+                bar.update(1)
+    bar.close()
+    print(f"replayed {total} dialogues of {len(users)} participants into {out}", file=sys.stderr)
+    return {u.pid: results[u.pid] for u in users}
+
+
+class _BarQueue:
+    """A queue-like progress sink for the in-process path."""
+
+    def __init__(self, bar: Any) -> None:
+        self.bar = bar
+
+    def put(self, row: dict[str, Any]) -> None:
+        self.bar.update(1)
+
+
+def synthetic_recordings(folder: Path, seed: int, difficulty: float) -> Any:
+    """The synthetic participants' recordings cache (the perception's population)."""
+    from nicosim.users import SyntheticRecordings
+
+    return SyntheticRecordings(folder, SyntheticConfig(seed=seed, difficulty=difficulty))

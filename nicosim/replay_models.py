@@ -1,0 +1,186 @@
+"""The trained models a replay needs, built on first use and cached.
+
+Three models, each in its own cache folder named by a digest of what it was built from, so a
+changed setting builds a new one and never overwrites another:
+
+* ``perception-<key>/``: exactly what ``nicosim train perception --out`` writes (the MCCNN
+  ``mccnn.pt``, ``metrics.json`` and plots), on generated synthetic actors or on ``--data``;
+  plus ``perception_gwr.npz``, the Perception GWR trained on the MCCNN's 300-d features of
+  every training window (paper, section II-A: 50 epochs, maximum age 50).
+* ``expression-<key>/``: what ``nicosim train expression --out`` writes: the DDPG actor
+  pre-trained with the symmetry reward (paper, section III-A), ``agent.pt``.
+
+The cache defaults to ``$NICOSIM_CACHE``, else ``$XDG_CACHE_HOME/nicosim``, else
+``~/.cache/nicosim``. Every file in it is written atomically, so an interrupted build is
+simply built again.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+__all__ = ["Models", "ModelsConfig", "default_cache", "ensure_models"]
+
+
+def default_cache() -> Path:
+    """The models cache folder (see the module docstring)."""
+    if os.environ.get("NICOSIM_CACHE"):
+        return Path(os.environ["NICOSIM_CACHE"])
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "nicosim"
+
+
+@dataclass(frozen=True)
+class ModelsConfig:
+    """How the cached models are built (defaults: the project's, as the paper's)."""
+
+    seed: int = 0
+    """Seeds data generation and every training."""
+    dataset: str = "synthetic"
+    """Perception training data: ``synthetic``, ``ravdess`` or ``savee``."""
+    data: str | None = None
+    """Data set folder (not used for synthetic)."""
+    actors: int = 16
+    """Synthetic actors of the perception's training set."""
+    difficulty: float = 1.0
+    """Synthetic difficulty."""
+    detector: str = "dlib"
+    """Face detector of the perception (dlib, haar, none)."""
+    epochs_vision: int | None = None
+    """Perception epochs per stage (None: the training defaults)."""
+    epochs_audio: int | None = None
+    """See ``epochs_vision``."""
+    epochs_joint: int | None = None
+    """See ``epochs_vision``."""
+    gwr_epochs: int = 50
+    """Perception GWR epochs (the paper: 50)."""
+    expression_episodes: int = 1000
+    """DDPG pre-training episodes (the paper: 1000)."""
+
+    def key(self, *fields: str) -> str:
+        """Digest of the named fields (all when none): the cache folder's suffix."""
+        d = asdict(self)
+        picked = {k: d[k] for k in (fields or tuple(d))}
+        return hashlib.sha256(json.dumps(picked, sort_keys=True).encode()).hexdigest()[:12]
+
+
+_PERCEPTION_FIELDS = (
+    "seed",
+    "dataset",
+    "data",
+    "actors",
+    "difficulty",
+    "detector",
+    "epochs_vision",
+    "epochs_audio",
+    "epochs_joint",
+)
+
+
+@dataclass(frozen=True)
+class Models:
+    """Paths of the cached models and what building them cost."""
+
+    perception: Path
+    """The MCCNN checkpoint."""
+    perception_gwr: Path
+    """The Perception GWR."""
+    agent: Path
+    """The pre-trained DDPG checkpoint."""
+    seconds: dict[str, float]
+    """Build time of each model in this call (0 when it came from the cache)."""
+    metrics: dict[str, Any]
+    """The perception's held-out accuracies (from its ``metrics.json``)."""
+
+
+def _parse(add_arguments: Any, argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    return parser.parse_args(argv)
+
+
+def _train_perception(folder: Path, cfg: ModelsConfig) -> None:
+    from nicosim.commands import perception
+
+    argv = ["--out", str(folder), "--seed", str(cfg.seed), "--dataset", cfg.dataset]
+    argv += ["--detector", cfg.detector, "--actors", str(cfg.actors)]
+    argv += ["--difficulty", str(cfg.difficulty)]
+    if cfg.data is not None:
+        argv += ["--data", cfg.data]
+    for stage in ("vision", "audio", "joint"):
+        epochs = getattr(cfg, f"epochs_{stage}")
+        if epochs is not None:
+            argv += [f"--epochs-{stage}", str(epochs)]
+    perception.train_command(_parse(perception.add_train_arguments, argv))
+
+
+def _train_perception_gwr(folder: Path, target: Path, cfg: ModelsConfig) -> None:
+    import dataclasses
+
+    import torch
+
+    from affect.data import read_dataset
+    from affect.intrinsic import PerceptionConfig, PerceptionMemory
+    from affect.perception.checkpoint import load_checkpoint
+    from affect.perception.features import extract_dataset
+
+    ckpt = load_checkpoint(folder / "mccnn.pt")
+    data = Path(cfg.data) if cfg.data is not None else folder / "synthetic"
+    index = read_dataset(cfg.dataset, data)
+    # The front-end inputs are in the training's cache: this reads them, nothing is decoded.
+    feats = extract_dataset(index, ckpt.face_config, ckpt.audio_config, folder / "cache", 2)
+    features, _ = ckpt.model.encode(torch.from_numpy(feats.faces), torch.from_numpy(feats.mels))
+    pcfg = dataclasses.replace(PerceptionConfig(), epochs=cfg.gwr_epochs)
+    memory = PerceptionMemory(features.shape[1], pcfg, seed=cfg.seed)
+    memory.fit(features.numpy(), feats.labels)
+    memory.save(target)
+    print(f"Perception GWR: {memory.gwr.num_nodes} nodes from {len(features)} windows")
+
+
+def _train_expression(folder: Path, cfg: ModelsConfig) -> None:
+    from nicosim.commands import train_expression
+
+    argv = ["--out", str(folder), "--seed", str(cfg.seed)]
+    argv += ["--episodes", str(cfg.expression_episodes), "--checkpoint-every", "0"]
+    train_expression.train_command(_parse(train_expression.add_train_arguments, argv))
+
+
+def ensure_models(cache: Path, cfg: ModelsConfig) -> Models:
+    """Build whatever is missing from ``cache`` (with progress on the terminal); return paths."""
+    perception = cache / f"perception-{cfg.key(*_PERCEPTION_FIELDS)}"
+    gwr_key = cfg.key(*_PERCEPTION_FIELDS, "gwr_epochs")
+    expression = cache / f"expression-{cfg.key('seed', 'expression_episodes')}"
+    gwr_path = perception / f"perception_gwr-{gwr_key}.npz"
+    steps = (
+        ("perception", perception / "mccnn.pt", lambda: _train_perception(perception, cfg)),
+        ("perception_gwr", gwr_path, lambda: _train_perception_gwr(perception, gwr_path, cfg)),
+        ("expression", expression / "agent.pt", lambda: _train_expression(expression, cfg)),
+    )
+    seconds: dict[str, float] = {}
+    for name, path, build in steps:
+        seconds[name] = 0.0
+        if not path.is_file():
+            print(f"nicosim replay: building the {name} model into {path.parent}", file=sys.stderr)
+            t = time.perf_counter()
+            path.parent.mkdir(parents=True, exist_ok=True)
+            build()
+            seconds[name] = round(time.perf_counter() - t, 2)
+    metrics_file = perception / "metrics.json"
+    metrics = json.loads(metrics_file.read_text()) if metrics_file.is_file() else {}
+    keep = ("val_accuracy_fused", "val_accuracy_vision", "val_accuracy_audio", "dataset")
+    return Models(
+        perception / "mccnn.pt",
+        gwr_path,
+        expression / "agent.pt",
+        seconds,
+        {k: metrics[k] for k in keep if k in metrics},
+    )
+

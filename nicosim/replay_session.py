@@ -1,0 +1,252 @@
+"""One participant's replay: their stories, dialogue by dialogue, through NICO's whole chain.
+
+For each dialogue (paper, section III-B): the participant's clip goes through perception (the
+MCCNN's 300-d features per 0.5 s window), the Perception GWR, the participant's affective
+memory and the robot's mood toward them; the actor turns the mood into a face (with exploration
+noise while the training story is told), the head renders it, the participant rates it (their
+rating is the reward) and the annotators judge it. Each rated training interaction goes into
+the participant's online replay buffer and the agent, which starts from the pre-trained actor,
+is trained from it at once. The evaluation story is only rated; the pre-trained actor's face
+for the same mood is rated too (the ``baseline``), so the two actors are compared on exactly
+the same moods. A dialogue whose clip is missing or unreadable is logged as ``skipped`` with
+the reason, and the story goes on with the face unchanged.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from affect.emotions import EMOTIONS
+from affect.expression.appropriateness import AppropriatenessOracle
+from affect.expression.ddpg import DDPG
+from affect.expression.layout import preset
+from affect.expression.replay_buffer import ReplayBuffer
+from affect.intrinsic import IntrinsicEmotions, PerceptionMemory
+from affect.io import atomic_write
+from affect.perception.encoder import Perception
+from affect.perception.faces import NoFaceError
+from affect.perception.media import MediaError
+from nicosim.raters import AnnotatorPanel, Rating
+from nicosim.render import write_png
+from nicosim.replay_state import ParticipantState
+from nicosim.story import Story
+from nicosim.users import Recordings, SyntheticUser
+
+__all__ = ["Learner", "Session", "rate_and_learn"]
+
+PHASES = ("training", "evaluation")
+
+
+@dataclass(frozen=True)
+class Learner:
+    """How the agent learns online from the participant's ratings."""
+
+    updates_per_dialogue: int = 50
+    """Gradient updates after each rated training dialogue."""
+    batch_size: int = 32
+    """Minibatch size (drawn with replacement from the participant's buffer)."""
+    buffer_size: int = 1000
+    """Capacity of the participant's online buffer."""
+
+
+@dataclass
+class Session:
+    """Everything one participant's replay needs (built in the process that runs it)."""
+
+    user: SyntheticUser
+    stories: tuple[Story, Story]
+    perception: Perception
+    perception_gwr: PerceptionMemory
+    pretrained: Path
+    recordings: Recordings
+    participant: Any
+    """A rater with ``rate(intended, code, **context) -> Rating`` (scripted or human)."""
+    oracle: AppropriatenessOracle
+    annotators: AnnotatorPanel
+    learner: Learner
+    folder: Path
+    state: ParticipantState
+    face_size: tuple[int, int] = (320, 240)
+    on_dialogue: Callable[[dict[str, Any]], None] | None = None
+    rows: list[dict[str, Any]] = field(default_factory=list)
+
+    def plan(self) -> list[tuple[str, int, Any]]:
+        """(phase, index, dialogue) of every dialogue, in order."""
+        return [(p, i, d) for p, s in zip(PHASES, self.stories) for i, d in enumerate(s.dialogues)]
+
+    def run(self, resume: bool) -> list[dict[str, Any]]:
+        """Tell both stories (continuing a saved state with ``resume``); return the log rows."""
+        from nicosim.head import NicoHead
+
+        if resume and self.state.exists():
+            snap = self.state.load(self.perception_gwr)
+            done, self.rows = snap.done, snap.rows
+            intrinsic, agent, buffer = snap.intrinsic, snap.agent, snap.buffer
+        else:
+            done, self.rows = 0, []
+            seed = [self.user.seed, int(self.user.pid.lstrip("P") or 0)]
+            intrinsic = IntrinsicEmotions(self.perception_gwr, seed=np.random.default_rng(seed))
+            agent = DDPG.load(self.pretrained)
+            buffer = ReplayBuffer(self.learner.buffer_size)
+        baseline = DDPG.load(self.pretrained)
+        journal = self.state.ratings()
+        (self.folder / "faces").mkdir(parents=True, exist_ok=True)
+        with NicoHead() as head:
+            for step, (phase, index, dialogue) in enumerate(self.plan()):
+                if step < done:
+                    continue
+                row = self._dialogue(step, phase, index, dialogue, intrinsic, agent, baseline, head)
+                if row["status"] == "ok":
+                    rate_and_learn(self, row, agent, buffer, journal)
+                self.rows.append(row)
+                self.state.save(step + 1, self.rows, intrinsic, agent, buffer)
+                with atomic_write(self.folder / "log.jsonl", "w") as fh:
+                    fh.write(self.state.dumps(self.rows))
+                if self.on_dialogue is not None:
+                    self.on_dialogue(row)
+        return self.rows
+
+    def _face(self) -> np.ndarray:
+        return np.asarray(self.rows[-1]["code"] if self.rows else preset("neutral"), np.float32)
+
+    def _dialogue(
+        self,
+        step: int,
+        phase: str,
+        index: int,
+        dialogue: Any,
+        intrinsic: IntrinsicEmotions,
+        agent: DDPG,
+        baseline: DDPG,
+        head: Any,
+    ) -> dict[str, Any]:
+        user = self.user
+        expressed = user.expressed(phase, index, dialogue)
+        clip = self.recordings.clip(user, phase, index, dialogue, expressed)
+        row: dict[str, Any] = {
+            "participant": user.pid,
+            "phase": phase,
+            "index": index,
+            "step": step,
+            "text": dialogue.text,
+            "portrayed": dialogue.emotion,
+            "expressed": expressed,
+            "clip": str(clip),
+            "duration_s": dialogue.duration_s,
+            "status": "ok",
+            "error": None,
+        }
+        seconds: dict[str, float] = {}
+        t = time.perf_counter()
+        try:
+            enc = self.perception.encode(clip)
+        except (MediaError, NoFaceError, OSError) as exc:
+            return {**row, **self._skipped(f"{clip.name}: {exc}")}
+        seconds["perception"] = time.perf_counter() - t
+        t = time.perf_counter()
+        state = intrinsic.interact(enc.features)
+        seconds["affect"] = time.perf_counter() - t
+        t = time.perf_counter()
+        code = agent.act(state.mood, explore=phase == "training")
+        seconds["actor"] = time.perf_counter() - t
+        t = time.perf_counter()
+        head.set_expression(code)
+        image = head.render("front", *self.face_size)
+        seconds["render"] = time.perf_counter() - t
+        face = Path("faces") / f"{step + 1:02d}-{phase}-{index + 1:02d}.png"
+        write_png(self.folder / face, image)
+        row.update(
+            windows=len(enc.features),
+            perceived=enc.emotions,
+            memory=state.memory.tolist(),
+            mood=state.mood.tolist(),
+            valence=state.valence,
+            code=code.tolist(),
+            face=str(face),
+            seconds=seconds,
+            face_latency_s=seconds["affect"] + seconds["actor"] + seconds["render"],
+        )
+        if phase == "evaluation":
+            row["baseline"] = {"code": baseline.act(state.mood).tolist()}
+        return row
+
+    def _skipped(self, reason: str) -> dict[str, Any]:
+        last = self.rows[-1] if self.rows else {}
+        zero = [0.0] * len(EMOTIONS)
+        code = self._face()
+        return {
+            "status": "skipped",
+            "error": reason,
+            "windows": 0,
+            "perceived": [],
+            "memory": last.get("memory", zero),
+            "mood": last.get("mood", zero),
+            "valence": last.get("valence", 0),
+            "code": code.tolist(),
+            "shown": self.oracle.judge("neutral", code)[2],
+            "face": last.get("face", ""),
+            "reward": None,
+            "participant_rating": None,
+            "annotator_ratings": None,
+            "annotator_mean": None,
+            "baseline": None,
+            "seconds": {},
+            "face_latency_s": None,
+        }
+
+
+def rate_and_learn(
+    s: Session, row: dict[str, Any], agent: DDPG, buffer: ReplayBuffer, journal: dict[str, Any]
+) -> None:
+    """Rate the face (participant, annotators; the baseline too), then learn from the rating."""
+    t = time.perf_counter()
+    code = np.asarray(row["code"], np.float32)
+    shown = s.oracle.judge(row["portrayed"], code)[2]
+    key = str(row["step"])
+    if key in journal:  # a person's answer given before an interruption
+        rating = Rating(**journal[key])
+    else:
+        context = {
+            "mood": row["mood"],
+            "text": row["text"],
+            "face": s.folder / row["face"],
+            "header": f"{s.user.pid}, {row['phase']} story, dialogue {row['index'] + 1}",
+        }
+        rating = s.participant.rate(row["portrayed"], code, **context)
+        if s.participant.name == "human":
+            s.state.journal(row["step"], rating.__dict__)
+    panel = s.annotators.rate(
+        s.oracle, row["expressed"], shown, s.user.pid, row["phase"], row["index"]
+    )
+    row.update(
+        shown=shown,
+        reward=rating.reward if row["phase"] == "training" else None,
+        participant_rating=rating.appropriate,
+        participant_answer=rating.answer,
+        annotator_ratings=panel,
+        annotator_mean=float(np.mean(panel)),
+    )
+    if row["phase"] == "evaluation":
+        base = np.asarray(row["baseline"]["code"], np.float32)
+        ok, _, base_shown = s.oracle.judge(row["portrayed"], base)
+        votes = s.annotators.rate(
+            s.oracle, row["expressed"], base_shown, s.user.pid, "baseline", row["index"]
+        )
+        row["baseline"].update(
+            shown=base_shown, participant_rating=ok, annotator_mean=float(np.mean(votes))
+        )
+    else:
+        row["baseline"] = None
+    row["seconds"]["reward"] = time.perf_counter() - t
+    t = time.perf_counter()
+    if row["phase"] == "training" and rating.reward is not None:
+        buffer.add(row["mood"], code, rating.reward)
+        for _ in range(s.learner.updates_per_dialogue):
+            agent.update(buffer.sample(s.learner.batch_size, agent.sample_rng))
+    row["seconds"]["learn"] = time.perf_counter() - t
