@@ -10,8 +10,12 @@ changed since that context last saw it.
 from __future__ import annotations
 
 import atexit
+import ctypes
+import functools
 import math
+import sys
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -53,6 +57,31 @@ def _track(head: NicoHead) -> None:
     _OPEN_HEADS.add(head)
     atexit.unregister(_close_open_heads)
     atexit.register(_close_open_heads)
+
+
+@functools.cache
+def _egl_current_context() -> Callable[[], int | None]:
+    """Bare ``eglGetCurrentContext`` of the EGL library that PyOpenGL (and MuJoCo) loaded."""
+    from OpenGL import platform
+
+    lib = platform.PLATFORM.EGL
+    return ctypes.CFUNCTYPE(ctypes.c_void_p)(("eglGetCurrentContext", lib))
+
+
+def _make_current(gl_context: Any) -> None:
+    """Make a :class:`mujoco.Renderer`'s GL context current, unless EGL says it already is
+    (PyOpenGL's checked ``eglMakeCurrent`` costs some 10 us, a tenth of an LED change)."""
+    egl = sys.modules.get("mujoco.egl")  # imported by MuJoCo when it renders with EGL
+    handle = getattr(gl_context, "_context", None)
+    if (
+        egl is not None
+        and isinstance(gl_context, egl.GLContext)
+        and isinstance(handle, ctypes._Pointer)
+        and handle
+        and _egl_current_context()() == ctypes.cast(handle, ctypes.c_void_p).value
+    ):
+        return
+    gl_context.make_current()
 
 
 @dataclass(frozen=True)
@@ -188,7 +217,7 @@ class NicoHead:
         renderer = self._renderer(width, height)
         seen = self._seen[id(renderer)]
         if seen != self._textures.version:
-            renderer._gl_context.make_current()  # the context the renderer draws with
+            _make_current(renderer._gl_context)  # the context the renderer draws with
             self._textures.upload(renderer._mjr_context, since=seen)
             self._seen[id(renderer)] = self._textures.version
         renderer.update_scene(self.data, camera)

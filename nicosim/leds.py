@@ -1,41 +1,50 @@
 """Texture of NICO's LED panels and its life in a MuJoCo model.
 
-The three panels share one RGB texture atlas (``face_leds`` in nico_head.xml): the left and
-right brows side by side in the top half, the mouth in the bottom half. Each LED is a tile of
-:data:`TEXELS` x :data:`TEXELS` texels: a lit LED is a bright red dot with a soft glow, an unlit
-one a faint dot barely darker than the face (as on the real face, where the LEDs shine
-through a white mask).
+The three panels share one RGB texture atlas (``face_leds`` in nico_head.xml), a grid of
+16 x 16 LEDs: the left and right brows side by side in the top half, the mouth in the bottom
+half. Each LED is a tile of :data:`TEXELS` x :data:`TEXELS` texels: a lit LED is a bright red
+dot with a soft glow, an unlit one a faint dot barely darker than the face (as on the real
+face, where the LEDs shine through a white mask).
 
 Changing LEDs must cost little next to a frame. ``mjr_uploadTexture`` re-specifies the whole
 texture and rebuilds every mipmap level (about 0.5 ms on llvmpipe), so a change is uploaded
-with ``glTexSubImage2D`` for just the rows of the panels that changed. Each context's copy of
-the atlas is re-specified once as RGBA8 (MuJoCo allocates RGB textures, which llvmpipe
-converts on every update and on the next draw, several times the cost of the upload itself),
-and it is sampled without mipmaps (bilinear): regenerating them would cost three times the
-upload, and the soft LED dots, 8 texels wide, stay clean when drawn down to half size.
+with ``glTexSubImage2D`` for just the LED rows that changed. Each context's copy of the atlas
+is re-specified once as RGBA8 (MuJoCo allocates RGB textures, which llvmpipe converts on every
+update and on the next draw) and sampled without mipmaps (bilinear): regenerating them would
+cost three times the upload, and the soft LED dots, 8 texels wide, stay clean when drawn down
+to half size. Updates come from an RGBA copy of the atlas kept next to ``tex_data``, so the
+driver copies rows instead of converting texels (a seventh of the time), and go through bare
+ctypes entry points (PyOpenGL's checking wrappers cost more than the copy). The changed LEDs'
+tiles are written into both images by one compiled loop.
 """
 
 from __future__ import annotations
 
+import ctypes
+from collections.abc import Callable
 from functools import cache
 from typing import Final
 
 import mujoco
+import numba
 import numpy as np
 import numpy.typing as npt
 
 from nicosim.wavelet import BROW_SHAPE, MOUTH_SHAPE, LedFace
 
-__all__ = ["ATLAS_SHAPE", "PANEL_ORIGIN", "TEXELS", "LedTextures", "panel_image"]
+__all__ = ["ATLAS_SHAPE", "GRID_SHAPE", "PANEL_ORIGIN", "TEXELS", "LedTextures", "panel_image"]
 
 TEXELS: Final = 8
 """Texels per LED along each side."""
-ATLAS_SHAPE: Final = (TEXELS * (BROW_SHAPE[0] + MOUTH_SHAPE[0]), TEXELS * MOUTH_SHAPE[1])
-PANEL_ORIGIN: Final = {
+GRID_SHAPE: Final = (BROW_SHAPE[0] + MOUTH_SHAPE[0], MOUTH_SHAPE[1])
+"""LEDs of the atlas (rows, columns)."""
+ATLAS_SHAPE: Final = (TEXELS * GRID_SHAPE[0], TEXELS * GRID_SHAPE[1])
+_GRID_ORIGIN: Final = {
     "left_brow": (0, 0),
-    "right_brow": (0, TEXELS * BROW_SHAPE[1]),
-    "mouth": (TEXELS * BROW_SHAPE[0], 0),
+    "right_brow": (0, BROW_SHAPE[1]),
+    "mouth": (BROW_SHAPE[0], 0),
 }
+PANEL_ORIGIN: Final = {p: (TEXELS * r, TEXELS * c) for p, (r, c) in _GRID_ORIGIN.items()}
 """(row, column) texel of each panel's top-left corner in the atlas."""
 
 LIT_RGB = np.array([255, 36, 24], dtype=np.float64)
@@ -63,23 +72,75 @@ def _tiles() -> UInt8Image:
     return tiles
 
 
-def _fill(out: UInt8Image, matrix: npt.NDArray[np.bool_]) -> None:
-    """Write the LED tiles of ``matrix`` into ``out`` (rows*TEXELS, cols*TEXELS, 3), in place.
-
-    Splitting ``out``'s axes into (LED, texel) pairs is a view (``copy=False`` raises if it
-    were not), so the tiles go straight into place: one gather, one strided copy.
-    """
-    rows, cols = matrix.shape
-    blocks = out.reshape(rows, TEXELS, cols, TEXELS, 3, copy=False)
-    blocks[...] = _tiles()[matrix.astype(np.intp)].transpose(0, 2, 1, 3, 4)
-
-
 def panel_image(matrix: npt.NDArray[np.bool_]) -> UInt8Image:
     """Texture image (rows*TEXELS, cols*TEXELS, 3) of one LED matrix, row 0 at the top."""
     m = np.asarray(matrix, dtype=bool)
-    image = np.empty((m.shape[0] * TEXELS, m.shape[1] * TEXELS, 3), dtype=np.uint8)
-    _fill(image, m)
-    return image
+    rows, cols = m.shape
+    tiles = _tiles()[m.astype(np.intp)]  # (rows, cols, TEXELS, TEXELS, 3)
+    return np.ascontiguousarray(tiles.transpose(0, 2, 1, 3, 4)).reshape(
+        rows * TEXELS, cols * TEXELS, 3
+    )
+
+
+@numba.njit(cache=True)
+def _paint(
+    grid: npt.NDArray[np.uint8],
+    matrix: npt.NDArray[np.bool_],
+    r0: int,
+    c0: int,
+    tiles: tuple[UInt8Image, npt.NDArray[np.uint32]],
+    rgb: UInt8Image,
+    rgba: npt.NDArray[np.uint32],
+    span: npt.NDArray[np.int64],
+) -> None:  # pragma: no cover - compiled; the tests compare the atlas with panel_image
+    """Paint the LEDs of ``matrix`` (its top-left at LED ``r0, c0``) that differ from ``grid``
+    into both atlases, record them in ``grid`` and widen ``span`` (first, last + 1 LED row).
+
+    ``rgb`` is the RGB atlas as (rows, 3 * columns) bytes, ``rgba`` the RGBA one as
+    (rows, columns) 32-bit texels; ``tiles`` holds both LED tiles in the same two shapes.
+    """
+    tile_rgb, tile_rgba = tiles
+    for i in range(matrix.shape[0]):
+        for j in range(matrix.shape[1]):
+            v = np.uint8(1) if matrix[i, j] else np.uint8(0)
+            gi, gj = r0 + i, c0 + j
+            if grid[gi, gj] == v:
+                continue
+            grid[gi, gj] = v
+            span[0] = min(span[0], gi)
+            span[1] = max(span[1], gi + 1)
+            for y in range(TEXELS):
+                row = gi * TEXELS + y
+                for k in range(3 * TEXELS):
+                    rgb[row, 3 * TEXELS * gj + k] = tile_rgb[v, y, k]
+                for k in range(TEXELS):
+                    rgba[row, TEXELS * gj + k] = tile_rgba[v, y, k]
+
+
+@numba.njit(cache=True)
+def _paint_face(
+    grid: npt.NDArray[np.uint8],
+    left: npt.NDArray[np.bool_],
+    right: npt.NDArray[np.bool_],
+    mouth: npt.NDArray[np.bool_],
+    tiles: tuple[UInt8Image, npt.NDArray[np.uint32]],
+    rgb: UInt8Image,
+    rgba: npt.NDArray[np.uint32],
+    span: npt.NDArray[np.int64],
+) -> None:  # pragma: no cover - compiled
+    """:func:`_paint` for the three panels in one call (one dispatch instead of three)."""
+    span[0], span[1] = grid.shape[0], 0
+    _paint(grid, left, 0, 0, tiles, rgb, rgba, span)
+    _paint(grid, right, 0, left.shape[1], tiles, rgb, rgba, span)
+    _paint(grid, mouth, left.shape[0], 0, tiles, rgb, rgba, span)
+
+
+@cache
+def _tile_rows() -> tuple[UInt8Image, npt.NDArray[np.uint32]]:
+    """The LED tiles as :func:`_paint` reads them: RGB rows and RGBA texels."""
+    tiles = _tiles()
+    rgba = np.concatenate([tiles, np.full((*tiles.shape[:3], 1), 255, np.uint8)], axis=3)
+    return tiles.reshape(2, TEXELS, 3 * TEXELS), rgba.view(np.uint32)[..., 0]
 
 
 class LedTextures:
@@ -98,49 +159,45 @@ class LedTextures:
                 f"texture {texture!r} is {w}x{h}x{c}, expected "
                 f"{ATLAS_SHAPE[1]}x{ATLAS_SHAPE[0]}x3 (RGB)"
             )
-        self._model = model
         self.tex_id = int(tex.id)
         adr = int(tex.adr[0])
         self._atlas = model.tex_data[adr : adr + h * w * c].reshape(h, w, c)  # a view
-        self._matrices: dict[str, npt.NDArray[np.bool_]] = {}
-        self._changed_at: dict[str, int] = dict.fromkeys(PANEL_ORIGIN, 0)
+        self._rgba = np.full((h, w, 4), 255, dtype=np.uint8)
+        self._rgba[..., :3] = self._atlas
+        self._grid = np.full(GRID_SHAPE, 2, dtype=np.uint8)  # 2: not painted yet
+        self._span = np.zeros(2, dtype=np.int64)
+        self._tiles = _tile_rows()
+        self._rgb_rows = self._atlas.reshape(h, w * c)  # views of the two atlases
+        self._texels = self._rgba.view(np.uint32)[..., 0]
+        self._row_version = np.zeros(GRID_SHAPE[0], dtype=np.int64)
+        self._last: tuple[int, int] = (0, ATLAS_SHAPE[0])
         self.version = 0
 
     def write(self, face: LedFace) -> bool:
-        """Write the panels whose LEDs differ from what the atlas holds; True if any did."""
-        panels = face.panels()
-        changed = [
-            p
-            for p, m in panels.items()
-            if p not in self._matrices or not np.array_equal(self._matrices[p], m)
-        ]
-        if not changed:
+        """Write the LEDs that differ from what the atlas holds; True if any did."""
+        span = self._span
+        _paint_face(self._grid, *face.arrays(), self._tiles, self._rgb_rows, self._texels, span)
+        lo, hi = int(span[0]), int(span[1])
+        if hi <= lo:
             return False
         self.version += 1
-        for panel in changed:
-            matrix = panels[panel]
-            rows, cols = matrix.shape
-            r0, c0 = PANEL_ORIGIN[panel]
-            _fill(self._atlas[r0 : r0 + rows * TEXELS, c0 : c0 + cols * TEXELS], matrix)
-            self._matrices[panel] = matrix.copy()
-            self._changed_at[panel] = self.version
+        self._row_version[lo:hi] = self.version
+        self._last = (TEXELS * lo, TEXELS * hi)
         return True
 
     def _region(self, since: int) -> tuple[int, int] | None:
-        """Rows [top, bottom) of the atlas holding every panel changed after ``since``."""
-        rows = [
-            (PANEL_ORIGIN[p][0], PANEL_ORIGIN[p][0] + TEXELS * m.shape[0])
-            for p, m in self._matrices.items()
-            if self._changed_at[p] > since
-        ]
-        if not rows:
+        """Texel rows [top, bottom) of the atlas holding every LED changed after ``since``."""
+        if since >= self.version:
             return None
-        return min(r[0] for r in rows), max(r[1] for r in rows)
+        if since == self.version - 1:
+            return self._last
+        rows = np.flatnonzero(self._row_version > since)
+        return TEXELS * int(rows[0]), TEXELS * (int(rows[-1]) + 1)
 
     def prepare(self, context: mujoco.MjrContext) -> None:
         """Give a new context its own RGBA8 copy of the atlas, sampled without mipmaps (needs
         its GL context current), so that updates are cheap and every context shows it alike."""
-        _respecify(int(context.texture[self.tex_id]), self._atlas)
+        _respecify(int(context.texture[self.tex_id]), self._rgba)
 
     def upload(self, context: mujoco.MjrContext, since: int = -1) -> None:
         """Upload what changed after version ``since``; needs ``context``'s GL context current.
@@ -151,51 +208,49 @@ class LedTextures:
             self.prepare(context)
             return
         region = self._region(since)
-        if region is None:
-            return
-        top, bottom = region
-        _sub_upload(int(context.texture[self.tex_id]), self._atlas, top, bottom)
+        if region is not None:
+            _sub_upload(int(context.texture[self.tex_id]), self._rgba, *region)
 
 
-def _respecify(gl_name: int, atlas: UInt8Image) -> None:
+def _respecify(gl_name: int, rgba: UInt8Image) -> None:
     from OpenGL import GL
 
     GL.glBindTexture(GL.GL_TEXTURE_2D, gl_name)
     GL.glPixelStorei(GL.GL_UNPACK_ALIGNMENT, 1)
-    h, w = atlas.shape[:2]
+    h, w = rgba.shape[:2]
     GL.glTexImage2D(
-        GL.GL_TEXTURE_2D,
-        0,
-        GL.GL_RGBA8,
-        w,
-        h,
-        0,
-        GL.GL_RGB,
-        GL.GL_UNSIGNED_BYTE,
-        np.ascontiguousarray(atlas),
+        GL.GL_TEXTURE_2D, 0, GL.GL_RGBA8, w, h, 0, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, rgba
     )
     GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MIN_FILTER, GL.GL_LINEAR)
     GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MAX_LEVEL, 0)
 
 
-def _sub_upload(gl_name: int, atlas: UInt8Image, top: int, bottom: int) -> None:
-    import ctypes
+_GL_TEXTURE_2D: Final = 0x0DE1
+_GL_RGBA: Final = 0x1908
+_GL_UNSIGNED_BYTE: Final = 0x1401
+_GL_UNPACK_ALIGNMENT: Final = 0x0CF5
+_UINT, _INT = ctypes.c_uint, ctypes.c_int
 
-    from OpenGL import GL
-    from OpenGL.raw.GL.VERSION import GL_1_1
 
-    # Raw entry points (and a pointer): PyOpenGL's checking wrappers cost more than the upload.
-    GL_1_1.glBindTexture(GL.GL_TEXTURE_2D, gl_name)
-    GL_1_1.glPixelStorei(GL.GL_UNPACK_ALIGNMENT, 1)
-    rows = np.ascontiguousarray(atlas[top:bottom])
-    GL_1_1.glTexSubImage2D(
-        GL.GL_TEXTURE_2D,
-        0,
-        0,
-        top,
-        atlas.shape[1],
-        bottom - top,
-        GL.GL_RGB,
-        GL.GL_UNSIGNED_BYTE,
-        rows.ctypes.data_as(ctypes.c_void_p),
-    )
+@cache
+def _gl() -> tuple[Callable[..., None], Callable[..., None], Callable[..., None]]:
+    """Bare ctypes entry points (glBindTexture, glPixelStorei, glTexSubImage2D) of the GL
+    library PyOpenGL loaded for the back-end (they dispatch to the calling thread's context)."""
+    from OpenGL import platform
+
+    lib = platform.PLATFORM.GL
+    bind = ctypes.CFUNCTYPE(None, _UINT, _UINT)(("glBindTexture", lib))
+    store = ctypes.CFUNCTYPE(None, _UINT, _INT)(("glPixelStorei", lib))
+    args = (_UINT, _INT, _INT, _INT, _INT, _INT, _UINT, _UINT, ctypes.c_void_p)
+    sub = ctypes.CFUNCTYPE(None, *args)(("glTexSubImage2D", lib))
+    return bind, store, sub
+
+
+def _sub_upload(gl_name: int, rgba: UInt8Image, top: int, bottom: int) -> None:
+    """Upload texel rows [top, bottom) of the C-contiguous RGBA atlas to texture ``gl_name``."""
+    bind, store, sub = _gl()
+    bind(_GL_TEXTURE_2D, gl_name)
+    store(_GL_UNPACK_ALIGNMENT, 1)
+    width = rgba.shape[1]
+    address = rgba.ctypes.data + top * width * 4
+    sub(_GL_TEXTURE_2D, 0, 0, top, width, bottom - top, _GL_RGBA, _GL_UNSIGNED_BYTE, address)

@@ -84,17 +84,41 @@ def test_textures_change_only_when_leds_change(
     assert not neutral.set_expression(code)
     neutral.render("front", 320, 240)
     assert uploads == [] and neutral.texture_version == version
-    # Changing only the mouth uploads only the mouth's rows of the atlas, once.
+    # Changing only the mouth uploads, once, just the atlas rows from the first to the last
+    # mouth row whose LEDs changed.
+    before = neutral.leds.mouth
     code = preset("neutral")
     code[wavelet_slice("upper_lip")] = preset("happiness")[wavelet_slice("upper_lip")]
     assert neutral.set_expression(code)
     img = neutral.render("front", 320, 240)
     neutral.render("front", 320, 240)
-    mouth_top = leds.PANEL_ORIGIN["mouth"][0]
-    assert uploads == [(mouth_top, leds.ATLAS_SHAPE[0])]
+    changed = np.flatnonzero((neutral.leds.mouth != before).any(axis=1))
+    mouth_top, t = leds.PANEL_ORIGIN["mouth"][0], leds.TEXELS
+    assert uploads == [(mouth_top + t * changed[0], mouth_top + t * (changed[-1] + 1))]
     # What was uploaded is what a fresh context shows.
     with NicoHead(code=code) as fresh:
         np.testing.assert_array_equal(fresh.render("front", 320, 240), img)
+
+
+def test_a_context_that_missed_changes_gets_all_of_them() -> None:
+    """A context that skipped several versions is sent every row changed since it rendered,
+    not only the rows of the latest change (here the brows, then the mouth, change)."""
+    code = preset("neutral")
+    with NicoHead(code=code) as head:
+        head.render("front", 160, 120)  # this context holds the neutral face
+        for wavelets, emotion in (
+            (("left_brow", "right_brow"), "anger"),
+            (("upper_lip",), "happiness"),
+        ):
+            for w in wavelets:
+                code[wavelet_slice(w)] = preset(emotion)[wavelet_slice(w)]
+            assert head.set_expression(code)
+            head.render("front", 96, 72)  # another context follows every change
+        with NicoHead(code=code) as fresh:
+            for width, height in ((160, 120), (96, 72)):
+                np.testing.assert_array_equal(
+                    head.render("front", width, height), fresh.render("front", width, height)
+                )
 
 
 def test_neck_turns_the_head_and_the_eyes(neutral: NicoHead) -> None:
