@@ -1,4 +1,4 @@
-"""Growing-When-Required network (Marsland, Shapiro and Nehmzow, 2002), vectorised over nodes.
+"""Growing-When-Required network (Marsland, Shapiro and Nehmzow, 2002), trained compiled.
 
 One training step, for an input ``x`` with optional label ``l`` (this is the whole algorithm; the
 plainly written reference in ``tests/test_gwr_reference.py`` follows it line by line):
@@ -22,7 +22,8 @@ plainly written reference in ``tests/test_gwr_reference.py`` follows it line by 
 The label histograms never steer training; they only name the nodes (:meth:`GWR.node_labels`).
 
 Input scaling is described in :mod:`affect.gwr_inputs`, the storage that makes a step cheap in
-:mod:`affect.gwr_graph`, and the save format in :mod:`affect.gwr_io`.
+:mod:`affect.gwr_graph`, the compiled training loop in :mod:`affect.gwr_kernels` and the save
+format in :mod:`affect.gwr_io`.
 """
 
 from __future__ import annotations
@@ -99,9 +100,7 @@ class GWR(GWRState):
             if len(x) < 2:
                 raise ValueError(f"an empty GWR needs at least 2 samples to start, got {len(x)}")
             self._init_nodes(x, lab)
-        # Augmented inputs [x, -1/2]: W @ xa is w.x - |w|^2 / 2, as W's last column is |w|^2.
-        xa = np.full((len(x), self.dim + 1), -0.5, dtype=self._dtype)
-        xa[:, : self.dim] = x
+        x = np.ascontiguousarray(x)  # the kernel is compiled for C-ordered arrays
         xx = np.einsum("ij,ij->i", x, x, dtype=np.float64)
         labs = np.zeros(0, dtype=np.int64) if lab is None else lab
         for _ in range(int(epochs)):
@@ -109,13 +108,13 @@ class GWR(GWRState):
                 order = self._rng.permutation(len(x)).astype(np.int64, copy=False)
             else:
                 order = np.arange(len(x), dtype=np.int64)
-            self._train(xa, xx, labs, order)
-            if self.config.edge_aging == "all":
-                self._prune_all()
+            self._train(x, xx, labs, order)
         return self
 
-    def _train(self, xa: np.ndarray, xx: np.ndarray, labs: np.ndarray, order: np.ndarray) -> None:
-        """Run the four steps of the module docstring on ``xa[i]`` for ``i`` in ``order``.
+    def _train(self, x: np.ndarray, xx: np.ndarray, labs: np.ndarray, order: np.ndarray) -> None:
+        """Run the four steps of the module docstring on ``x[i]`` for ``i`` in ``order``.
+
+        ``xx`` holds each ``|x[i]|^2`` and ``labs`` the labels (empty for unlabelled samples).
 
         The steps run compiled (:func:`affect.gwr_kernels.train_epoch`); it returns early only
         when a node must be inserted into full storage, which is grown here before going on.
@@ -129,7 +128,7 @@ class GWR(GWRState):
                 self._adj,
                 self._stamp,
                 self._hist,
-                xa,
+                x,
                 xx,
                 labs,
                 self._label_steps,

@@ -1,16 +1,17 @@
 """Storage and graph bookkeeping of a GWR: nodes, edges, edge ages, capacity doubling.
 
-Speed: distances to all nodes are one matrix-vector product. The weight matrix carries
-``|w|^2`` as an extra column and the input a constant -1/2, so ``W @ [x, -1/2]`` is
-``w.x - |w|^2 / 2``, largest at the nearest node, and ``|x - w_b|^2 = |x|^2 - 2 (W @ [x, -1/2])_b``.
+Speed: the weight matrix carries ``|w|^2`` as an extra column, so ranking the nodes by distance
+takes one dot product per node: ``w.x - |w|^2 / 2`` is largest at the nearest node, and
+``|x - w_b|^2 = |x|^2 - 2 (w_b.x - |w_b|^2 / 2)``.
 Edge ages are stamps: node ``i`` counts its wins ``c_i`` and edge ``i-j`` stores ``c_i + c_j``
 at its last refresh, so its age is ``c_i + c_j - stamp_ij`` and ageing the winner's edges is one
 counter increment (with ``edge_aging='all'`` the stamp is the step count and ageing is free).
-Every node is marked as its own neighbour, so the winner and its neighbours are moved by one
-gather and one scatter. All arrays grow by capacity doubling.
+Every node is marked as its own neighbour, so one pass over the winner's adjacency row visits the
+winner and its neighbours. All arrays grow by capacity doubling.
 
 :class:`GWRGraph` holds this state and keeps it consistent (inserting, moving and removing
-nodes, ageing and pruning edges); the learning rule itself is in :mod:`affect.gwr`.
+nodes, ageing and pruning edges, the last two with the compiled functions of
+:mod:`affect.gwr_edges` that training uses); the learning rule itself is in :mod:`affect.gwr`.
 """
 
 from __future__ import annotations
@@ -18,11 +19,9 @@ from __future__ import annotations
 import numpy as np
 
 from affect.gwr_config import GWRConfig
+from affect.gwr_edges import REBASE_AT, SELF_STAMP, prune_all, rebase_node
 
 __all__ = ["REBASE_AT", "SELF_STAMP", "GWRGraph"]
-
-SELF_STAMP = 2**30  # stamp of the self-loop marker: its "age" stays negative
-REBASE_AT = 2**28  # a node's win counter is rebased here so int32 stamps never overflow
 
 
 class GWRGraph:
@@ -99,53 +98,27 @@ class GWRGraph:
             self._hist[[0, 1], lab[pick]] = self.config.label_increment
         self._n = 2
 
-    def _drop_edges(self, b: int, others: np.ndarray) -> None:
-        """Remove the edges ``b-j`` for ``j`` in ``others``, then the nodes left without edges."""
-        adj = self._adj
-        adj[b, others] = False
-        adj[others, b] = False
-        lonely = others[adj[others, : self._n].sum(axis=1) == 1]  # only the self-loop left
-        for j in sorted(lonely.tolist(), reverse=True):
-            self._remove_node(j)
-
-    def _remove_node(self, j: int) -> None:
-        """Remove isolated node ``j``; the last node moves into its slot."""
-        last = self._n - 1
-        adj, stamp = self._adj, self._stamp
-        if j != last:
-            for arr in (self._W, self._h, self._c, self._hist):
-                arr[j] = arr[last]
-            for mat in (adj, stamp):
-                mat[j, : last + 1] = mat[last, : last + 1]
-                mat[: last + 1, j] = mat[: last + 1, last]
-            adj[j, j], stamp[j, j] = True, SELF_STAMP
-        adj[last, : last + 1] = False
-        adj[: last + 1, last] = False
-        self._n = last
-
     def _prune_all(self) -> None:
-        """edge_aging='all', after an epoch: drop edges older than max_age, then lonely nodes."""
-        n = self._n
-        adj, stamp = self._adj[:n, :n], self._stamp[:n, :n]
-        old = adj & (stamp < self._t - self.config.max_age)  # self-loops are never old
-        if old.any():
-            adj[old] = False
-            lonely = np.flatnonzero(adj.sum(axis=1) == 1)
-            for j in lonely[::-1].tolist():
-                self._remove_node(j)
-        if self._t >= REBASE_AT:  # keep int32 stamps far from overflow; ages unchanged
-            n = self._n
-            edges = self._adj[:n, :n] & (self._stamp[:n, :n] != SELF_STAMP)
-            self._stamp[:n, :n][edges] -= self._t
-            self._t = 0
+        """edge_aging='all', after an epoch: drop old edges, then lonely nodes (see
+        :func:`affect.gwr_edges.prune_all`, which training runs itself)."""
+        self._n, self._t = prune_all(
+            self._W,
+            self._h,
+            self._c,
+            self._adj,
+            self._stamp,
+            self._hist,
+            self._n,
+            self._t,
+            self.config.max_age,
+        )
 
-    def _rebase(self, b: int, idx: np.ndarray) -> None:
-        """Subtract node ``b``'s win counter from it and its edges' stamps (ages unchanged)."""
-        others = idx[idx != b]
-        cb = self._c[b]
-        self._stamp[b, others] -= cb
-        self._stamp[others, b] -= cb
-        self._c[b] = 0
+    def _rebase(self, b: int, idx: np.ndarray | None = None) -> None:
+        """Subtract node ``b``'s win counter from it and its edges' stamps (ages unchanged).
+
+        ``idx`` (``b``'s neighbours) may be given but is not needed: the adjacency row is read.
+        """
+        rebase_node(self._c, self._adj, self._stamp, b, self._n)
 
     @property
     def num_nodes(self) -> int:

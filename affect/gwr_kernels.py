@@ -3,17 +3,17 @@
 A step on a small network (the affective memory and the mood hold a few dozen nodes) costs a
 Python loop its interpreter overhead, not its arithmetic; compiled, the whole epoch runs without
 returning to Python, so an interaction update (about 5000 steps) takes milliseconds. On large
-networks the one distance computation per step dominates, and the compiled loop is no slower
-than BLAS at the sizes the networks reach (a few thousand nodes).
+networks the distances to all nodes dominate a step; computed here row by row, vectorised, they
+cost what a BLAS matrix-vector product costs at the sizes the networks reach (thousands of nodes).
 
 Arithmetic: the dot products (distances, ``|w|^2``) are summed in the weights' dtype, as BLAS
 sums them, in an order of the compiler's choosing (``fastmath={"reassoc"}`` on those sums only,
 so they vectorise). Every update that numpy would do element-wise (weights, firing counters,
 learning rates) is done in the weights' dtype one rounded operation at a time, as numpy does it:
 float32 operands give float32 results, and a value computed in float64 is rounded by storing it.
-The storage layout and the stamps of edge ages are
-those of :mod:`affect.gwr_graph`, which the kernel keeps consistent itself (node removal
-included); only growing the capacity is left to the caller.
+The storage is that of :mod:`affect.gwr_graph`, kept consistent by the compiled edge bookkeeping
+of :mod:`affect.gwr_edges` (ageing, pruning, node removal); only growing the capacity is left to
+the caller.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from affect.gwr_config import GWRConfig
-from affect.gwr_graph import REBASE_AT, SELF_STAMP
+from affect.gwr_edges import SELF_STAMP, age_winner, prune_all
 
 __all__ = ["kernel_params", "train_epoch"]
 
@@ -61,6 +61,7 @@ def kernel_params(config: GWRConfig) -> npt.NDArray[np.float64]:
 
 Floats = npt.NDArray[np.floating]
 Ints = npt.NDArray[np.int32]
+Bools = npt.NDArray[np.bool_]
 
 
 @numba.njit(cache=True, fastmath={"reassoc"})
@@ -73,91 +74,14 @@ def _row_dot(W: Floats, j: int, x: Floats, d: int) -> np.floating[Any]:  # pragm
 
 
 @numba.njit(cache=True)
-def _remove_node(
-    W: Floats,
-    h: Floats,
-    c: Ints,
-    adj: npt.NDArray[np.bool_],
-    stamp: Ints,
-    hist: Floats,
-    j: int,
-    n: int,
-) -> int:  # pragma: no cover - compiled
-    """``GWRGraph._remove_node``: remove isolated node ``j`` of ``n``; return the new count."""
-    last = n - 1
-    if j != last:
-        W[j] = W[last]
-        h[j] = h[last]
-        c[j] = c[last]
-        hist[j] = hist[last]
-        for k in range(last + 1):
-            adj[j, k] = adj[last, k]
-            stamp[j, k] = stamp[last, k]
-        for k in range(last + 1):
-            adj[k, j] = adj[k, last]
-            stamp[k, j] = stamp[k, last]
-        adj[j, j] = True
-        stamp[j, j] = SELF_STAMP
-    for k in range(last + 1):
-        adj[last, k] = False
-        adj[k, last] = False
-    return last
-
-
-@numba.njit(cache=True)
-def _age_winner(
-    W: Floats,
-    h: Floats,
-    c: Ints,
-    adj: npt.NDArray[np.bool_],
-    stamp: Ints,
-    hist: Floats,
-    b: int,
-    n: int,
-    max_age: int,
-    old: npt.NDArray[np.int64],
-) -> int:  # pragma: no cover - compiled
-    """Step 4 with ``edge_aging='winner'``: age ``b``'s edges, drop the old; return the count."""
-    cb = c[b] + 1
-    c[b] = cb
-    limit = cb - max_age
-    k = 0
-    for j in range(n):
-        if adj[b, j] and stamp[b, j] - c[j] < limit:  # never b itself (its stamp is huge)
-            old[k] = j
-            k += 1
-    if k:
-        for q in range(k):
-            adj[b, old[q]] = False
-            adj[old[q], b] = False
-        lonely = 0  # those left with only their self-loop marker, kept in old[:lonely]
-        for q in range(k):
-            degree = 0
-            for i in range(n):
-                degree += adj[old[q], i]
-            if degree == 1:
-                old[lonely] = old[q]
-                lonely += 1
-        for q in range(lonely - 1, -1, -1):  # highest index first
-            n = _remove_node(W, h, c, adj, stamp, hist, old[q], n)
-    elif cb >= REBASE_AT:  # keep int32 stamps far from overflow; ages unchanged
-        for j in range(n):
-            if adj[b, j] and j != b:
-                stamp[b, j] -= cb
-                stamp[j, b] -= cb
-        c[b] = 0
-    return n
-
-
-@numba.njit(cache=True)
 def train_epoch(
     W: Floats,
     h: Floats,
     c: Ints,
-    adj: npt.NDArray[np.bool_],
+    adj: Bools,
     stamp: Ints,
     hist: Floats,
-    xa: Floats,
+    x: Floats,
     xx: npt.NDArray[np.float64],
     labs: npt.NDArray[np.int64],
     steps: npt.NDArray[np.float64],
@@ -167,12 +91,12 @@ def train_epoch(
     t: int,
     params: npt.NDArray[np.float64],
 ) -> tuple[int, int, int]:  # pragma: no cover - compiled; checked by tests/test_gwr_reference.py
-    """Steps 1-4 of :mod:`affect.gwr` on ``xa[i]`` for ``i`` in ``order[start:]``.
+    """Steps 1-4 of :mod:`affect.gwr` on ``x[i]`` for ``i`` in ``order[start:]``.
 
     Args:
         W, h, c, adj, stamp, hist: the :class:`~affect.gwr_graph.GWRGraph` arrays, updated in
             place; their length is the capacity.
-        xa: augmented samples ``[x, -1/2]``, ``(m, dim + 1)``, of the weights' dtype.
+        x: samples ``(m, dim)``, of the weights' dtype.
         xx: ``|x|^2`` of each sample, float64.
         labs: a label per sample, or an empty array for unlabelled training.
         steps: ``steps[l]`` is added to the winner's histogram for label ``l`` (floored at 0).
@@ -189,18 +113,18 @@ def train_epoch(
     a_t, h_t, eps_b, mul_b, add_b = params[0], params[1], params[2], params[3], params[4]
     eps_n, mul_n, add_n, inc = params[5], params[6], params[7], params[8]
     max_nodes, max_age, age_all = int(params[9]), int(params[10]), params[11] != 0.0
-    d = xa.shape[1] - 1
+    d = x.shape[1]
     cap = h.shape[0]
     labelled = labs.shape[0] > 0
     old = np.empty(cap, dtype=np.int64)
     one = np.empty(1, dtype=W.dtype)  # storing here rounds a float64 to the weights' dtype
     for pos in range(start, order.shape[0]):
         i = order[pos]
-        x = xa[i]
+        xi = x[i]
         # 1. The two best nodes (first maxima, as argmax gives them) of w.x - |w|^2 / 2.
         b, s, top, second = -1, -1, -np.inf, -np.inf
         for j in range(n):
-            v = _row_dot(W, j, x, d) - 0.5 * W[j, d]
+            v = _row_dot(W, j, xi, d) - 0.5 * W[j, d]
             if v > top:
                 s, second = b, top
                 b, top = j, v
@@ -214,7 +138,7 @@ def train_epoch(
                 return pos, n, t
             r = n
             for k in range(d):
-                W[r, k] = (W[b, k] + x[k]) * 0.5
+                W[r, k] = (W[b, k] + xi[k]) * 0.5
             W[r, d] = _row_dot(W, r, W[r], d)
             h[r] = 1.0
             c[r] = 0
@@ -247,7 +171,7 @@ def train_epoch(
                     h[j] = h[j] + add_n
                 rate = one[0]
                 for k in range(d):
-                    W[j, k] += (x[k] - W[j, k]) * rate
+                    W[j, k] += (xi[k] - W[j, k]) * rate
                 W[j, d] = _row_dot(W, j, W[j], d)
             if labelled:
                 row = steps[labs[i]]
@@ -257,5 +181,7 @@ def train_epoch(
         if age_all:
             t += 1
         else:
-            n = _age_winner(W, h, c, adj, stamp, hist, b, n, max_age, old)
+            n = age_winner(W, h, c, adj, stamp, hist, b, n, max_age, old)
+    if age_all:
+        n, t = prune_all(W, h, c, adj, stamp, hist, n, t, max_age)
     return order.shape[0], n, t

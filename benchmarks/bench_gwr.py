@@ -13,6 +13,8 @@ Keys:
     memory_nodes, mood_nodes, mood_samples: sizes in that update.
     cpu_*: the same timings in this process's CPU time, which waits for a busy core do not
         inflate (the machine these were written on is shared).
+    warmup_s: the first (untimed) training call of this process, which loads the compiled
+        training loop from numba's cache, or compiles it (tens of seconds) if there is none.
     load_1min: the machine's 1-minute load average at the end.
 
 The samples are procedural stand-ins for MCCNN features (non-negative, five emotions, eight
@@ -20,7 +22,7 @@ actors, as in tests/test_intrinsic.py). For the epoch timings their noise is 0.2
 the spread at which one 2000-sample epoch grows about 600 nodes: the size of the figure
 "<= 50 us per sample at about 600 nodes". The interaction uses the tests' noise of 1.0.
 Each timing is the best of a few repetitions, so a moment of contention on a shared machine
-does not count; BLAS runs on one thread during training (see affect.gwr).
+does not count; all of them follow the warm-up.
 
 Usage: ``python benchmarks/bench_gwr.py [--repeats N]``
 """
@@ -62,6 +64,14 @@ class Features:
     def sample(self, m: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         emotions = rng.integers(0, 5, m)
         return self.windows(emotions, rng.integers(0, 8, m), rng), emotions
+
+
+def warm_up(features: Features) -> float:
+    """Seconds of a first, untimed training call (numba's cache or compiler; see affect.gwr)."""
+    x, y = features.sample(50, np.random.default_rng(0))
+    start = time.perf_counter()
+    GWR(DIM, seed=0).fit(x, y, epochs=1)
+    return time.perf_counter() - start
 
 
 def time_epoch(features: Features, m: int, repeats: int) -> tuple[float, float, int]:
@@ -110,6 +120,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="repetitions per timing")
     args = parser.parse_args()
     dense = Features(noise=0.22)
+    warmup_s = warm_up(dense)
     us_2k, cpu_2k, nodes_2k = time_epoch(dense, 2000, args.repeats)
     us_20k, cpu_20k, nodes_20k = time_epoch(dense, 20_000, max(1, args.repeats // 2))
     result = {
@@ -125,6 +136,7 @@ def main() -> None:
     interaction = time_interaction(Features(), 5 * args.repeats)
     result["interaction_update_ms"] = round(interaction.pop("interaction_update_ms"), 1)
     result.update(interaction)
+    result["warmup_s"] = round(warmup_s, 2)
     result["load_1min"] = round(os.getloadavg()[0], 2)
     print(json.dumps(result))
 

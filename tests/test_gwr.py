@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import itertools
 
 import numpy as np
@@ -10,6 +11,7 @@ from sklearn.datasets import load_digits
 from sklearn.model_selection import train_test_split
 
 from affect.gwr import GWR, GWRConfig
+from affect.gwr_edges import REBASE_AT
 
 DIGITS = GWRConfig(num_labels=10)
 
@@ -152,6 +154,27 @@ def test_stamp_rebase_keeps_edge_ages(digits: tuple[np.ndarray, ...]) -> None:
     np.testing.assert_array_equal(before[0], after[0])
     np.testing.assert_array_equal(before[1], after[1])
     assert (net._c[: net.num_nodes] == 0).all()
+
+
+def test_training_rebases_win_counters_without_changing_anything(
+    digits: tuple[np.ndarray, ...],
+) -> None:
+    """Win counters near the rebase point are rebased during training: same network after."""
+    x_train, _, y_train, _ = digits
+    net = GWR(64, DIGITS, seed=0).fit(x_train[:300], y_train[:300], epochs=2)
+    shifted = copy.deepcopy(net)
+    n = net.num_nodes
+    shift = REBASE_AT - 1 - int(net._c[:n].min())  # every node's next win reaches REBASE_AT
+    edges = net._adj[:n, :n] & ~np.eye(n, dtype=bool)
+    shifted._c[:n] += shift
+    shifted._stamp[:n, :n][edges] += 2 * shift  # stamps are c_i + c_j: ages unchanged
+    net.partial_fit(x_train[:300], y_train[:300], epochs=2)
+    shifted.partial_fit(x_train[:300], y_train[:300], epochs=2)
+    for got, want in zip(shifted.edges(), net.edges(), strict=True):
+        np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(shifted.weights, net.weights)
+    np.testing.assert_array_equal(shifted.label_histograms, net.label_histograms)
+    assert (shifted._c[: shifted.num_nodes] < shift).sum() > n // 2  # most were rebased
 
 
 def test_step_clock_rebase_keeps_edge_ages(digits: tuple[np.ndarray, ...]) -> None:
