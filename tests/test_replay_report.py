@@ -1,0 +1,237 @@
+"""The replay's presentation layer: the story video, the figures, kappa, the summary and page."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+from typing import Any
+
+import av
+import cv2
+import numpy as np
+import pytest
+import soxr
+
+from affect.data.synthetic import SyntheticConfig, render_clip
+from affect.data.writers import write_mp4
+from affect.emotions import EMOTIONS
+from affect.expression.layout import preset
+from nicosim.replay_report import (
+    APPROPRIATENESS_PNG,
+    MOOD_GRID_PNG,
+    MOOD_PNG,
+    VIDEO_MP4,
+    cohen_kappa,
+    evaluation_summary,
+    mean_annotator_votes,
+    plot_appropriateness,
+    plot_mood_evolution,
+    plot_mood_grid,
+    write_summary_page,
+)
+from nicosim.replay_video import SKIPPED_S, write_participant_video
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _row(pid: str, step: int, phase: str, clip: str = "/no/clip.mp4", **kw: Any) -> dict[str, Any]:
+    """One plausible log row; keyword arguments override fields."""
+    index = step if phase == "training" else step - 3
+    emotion = EMOTIONS[step % len(EMOTIONS)]
+    mood = np.random.default_rng(step).dirichlet(np.ones(len(EMOTIONS))).tolist()
+    row: dict[str, Any] = {
+        "participant": pid,
+        "phase": phase,
+        "index": index,
+        "step": step,
+        "text": f"Dialogue {step}: something {emotion} happened | today.",
+        "portrayed": emotion,
+        "expressed": emotion,
+        "clip": clip,
+        "duration_s": 1.0,
+        "status": "ok",
+        "error": None,
+        "windows": 2,
+        "perceived": [emotion, emotion],
+        "memory": mood,
+        "mood": mood,
+        "valence": 0,
+        "code": preset(emotion).tolist(),
+        "shown": emotion,
+        "face": f"faces/{step:03d}.png",
+        "reward": 1.0 if phase == "training" else None,
+        "participant_rating": True,
+        "annotator_ratings": [True] * 7 + [False] * 3,
+        "annotator_mean": 0.7,
+        "baseline": None,
+        "seconds": dict.fromkeys(
+            ("perception", "affect", "actor", "render", "reward", "learn"), 0.01
+        ),
+        "face_latency_s": 0.05,
+    }
+    if phase == "evaluation":
+        row["baseline"] = {
+            "code": preset("neutral").tolist(),
+            "shown": "neutral",
+            "participant_rating": False,
+            "annotator_mean": 0.2,
+        }
+    row.update(kw)
+    return row
+
+
+def _story(pid: str) -> list[dict[str, Any]]:
+    """3 training and 2 evaluation dialogues."""
+    return [_row(pid, s, "training" if s < 3 else "evaluation") for s in range(5)]
+
+
+@pytest.fixture(scope="module")
+def clips(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """A 1 s 25 fps 320x240 clip, a 1 s 30 fps 16:9 clip, and a corrupt one."""
+    folder = tmp_path_factory.mktemp("clips")
+    frames, audio = render_clip(
+        SyntheticConfig(n_actors=1, duration_s=1.0, seed=0), 1, "happiness", 1, 1, 1
+    )
+    audio_48k = soxr.resample(audio, 16000, 48000)
+    write_mp4(folder / "a.mp4", frames, 25.0, audio_48k, 48000)
+    wide = [np.asarray(cv2.resize(f, (320, 180)), np.uint8) for f in frames]
+    write_mp4(folder / "b.mp4", [*wide, *wide[:5]], 30.0, audio_48k, 48000)
+    (folder / "bad.mp4").write_bytes(b"not a video at all" * 100)
+    return {"a": folder / "a.mp4", "b": folder / "b.mp4", "bad": folder / "bad.mp4"}
+
+
+def _decode(path: Path) -> list[np.ndarray]:
+    with av.open(str(path)) as c:
+        return [f.to_ndarray(format="rgb24") for f in c.decode(video=0)]
+
+
+def test_video(tmp_path: Path, clips: dict[str, Path]) -> None:
+    rows = [
+        _row("P1", 0, "training", str(clips["a"]), code=preset("happiness").tolist()),
+        _row("P1", 1, "training", status="skipped", error="missing clip x.mp4"),
+        _row("P1", 2, "training", str(clips["b"]), code=preset("anger").tolist()),
+        _row("P1", 3, "evaluation", str(clips["bad"]), code=preset("sadness").tolist()),
+    ]
+    out = write_participant_video(rows, tmp_path / "story.mp4", progress=False)
+    frames = _decode(out)
+    skipped = round(SKIPPED_S * 25)
+    # Clip (25 frames, or 1 s of the 30 fps clip) or grey panel, then 25 response frames.
+    assert len(frames) == (25 + 25) + (skipped + 25) + (25 + 25) + (skipped + 25)
+    assert frames[0].shape == (360, 640, 3)
+
+    def face(i: int) -> np.ndarray:
+        return frames[i][:240, 320:].astype(np.int16)
+
+    def changed(i: int, j: int) -> int:  # pixels of the face panel that changed clearly
+        return int((np.abs(face(i) - face(j)).max(axis=2) > 40).sum())
+
+    def clip(i: int) -> np.ndarray:
+        return frames[i][:240, :320].astype(np.int16)
+
+    # The face stays neutral while the clip plays (a few pixels of coding noise on the LED
+    # dots), and has changed once the response is over (about 350 pixels).
+    assert changed(10, 0) < 30
+    assert changed(49, 10) > 200
+    # The skipped dialogue: a grey panel, the face as it was.
+    mid_skip = 50 + skipped // 2
+    assert np.abs(clip(mid_skip) - 96).mean() < 10
+    assert changed(mid_skip, 49) < 30
+    # The 16:9 clip is letterboxed: black bars above and below the picture.
+    first_b = 50 + skipped + 25 + 5
+    assert clip(first_b)[:20].mean() < 10 and clip(first_b)[100:140].mean() > 40
+    # A corrupt clip is shown as skipped, not a crash.
+    assert np.abs(clip(len(frames) - 30) - 96).mean() < 10
+
+
+def test_mood_figures(tmp_path: Path) -> None:
+    story = {"P1": _story("P1"), "P2": _story("P2")}
+    plot_mood_evolution(story["P1"], tmp_path / "mood.png")
+    plot_mood_grid(story, tmp_path / "grid.png")
+    for name in ("mood.png", "grid.png"):
+        data = (tmp_path / name).read_bytes()
+        assert data.startswith(PNG_MAGIC)
+        image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+        assert image is not None and image.shape[0] > 200
+
+
+@pytest.mark.parametrize("kappa", [0.51, None])
+def test_appropriateness_figure(tmp_path: Path, kappa: float | None) -> None:
+    story = {"P1": _story("P1"), "P2": _story("P2")}
+    plot_appropriateness(story, tmp_path / "a.png", kappa)
+    assert (tmp_path / "a.png").read_bytes().startswith(PNG_MAGIC)
+
+
+def test_kappa_worked_example() -> None:
+    # Wikipedia's example: 50 items, A yes & B yes 20, A yes & B no 5, A no & B yes 10,
+    # both no 15: p_o = 0.7, p_e = 0.5 * 0.6 + 0.5 * 0.4 = 0.5, kappa = 0.4.
+    a = [True] * 25 + [False] * 25
+    b = [True] * 20 + [False] * 5 + [True] * 10 + [False] * 15
+    assert cohen_kappa(a, b) == pytest.approx(0.4)
+    assert cohen_kappa(a, a) == pytest.approx(1.0)
+    assert cohen_kappa(a, [not x for x in a]) == pytest.approx(-1.0)
+
+
+def test_kappa_undefined() -> None:
+    assert cohen_kappa([True] * 4, [True] * 4) is None  # chance agreement is 1
+    assert cohen_kappa([False] * 3, [False] * 3) is None
+    assert cohen_kappa([], []) is None
+    assert cohen_kappa([True] * 3, [False] * 3) == 0.0  # defined: p_e = 0
+    with pytest.raises(ValueError, match="equal-length"):
+        cohen_kappa([True], [True, False])
+
+
+def _hand_made() -> dict[str, list[dict[str, Any]]]:
+    def ev(pid: str, step: int, rating: bool, mean: float, base: bool, base_mean: float) -> dict:
+        row = _row(pid, step, "evaluation", participant_rating=rating, annotator_mean=mean)
+        row["baseline"].update(participant_rating=base, annotator_mean=base_mean)
+        return row
+
+    p1 = [_row("P1", s, "training", reward=r) for s, r in enumerate((1.0, 0.0, 1.0))]
+    p1 += [ev("P1", 3, True, 0.8, False, 0.1), ev("P1", 4, False, 0.3, False, 0.2)]
+    p2 = [_row("P2", s, "training", reward=0.5) for s in range(3)]
+    p2 += [ev("P2", 3, True, 0.6, True, 0.9), ev("P2", 4, True, 0.4, False, 0.5)]
+    return {"P1": p1, "P2": p2}
+
+
+def test_summary_numbers() -> None:
+    rows = _hand_made()
+    assert mean_annotator_votes(rows["P2"][3:]) == [True, False]
+    s = evaluation_summary(rows)
+    json.dumps(s)  # plain JSON types
+    p1, p2, o = s["participants"]["P1"], s["participants"]["P2"], s["overall"]
+    assert p1["appropriateness"] == 0.5 and p2["appropriateness"] == 1.0
+    assert p1["annotator_appropriateness"] == pytest.approx(0.55)
+    assert p1["baseline_appropriateness"] == 0.0 and p2["baseline_appropriateness"] == 0.5
+    assert p2["baseline_annotator_appropriateness"] == pytest.approx(0.7)
+    assert p1["training_mean_reward"] == pytest.approx(2 / 3)
+    assert p1["kappa"] == pytest.approx(1.0)  # [T, F] vs votes [T, F]
+    assert p2["kappa"] == pytest.approx(0.0)  # [T, T] vs votes [T, F]
+    assert o["appropriateness"] == pytest.approx(0.75)
+    assert o["baseline_appropriateness"] == pytest.approx(0.25)
+    assert o["improvement"] == pytest.approx(0.5)
+    # Pooled: [T, F, T, T] vs [T, F, T, F]: p_o = 3/4, p_e = (3*2 + 1*2) / 16 = 1/2.
+    assert o["kappa"] == pytest.approx(0.5)
+    assert o["participants"] == 2 and o["evaluation_dialogues"] == 4
+
+
+def test_summary_page(tmp_path: Path) -> None:
+    rows = _hand_made()
+    rows["P2"][4].update(status="skipped", error="corrupt clip c.mp4")
+    summary = evaluation_summary(rows)
+    plot_appropriateness(rows, tmp_path / APPROPRIATENESS_PNG, summary["overall"]["kappa"])
+    for pid in rows:
+        (tmp_path / pid).mkdir()
+        plot_mood_evolution(rows[pid], tmp_path / pid / MOOD_PNG)
+    (tmp_path / "P1" / VIDEO_MP4).write_bytes(b"")  # P2 has no video; no mood grid either
+    extra = {"seed": 7, "models": {"actor": "/cache/actor.pt"}, "seconds": {"total": 12.5}}
+    page = write_summary_page(tmp_path, rows, summary, extra)
+    text = page.read_text()
+    targets = re.findall(r"\]\(([^)]+)\)", text)
+    assert APPROPRIATENESS_PNG in targets and "P1/mood.png" in targets and "P2/mood.png" in targets
+    assert "P1/story.mp4" in targets and "P2/story.mp4" not in targets
+    assert MOOD_GRID_PNG not in targets and "not written" in text
+    assert all((tmp_path / t).is_file() for t in targets)  # relative links, all resolvable
+    assert "models.actor" in text and "/cache/actor.pt" in text and "| seed | 7 |" in text
+    assert "skipped: corrupt clip c.mp4" in text and "\\|" in text  # pipes escaped in tables
+    assert not list(tmp_path.glob(".*tmp"))  # atomic writes leave no temporary files
