@@ -28,8 +28,12 @@ format in :mod:`affect.gwr_io`.
 
 from __future__ import annotations
 
+import contextlib
+import functools
+
 import numpy as np
 import numpy.typing as npt
+from threadpoolctl import ThreadpoolController
 
 from affect.gwr_config import GWRConfig
 from affect.gwr_inputs import check_labels, preprocess
@@ -39,6 +43,15 @@ from affect.gwr_kernels import kernel_params, train_epoch
 __all__ = ["FORMAT", "GWR", "VERSION", "GWRConfig"]
 
 _QUERY_BLOCK = 2048  # samples per block in batch queries, bounding their temporary memory
+# Queries of fewer multiply-adds (a few milliseconds on one core) run BLAS on one thread: handing
+# a small product to a second thread costs more than it saves, and far more on a busy machine.
+_ONE_THREAD_WORK = 1 << 24
+
+
+@functools.cache
+def _blas_threads() -> ThreadpoolController:
+    """The BLAS thread controller, found once (finding the libraries takes about a millisecond)."""
+    return ThreadpoolController()
 
 
 class GWR(GWRState):
@@ -174,17 +187,26 @@ class GWR(GWRState):
         ww = np.einsum("ij,ij->i", w, w)
         index = np.empty((len(x), k), dtype=np.int64)
         dist = np.empty((len(x), k), dtype=np.float64)
-        for lo in range(0, len(x), _QUERY_BLOCK):
-            xb = x[lo : lo + _QUERY_BLOCK]
-            d2 = ww[None, :] - 2.0 * (xb @ w.T)  # |x - w|^2 - |x|^2: same order
-            part = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < self._n else None
-            cand = part if part is not None else np.broadcast_to(np.arange(k), (len(xb), k))
-            # Exact distances of the candidates, then sort them.
-            exact = np.sqrt(((xb[:, None, :] - w[cand]) ** 2).sum(axis=2))
-            order = np.argsort(exact, axis=1, kind="stable")
-            index[lo : lo + len(xb)] = np.take_along_axis(cand, order, axis=1)
-            dist[lo : lo + len(xb)] = np.take_along_axis(exact, order, axis=1)
+        small = len(x) * self._n * self.dim < _ONE_THREAD_WORK
+        threads = _blas_threads().limit(limits=1, user_api="blas") if small else None
+        with threads or contextlib.nullcontext():
+            for lo in range(0, len(x), _QUERY_BLOCK):
+                self._query_block(x[lo : lo + _QUERY_BLOCK], w, ww, index[lo:], dist[lo:])
         return index, dist
+
+    def _query_block(
+        self, xb: np.ndarray, w: np.ndarray, ww: np.ndarray, index: np.ndarray, dist: np.ndarray
+    ) -> None:
+        """:meth:`best_matching_units` of the samples ``xb`` into the first rows of the outputs."""
+        k = index.shape[1]
+        d2 = ww[None, :] - 2.0 * (xb @ w.T)  # |x - w|^2 - |x|^2: same order
+        part = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < self._n else None
+        cand = part if part is not None else np.broadcast_to(np.arange(k), (len(xb), k))
+        # Exact distances of the candidates, then sort them.
+        exact = np.sqrt(((xb[:, None, :] - w[cand]) ** 2).sum(axis=2))
+        order = np.argsort(exact, axis=1, kind="stable")
+        index[: len(xb)] = np.take_along_axis(cand, order, axis=1)
+        dist[: len(xb)] = np.take_along_axis(exact, order, axis=1)
 
     def node_labels(self) -> np.ndarray:
         """Label of each node: the largest bin of its histogram (lowest label on ties), or -1
