@@ -2,13 +2,17 @@
 
 Prints ONE JSON line. Per pass (dlib detection on every frame, and the same clip treated as
 already framed on the face, ``detector=none``): seconds of each stage from an instrumented
-pass (video decoding, face detection, face crops and means, audio features, CNN), and the
-end-to-end wall time (best of ``--repeats``) of the front-end, i.e. ``clip_inputs``: decoding,
-detection, crops, 12-frame means, audio decoding and log-mels; and of front-end plus
-``MCCNN.encode``. ``realtime_factor_dlib`` and ``realtime_factor_framed`` are clip seconds over
-front-end seconds; ``*_with_cnn`` include the CNN. The clip is a synthetic actor rendered at
-640x480 (face about 200 px), written as H.264/AAC mp4. Imports, librosa's JIT cache and the
-detector's construction are warmed up first (a process pays them once).
+pass run one stage after the other (video decoding, face detection, face crops and means,
+audio features, of which ``audio_read_s`` is decoding and resampling, and the CNN; the
+pipeline itself runs the audio in a second thread while the video decodes), and the end-to-end
+wall time (best of ``--repeats``) of the front-end, i.e. ``clip_inputs``: decoding, detection,
+crops, 12-frame means, audio decoding and log-mels; and of front-end plus ``MCCNN.encode``.
+``realtime_factor_dlib`` and ``realtime_factor_framed`` are clip seconds over front-end
+seconds; ``*_with_cnn`` include the CNN. ``front_end_cpu_s`` is the process CPU time of the
+best front-end run (all threads), a figure that other load on the machine disturbs less. The
+clip is a synthetic actor rendered at 640x480 (face about 200 px), written as H.264/AAC mp4.
+Imports, librosa's JIT cache and the detector's construction are warmed up first (a process
+pays them once).
 
     .venv/bin/python benchmarks/bench_perception.py [--seconds 10] [--repeats 3]
 """
@@ -27,11 +31,11 @@ import torch
 
 from affect.data.synthetic import SyntheticConfig, render_clip
 from affect.data.writers import write_mp4
-from affect.perception.audio import AudioConfig, clip_mels
+from affect.perception.audio import AudioConfig, audio_mels
 from affect.perception.clip import clip_inputs
 from affect.perception.faces import FaceConfig, FaceDetector, crop_face
 from affect.perception.mccnn import MCCNN
-from affect.perception.media import iter_frames
+from affect.perception.media import iter_frames, probe, read_audio
 
 
 def make_clip(path: Path, seconds: float) -> None:
@@ -43,21 +47,25 @@ def make_clip(path: Path, seconds: float) -> None:
     write_mp4(path, frames, 25.0, soxr.resample(audio, 16000, 48000), 48000)
 
 
-def whole(path: Path, fc: FaceConfig, det: FaceDetector, model: MCCNN) -> tuple[float, float, int]:
-    """End-to-end wall times of the front-end (decoding included) and of the CNN, and windows."""
-    t = time.perf_counter()
+def whole(
+    path: Path, fc: FaceConfig, det: FaceDetector, model: MCCNN
+) -> tuple[float, float, int, float]:
+    """Wall times of the front-end (decoding included) and the CNN, windows, front-end CPU."""
+    t, c = time.perf_counter(), time.process_time()
     ci = clip_inputs(path, None, fc, AudioConfig(), det)
-    t_front = time.perf_counter() - t
+    t_front, c_front = time.perf_counter() - t, time.process_time() - c
     t = time.perf_counter()
     model.encode(torch.from_numpy(ci.faces), torch.from_numpy(ci.mels))
-    return t_front, time.perf_counter() - t, len(ci.faces)
+    return t_front, time.perf_counter() - t, len(ci.faces), c_front
 
 
 def stages(path: Path, fc: FaceConfig, det: FaceDetector, model: MCCNN) -> dict[str, float]:
     """Seconds of each stage, measured separately."""
     t = time.perf_counter()
     framed = fc.detector == "none"  # the pipeline lets the decoder scale framed clips
-    frames = list(iter_frames(path, (fc.crop_size, fc.crop_size) if framed else None))
+    # ... and stops after the last complete window, as the pipeline does
+    limit = probe(path).frames // fc.frames_per_mean * fc.frames_per_mean or None
+    frames = list(iter_frames(path, (fc.crop_size, fc.crop_size) if framed else None, limit))
     out = {"decode_s": time.perf_counter() - t}
     t = time.perf_counter()
     boxes, prev = [], None
@@ -75,7 +83,9 @@ def stages(path: Path, fc: FaceConfig, det: FaceDetector, model: MCCNN) -> dict[
     faces = torch.from_numpy(np.stack(acc).astype(np.float32))
     out["crops_s"] = time.perf_counter() - t
     t = time.perf_counter()
-    mels = clip_mels(path, AudioConfig(), 25.0, 12, len(acc))
+    y = read_audio(path)
+    out["audio_read_s"] = time.perf_counter() - t
+    mels = audio_mels(y, str(path), AudioConfig(), 25.0, 12, len(acc))
     out["audio_s"] = time.perf_counter() - t
     t = time.perf_counter()
     model.encode(faces, torch.from_numpy(mels))
@@ -107,11 +117,13 @@ def main() -> None:
             det = FaceDetector(fc)
             whole(warm, fc, det, model)  # warm-up: imports, JIT cache, allocations
             runs = [whole(clip, fc, det, model) for _ in range(args.repeats)]
-            front = min(r[0] for r in runs)
+            best = min(runs, key=lambda r: r[0])
+            front = best[0]
             both = min(r[0] + r[1] for r in runs)
             st = stages(clip, fc, det, model)
             result[name] = {k: round(v, 3) for k, v in st.items()} | {
                 "front_end_s": round(front, 3),
+                "front_end_cpu_s": round(best[3], 3),
                 "with_cnn_s": round(both, 3),
                 "windows": runs[0][2],
             }

@@ -102,3 +102,29 @@ def test_video_without_audio_track_is_a_clear_error(tmp_path: Path) -> None:
     write_mp4(path, [np.zeros((64, 64, 3), np.uint8)] * 25, 25.0, None)
     with pytest.raises(MediaError, match=r"mute.mp4: no audio stream"):
         read_audio(path)
+
+
+def test_batched_log_mel_equals_librosa() -> None:
+    import librosa
+
+    rng = np.random.default_rng(3)
+    w = np.concatenate(
+        [
+            0.1 * rng.standard_normal((70, CFG.window_samples)),  # more than one batch of 64
+            tone(0.5, 16000, 440.0)[None, :],
+            np.zeros((1, CFG.window_samples)),
+        ]
+    ).astype(np.float32)
+    want = librosa.feature.melspectrogram(
+        y=w,
+        sr=16000,
+        n_fft=1024,
+        hop_length=125,
+        win_length=160,
+        window="hamming",
+        n_mels=64,
+        power=2.0,
+    )
+    got = log_mel(w, CFG)
+    assert got.shape == (72, 64, 65) and got.dtype == np.float32
+    np.testing.assert_allclose(got, np.log(np.maximum(want, CFG.amin)), rtol=0, atol=1e-4)

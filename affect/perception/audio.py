@@ -9,10 +9,16 @@ Windows are aligned with the face means: window ``k`` starts at the time of fram
 start every 0.48 s. A window that runs past the end of the audio by less than its length is
 padded with silence. Silent windows are allowed: their log-mel is the floor value
 ``log(amin)``, never NaN, and :func:`silent_windows` reports them.
+
+The spectrograms are librosa's (``melspectrogram`` with centred, zero-padded frames and its
+Slaney mel filters), computed for all windows in one batched FFT: only the 160 samples under
+the Hamming window of each frame are transformed (zero-padded to ``n_fft``), which gives the
+same power spectrum as librosa's window padded to 1024 samples.
 """
 
 from __future__ import annotations
 
+import functools
 import os
 from dataclasses import dataclass
 
@@ -24,6 +30,7 @@ from affect.perception.media import MediaError, read_audio
 __all__ = [
     "AudioConfig",
     "AudioTooShortError",
+    "audio_mels",
     "audio_windows",
     "clip_mels",
     "log_mel",
@@ -103,21 +110,42 @@ def window_starts(
     return np.round(np.arange(n_windows) * hop * config.sample_rate).astype(np.int64)
 
 
-def log_mel(windows: npt.NDArray[np.float32], config: AudioConfig) -> npt.NDArray[np.float32]:
-    """Natural-log mel power spectrogram of each row of ``windows`` (n x 8000) -> n x 64 x 65."""
-    import librosa  # lazy: librosa's first import and first call are slow (numba)
+@functools.lru_cache(maxsize=4)
+def _filters(
+    sample_rate: int, n_fft: int, win_length: int, n_mels: int
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float32]]:
+    """librosa's periodic Hamming window and its mel filters, transposed (bins x mels)."""
+    import librosa  # lazy: librosa's first import is slow
 
-    mel = librosa.feature.melspectrogram(
-        y=np.ascontiguousarray(windows, dtype=np.float32),
-        sr=config.sample_rate,
-        n_fft=config.n_fft,
-        hop_length=config.hop_length,
-        win_length=config.win_length,
-        window="hamming",
-        n_mels=config.n_mels,
-        power=2.0,
-    )
-    return np.log(np.maximum(mel, config.amin)).astype(np.float32)
+    window = np.asarray(librosa.filters.get_window("hamming", win_length, fftbins=True))
+    basis = librosa.filters.mel(sr=sample_rate, n_fft=n_fft, n_mels=n_mels)
+    return window.astype(np.float64), np.ascontiguousarray(basis.T, dtype=np.float32)
+
+
+def log_mel(windows: npt.NDArray[np.float32], config: AudioConfig) -> npt.NDArray[np.float32]:
+    """Natural-log mel power spectrogram of each row of ``windows`` (n x 8000) -> n x 64 x 65.
+
+    Equal (to float32 rounding) to ``log(max(librosa.feature.melspectrogram(...), amin))``
+    with centred, zero-padded frames; windows are transformed in batches of 64.
+    """
+    w = np.ascontiguousarray(windows, dtype=np.float32)
+    n, length = w.shape
+    window, basis = _filters(config.sample_rate, config.n_fft, config.win_length, config.n_mels)
+    win, hop, half = config.win_length, config.hop_length, config.n_fft // 2
+    frames = 1 + (length + 2 * half - config.n_fft) // hop
+    # librosa centres frame t at sample t*hop and its window at the middle of n_fft samples:
+    # the window covers samples t*hop + offset .. + win of the (zero-extended) signal.
+    offset = (config.n_fft - win) // 2 - half
+    right = max(0, (frames - 1) * hop + offset + win - length)
+    out = np.empty((n, config.n_mels, frames), np.float32)
+    for i in range(0, n, 64):
+        padded = np.pad(w[i : i + 64], ((0, 0), (-offset, right)))
+        segs = np.lib.stride_tricks.sliding_window_view(padded, win, axis=-1)[:, ::hop][:, :frames]
+        spec = np.fft.rfft(segs * window, n=config.n_fft, axis=-1)
+        power = (spec.real**2 + spec.imag**2).astype(np.float32)
+        mel = np.matmul(power, basis).transpose(0, 2, 1)
+        out[i : i + 64] = np.log(np.maximum(mel, config.amin))
+    return out
 
 
 def audio_windows(
@@ -139,6 +167,39 @@ def audio_windows(
 def silent_windows(windows: npt.NDArray[np.float32], config: AudioConfig) -> npt.NDArray[np.bool_]:
     """Which windows are silent (RMS below ``config.silence_rms``)."""
     return np.sqrt(np.mean(np.square(windows, dtype=np.float64), axis=1)) < config.silence_rms
+
+
+def audio_mels(
+    y: npt.NDArray[np.float32],
+    source: str,
+    config: AudioConfig | None = None,
+    fps: float | None = None,
+    frames_per_mean: int = 12,
+    n_windows: int | None = None,
+) -> npt.NDArray[np.float32]:
+    """Log-mel windows of decoded audio (mono, at ``config.sample_rate``): n x 64 x 65.
+
+    Args:
+        y: the samples, as :func:`affect.perception.media.read_audio` returns them.
+        source: the file they came from, for error messages.
+        config: front-end settings.
+        fps: the video's frame rate, to align windows with its face windows.
+        frames_per_mean: frames per face window.
+        n_windows: how many windows to return (the face windows' count); windows past the end
+            of the audio are padded with silence.
+
+    Raises:
+        AudioTooShortError: below one window.
+    """
+    cfg = config or AudioConfig()
+    if len(y) < cfg.window_samples:
+        raise AudioTooShortError(
+            f"{source}: {len(y) / cfg.sample_rate:.3f} s of audio, shorter than one "
+            f"{cfg.window_s} s window"
+        )
+    starts = window_starts(len(y), cfg, fps, frames_per_mean, n_windows)
+    starts = starts[starts < len(y)]
+    return log_mel(audio_windows(y, starts, cfg), cfg)
 
 
 def clip_mels(
@@ -163,11 +224,4 @@ def clip_mels(
     """
     cfg = config or AudioConfig()
     y = read_audio(path, cfg.sample_rate)
-    if len(y) < cfg.window_samples:
-        raise AudioTooShortError(
-            f"{path}: {len(y) / cfg.sample_rate:.3f} s of audio, shorter than one "
-            f"{cfg.window_s} s window"
-        )
-    starts = window_starts(len(y), cfg, fps, frames_per_mean, n_windows)
-    starts = starts[starts < len(y)]
-    return log_mel(audio_windows(y, starts, cfg), cfg)
+    return audio_mels(y, str(path), cfg, fps, frames_per_mean, n_windows)

@@ -3,20 +3,25 @@
 Window ``k`` is frames ``12k .. 12k+11`` of the video and the 0.5 s of audio starting at the
 first of them. Windows without enough faces are dropped from both channels, so the two
 inputs of every kept window describe the same moment.
+
+The audio is decoded and turned into log-mels in a second thread while the video decodes
+(FFmpeg, numpy's FFT and soxr release the GIL), and decoding stops after the last complete
+face window where the container gives the frame count (the trailing frames are never used).
 """
 
 from __future__ import annotations
 
 import os
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
-from affect.perception.audio import AudioConfig, clip_mels
+from affect.perception.audio import AudioConfig, audio_mels
 from affect.perception.faces import FaceConfig, FaceDetector, face_windows
-from affect.perception.media import MediaError, iter_frames, probe
+from affect.perception.media import MediaError, iter_frames, probe, read_audio
 
 __all__ = ["ClipInputs", "clip_inputs"]
 
@@ -32,7 +37,8 @@ class ClipInputs:
     times: npt.NDArray[np.float64]
     """Start time of each window in seconds."""
     n_frames: int
-    """Video frames read."""
+    """Video frames of the clip (frames after the last complete window are counted from the
+    container, not decoded)."""
     frames_without_face: int
     """Frames skipped for want of a face."""
     windows_dropped: int
@@ -65,16 +71,34 @@ def clip_inputs(
     info = probe(vpath)
     if info.fps is None:
         raise MediaError(f"{vpath}: no video stream")
+    fps, n = info.fps, fcfg.frames_per_mean
     apath = Path(audio) if audio is not None else vpath
     if audio is None and not info.has_audio:
         raise MediaError(
             f"{vpath}: the video has no audio track and no separate audio file was given"
         )
+    declared = info.frames // n  # complete windows the container announces (0: unknown)
+    limit = declared * n if declared else None
+
+    def audio_side() -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32] | None]:
+        y = read_audio(apath, acfg.sample_rate)
+        return y, audio_mels(y, str(apath), acfg, fps, n, declared) if declared else None
+
     # A framed clip only ever needs crop-sized frames: let the decoder scale them.
     size = (fcfg.crop_size, fcfg.crop_size) if fcfg.detector == "none" else None
-    fw = face_windows(iter_frames(vpath, size), fcfg, str(vpath), detector)
-    n_all = fw.n_frames // fcfg.frames_per_mean
-    mels = clip_mels(apath, acfg, info.fps, fcfg.frames_per_mean, n_all)
+    with ThreadPoolExecutor(1, thread_name_prefix="clip-audio") as pool:
+        pending: Future[tuple[npt.NDArray[np.float32], npt.NDArray[np.float32] | None]]
+        pending = pool.submit(audio_side)
+        try:
+            fw = face_windows(iter_frames(vpath, size, limit), fcfg, str(vpath), detector)
+        except BaseException:
+            pending.cancel()
+            raise
+        y, mels = pending.result()
+    n_all = fw.n_frames // n
+    if mels is None or n_all > declared:
+        mels = audio_mels(y, str(apath), acfg, fps, n, n_all)
+    mels = mels[:n_all]
     keep = fw.window_index < len(mels)
     if not np.any(keep):
         raise MediaError(f"{apath}: the audio ends before the first face window")
@@ -82,8 +106,8 @@ def clip_inputs(
     return ClipInputs(
         faces=fw.means[keep],
         mels=mels[idx],
-        times=idx * fcfg.frames_per_mean / info.fps,
-        n_frames=fw.n_frames,
+        times=idx * n / fps,
+        n_frames=info.frames if fw.n_frames == limit else fw.n_frames,
         frames_without_face=fw.frames_without_face,
         windows_dropped=fw.windows_dropped + int(np.sum(~keep)),
     )

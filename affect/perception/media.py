@@ -15,10 +15,13 @@ from pathlib import Path
 import av
 import numpy as np
 import numpy.typing as npt
+from av.video.reformatter import VideoReformatter
 
 __all__ = ["ClipInfo", "MediaError", "iter_frames", "probe", "read_audio", "read_frames"]
 
 _FFmpegError = av.error.FFmpegError
+_DECODER_THREADS = 0
+"""FFmpeg decoder threads (0: FFmpeg's choice, one more than the cores)."""
 
 
 class MediaError(ValueError):
@@ -41,6 +44,8 @@ class ClipInfo:
     """Whether the file has an audio stream."""
     duration_s: float | None
     """Container duration in seconds, where the container says."""
+    frames: int = 0
+    """Video frames the container declares (0 where it does not say)."""
 
 
 def _open(path: str | os.PathLike[str]) -> av.container.InputContainer:
@@ -64,26 +69,34 @@ def probe(path: str | os.PathLike[str]) -> ClipInfo:
     p = Path(path)
     with _open(p) as c:
         fps: float | None = None
-        width = height = 0
+        width = height = frames = 0
         if c.streams.video:
             vs = c.streams.video[0]
             rate = vs.average_rate or vs.base_rate or vs.guessed_rate
             fps = float(rate) if rate else None
             width, height = vs.codec_context.width, vs.codec_context.height
+            frames = max(0, int(vs.frames or 0))
         duration = float(c.duration) / 1e6 if c.duration else None
-        return ClipInfo(p, fps, width, height, bool(c.streams.audio), duration)
+        return ClipInfo(p, fps, width, height, bool(c.streams.audio), duration, frames)
 
 
 def iter_frames(
-    path: str | os.PathLike[str], size: tuple[int, int] | None = None
+    path: str | os.PathLike[str],
+    size: tuple[int, int] | None = None,
+    max_frames: int | None = None,
 ) -> Iterator[npt.NDArray[np.uint8]]:
     """Yield the video frames of ``path`` as RGB ``uint8`` arrays (height x width x 3).
+
+    Decoding runs on FFmpeg's frame threads; the colour conversion (and scaling) of each
+    frame runs in this thread with one reused swscale context (swscale's own threads cost
+    more than they save on frames this small).
 
     Args:
         path: the video.
         size: (width, height) to scale frames to inside the decoder (area averaging), which
             is much cheaper than converting full frames and resizing them afterwards (and
             skips the deblocking filter).
+        max_frames: stop after this many frames (None: the whole stream).
 
     Raises:
         MediaError: no video stream, or a decoding error (the message gives the frame index).
@@ -94,19 +107,24 @@ def iter_frames(
             raise MediaError(f"{p}: no video stream")
         stream = c.streams.video[0]
         stream.thread_type = "AUTO"
+        stream.thread_count = _DECODER_THREADS
         if size is not None:
             # Frames bound for a small size do not need H.264's deblocking (about 15% of
             # the decoding time); the block edges it smooths vanish in the downscaling.
             stream.codec_context.options = {"skip_loop_filter": "all"}
+        width, height = size if size is not None else (None, None)
+        how = "AREA" if size is not None else None  # no scaling: swscale's plain conversion
+        rgb = VideoReformatter()
         index = 0
         try:
             for frame in c.decode(stream):
-                if size is None:
-                    yield np.asarray(frame.to_ndarray(format="rgb24"), np.uint8)
-                else:
-                    small = frame.reformat(size[0], size[1], "rgb24", interpolation="AREA")
-                    yield np.asarray(small.to_ndarray(), np.uint8)
+                if max_frames is not None and index >= max_frames:
+                    break
+                out = rgb.reformat(frame, width, height, "rgb24", interpolation=how, threads=1)
+                yield np.asarray(out.to_ndarray(), np.uint8)
                 index += 1
+                if index == max_frames:
+                    break
         except _FFmpegError as exc:
             raise MediaError(f"{p}: video decoding failed at frame {index} ({exc})") from exc
 

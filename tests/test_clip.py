@@ -1,0 +1,73 @@
+"""One clip in, aligned inputs out: the threaded, early-stopping pipeline equals the plain one."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from affect.data.writers import write_mp4
+from affect.perception.audio import AudioConfig, clip_mels
+from affect.perception.clip import clip_inputs
+from affect.perception.faces import FaceConfig, NoFaceError, face_windows
+from affect.perception.media import iter_frames, probe
+from tests.perception_fixtures import face_frames, tone, write_synthetic_clip
+
+FRAMED = FaceConfig(detector="none")
+
+
+@pytest.fixture(scope="module")
+def clip(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 1.6 s synthetic clip: 40 frames, three complete windows and 4 trailing frames."""
+    return write_synthetic_clip(tmp_path_factory.mktemp("clip") / "actor.mp4")
+
+
+def test_the_container_declares_the_frames(clip: Path) -> None:
+    assert probe(clip).frames == 40
+
+
+def test_max_frames_stops_decoding(clip: Path) -> None:
+    head = list(iter_frames(clip, (64, 64), max_frames=36))
+    full = list(iter_frames(clip, (64, 64)))
+    assert len(head) == 36 and len(full) == 40
+    for a, b in zip(head, full, strict=False):
+        np.testing.assert_array_equal(a, b)
+    assert list(iter_frames(clip, None, max_frames=0)) == []
+
+
+@pytest.mark.parametrize("config", [FRAMED, FaceConfig()], ids=["framed", "dlib"])
+def test_pipeline_equals_the_stages_run_one_after_the_other(clip: Path, config: FaceConfig) -> None:
+    ci = clip_inputs(clip, None, config)
+    size = (64, 64) if config.detector == "none" else None
+    fw = face_windows(iter_frames(clip, size), config, str(clip))
+    mels = clip_mels(clip, AudioConfig(), 25.0, 12, fw.n_frames // 12)
+    np.testing.assert_array_equal(ci.faces, fw.means)
+    np.testing.assert_array_equal(ci.mels, mels[fw.window_index])
+    np.testing.assert_allclose(ci.times, fw.window_index * 12 / 25.0)
+    assert ci.n_frames == fw.n_frames == 40  # the 4 trailing frames are counted, not decoded
+    assert (ci.frames_without_face, ci.windows_dropped) == (fw.frames_without_face, 0)
+
+
+def test_same_clip_same_inputs(clip: Path) -> None:
+    a, b = clip_inputs(clip, None, FRAMED), clip_inputs(clip, None, FRAMED)
+    np.testing.assert_array_equal(a.faces, b.faces)
+    np.testing.assert_array_equal(a.mels, b.mels)
+
+
+def test_audio_shorter_than_the_video_drops_the_late_windows(tmp_path: Path) -> None:
+    path = tmp_path / "short_audio.mp4"
+    write_mp4(path, face_frames(60), 25.0, tone(1.0), 48000)  # 5 windows of video, 1 s audio
+    ci = clip_inputs(path, None, FRAMED)
+    # windows start every 0.48 s: those starting inside the 1 s of audio are kept
+    assert len(ci.faces) == len(ci.mels) == 3 and ci.windows_dropped == 2
+    assert ci.n_frames == 60
+
+
+def test_a_video_error_is_reported_before_an_audio_error(tmp_path: Path) -> None:
+    one = tmp_path / "one.mp4"
+    write_mp4(one, face_frames(1), 25.0, None)
+    wav = tmp_path / "empty.wav"
+    wav.write_bytes(b"")
+    with pytest.raises(NoFaceError, match=r"one.mp4: 1 frame\(s\)"):
+        clip_inputs(one, wav, FRAMED)
