@@ -1,14 +1,11 @@
 """One participant's story as a video, laid out in the spirit of the paper's Fig. 10.
 
-Top: the participant's clip beside NICO's face. Bottom: the robot's mood as bars and a
-caption (participant, phase, dialogue, text, portrayed and expressed emotion, ratings).
-Each dialogue plays its clip while the face still shows the previous response; then a
-response segment holds the last clip frame, eases the face into the new code (smoothstep)
-and switches the bars and caption to the new mood and the ratings. A skipped dialogue
-shows a grey panel with the reason, and the face stays as it was.
-
-Speed: one canvas is reused for every frame and only the panel that changes is written;
-the face is rendered only while it moves, and the clip is scaled inside the decoder.
+Top: the participant's clip beside NICO's face; below: the robot's mood as bars and a caption
+(participant, phase, dialogue, text, portrayed vs expressed emotion, ratings). Each clip plays
+while the face still shows the previous response; a response segment then holds the last clip
+frame, eases the face into the new code and shows the new mood and the ratings. A skipped
+dialogue shows a grey panel with the reason, the face unchanged. For speed one canvas serves
+every frame and only changed panels are written; the face is rendered only while it moves.
 """
 
 from __future__ import annotations
@@ -83,8 +80,7 @@ def _fit_size(w: int, h: int, pw: int, ph: int) -> tuple[int, int]:
 
 
 def _ascii(text: object) -> str:
-    # OpenCV's Hershey fonts draw ASCII only.
-    return str(text).encode("ascii", "replace").decode("ascii")
+    return str(text).encode("ascii", "replace").decode("ascii")  # Hershey fonts: ASCII only
 
 
 def _text(img: Image, text: str, x: int, y: int, s: float, colour: tuple[int, ...]) -> None:
@@ -172,10 +168,6 @@ def _grey_panel(panel: Image, reason: str, scale: float) -> None:
         _text(panel, line, 8, int(panel.shape[0] / 3) + i * int(20 * scale), s, _WHITE)
 
 
-def _smoothstep(u: float) -> float:
-    return u * u * (3.0 - 2.0 * u)
-
-
 class _Face:
     """NICO's face panel, rendered only when the code changes."""
 
@@ -209,7 +201,8 @@ def _clip_frames(path: str, panel: Image, fps: int) -> Iterator[None]:
     # Output frames per input frame; each input frame covers up to floor((k+1)*ratio).
     ratio = Fraction(fps) / frame_rate_fraction(info.fps or fps)
     emitted = 0
-    for k, frame in enumerate(iter_frames(path, size=(w, h))):
+    native = (w, h) == (info.width, info.height)  # no rescale: plain conversion is cheaper
+    for k, frame in enumerate(iter_frames(path, size=None if native else (w, h))):
         panel[y0 : y0 + h, x0 : x0 + w] = frame
         target = math.floor((k + 1) * ratio)
         while emitted < target:
@@ -255,8 +248,10 @@ def _frames(rows: Sequence[Row], layout: Layout, head: NicoHead, fps: int) -> It
         mood = row["mood"]
         _draw_mood(mood_panel, mood, layout.scale)
         _draw_caption(caption_panel, row, total, responded=True, scale=layout.scale)
+        still = np.array_equal(new_code, code)  # an unchanged face is never re-rendered
         for i in range(n_resp):
-            w = _smoothstep(min(1.0, (i + 1) / n_ease))
+            u = 1.0 if still else min(1.0, (i + 1) / n_ease)
+            w = u * u * (3.0 - 2.0 * u)  # smoothstep: the face starts and stops gently
             face_panel[:] = face.show(new_code if w >= 1.0 else (1 - w) * code + w * new_code)
             yield canvas
         code = new_code
