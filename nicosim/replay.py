@@ -130,12 +130,21 @@ def run_job(job: Job) -> list[dict[str, Any]]:
     rows = session.run(job.resume)
     from nicosim.replay_report import plot_mood_evolution
 
-    plot_mood_evolution(rows, folder / "mood.png")
-    if job.config.video:
-        from nicosim.replay_video import write_participant_video
-
-        write_participant_video(rows, folder / "story.mp4", progress=False)
+    log = folder / "log.jsonl"
+    for path, write in (
+        (folder / "mood.png", lambda p: plot_mood_evolution(rows, p)),
+        (folder / "story.mp4", lambda p: _video(rows, p) if job.config.video else None),
+    ):
+        # A finished participant resumed again keeps what is already up to date.
+        if not (path.is_file() and path.stat().st_mtime >= log.stat().st_mtime):
+            write(path)
     return rows
+
+
+def _video(rows: list[dict[str, Any]], path: Path) -> None:
+    from nicosim.replay_video import write_participant_video
+
+    write_participant_video(rows, path, progress=False)
 
 
 def _prepare(out: Path, users: list[SyntheticUser], resume: bool, overwrite: bool) -> None:

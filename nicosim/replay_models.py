@@ -50,6 +50,8 @@ class ModelsConfig:
     """Data set folder (not used for synthetic)."""
     actors: int = 16
     """Synthetic actors of the perception's training set."""
+    statements: int = 2
+    """Statements each synthetic actor speaks (1 or 2)."""
     difficulty: float = 1.0
     """Synthetic difficulty."""
     detector: str = "dlib"
@@ -77,6 +79,7 @@ _PERCEPTION_FIELDS = (
     "dataset",
     "data",
     "actors",
+    "statements",
     "difficulty",
     "detector",
     "epochs_vision",
@@ -112,7 +115,7 @@ def _train_perception(folder: Path, cfg: ModelsConfig) -> None:
 
     argv = ["--out", str(folder), "--seed", str(cfg.seed), "--dataset", cfg.dataset]
     argv += ["--detector", cfg.detector, "--actors", str(cfg.actors)]
-    argv += ["--difficulty", str(cfg.difficulty)]
+    argv += ["--difficulty", str(cfg.difficulty), "--statements", str(cfg.statements)]
     if cfg.data is not None:
         argv += ["--data", cfg.data]
     for stage in ("vision", "audio", "joint"):

@@ -98,6 +98,7 @@ class Session:
         journal = self.state.ratings()
         (self.folder / "faces").mkdir(parents=True, exist_ok=True)
         with NicoHead() as head:
+            self._warm_up(head, intrinsic)
             for step, (phase, index, dialogue) in enumerate(self.plan()):
                 if step < done:
                     continue
@@ -111,6 +112,15 @@ class Session:
                 if self.on_dialogue is not None:
                     self.on_dialogue(row)
         return self.rows
+
+    def _warm_up(self, head: Any, intrinsic: IntrinsicEmotions) -> None:
+        """Pay the one-off costs (GL context, compiled GWR kernels) before the first dialogue,
+        so they do not count as the robot's response time; the participant's state is not
+        touched."""
+        head.set_expression(self._face())
+        head.render("front", *self.face_size)
+        scratch = IntrinsicEmotions(self.perception_gwr, intrinsic.config, seed=0)
+        scratch.interact(self.perception_gwr.gwr.weights[:2])
 
     def _face(self) -> np.ndarray:
         return np.asarray(self.rows[-1]["code"] if self.rows else preset("neutral"), np.float32)

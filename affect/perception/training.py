@@ -212,8 +212,11 @@ def train_mccnn(
         # One cycle per stage: a warm-up (a full-rate first step can kill every ReLU of the
         # 400-unit layers), then a cosine decay, so the reported last epoch is a settled one.
         steps = max(1, epochs * math.ceil(len(tr) / cfg.batch_size))
+        # A fifth of the steps warm up; a tiny run (a test's) keeps at least one warm-up step,
+        # since OneCycleLR divides by zero when the warm-up ends on step 0.
+        pct = 0.2 if steps >= 10 else 2.0 / max(steps, 4)
         sched = torch.optim.lr_scheduler.OneCycleLR(
-            opt, max_lr=lr, total_steps=steps, pct_start=0.2, cycle_momentum=False
+            opt, max_lr=lr, total_steps=max(steps, 4), pct_start=pct, cycle_momentum=False
         )
         acc = float("nan")
         for epoch in range(1, epochs + 1):

@@ -70,6 +70,9 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--seed", type=int, default=0, help="seeds data generation and training")
     p.add_argument("--actors", type=int, default=sc.n_actors, help="synthetic actors")
+    p.add_argument(
+        "--statements", type=int, default=sc.statements, help="synthetic statements (1 or 2)"
+    )
     p.add_argument("--difficulty", type=float, default=sc.difficulty, help="synthetic difficulty")
     p.add_argument("--detector", choices=("dlib", "haar", "none"), default="dlib")
     p.add_argument("--min-face", type=int, default=100, help="smallest face side to find (px)")
@@ -103,7 +106,12 @@ def train_command(args: argparse.Namespace) -> int:
     data = args.data
     if args.dataset == "synthetic":
         data = data or out / "synthetic"
-        cfg = SyntheticConfig(n_actors=args.actors, difficulty=args.difficulty, seed=args.seed)
+        cfg = SyntheticConfig(
+            n_actors=args.actors,
+            statements=args.statements,
+            difficulty=args.difficulty,
+            seed=args.seed,
+        )
         try:
             generate(data, cfg, workers=args.workers)
         except ValueError as exc:

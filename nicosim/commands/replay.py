@@ -64,6 +64,7 @@ def register(subparsers: Any) -> None:
     g.add_argument("--annotators", type=int, default=10)
     g = p.add_argument_group("models (built once, then cached)")
     g.add_argument("--actors", type=int, default=m.actors, help="synthetic training actors")
+    g.add_argument("--statements", type=int, default=m.statements, help="per synthetic actor")
     g.add_argument("--difficulty", type=float, default=m.difficulty)
     for stage in ("vision", "audio", "joint"):
         g.add_argument(f"--epochs-{stage}", type=int, help="perception epochs (default: its own)")
@@ -84,6 +85,7 @@ def replay_command(args: argparse.Namespace) -> int:
     """Run ``nicosim replay``."""
     from affect.data import read_dataset
     from affect.expression.appropriateness import AppropriatenessOracle
+    from affect.expression.rewards import RatingStopped
     from nicosim.replay import ReplayConfig, run_replay, synthetic_recordings
     from nicosim.replay_models import ModelsConfig, default_cache, ensure_models
     from nicosim.replay_outputs import write_outputs
@@ -114,6 +116,7 @@ def replay_command(args: argparse.Namespace) -> int:
             dataset=args.dataset if args.data is not None else "synthetic",
             data=str(args.data.resolve()) if args.data is not None else None,
             actors=args.actors,
+            statements=args.statements,
             difficulty=args.difficulty,
             epochs_vision=args.epochs_vision,
             epochs_audio=args.epochs_audio,
@@ -136,19 +139,26 @@ def replay_command(args: argparse.Namespace) -> int:
         key = mcfg.key("seed", "difficulty")
         recordings = synthetic_recordings(cache / f"participants-{key}", args.seed, args.difficulty)
     t1 = time.perf_counter()
-    rows = run_replay(
-        args.out,
-        users,
-        stories,
-        models,
-        cfg,
-        oracle,
-        recordings,
-        resume=args.resume,
-        overwrite=args.overwrite,
-        workers=args.workers,
-        progress=not args.quiet,
-    )
+    try:
+        rows = run_replay(
+            args.out,
+            users,
+            stories,
+            models,
+            cfg,
+            oracle,
+            recordings,
+            resume=args.resume,
+            overwrite=args.overwrite,
+            workers=args.workers,
+            progress=not args.quiet,
+        )
+    except RatingStopped:
+        print(
+            f"stopped: every rating given is kept in {args.out}/<participant>/ratings.json; "
+            "run the same command with --resume to go on"
+        )
+        return 0
     seconds = {
         "models": round(t1 - t0, 1),
         "replay": round(time.perf_counter() - t1, 1),

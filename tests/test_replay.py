@@ -1,0 +1,204 @@
+"""End to end: a short replay on the synthetic default with tiny models; resume after a kill."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import av
+import pytest
+
+from nicosim.cli import main
+
+pytestmark = pytest.mark.slow
+
+TRAIN = [("happiness", "I won the garden prize!"), ("anger", "They cut down my tree!"),
+         ("sadness", "My old dog is very ill."), ("anger", "Nobody listens to us!")]  # fmt: skip
+EVAL = [("sadness", "I miss my grandmother."), ("happiness", "We are going on holiday!")]
+VOLATILE = ("seconds", "face_latency_s")
+
+
+def _story(path: Path, title: str, items: list[tuple[str, str]]) -> Path:
+    text = f'format = 1\ntitle = "{title}"\n'
+    for emotion, line in items:
+        text += f'\n[[dialogue]]\ntext = "{line}"\nemotion = "{emotion}"\nduration = 5.0\n'
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """Tiny models in a shared cache, two short stories and the common arguments."""
+    root = tmp_path_factory.mktemp("replay")
+    args = [
+        "--cache", str(root / "cache"),
+        "--training-story", str(_story(root / "train.toml", "Train", TRAIN)),
+        "--evaluation-story", str(_story(root / "eval.toml", "Eval", EVAL)),
+        "--participants", "2", "--actors", "2", "--statements", "1", "--epochs-vision", "1", "--epochs-audio", "1",
+        "--epochs-joint", "1", "--gwr-epochs", "3", "--expression-episodes", "40",
+        "--updates-per-dialogue", "10", "--annotators", "4", "--quiet",
+    ]  # fmt: skip
+    return {"root": root, "args": args}
+
+
+def _rows(out: Path, pid: str) -> list[dict[str, Any]]:
+    return [json.loads(line) for line in (out / pid / "log.jsonl").read_text().splitlines()]
+
+
+def _stable(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [{k: v for k, v in r.items() if k not in VOLATILE} for r in rows]
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(setup: dict[str, Any]) -> Path:
+    out = setup["root"] / "full"
+    assert main(["replay", "--out", str(out), "--workers", "2", *setup["args"]]) == 0
+    return out
+
+
+def test_replay_writes_what_a_researcher_needs(uninterrupted: Path) -> None:
+    out = uninterrupted
+    for pid in ("P1", "P2"):
+        rows = _rows(out, pid)
+        assert [r["phase"] for r in rows] == ["training"] * 4 + ["evaluation"] * 2
+        for r in rows:
+            assert r["status"] == "ok", r["error"]
+            assert r["windows"] >= 8 and len(r["perceived"]) == r["windows"]
+            assert len(r["mood"]) == 5 and abs(sum(r["mood"]) - 1) < 1e-6
+            assert len(r["code"]) == 16 and all(-1 <= c <= 1 for c in r["code"])
+            assert len(r["annotator_ratings"]) == 4
+            assert (out / pid / r["face"]).is_file()
+            stages = r["seconds"]
+            assert r["face_latency_s"] == stages["affect"] + stages["actor"] + stages["render"]
+        assert all(r["reward"] is not None for r in rows[:4])
+        assert all(r["baseline"]["shown"] for r in rows[4:])
+        with av.open(str(out / pid / "story.mp4")) as video:
+            assert video.streams.video[0].frames > 25 * 6 * 5
+        assert (out / pid / "mood.png").stat().st_size > 1000
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["timing"]["dialogues"] == 12
+    assert summary["timing"]["realtime_factor"] > 0
+    page = (out / "index.md").read_text()
+    assert "appropriateness.png" in page and "moods.png" in page
+
+
+def test_same_seed_same_result_with_any_number_of_workers(
+    setup: dict[str, Any], uninterrupted: Path
+) -> None:
+    out = setup["root"] / "serial"
+    assert main(["replay", "--out", str(out), "--workers", "1", "--no-video", *setup["args"]]) == 0
+    for pid in ("P1", "P2"):
+        assert _stable(_rows(out, pid)) == _stable(_rows(uninterrupted, pid))
+
+
+def test_a_replay_in_the_folder_is_not_overwritten_silently(
+    setup: dict[str, Any], uninterrupted: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    before = (uninterrupted / "P1" / "log.jsonl").read_text()
+    assert main(["replay", "--out", str(uninterrupted), *setup["args"]]) == 2
+    assert "pass --resume to continue it, or --overwrite" in capsys.readouterr().err
+    assert (uninterrupted / "P1" / "log.jsonl").read_text() == before
+
+
+def test_killed_replay_resumes_to_the_same_results(
+    setup: dict[str, Any], uninterrupted: Path
+) -> None:
+    out = setup["root"] / "killed"
+    cmd = [sys.executable, "-m", "nicosim.cli", "replay", "--out", str(out), "--workers", "1",
+           "--no-video", *setup["args"]]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            env=os.environ | {"PYTHONUNBUFFERED": "1"})  # fmt: skip
+    progress = out / "P1" / "state" / "progress.json"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and proc.poll() is None:
+        if progress.is_file() and json.loads(progress.read_text())["done"] >= 2:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
+    proc.send_signal(signal.SIGKILL)  # no chance to clean up: mid-dialogue, mid-write
+    proc.wait()
+    done = json.loads(progress.read_text())["done"]
+    assert 2 <= done < 6
+    assert main(["replay", "--out", str(out), "--resume", "--workers", "1", "--no-video",
+                 *setup["args"]]) == 0  # fmt: skip
+    for pid in ("P1", "P2"):
+        assert _stable(_rows(out, pid)) == _stable(_rows(uninterrupted, pid))
+    assert len(list((out / "P1" / "state").glob("step-*"))) == 1
+
+
+def test_human_ratings_from_stdin_are_learnt_and_never_lost(setup: dict[str, Any]) -> None:
+    out = setup["root"] / "human"
+    cmd = [sys.executable, "-m", "nicosim.cli", "replay", "--out", str(out), "--reward", "human",
+           "--no-video", *setup["args"], "--participants", "1"]  # fmt: skip
+    # Two answers (one of them after a bad one), then the input ends: the session stops.
+    first = subprocess.run(cmd, input="y\nwhat\nn\n", capture_output=True, text=True, timeout=600)
+    assert first.returncode == 0, first.stderr
+    assert "please answer yes, no or skip" in first.stdout
+    assert "NICO's face: " in first.stdout and "faces/" in first.stdout
+    assert "every rating given is kept" in first.stdout
+    journal = json.loads((out / "ratings.json").read_text())
+    assert [v["answer"] for v in journal.values()] == ["yes", "no"]
+    # Resume: the two given ratings are not asked again; four more answers finish the stories.
+    second = subprocess.run([*cmd, "--resume"], input="s\ny\ny\nn\n", capture_output=True,
+                            text=True, timeout=600)  # fmt: skip
+    assert second.returncode == 0, second.stderr
+    rows = _rows(out, "P1")
+    answers = [r["participant_answer"] for r in rows]
+    assert answers == ["yes", "no", "skip", "yes", "yes", "no"]
+    assert [r["reward"] for r in rows[:4]] == [1.0, 0.0, None, 1.0]
+    assert [r["participant_rating"] for r in rows[4:]] == [True, False]
+    state = out / "P1" / "state"
+    buffer = next(state.glob("step-*")) / "buffer.npz"
+    from affect.expression.replay_buffer import ReplayBuffer
+
+    assert len(ReplayBuffer.load(buffer)) == 3  # the skipped rating is not stored
+
+
+def test_missing_and_corrupt_clips_are_reported_and_the_story_goes_on(
+    setup: dict[str, Any], uninterrupted: Path
+) -> None:
+    import shutil
+
+    from affect.data import read_dataset
+    from affect.expression.appropriateness import AppropriatenessOracle
+    from nicosim.commands.replay import _stories
+    from nicosim.replay import ReplayConfig, run_replay
+    from nicosim.replay_models import ModelsConfig, ensure_models
+    from nicosim.users import DatasetRecordings, default_participants
+
+    # A RAVDESS-layout folder for actor 01: happiness and sadness clips (taken from the
+    # synthetic participant's recordings), a corrupt anger clip, and no surprise at all.
+    data = setup["root"] / "ravdess" / "Actor_01"
+    data.mkdir(parents=True)
+    clips = {r["expressed"]: r["clip"] for r in _rows(uninterrupted, "P2")}
+    shutil.copy(clips["happiness"], data / "01-01-03-01-01-01-01.mp4")
+    shutil.copy(clips["sadness"], data / "01-01-04-01-01-01-01.mp4")
+    (data / "01-01-05-01-01-01-01.mp4").write_bytes(b"\x00not a video" * 100)
+    index = read_dataset("ravdess", data.parent)
+    users = default_participants(1, actors=["01"])
+    ns = type("Args", (), {"training_story": None, "evaluation_story": None})()
+    ns.training_story = Path(setup["args"][setup["args"].index("--training-story") + 1])
+    ns.evaluation_story = Path(setup["args"][setup["args"].index("--evaluation-story") + 1])
+    a = setup["args"]
+    mcfg = ModelsConfig(actors=2, statements=1, epochs_vision=1, epochs_audio=1, epochs_joint=1,
+                        gwr_epochs=3, expression_episodes=40)  # fmt: skip
+    models = ensure_models(Path(a[a.index("--cache") + 1]), mcfg)
+    assert all(v == 0.0 for v in models.seconds.values())  # the fixture's models, cached
+    out = setup["root"] / "data_run"
+    rows = run_replay(out, users, _stories(ns), models, ReplayConfig(video=False),
+                      AppropriatenessOracle(), DatasetRecordings(index), progress=False)["P1"]  # fmt: skip
+    by = {r["expressed"]: r for r in rows}
+    assert by["anger"]["status"] == "skipped"
+    assert "01-01-05-01-01-01-01.mp4" in by["anger"]["error"]
+    assert by["happiness"]["status"] == "ok" and by["sadness"]["status"] == "ok"
+    assert [r["step"] for r in rows] == list(range(6))  # the story went on to the end
+    skipped = [r for r in rows if r["status"] == "skipped"]
+    for r in skipped:  # the face stays as it was
+        previous = rows[r["step"] - 1]["code"] if r["step"] else None
+        assert previous is None or r["code"] == previous
