@@ -135,12 +135,7 @@ class GWR(GWRState):
         pos, end = 0, len(order)
         while True:
             pos, self._n, self._t = train_epoch(
-                self._W,
-                self._h,
-                self._c,
-                self._adj,
-                self._stamp,
-                self._hist,
+                self._graph(),
                 x,
                 xx,
                 labs,

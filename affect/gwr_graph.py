@@ -11,7 +11,7 @@ winner and its neighbours. All arrays grow by capacity doubling.
 
 :class:`GWRGraph` holds this state and keeps it consistent (inserting, moving and removing
 nodes, ageing and pruning edges, the last two with the compiled functions of
-:mod:`affect.gwr_edges` that training uses); the learning rule itself is in :mod:`affect.gwr`.
+:mod:`affect.gwr_kernels` that training uses); the learning rule itself is in :mod:`affect.gwr`.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from affect.gwr_config import GWRConfig
-from affect.gwr_edges import REBASE_AT, SELF_STAMP, prune_all, rebase_node
+from affect.gwr_kernels import REBASE_AT, SELF_STAMP, Graph, prune_all, rebase_node
 
 __all__ = ["REBASE_AT", "SELF_STAMP", "GWRGraph"]
 
@@ -98,27 +98,21 @@ class GWRGraph:
             self._hist[[0, 1], lab[pick]] = self.config.label_increment
         self._n = 2
 
+    def _graph(self) -> Graph:
+        """The arrays the compiled functions of :mod:`affect.gwr_kernels` take and change."""
+        return self._W, self._h, self._c, self._adj, self._stamp, self._hist
+
     def _prune_all(self) -> None:
         """edge_aging='all', after an epoch: drop old edges, then lonely nodes (see
-        :func:`affect.gwr_edges.prune_all`, which training runs itself)."""
-        self._n, self._t = prune_all(
-            self._W,
-            self._h,
-            self._c,
-            self._adj,
-            self._stamp,
-            self._hist,
-            self._n,
-            self._t,
-            self.config.max_age,
-        )
+        :func:`affect.gwr_kernels.prune_all`; training runs it itself)."""
+        self._n, self._t = prune_all(self._graph(), self._n, self._t, self.config.max_age)
 
     def _rebase(self, b: int, idx: np.ndarray | None = None) -> None:
         """Subtract node ``b``'s win counter from it and its edges' stamps (ages unchanged).
 
         ``idx`` (``b``'s neighbours) may be given but is not needed: the adjacency row is read.
         """
-        rebase_node(self._c, self._adj, self._stamp, b, self._n)
+        rebase_node(self._graph(), b, self._n)
 
     @property
     def num_nodes(self) -> int:

@@ -11,9 +11,17 @@ sums them, in an order of the compiler's choosing (``fastmath={"reassoc"}`` on t
 so they vectorise). Every update that numpy would do element-wise (weights, firing counters,
 learning rates) is done in the weights' dtype one rounded operation at a time, as numpy does it:
 float32 operands give float32 results, and a value computed in float64 is rounded by storing it.
-The storage is that of :mod:`affect.gwr_graph`, kept consistent by the compiled edge bookkeeping
-of :mod:`affect.gwr_edges` (ageing, pruning, node removal); only growing the capacity is left to
-the caller.
+
+State: the arrays of :class:`affect.gwr_graph.GWRGraph` (see its docstring), passed as one tuple
+``g = (W, h, c, adj, stamp, hist)`` (weights with a ``|w|^2`` column, firing counters, win
+counters, adjacency with every node its own neighbour, edge stamps, label histograms) and changed
+in place for the first ``n`` nodes; their length is the capacity, which only the caller grows.
+Node removal follows the reference in ``tests/test_gwr_reference.py``: edges first, then the
+nodes left without edges, highest index first, the last node moving into each one's slot.
+
+Everything compiled is in this one file on purpose: numba's on-disk cache (``cache=True``) is
+keyed on the file that defines a function and misses changes to compiled functions (or
+constants) it imports from other files, which would then run stale.
 """
 
 from __future__ import annotations
@@ -26,9 +34,20 @@ import numpy as np
 import numpy.typing as npt
 
 from affect.gwr_config import GWRConfig
-from affect.gwr_edges import SELF_STAMP, age_winner, prune_all
 
-__all__ = ["kernel_params", "train_epoch"]
+__all__ = ["REBASE_AT", "SELF_STAMP", "kernel_params", "prune_all", "rebase_node", "train_epoch"]
+
+SELF_STAMP = 2**30
+"""Stamp of the self-loop marker: its "age" stays negative, so it is never pruned."""
+REBASE_AT = 2**28
+"""A win counter (or the step clock) is rebased here, so int32 stamps never overflow."""
+
+Floats = npt.NDArray[np.floating]
+Ints = npt.NDArray[np.int32]
+Bools = npt.NDArray[np.bool_]
+Idx = npt.NDArray[np.int64]
+Graph = tuple[Floats, Floats, Ints, Bools, Ints, npt.NDArray[np.float64]]
+"""``(W, h, c, adj, stamp, hist)``, see the module docstring."""
 
 
 def kernel_params(config: GWRConfig) -> npt.NDArray[np.float64]:
@@ -40,28 +59,13 @@ def kernel_params(config: GWRConfig) -> npt.NDArray[np.float64]:
     """
     cfg = config
     f = np.dtype(cfg.dtype).type
-    return np.array(
-        [
-            cfg.activity_threshold,
-            cfg.firing_threshold,
-            cfg.epsilon_b,
-            1.0 - cfg.tau_b * cfg.kappa,
-            cfg.tau_b * (cfg.kappa - 1.0),
-            f(cfg.epsilon_n),
-            f(1.0 - cfg.tau_n * cfg.kappa),
-            f(cfg.tau_n * (cfg.kappa - 1.0)),
-            cfg.label_increment,
-            cfg.max_nodes,
-            cfg.max_age,
-            cfg.edge_aging == "all",
-        ],
-        dtype=np.float64,
-    )
-
-
-Floats = npt.NDArray[np.floating]
-Ints = npt.NDArray[np.int32]
-Bools = npt.NDArray[np.bool_]
+    mul_b, add_b = 1.0 - cfg.tau_b * cfg.kappa, cfg.tau_b * (cfg.kappa - 1.0)
+    eps_n, mul_n = float(f(cfg.epsilon_n)), float(f(1.0 - cfg.tau_n * cfg.kappa))
+    add_n = float(f(cfg.tau_n * (cfg.kappa - 1.0)))
+    values = [cfg.activity_threshold, cfg.firing_threshold, cfg.epsilon_b, mul_b, add_b]
+    values += [eps_n, mul_n, add_n, cfg.label_increment]
+    values += [cfg.max_nodes, cfg.max_age, cfg.edge_aging == "all"]
+    return np.array(values, dtype=np.float64)
 
 
 @numba.njit(cache=True, fastmath={"reassoc"})
@@ -74,18 +78,119 @@ def _row_dot(W: Floats, j: int, x: Floats, d: int) -> np.floating[Any]:  # pragm
 
 
 @numba.njit(cache=True)
+def _remove_node(g: Graph, j: int, n: int) -> int:  # pragma: no cover - compiled
+    """Remove isolated node ``j`` of the ``n``; the last moves into its slot. Returns ``n - 1``."""
+    W, h, c, adj, stamp, hist = g
+    last = n - 1
+    if j != last:
+        W[j] = W[last]
+        h[j] = h[last]
+        c[j] = c[last]
+        hist[j] = hist[last]
+        for k in range(last + 1):
+            adj[j, k] = adj[last, k]
+            stamp[j, k] = stamp[last, k]
+        for k in range(last + 1):
+            adj[k, j] = adj[k, last]
+            stamp[k, j] = stamp[k, last]
+        adj[j, j] = True
+        stamp[j, j] = SELF_STAMP
+    for k in range(last + 1):
+        adj[last, k] = False
+        adj[k, last] = False
+    return last
+
+
+@numba.njit(cache=True)
+def _remove_lonely(g: Graph, cand: Idx, k: int, n: int) -> int:  # pragma: no cover - compiled
+    """Remove those of nodes ``cand[:k]`` (ascending) left with no edge; returns the count."""
+    adj = g[3]
+    lonely = 0  # kept in cand[:lonely]
+    for q in range(k):
+        degree = 0
+        for i in range(n):
+            degree += adj[cand[q], i]
+        if degree == 1:  # only its self-loop marker left
+            cand[lonely] = cand[q]
+            lonely += 1
+    for q in range(lonely - 1, -1, -1):  # highest index first
+        n = _remove_node(g, cand[q], n)
+    return n
+
+
+@numba.njit(cache=True)
+def rebase_node(g: Graph, b: int, n: int) -> None:  # pragma: no cover - compiled
+    """Subtract node ``b``'s win counter from it and from its edges' stamps (ages unchanged)."""
+    c, adj, stamp = g[2], g[3], g[4]
+    cb = c[b]
+    for j in range(n):
+        if adj[b, j] and j != b:
+            stamp[b, j] -= cb
+            stamp[j, b] -= cb
+    c[b] = 0
+
+
+@numba.njit(cache=True)
+def _age_winner(g: Graph, b: int, n: int, max_age: int, old: Idx) -> int:  # pragma: no cover
+    """Age winner ``b``'s edges by one win; drop those older than ``max_age``, then lonely nodes.
+
+    ``old`` is a work buffer of ``n`` or more. Without drops, a win counter that has reached
+    :data:`REBASE_AT` is rebased (:func:`rebase_node`). Returns the new node count.
+    """
+    c, adj, stamp = g[2], g[3], g[4]
+    cb = c[b] + 1
+    c[b] = cb
+    limit = cb - max_age
+    k = 0
+    for j in range(n):
+        if adj[b, j] and stamp[b, j] - c[j] < limit:  # edge age c_b + c_j - stamp > max_age
+            old[k] = j  # (never b itself: the self-loop stamp is huge)
+            k += 1
+    if k:
+        for q in range(k):
+            adj[b, old[q]] = False
+            adj[old[q], b] = False
+        n = _remove_lonely(g, old, k, n)
+    elif cb >= REBASE_AT:
+        rebase_node(g, b, n)
+    return n
+
+
+@numba.njit(cache=True)
+def prune_all(g: Graph, n: int, t: int, max_age: int) -> tuple[int, int]:  # pragma: no cover
+    """``edge_aging='all'``, after an epoch: drop edges older than ``max_age``, then lonely nodes.
+
+    Edge ``i-j`` is stamped with the step clock ``t`` at its last refresh, so its age is
+    ``t - stamp``. A clock that has reached :data:`REBASE_AT` is then subtracted from it and
+    from every edge's stamp (ages unchanged). Returns ``(n, t)``, the new count and clock.
+    """
+    adj, stamp = g[3], g[4]
+    limit = t - max_age
+    dropped = False
+    for i in range(n):
+        for j in range(n):
+            if adj[i, j] and stamp[i, j] < limit:  # never a self-loop marker
+                adj[i, j] = False
+                dropped = True
+    if dropped:
+        n = _remove_lonely(g, np.arange(n), n, n)
+    if t >= REBASE_AT:
+        for i in range(n):
+            for j in range(n):
+                if adj[i, j] and i != j:
+                    stamp[i, j] -= t
+        t = 0
+    return n, t
+
+
+@numba.njit(cache=True)
 def train_epoch(
-    W: Floats,
-    h: Floats,
-    c: Ints,
-    adj: Bools,
-    stamp: Ints,
-    hist: Floats,
+    g: Graph,
     x: Floats,
     xx: npt.NDArray[np.float64],
-    labs: npt.NDArray[np.int64],
+    labs: Idx,
     steps: npt.NDArray[np.float64],
-    order: npt.NDArray[np.int64],
+    order: Idx,
     start: int,
     n: int,
     t: int,
@@ -94,8 +199,7 @@ def train_epoch(
     """Steps 1-4 of :mod:`affect.gwr` on ``x[i]`` for ``i`` in ``order[start:]``.
 
     Args:
-        W, h, c, adj, stamp, hist: the :class:`~affect.gwr_graph.GWRGraph` arrays, updated in
-            place; their length is the capacity.
+        g: the network's arrays (see the module docstring), updated in place.
         x: samples ``(m, dim)``, of the weights' dtype.
         xx: ``|x|^2`` of each sample, float64.
         labs: a label per sample, or an empty array for unlabelled training.
@@ -110,6 +214,7 @@ def train_epoch(
         step at ``position`` must insert a node into a full capacity: nothing of it has been
         done, and the caller grows the arrays and calls again from there.
     """
+    W, h, c, adj, stamp, hist = g
     a_t, h_t, eps_b, mul_b, add_b = params[0], params[1], params[2], params[3], params[4]
     eps_n, mul_n, add_n, inc = params[5], params[6], params[7], params[8]
     max_nodes, max_age, age_all = int(params[9]), int(params[10]), params[11] != 0.0
@@ -181,7 +286,7 @@ def train_epoch(
         if age_all:
             t += 1
         else:
-            n = age_winner(W, h, c, adj, stamp, hist, b, n, max_age, old)
+            n = _age_winner(g, b, n, max_age, old)
     if age_all:
-        n, t = prune_all(W, h, c, adj, stamp, hist, n, t, max_age)
+        n, t = prune_all(g, n, t, max_age)
     return order.shape[0], n, t
