@@ -11,11 +11,9 @@ from __future__ import annotations
 
 import atexit
 import ctypes
-import functools
 import math
 import sys
 import weakref
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -26,7 +24,7 @@ import numpy.typing as npt
 from affect.expression.layout import preset, validate_code
 from nicosim import paths
 from nicosim.errors import UserError
-from nicosim.leds import LedTextures
+from nicosim.leds import LedTextures, bare_gl
 from nicosim.wavelet import LedFace, rasterize, rasterize_valid
 
 if TYPE_CHECKING:
@@ -59,29 +57,48 @@ def _track(head: NicoHead) -> None:
     atexit.register(_close_open_heads)
 
 
-@functools.cache
-def _egl_current_context() -> Callable[[], int | None]:
-    """Bare ``eglGetCurrentContext`` of the EGL library that PyOpenGL (and MuJoCo) loaded."""
-    from OpenGL import platform
-
-    lib = platform.PLATFORM.EGL
-    return ctypes.CFUNCTYPE(ctypes.c_void_p)(("eglGetCurrentContext", lib))
+def _egl_current() -> int | None:
+    return bare_gl("eglGetCurrentContext", restype=ctypes.c_void_p)()
 
 
-def _make_current(gl_context: Any) -> None:
-    """Make a :class:`mujoco.Renderer`'s GL context current, unless EGL says it already is
-    (PyOpenGL's checked ``eglMakeCurrent`` costs some 10 us, a tenth of an LED change)."""
-    egl = sys.modules.get("mujoco.egl")  # imported by MuJoCo when it renders with EGL
-    handle = getattr(gl_context, "_context", None)
-    if (
-        egl is not None
-        and isinstance(gl_context, egl.GLContext)
-        and isinstance(handle, ctypes._Pointer)
-        and handle
-        and _egl_current_context()() == ctypes.cast(handle, ctypes.c_void_p).value
-    ):
-        return
-    gl_context.make_current()
+class _View:
+    """A :class:`mujoco.Renderer` of one size, rendered with a faster read-back.
+
+    ``Renderer.render`` reads RGB, which Mesa converts pixel by pixel (0.4 ms at 640x480 on
+    llvmpipe); RGBA is a plain copy, and OpenCV drops alpha and flips the rows in 0.2 ms.
+    Multisampled contexts, which MuJoCo resolves first, use ``Renderer.render``.
+    """
+
+    def __init__(self, renderer: mujoco.Renderer, seen: int) -> None:
+        self.renderer, self.context = renderer, renderer._mjr_context
+        self.seen = seen  # the texture version this context holds
+        gl, h, w = renderer._gl_context, renderer.height, renderer.width
+        egl = sys.modules.get("mujoco.egl")  # imported by MuJoCo when it renders with EGL
+        handle = getattr(gl, "_context", None) if egl and isinstance(gl, egl.GLContext) else None
+        self._egl = ctypes.cast(handle, ctypes.c_void_p).value if handle else None
+        self._rect = mujoco.MjrRect(0, 0, w, h)
+        self._rgba, self._rgb = np.empty((h, w, 4), np.uint8), np.empty((h, w, 3), np.uint8)
+
+    def make_current(self) -> None:
+        """Make the GL context current, unless EGL says it already is."""
+        if self._egl is None or self._egl != _egl_current():
+            self.renderer._gl_context.make_current()
+
+    def draw(self, data: mujoco.MjData, camera: str) -> npt.NDArray[np.uint8]:
+        """Render ``camera`` (its context current): a new (height, width, 3) RGB array."""
+        self.renderer.update_scene(data, camera)
+        if self.context.offSamples:
+            return np.asarray(self.renderer.render(), dtype=np.uint8)
+        import cv2
+
+        (h, w), u, i = self._rgb.shape[:2], ctypes.c_uint, ctypes.c_int
+        mujoco.mjr_render(self._rect, self.renderer.scene, self.context)
+        bare_gl("glBindFramebuffer", u, u)(0x8CA8, self.context.offFBO)  # GL_READ_FRAMEBUFFER
+        bare_gl("glReadBuffer", u)(0x8CE0)  # GL_COLOR_ATTACHMENT0, as mjr_readPixels reads
+        read = bare_gl("glReadPixels", i, i, i, i, u, u, ctypes.c_void_p)
+        read(0, 0, w, h, 0x1908, 0x1401, self._rgba.ctypes.data)  # GL_RGBA, GL_UNSIGNED_BYTE
+        cv2.cvtColor(self._rgba, cv2.COLOR_RGBA2RGB, dst=self._rgb)
+        return np.asarray(cv2.flip(self._rgb, 0), dtype=np.uint8)  # GL's rows run bottom-up
 
 
 @dataclass(frozen=True)
@@ -114,8 +131,8 @@ class NicoHead:
             self.model.cam(i).name for i in range(self.model.ncam)
         )
         self._textures = LedTextures(self.model)
-        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
-        self._seen: dict[int, int] = {}  # id(GL context) -> texture version it holds
+        self._views: dict[tuple[int, int], _View] = {}
+        self._seen: dict[int, int] = {}  # id(physics contexts) -> texture version they hold
         self._joint = {n: self.model.joint(n) for n in ("head_pan", "head_tilt")}
         self._code = validate_code(preset("neutral") if code is None else code)
         self._leds = rasterize(self._code)
@@ -214,18 +231,16 @@ class NicoHead:
         self.check_size(width, height)
         if self._physics is not None:
             return self._render_physics(camera, width, height)
-        renderer = self._renderer(width, height)
-        seen = self._seen[id(renderer)]
-        if seen != self._textures.version:
-            _make_current(renderer._gl_context)  # the context the renderer draws with
-            self._textures.upload(renderer._mjr_context, since=seen)
-            self._seen[id(renderer)] = self._textures.version
-        renderer.update_scene(self.data, camera)
-        return renderer.render()
+        view = self._view(width, height)
+        view.make_current()
+        if view.seen != self._textures.version:
+            self._textures.upload(view.context, since=view.seen)
+            view.seen = self._textures.version
+        return view.draw(self.data, camera)
 
-    def _renderer(self, width: int, height: int) -> mujoco.Renderer:
+    def _view(self, width: int, height: int) -> _View:
         key = (width, height)
-        if key not in self._renderers:
+        if key not in self._views:
             # The off-screen buffer is sized from the model when a context is made: one of
             # exactly the image's size renders faster than a larger one (less to clear).
             vis = self.model.vis.global_
@@ -243,12 +258,11 @@ class NicoHead:
             finally:
                 vis.offwidth, vis.offheight = saved
             _track(self)
-            # A new context uploads every texture as tex_data holds it now.
+            # A new context gets its own copy of the LED atlas as it is now.
             renderer._gl_context.make_current()
             self._textures.prepare(renderer._mjr_context)
-            self._renderers[key] = renderer
-            self._seen[id(renderer)] = self._textures.version
-        return self._renderers[key]
+            self._views[key] = _View(renderer, self._textures.version)
+        return self._views[key]
 
     def _render_physics(self, camera: str, width: int, height: int) -> npt.NDArray[np.uint8]:
         physics: Any = self._physics
@@ -274,9 +288,9 @@ class NicoHead:
 
     def close(self) -> None:
         """Free the renderers' GL contexts."""
-        for renderer in self._renderers.values():
-            renderer.close()
-        self._renderers.clear()
+        for view in self._views.values():
+            view.renderer.close()
+        self._views.clear()
         self._seen.clear()
 
     def __enter__(self) -> NicoHead:

@@ -23,7 +23,7 @@ from __future__ import annotations
 import ctypes
 from collections.abc import Callable
 from functools import cache
-from typing import Final
+from typing import Any, Final
 
 import mujoco
 import numba
@@ -32,7 +32,15 @@ import numpy.typing as npt
 
 from nicosim.wavelet import BROW_SHAPE, MOUTH_SHAPE, LedFace
 
-__all__ = ["ATLAS_SHAPE", "GRID_SHAPE", "PANEL_ORIGIN", "TEXELS", "LedTextures", "panel_image"]
+__all__ = [
+    "ATLAS_SHAPE",
+    "GRID_SHAPE",
+    "PANEL_ORIGIN",
+    "TEXELS",
+    "LedTextures",
+    "bare_gl",
+    "panel_image",
+]
 
 TEXELS: Final = 8
 """Texels per LED along each side."""
@@ -229,28 +237,28 @@ _GL_TEXTURE_2D: Final = 0x0DE1
 _GL_RGBA: Final = 0x1908
 _GL_UNSIGNED_BYTE: Final = 0x1401
 _GL_UNPACK_ALIGNMENT: Final = 0x0CF5
-_UINT, _INT = ctypes.c_uint, ctypes.c_int
+_U, _I, _P = ctypes.c_uint, ctypes.c_int, ctypes.c_void_p
 
 
 @cache
-def _gl() -> tuple[Callable[..., None], Callable[..., None], Callable[..., None]]:
-    """Bare ctypes entry points (glBindTexture, glPixelStorei, glTexSubImage2D) of the GL
-    library PyOpenGL loaded for the back-end (they dispatch to the calling thread's context)."""
+def bare_gl(name: str, *argtypes: type, restype: type | None = None) -> Callable[..., Any]:
+    """The bare ctypes entry point ``name`` of the GL (or, for ``egl*``, EGL) library that
+    PyOpenGL loaded for the back-end; it acts on the calling thread's current context.
+
+    PyOpenGL's own wrappers check errors and convert arguments: some 10 us a call, more than
+    the copies these calls make. Raises AttributeError where the library lacks the name.
+    """
     from OpenGL import platform
 
-    lib = platform.PLATFORM.GL
-    bind = ctypes.CFUNCTYPE(None, _UINT, _UINT)(("glBindTexture", lib))
-    store = ctypes.CFUNCTYPE(None, _UINT, _INT)(("glPixelStorei", lib))
-    args = (_UINT, _INT, _INT, _INT, _INT, _INT, _UINT, _UINT, ctypes.c_void_p)
-    sub = ctypes.CFUNCTYPE(None, *args)(("glTexSubImage2D", lib))
-    return bind, store, sub
+    lib = getattr(platform.PLATFORM, "EGL" if name.startswith("egl") else "GL")
+    return ctypes.CFUNCTYPE(restype, *argtypes)((name, lib))
 
 
 def _sub_upload(gl_name: int, rgba: UInt8Image, top: int, bottom: int) -> None:
     """Upload texel rows [top, bottom) of the C-contiguous RGBA atlas to texture ``gl_name``."""
-    bind, store, sub = _gl()
-    bind(_GL_TEXTURE_2D, gl_name)
-    store(_GL_UNPACK_ALIGNMENT, 1)
+    bare_gl("glBindTexture", _U, _U)(_GL_TEXTURE_2D, gl_name)
+    bare_gl("glPixelStorei", _U, _I)(_GL_UNPACK_ALIGNMENT, 1)
     width = rgba.shape[1]
     address = rgba.ctypes.data + top * width * 4
+    sub = bare_gl("glTexSubImage2D", _U, _I, _I, _I, _I, _I, _U, _U, _P)
     sub(_GL_TEXTURE_2D, 0, 0, top, width, bottom - top, _GL_RGBA, _GL_UNSIGNED_BYTE, address)

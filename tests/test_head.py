@@ -100,6 +100,18 @@ def test_textures_change_only_when_leds_change(
         np.testing.assert_array_equal(fresh.render("front", 320, 240), img)
 
 
+def test_read_back_is_exactly_mujocos(neutral: NicoHead) -> None:
+    """The head reads frames back as RGBA and converts them itself: the same pixels as
+    ``mujoco.Renderer.render`` of the same context gives."""
+    neutral.set_expression(preset("surprise"))
+    for camera in ("front", "left_eye"):
+        img = neutral.render(camera, 200, 150)
+        renderer = neutral._views[(200, 150)].renderer
+        renderer.update_scene(neutral.data, camera)
+        np.testing.assert_array_equal(img, renderer.render())
+        assert img.flags.c_contiguous and img is not neutral.render(camera, 200, 150)
+
+
 def test_a_context_that_missed_changes_gets_all_of_them() -> None:
     """A context that skipped several versions is sent every row changed since it rendered,
     not only the rows of the latest change (here the brows, then the mouth, change)."""
