@@ -130,7 +130,7 @@ class HumanParticipant:
         """
         mood = np.asarray(context.get("mood"), dtype=np.float32)
         self._print(
-            f"\n{context.get('header', '')}\n  \"{context.get('text', '')}\" "
+            f'\n{context.get("header", "")}\n  "{context.get("text", "")}" '
             f"(portrays {intended})\n  NICO's face: {context.get('face', '?')}\n"
             f"  NICO's mood: {describe_mood(mood)}"
         )

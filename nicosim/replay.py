@@ -36,7 +36,7 @@ from nicosim.replay_session import Learner
 from nicosim.story import Story
 from nicosim.users import SyntheticUser
 
-__all__ = ["ReplayConfig", "Job", "run_job", "run_replay"]
+__all__ = ["Job", "ReplayConfig", "run_job", "run_replay"]
 
 
 @dataclass(frozen=True)

@@ -186,4 +186,3 @@ def ensure_models(cache: Path, cfg: ModelsConfig) -> Models:
         seconds,
         {k: metrics[k] for k in keep if k in metrics},
     )
-

@@ -78,7 +78,8 @@ class Session:
 
     def plan(self) -> list[tuple[str, int, Any]]:
         """(phase, index, dialogue) of every dialogue, in order."""
-        return [(p, i, d) for p, s in zip(PHASES, self.stories) for i, d in enumerate(s.dialogues)]
+        pairs = zip(PHASES, self.stories, strict=True)
+        return [(p, i, d) for p, story in pairs for i, d in enumerate(story.dialogues)]
 
     def run(self, resume: bool) -> list[dict[str, Any]]:
         """Tell both stories (continuing a saved state with ``resume``); return the log rows."""

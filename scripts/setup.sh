@@ -36,12 +36,16 @@ echo "[setup] installing nicosim and its dependencies into .venv"
 # Only the dev extra: the "bench" extra (stable-baselines3, for bench_expression.py) stays
 # opt-in, `pip install -e ".[bench]"`, so the test setup stays lean.
 .venv/bin/python -m pip install -q -e ".[dev]"
-echo "[setup] compiling librosa's kernels once"
+echo "[setup] compiling librosa's and the GWR's numba kernels once (cached on disk)"
 .venv/bin/python - <<'PY'
 import numpy as np
 import librosa
 librosa.feature.melspectrogram(y=np.zeros(8000, np.float32), sr=16000, n_fft=1024,
                                hop_length=125, win_length=160, window="hamming", n_mels=64)
+from affect.gwr import GWR, GWRConfig
+for dtype in ("float32", "float64"):
+    x = np.random.default_rng(0).normal(size=(40, 8)).astype(dtype)
+    GWR(8, GWRConfig(num_labels=2, dtype=dtype), seed=0).fit(x, np.arange(40) % 2, epochs=2)
 PY
 echo "$want" > "$stamp"
 echo "[setup] done"

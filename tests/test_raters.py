@@ -30,14 +30,18 @@ def test_oracle_is_empathic_not_mimicking() -> None:
     oracle = AppropriatenessOracle()
     assert not oracle.appropriate("anger", "anger")  # answering anger with anger escalates
     assert oracle.appropriate("anger", "sadness") and oracle.appropriate("anger", "neutral")
-    assert oracle.appropriate("sadness", "sadness") and not oracle.appropriate("sadness", "happiness")
+    assert oracle.appropriate("sadness", "sadness") and not oracle.appropriate(
+        "sadness", "happiness"
+    )
     ok, score, shown = oracle.judge("anger", preset("sadness"))
     assert ok and shown == "sadness" and score > 0.9
     ok, score, shown = oracle.judge("anger", preset("anger"))
     assert not ok and shown == "anger" and score < 0.1
     # The graded score rises as the face moves from the anger preset toward the sadness one.
-    scores = [oracle.judge("anger", (1 - t) * preset("anger") + t * preset("sadness"))[1]
-              for t in np.linspace(0, 1, 6)]  # fmt: skip
+    scores = [
+        oracle.judge("anger", (1 - t) * preset("anger") + t * preset("sadness"))[1]
+        for t in np.linspace(0, 1, 6)
+    ]
     assert scores[-1] > scores[0] and max(scores) == scores[-1]
 
 
@@ -86,10 +90,13 @@ def test_annotators_judge_what_was_expressed_with_their_own_noise() -> None:
     assert all(len(v) == 10 for v in votes)
     mean = float(np.mean(votes))
     assert 0.7 < mean < 1.0  # mostly appropriate, not unanimously (noise)
-    assert np.mean([panel.rate(oracle, "anger", "anger", "P1", "evaluation", i)
-                    for i in range(40)]) < 0.3  # fmt: skip
-    assert votes == [panel.rate(oracle, "anger", "sadness", "P1", "evaluation", i)
-                     for i in range(40)]  # fmt: skip
+    assert (
+        np.mean([panel.rate(oracle, "anger", "anger", "P1", "evaluation", i) for i in range(40)])
+        < 0.3
+    )
+    assert votes == [
+        panel.rate(oracle, "anger", "sadness", "P1", "evaluation", i) for i in range(40)
+    ]
     # The participant judges by intent: a sad face after a happy-looking clip that meant anger.
     participant = ScriptedParticipant(oracle)
     assert participant.rate("anger", preset("sadness")).appropriate

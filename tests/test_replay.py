@@ -18,8 +18,12 @@ from nicosim.cli import main
 
 pytestmark = pytest.mark.slow
 
-TRAIN = [("happiness", "I won the garden prize!"), ("anger", "They cut down my tree!"),
-         ("sadness", "My old dog is very ill."), ("anger", "Nobody listens to us!")]  # fmt: skip
+TRAIN = [
+    ("happiness", "I won the garden prize!"),
+    ("anger", "They cut down my tree!"),
+    ("sadness", "My old dog is very ill."),
+    ("anger", "Nobody listens to us!"),
+]
 EVAL = [("sadness", "I miss my grandmother."), ("happiness", "We are going on holiday!")]
 VOLATILE = ("seconds", "face_latency_s")
 
@@ -37,13 +41,34 @@ def setup(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     """Tiny models in a shared cache, two short stories and the common arguments."""
     root = tmp_path_factory.mktemp("replay")
     args = [
-        "--cache", str(root / "cache"),
-        "--training-story", str(_story(root / "train.toml", "Train", TRAIN)),
-        "--evaluation-story", str(_story(root / "eval.toml", "Eval", EVAL)),
-        "--participants", "2", "--actors", "2", "--statements", "1", "--epochs-vision", "1", "--epochs-audio", "1",
-        "--epochs-joint", "1", "--gwr-epochs", "3", "--expression-episodes", "40",
-        "--updates-per-dialogue", "10", "--annotators", "4", "--quiet",
-    ]  # fmt: skip
+        "--cache",
+        str(root / "cache"),
+        "--training-story",
+        str(_story(root / "train.toml", "Train", TRAIN)),
+        "--evaluation-story",
+        str(_story(root / "eval.toml", "Eval", EVAL)),
+        "--participants",
+        "2",
+        "--actors",
+        "2",
+        "--statements",
+        "1",
+        "--epochs-vision",
+        "1",
+        "--epochs-audio",
+        "1",
+        "--epochs-joint",
+        "1",
+        "--gwr-epochs",
+        "3",
+        "--expression-episodes",
+        "40",
+        "--updates-per-dialogue",
+        "10",
+        "--annotators",
+        "4",
+        "--quiet",
+    ]
     return {"root": root, "args": args}
 
 
@@ -110,10 +135,24 @@ def test_killed_replay_resumes_to_the_same_results(
     setup: dict[str, Any], uninterrupted: Path
 ) -> None:
     out = setup["root"] / "killed"
-    cmd = [sys.executable, "-m", "nicosim.cli", "replay", "--out", str(out), "--workers", "1",
-           "--no-video", *setup["args"]]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            env=os.environ | {"PYTHONUNBUFFERED": "1"})  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "nicosim.cli",
+        "replay",
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+        "--no-video",
+        *setup["args"],
+    ]
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        env=os.environ | {"PYTHONUNBUFFERED": "1"},
+    )
     progress = out / "P1" / "state" / "progress.json"
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and proc.poll() is None:
@@ -125,8 +164,21 @@ def test_killed_replay_resumes_to_the_same_results(
     proc.wait()
     done = json.loads(progress.read_text())["done"]
     assert 2 <= done < 6
-    assert main(["replay", "--out", str(out), "--resume", "--workers", "1", "--no-video",
-                 *setup["args"]]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "replay",
+                "--out",
+                str(out),
+                "--resume",
+                "--workers",
+                "1",
+                "--no-video",
+                *setup["args"],
+            ]
+        )
+        == 0
+    )
     for pid in ("P1", "P2"):
         assert _stable(_rows(out, pid)) == _stable(_rows(uninterrupted, pid))
     assert len(list((out / "P1" / "state").glob("step-*"))) == 1
@@ -134,19 +186,32 @@ def test_killed_replay_resumes_to_the_same_results(
 
 def test_human_ratings_from_stdin_are_learnt_and_never_lost(setup: dict[str, Any]) -> None:
     out = setup["root"] / "human"
-    cmd = [sys.executable, "-m", "nicosim.cli", "replay", "--out", str(out), "--reward", "human",
-           "--no-video", *setup["args"], "--participants", "1"]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "nicosim.cli",
+        "replay",
+        "--out",
+        str(out),
+        "--reward",
+        "human",
+        "--no-video",
+        *setup["args"],
+        "--participants",
+        "1",
+    ]
     # Two answers (one of them after a bad one), then the input ends: the session stops.
     first = subprocess.run(cmd, input="y\nwhat\nn\n", capture_output=True, text=True, timeout=600)
     assert first.returncode == 0, first.stderr
     assert "please answer yes, no or skip" in first.stdout
     assert "NICO's face: " in first.stdout and "faces/" in first.stdout
     assert "every rating given is kept" in first.stdout
-    journal = json.loads((out / "ratings.json").read_text())
+    journal = json.loads((out / "P1" / "ratings.json").read_text())
     assert [v["answer"] for v in journal.values()] == ["yes", "no"]
     # Resume: the two given ratings are not asked again; four more answers finish the stories.
-    second = subprocess.run([*cmd, "--resume"], input="s\ny\ny\nn\n", capture_output=True,
-                            text=True, timeout=600)  # fmt: skip
+    second = subprocess.run(
+        [*cmd, "--resume"], input="s\ny\ny\nn\n", capture_output=True, text=True, timeout=600
+    )
     assert second.returncode == 0, second.stderr
     rows = _rows(out, "P1")
     answers = [r["participant_answer"] for r in rows]
@@ -186,13 +251,28 @@ def test_missing_and_corrupt_clips_are_reported_and_the_story_goes_on(
     ns.training_story = Path(setup["args"][setup["args"].index("--training-story") + 1])
     ns.evaluation_story = Path(setup["args"][setup["args"].index("--evaluation-story") + 1])
     a = setup["args"]
-    mcfg = ModelsConfig(actors=2, statements=1, epochs_vision=1, epochs_audio=1, epochs_joint=1,
-                        gwr_epochs=3, expression_episodes=40)  # fmt: skip
+    mcfg = ModelsConfig(
+        actors=2,
+        statements=1,
+        epochs_vision=1,
+        epochs_audio=1,
+        epochs_joint=1,
+        gwr_epochs=3,
+        expression_episodes=40,
+    )
     models = ensure_models(Path(a[a.index("--cache") + 1]), mcfg)
     assert all(v == 0.0 for v in models.seconds.values())  # the fixture's models, cached
     out = setup["root"] / "data_run"
-    rows = run_replay(out, users, _stories(ns), models, ReplayConfig(video=False),
-                      AppropriatenessOracle(), DatasetRecordings(index), progress=False)["P1"]  # fmt: skip
+    rows = run_replay(
+        out,
+        users,
+        _stories(ns),
+        models,
+        ReplayConfig(video=False),
+        AppropriatenessOracle(),
+        DatasetRecordings(index),
+        progress=False,
+    )["P1"]
     by = {r["expressed"]: r for r in rows}
     assert by["anger"]["status"] == "skipped"
     assert "01-01-05-01-01-01-01.mp4" in by["anger"]["error"]

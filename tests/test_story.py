@@ -76,8 +76,17 @@ def test_cli_rejects_a_bad_story_before_running(
     bad.write_text(GOOD.replace("5.5", "9"))
     out = tmp_path / "out"
     # A cache that does not exist: if anything ran, it would start building models there.
-    code = main(["replay", "--training-story", str(bad), "--out", str(out),
-                 "--cache", str(tmp_path / "cache")])  # fmt: skip
+    code = main(
+        [
+            "replay",
+            "--training-story",
+            str(bad),
+            "--out",
+            str(out),
+            "--cache",
+            str(tmp_path / "cache"),
+        ]
+    )
     assert code == 2
     err = capsys.readouterr().err
     assert "bad.toml: dialogue 1, duration 9 s" in err

@@ -132,7 +132,7 @@ class AppropriatenessOracle:
     @property
     def matrix(self) -> npt.NDArray[np.float64]:
         """The table as a 5x5 array (rows: portrayed emotion, columns: robot expression)."""
-        return self._matrix  # type: ignore[attr-defined,no-any-return]
+        return self._matrix  # type: ignore[attr-defined]
 
     def appropriate(self, portrayed: str | int, shown: str | int) -> bool:
         """Whether showing ``shown`` answers ``portrayed`` appropriately."""
@@ -142,7 +142,11 @@ class AppropriatenessOracle:
         """(appropriate?, graded score in [0, 1], shown emotion) of a face for ``portrayed``."""
         reading = read_face(code, self.temperature)
         row = self.matrix[emotion_index(portrayed)]
-        return self.appropriate(portrayed, reading.shown), float(row @ reading.shares), reading.shown
+        return (
+            self.appropriate(portrayed, reading.shown),
+            float(row @ reading.shares),
+            reading.shown,
+        )
 
     def to_json(self) -> dict[str, Any]:
         """Plain JSON of the configuration."""
