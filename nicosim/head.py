@@ -3,8 +3,8 @@
 The head either owns a MuJoCo model and renders it with :class:`mujoco.Renderer`, or wraps a
 dm_control :class:`~dm_control.mujoco.Physics` built from the same scene and renders through
 ``physics.render`` (so dm_control tasks show the face). The LED matrices become texture
-images in ``model.tex_data``; a texture is re-uploaded to a GL context only when its LEDs
-changed since that context last saw it.
+images in ``model.tex_data``; a GL context is sent only the LED rows that changed since it
+last drew (see :mod:`nicosim.leds`), and frames are read back as RGBA (see ``_View``).
 """
 
 from __future__ import annotations

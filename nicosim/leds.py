@@ -8,14 +8,15 @@ face, where the LEDs shine through a white mask).
 
 Changing LEDs must cost little next to a frame. ``mjr_uploadTexture`` re-specifies the whole
 texture and rebuilds every mipmap level (about 0.5 ms on llvmpipe), so a change is uploaded
-with ``glTexSubImage2D`` for just the LED rows that changed. Each context's copy of the atlas
-is re-specified once as RGBA8 (MuJoCo allocates RGB textures, which llvmpipe converts on every
-update and on the next draw) and sampled without mipmaps (bilinear): regenerating them would
-cost three times the upload, and the soft LED dots, 8 texels wide, stay clean when drawn down
-to half size. Updates come from an RGBA copy of the atlas kept next to ``tex_data``, so the
-driver copies rows instead of converting texels (a seventh of the time), and go through bare
-ctypes entry points (PyOpenGL's checking wrappers cost more than the copy). The changed LEDs'
-tiles are written into both images by one compiled loop.
+with ``glTexSubImage2D`` for just the rows of LEDs that changed. Each context's copy of the
+atlas is re-specified once as RGBA8 (MuJoCo allocates RGB textures, which llvmpipe converts on
+every update and on the next draw) and sampled without mipmaps (bilinear): regenerating them
+would cost three times the upload, and the soft LED dots, 8 texels wide, stay clean when drawn
+down to half size. Updates are sent from an RGBA copy of the atlas kept next to ``tex_data``,
+so that the driver copies rows instead of converting texels (17 us instead of about 100 for
+the whole atlas), through bare ctypes entry points (:func:`bare_gl`). One compiled loop
+compares the new LED matrices with the painted ones and writes the tiles of the LEDs that
+changed into both images (about 10 us for a random new face, a sixth of numpy's cost).
 """
 
 from __future__ import annotations
@@ -169,13 +170,13 @@ class LedTextures:
             )
         self.tex_id = int(tex.id)
         adr = int(tex.adr[0])
-        self._atlas = model.tex_data[adr : adr + h * w * c].reshape(h, w, c)  # a view
+        self._atlas = model.tex_data[adr : adr + h * w * c].reshape(h, w, c, copy=False)
         self._rgba = np.full((h, w, 4), 255, dtype=np.uint8)
         self._rgba[..., :3] = self._atlas
         self._grid = np.full(GRID_SHAPE, 2, dtype=np.uint8)  # 2: not painted yet
         self._span = np.zeros(2, dtype=np.int64)
         self._tiles = _tile_rows()
-        self._rgb_rows = self._atlas.reshape(h, w * c)  # views of the two atlases
+        self._rgb_rows = self._atlas.reshape(h, w * c, copy=False)  # views of the two atlases
         self._texels = self._rgba.view(np.uint32)[..., 0]
         self._row_version = np.zeros(GRID_SHAPE[0], dtype=np.int64)
         self._last: tuple[int, int] = (0, ATLAS_SHAPE[0])
