@@ -27,6 +27,8 @@ trains the perception of a user's audio-visual clips, and learns which faces exp
 robot's mood.
 
 examples:
+  nicosim replay --out out/                      the simulated user study (the main job)
+  nicosim replay --out out/ --resume             continue it after an interruption
   nicosim demo --out out/                        gallery of the five emotions and a video
   nicosim render --emotion happiness --out face.png
   nicosim render --code 1 0 1 0 1 0 1 0 -1 -.5 1 0 -1 -.5 1 0 --out c.png
