@@ -110,27 +110,46 @@ def window_starts(
     return np.round(np.arange(n_windows) * hop * config.sample_rate).astype(np.int64)
 
 
+_BATCH = 32
+"""Windows transformed at once (bounds the temporary arrays to a few MB)."""
+
+
 @functools.lru_cache(maxsize=4)
 def _filters(
     sample_rate: int, n_fft: int, win_length: int, n_mels: int
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float32]]:
-    """librosa's periodic Hamming window and its mel filters, transposed (bins x mels)."""
+) -> tuple[
+    npt.NDArray[np.float64], npt.NDArray[np.intp], npt.NDArray[np.intp], npt.NDArray[np.float64]
+]:
+    """librosa's periodic Hamming window and its mel filters as sparse rows.
+
+    Returns:
+        The window, then for the filters one after the other: the FFT bins each weighs, where
+        each filter's bins start in that list, and the weights.
+    """
     import librosa  # lazy: librosa's first import is slow
 
     window = np.asarray(librosa.filters.get_window("hamming", win_length, fftbins=True))
-    basis = librosa.filters.mel(sr=sample_rate, n_fft=n_fft, n_mels=n_mels)
-    return window.astype(np.float64), np.ascontiguousarray(basis.T, dtype=np.float32)
+    basis = np.asarray(librosa.filters.mel(sr=sample_rate, n_fft=n_fft, n_mels=n_mels))
+    rows = [np.flatnonzero(r) if np.any(r) else np.zeros(1, np.intp) for r in basis]
+    bins = np.concatenate(rows).astype(np.intp)
+    starts = np.cumsum([0] + [len(r) for r in rows[:-1]]).astype(np.intp)
+    weights = np.concatenate([basis[m, r] for m, r in enumerate(rows)]).astype(np.float64)
+    return window.astype(np.float64), bins, starts, weights
 
 
 def log_mel(windows: npt.NDArray[np.float32], config: AudioConfig) -> npt.NDArray[np.float32]:
     """Natural-log mel power spectrogram of each row of ``windows`` (n x 8000) -> n x 64 x 65.
 
     Equal (to float32 rounding) to ``log(max(librosa.feature.melspectrogram(...), amin))``
-    with centred, zero-padded frames; windows are transformed in batches of 64.
+    with centred, zero-padded frames. The mel filters are applied as the sparse rows they are
+    (each FFT bin feeds at most two filters), in float64 and without BLAS, whose idle worker
+    threads would spin on cores the video decoder needs.
     """
     w = np.ascontiguousarray(windows, dtype=np.float32)
     n, length = w.shape
-    window, basis = _filters(config.sample_rate, config.n_fft, config.win_length, config.n_mels)
+    window, bins, starts, weights = _filters(
+        config.sample_rate, config.n_fft, config.win_length, config.n_mels
+    )
     win, hop, half = config.win_length, config.hop_length, config.n_fft // 2
     frames = 1 + (length + 2 * half - config.n_fft) // hop
     # librosa centres frame t at sample t*hop and its window at the middle of n_fft samples:
@@ -138,13 +157,13 @@ def log_mel(windows: npt.NDArray[np.float32], config: AudioConfig) -> npt.NDArra
     offset = (config.n_fft - win) // 2 - half
     right = max(0, (frames - 1) * hop + offset + win - length)
     out = np.empty((n, config.n_mels, frames), np.float32)
-    for i in range(0, n, 64):
-        padded = np.pad(w[i : i + 64], ((0, 0), (-offset, right)))
+    for i in range(0, n, _BATCH):
+        padded = np.pad(w[i : i + _BATCH], ((0, 0), (-offset, right)))
         segs = np.lib.stride_tricks.sliding_window_view(padded, win, axis=-1)[:, ::hop][:, :frames]
         spec = np.fft.rfft(segs * window, n=config.n_fft, axis=-1)
-        power = (spec.real**2 + spec.imag**2).astype(np.float32)
-        mel = np.matmul(power, basis).transpose(0, 2, 1)
-        out[i : i + 64] = np.log(np.maximum(mel, config.amin))
+        power = spec.real**2 + spec.imag**2
+        mel = np.add.reduceat(power[..., bins] * weights, starts, axis=-1)
+        out[i : i + _BATCH] = np.log(np.maximum(mel, config.amin)).transpose(0, 2, 1)
     return out
 
 
