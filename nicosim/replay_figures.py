@@ -61,13 +61,16 @@ def _save(fig: Any, path: str | os.PathLike[str]) -> None:
 
 
 def _mood_axes(ax: Any, rows: Sequence[Row], title: str) -> None:
-    """Stacked mood fractions against the interaction number, evaluation shaded."""
+    """Stacked mood fractions per interaction, evaluation shaded."""
     x = np.array([int(r["step"]) + 1 for r in rows])
     mood = np.array([r["mood"] for r in rows], dtype=float).reshape(len(rows), len(EMOTIONS))
-    if len(rows):
-        ax.stackplot(
-            x, mood.T, labels=EMOTIONS, colors=[EMOTION_COLOURS[e] for e in EMOTIONS], alpha=0.9
-        )
+    # The mood holds from one dialogue to the next: one stacked column per interaction
+    # (a line between interactions would draw moods the robot never had).
+    bottom = np.zeros(len(rows))
+    for k, e in enumerate(EMOTIONS):
+        ax.bar(x, mood[:, k], width=1.0, bottom=bottom, color=EMOTION_COLOURS[e], label=e,
+               alpha=0.9, linewidth=0)  # fmt: skip
+        bottom += mood[:, k]
     evaluation = [int(r["step"]) + 1 for r in rows if r["phase"] == "evaluation"]
     if evaluation:
         # A light veil keeps the colours readable; the line and labels mark the phases.
@@ -83,7 +86,7 @@ def _mood_axes(ax: Any, rows: Sequence[Row], title: str) -> None:
     ax.set(xlabel="interaction", ylabel="mood (fraction)", ylim=(0, 1))
     ax.set_title(title, pad=14)
     if len(x):
-        ax.set_xlim(x.min(), max(x.max(), x.min() + 1))
+        ax.set_xlim(x.min() - 0.5, x.max() + 0.5)
 
 
 def plot_mood_evolution(rows: Sequence[Row], path: str | os.PathLike[str]) -> None:
