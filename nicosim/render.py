@@ -219,6 +219,7 @@ def write_mp4(
     total: int | None = None,
     progress: bool = True,
     crf: int = 20,
+    preset: str = "veryfast",
 ) -> Path:
     """Atomically encode RGB frames to an H.264 MP4 (yuv420p, plays everywhere).
 
@@ -229,8 +230,10 @@ def write_mp4(
         total: number of frames, for the progress bar.
         progress: show a progress bar on stderr.
         crf: x264 constant rate factor (lower is better quality).
+        preset: x264 speed preset (``ultrafast`` ... ``veryslow``: faster is larger).
     """
     import av
+    import cv2
     from tqdm import tqdm
 
     target = Path(path)
@@ -252,8 +255,11 @@ def write_mp4(
                     raise UserError(f"video frames must have even width and height, got {w}x{h}")
                 stream = container.add_stream("libx264", rate=round(fps))
                 stream.width, stream.height, stream.pix_fmt = w, h, "yuv420p"
-                stream.options = {"crf": str(crf), "preset": "veryfast"}
-            video_frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(frame), format="rgb24")
+                stream.options = {"crf": str(crf), "preset": preset}
+            # OpenCV's BT.601 limited-range conversion gives swscale's exact YUV values at a
+            # tenth of the cost of letting the encoder convert RGB.
+            yuv = cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_RGB2YUV_I420)
+            video_frame = av.VideoFrame.from_ndarray(yuv, format="yuv420p")
             container.mux(stream.encode(video_frame))
         if stream is None:
             raise UserError(f"no frames to write to {target}")

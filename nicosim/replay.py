@@ -186,7 +186,9 @@ def run_replay(
     total = len(users) * sum(len(s) for s in stories)
     human = cfg.reward == "human"
     workers = 1 if human else max(1, min(workers, len(users)))
-    bar = tqdm(total=total, desc="replay", unit="dialogue", disable=not progress or human)
+    done = sum(_done(out / u.pid) for u in users) if resume else 0
+    bar = tqdm(total=total, initial=done, desc="replay", unit="dialogue",
+               disable=not progress or human)  # fmt: skip
     jobs = [
         Job(u, stories, models, cfg, oracle, out, recordings, key, resume, input_fn=input_fn)
         for u in users
@@ -221,6 +223,14 @@ def run_replay(
     bar.close()
     print(f"replayed {total} dialogues of {len(users)} participants into {out}", file=sys.stderr)
     return {u.pid: results[u.pid] for u in users}
+
+
+def _done(folder: Path) -> int:
+    """Dialogues a participant's saved state has completed (0 if none or unreadable)."""
+    try:
+        return int(json.loads((folder / "state" / "progress.json").read_text())["done"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return 0
 
 
 class _BarQueue:

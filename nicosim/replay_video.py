@@ -265,6 +265,7 @@ def write_participant_video(
     fps: int = 25,
     progress: bool = True,
     crf: int = 26,
+    preset: str = "veryfast",
     head: NicoHead | None = None,
 ) -> Path:
     """Write one participant's story (their log rows, in order) as an H.264 MP4.
@@ -277,6 +278,7 @@ def write_participant_video(
         progress: show a progress bar on stderr.
         crf: x264 quality; 26 looks clean at this size and encodes noisy clips far faster
             (and 8x smaller) than 20.
+        preset: x264 speed preset (see :func:`nicosim.render.write_mp4`).
         head: a head to render the face with (reused across participants saves a GL
             context); by default one is made and closed here.
 
@@ -296,7 +298,9 @@ def write_participant_video(
     nico = NicoHead() if head is None else head
     try:
         frames = _frames(rows, layout, nico, fps)
-        return write_mp4(out_path, frames, fps, total=estimate, progress=progress, crf=crf)
+        return write_mp4(
+            out_path, frames, fps, total=estimate, progress=progress, crf=crf, preset=preset
+        )
     finally:
         if own:
             nico.close()
