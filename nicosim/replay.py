@@ -22,7 +22,7 @@ import multiprocessing
 import shutil
 import sys
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -205,21 +205,14 @@ def run_replay(
             for job in jobs:
                 job.queue = queue
             futures = {pool.submit(run_job, job): job.user.pid for job in jobs}
-            pending = set(futures)
+            pending: set[Any] = set(futures)
             while pending:
-                while not queue.empty():
+                _, pending = wait(pending, timeout=0.1, return_when=FIRST_EXCEPTION)
+                while not queue.empty():  # one row per completed dialogue
                     queue.get()
                     bar.update(1)
-                pending = {f for f in pending if not f.done()}
-                if pending:
-                    import time
-
-                    time.sleep(0.1)
             for f, pid in futures.items():
-                results[pid] = f.result()
-            while not queue.empty():
-                queue.get()
-                bar.update(1)
+                results[pid] = f.result()  # a worker's error (e.g. a bad state) surfaces here
     bar.close()
     print(f"replayed {total} dialogues of {len(users)} participants into {out}", file=sys.stderr)
     return {u.pid: results[u.pid] for u in users}

@@ -8,7 +8,8 @@ rating is the reward) and the annotators judge it. Each rated training interacti
 the participant's online replay buffer and the agent, which starts from the pre-trained actor,
 is trained from it at once. The evaluation story is only rated; the pre-trained actor's face
 for the same mood is rated too (the ``baseline``), so the two actors are compared on exactly
-the same moods. A dialogue whose clip is missing or unreadable is logged as ``skipped`` with
+the same moods; the baseline is always rated by the scripted participant and the annotators
+(with ``--reward human`` the person is asked only about the face NICO really showed). A dialogue whose clip is missing or unreadable is logged as ``skipped`` with
 the reason, and the story goes on with the face unchanged.
 """
 
