@@ -258,7 +258,8 @@ def write_mp4(
                 stream.options = {"crf": str(crf), "preset": preset}
             # OpenCV's BT.601 limited-range conversion gives swscale's exact YUV values at a
             # tenth of the cost of letting the encoder convert RGB.
-            yuv = cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_RGB2YUV_I420)
+            rgb = np.ascontiguousarray(frame)
+            yuv = np.asarray(cv2.cvtColor(rgb, cv2.COLOR_RGB2YUV_I420), dtype=np.uint8)
             video_frame = av.VideoFrame.from_ndarray(yuv, format="yuv420p")
             container.mux(stream.encode(video_frame))
         if stream is None:

@@ -1,16 +1,19 @@
 """One participant's replay: their stories, dialogue by dialogue, through NICO's whole chain.
 
-For each dialogue (paper, section III-B): the participant's clip goes through perception (the
-MCCNN's 300-d features per 0.5 s window), the Perception GWR, the participant's affective
-memory and the robot's mood toward them; the actor turns the mood into a face (with exploration
-noise while the training story is told), the head renders it, the participant rates it (their
-rating is the reward) and the annotators judge it. Each rated training interaction goes into
-the participant's online replay buffer and the agent, which starts from the pre-trained actor,
-is trained from it at once. The evaluation story is only rated; the pre-trained actor's face
-for the same mood is rated too (the ``baseline``), so the two actors are compared on exactly
-the same moods; the baseline is always rated by the scripted participant and the annotators
-(with ``--reward human`` the person is asked only about the face NICO really showed). A dialogue whose clip is missing or unreadable is logged as ``skipped`` with
-the reason, and the story goes on with the face unchanged.
+For each dialogue (paper, section III-B): the participant's clip goes through
+:class:`affect.empathy.EmpathyChain`: perception (the MCCNN's 300-d features per 0.5 s window),
+the Perception GWR, the participant's affective memory and the robot's mood toward them, and
+the actor, which turns the mood into a face (with exploration noise while the training story is
+told). The head renders it, the participant rates it (their rating is the reward) and the
+annotators judge it. Each rated training interaction goes into the participant's online replay
+buffer and the agent, which starts from the pre-trained actor, is trained from it at once.
+
+The evaluation story is only rated. The pre-trained actor's face for the same mood is rated
+too (the ``baseline``), so the two actors are compared on exactly the same moods; the baseline
+is always rated by the scripted participant and the annotators (with ``--reward human`` the
+person is asked only about the face NICO really showed). A dialogue whose clip is missing or
+unreadable is logged as ``skipped`` with the reason, and the story goes on with the face
+unchanged.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from affect.emotions import EMOTIONS
+from affect.empathy import EmpathyChain
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.expression.ddpg import DDPG
 from affect.expression.layout import preset
@@ -92,10 +96,13 @@ class Session:
             intrinsic, agent, buffer = snap.intrinsic, snap.agent, snap.buffer
         else:
             done, self.rows = 0, []
-            seed = [self.user.seed, int(self.user.pid.lstrip("P") or 0)]
-            intrinsic = IntrinsicEmotions(self.perception_gwr, seed=np.random.default_rng(seed))
             agent = DDPG.load(self.pretrained)
+            seed = [self.user.seed, int(self.user.pid.lstrip("P") or 0)]
+            intrinsic = EmpathyChain(self.perception, self.perception_gwr, agent).new_user(
+                np.random.default_rng(seed)
+            )
             buffer = ReplayBuffer(self.learner.buffer_size)
+        chain = EmpathyChain(self.perception, self.perception_gwr, agent, intrinsic.config)
         baseline = DDPG.load(self.pretrained)
         journal = self.state.ratings()
         (self.folder / "faces").mkdir(parents=True, exist_ok=True)
@@ -104,7 +111,7 @@ class Session:
             for step, (phase, index, dialogue) in enumerate(self.plan()):
                 if step < done:
                     continue
-                row = self._dialogue(step, phase, index, dialogue, intrinsic, agent, baseline, head)
+                row = self._dialogue(step, phase, index, dialogue, chain, intrinsic, baseline, head)
                 if row["status"] == "ok":
                     rate_and_learn(self, row, agent, buffer, journal)
                 self.rows.append(row)
@@ -133,8 +140,8 @@ class Session:
         phase: str,
         index: int,
         dialogue: Any,
+        chain: EmpathyChain,
         intrinsic: IntrinsicEmotions,
-        agent: DDPG,
         baseline: DDPG,
         head: Any,
     ) -> dict[str, Any]:
@@ -157,15 +164,15 @@ class Session:
         seconds: dict[str, float] = {}
         t = time.perf_counter()
         try:
-            enc = self.perception.encode(clip)
+            enc = chain.perceive(clip)
         except (MediaError, NoFaceError, OSError) as exc:
             return {**row, **self._skipped(f"{clip.name}: {exc}")}
         seconds["perception"] = time.perf_counter() - t
         t = time.perf_counter()
-        state = intrinsic.interact(enc.features)
+        state = chain.feel(intrinsic, enc)
         seconds["affect"] = time.perf_counter() - t
         t = time.perf_counter()
-        code = agent.act(state.mood, explore=phase == "training")
+        code = chain.express(state.mood, explore=phase == "training")
         seconds["actor"] = time.perf_counter() - t
         t = time.perf_counter()
         head.set_expression(code)
