@@ -264,8 +264,8 @@ def write_participant_video(
     size: tuple[int, int] = (640, 360),
     fps: int = 25,
     progress: bool = True,
-    crf: int = 26,
-    preset: str = "veryfast",
+    crf: int = 30,
+    preset: str = "ultrafast",
     head: NicoHead | None = None,
 ) -> Path:
     """Write one participant's story (their log rows, in order) as an H.264 MP4.
@@ -276,9 +276,11 @@ def write_participant_video(
         size: (width, height) of the video, both even, at least 320x180.
         fps: frames per second; clips of another rate are resampled by time.
         progress: show a progress bar on stderr.
-        crf: x264 quality; 26 looks clean at this size and encodes noisy clips far faster
-            (and 8x smaller) than 20.
-        preset: x264 speed preset (see :func:`nicosim.render.write_mp4`).
+        crf: x264 quality (lower is better).
+        preset: x264 speed preset (see :func:`nicosim.render.write_mp4`). The default pair,
+            ``ultrafast`` at 30, encodes at about 1.2 ms a frame here (``veryfast`` at 26:
+            2.9 ms, the biggest cost of a cached replay) into about 2.5 MB per participant;
+            the text and the LEDs stay sharp.
         head: a head to render the face with (reused across participants saves a GL
             context); by default one is made and closed here.
 
