@@ -2,17 +2,25 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from affect.data.writers import write_mp4
+from affect.perception import clip as clip_module
 from affect.perception.audio import AudioConfig, clip_mels
 from affect.perception.clip import clip_inputs
 from affect.perception.faces import FaceConfig, NoFaceError, face_windows
-from affect.perception.media import iter_frames, probe
-from tests.perception_fixtures import face_frames, tone, write_synthetic_clip
+from affect.perception.media import ClipInfo, iter_frames, probe
+from tests.perception_fixtures import (
+    face_frames,
+    tone,
+    write_avi,
+    write_synthetic_clip,
+    write_tone_wav,
+)
 
 FRAMED = FaceConfig(detector="none")
 
@@ -71,3 +79,28 @@ def test_a_video_error_is_reported_before_an_audio_error(tmp_path: Path) -> None
     wav.write_bytes(b"")
     with pytest.raises(NoFaceError, match=r"one.mp4: 1 frame\(s\)"):
         clip_inputs(one, wav, FRAMED)
+
+
+@pytest.mark.parametrize("declared", [0, 400], ids=["unknown", "too many"])
+def test_a_wrong_or_missing_frame_count_changes_nothing(
+    clip: Path, declared: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    want = clip_inputs(clip, None, FRAMED)
+
+    def fake_probe(path: Path) -> ClipInfo:
+        return dataclasses.replace(probe(path), frames=declared)
+
+    monkeypatch.setattr(clip_module, "probe", fake_probe)
+    got = clip_inputs(clip, None, FRAMED)
+    np.testing.assert_array_equal(got.faces, want.faces)
+    np.testing.assert_array_equal(got.mels, want.mels)
+    assert got.n_frames == 40
+
+
+def test_an_avi_with_a_separate_stereo_wav(tmp_path: Path) -> None:
+    video = write_avi(tmp_path / "sa01.avi", face_frames(30))
+    wav = write_tone_wav(tmp_path / "sa01.wav", 1.5, 44100, channels=2)
+    ci = clip_inputs(video, wav, FRAMED)
+    mels = clip_mels(wav, AudioConfig(), 25.0, 12, 2)
+    assert ci.faces.shape == (2, 3, 64, 64) and ci.n_frames == 30
+    np.testing.assert_array_equal(ci.mels, mels)
