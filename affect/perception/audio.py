@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import functools
 import os
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,6 +36,7 @@ __all__ = [
     "clip_mels",
     "log_mel",
     "pre_emphasis",
+    "prepare",
     "silent_windows",
     "window_starts",
 ]
@@ -135,6 +137,24 @@ def _filters(
     starts = np.cumsum([0] + [len(r) for r in rows[:-1]]).astype(np.intp)
     weights = np.concatenate([basis[m, r] for m, r in enumerate(rows)]).astype(np.float64)
     return window.astype(np.float64), bins, starts, weights
+
+
+_PREPARED_LOCK = threading.Lock()
+
+
+def prepare(config: AudioConfig) -> None:
+    """Import librosa and soxr and build ``config``'s mel filters, once, in the calling thread.
+
+    The front-end runs clips in threads and each clip's audio in another one. CPython 3.11
+    before 3.11.9 can raise ``SystemError: AST constructor recursion depth mismatch`` when
+    two threads compile code at the same moment (python/cpython#106905), which first imports
+    do; so no worker thread may be the first to import these, or to build the filters.
+    """
+    with _PREPARED_LOCK:
+        import librosa  # noqa: F401  (lazy elsewhere: its first import is slow)
+        import soxr  # noqa: F401
+
+        log_mel(np.zeros((1, config.window_samples), np.float32), config)
 
 
 def log_mel(windows: npt.NDArray[np.float32], config: AudioConfig) -> npt.NDArray[np.float32]:

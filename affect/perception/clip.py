@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from affect.perception.audio import AudioConfig, audio_mels
+from affect.perception.audio import AudioConfig, audio_mels, prepare
 from affect.perception.faces import FaceConfig, FaceDetector, face_windows
 from affect.perception.media import MediaError, iter_frames, probe, read_audio
 
@@ -86,6 +86,7 @@ def clip_inputs(
 
     # A framed clip only ever needs crop-sized frames: let the decoder scale them.
     size = (fcfg.crop_size, fcfg.crop_size) if fcfg.detector == "none" else None
+    prepare(acfg)  # first imports happen here, never in two threads at once
     with ThreadPoolExecutor(1, thread_name_prefix="clip-audio") as pool:
         pending: Future[tuple[npt.NDArray[np.float32], npt.NDArray[np.float32] | None]]
         pending = pool.submit(audio_side)

@@ -21,7 +21,7 @@ import numpy.typing as npt
 
 from affect.data.base import ClipItem, DatasetIndex
 from affect.io import SaveFileError, load_npz, save_npz
-from affect.perception.audio import AudioConfig
+from affect.perception.audio import AudioConfig, prepare
 from affect.perception.clip import clip_inputs
 from affect.perception.faces import FaceConfig, FaceDetector, NoFaceError
 from affect.perception.media import MediaError
@@ -123,6 +123,7 @@ def extract_dataset(
     clips: list[int] = []
     names: list[str] = []
     failures: list[tuple[str, str]] = []
+    prepare(audio_config)  # see audio.prepare: no first import inside the worker threads
     with ThreadPoolExecutor(max(1, workers)) as pool:
         results = pool.map(one, index.items)
         bar = tqdm(
