@@ -123,7 +123,9 @@ def extract_dataset(
     clips: list[int] = []
     names: list[str] = []
     failures: list[tuple[str, str]] = []
-    prepare(audio_config)  # see audio.prepare: no first import inside the worker threads
+    # See audio.prepare: no first import (librosa, soxr, dlib) inside the worker threads.
+    prepare(audio_config)
+    FaceDetector(face_config)
     with ThreadPoolExecutor(max(1, workers)) as pool:
         results = pool.map(one, index.items)
         bar = tqdm(
