@@ -282,3 +282,19 @@ def test_missing_and_corrupt_clips_are_reported_and_the_story_goes_on(
     for r in skipped:  # the face stays as it was
         previous = rows[r["step"] - 1]["code"] if r["step"] else None
         assert previous is None or r["code"] == previous
+
+
+def test_data_folder_actors_are_the_participants(
+    setup: dict[str, Any], uninterrupted: Path
+) -> None:
+    """``--data``: the perception is trained on that folder and its actors tell the stories."""
+    a = setup["args"]
+    cache = Path(a[a.index("--cache") + 1])
+    data = next(cache.glob("perception-*/synthetic"))  # a RAVDESS-layout folder, 2 actors
+    out = setup["root"] / "data_cli"
+    argv = ["replay", "--out", str(out), "--data", str(data), "--no-video", "--workers", "1"]
+    assert main([*argv, *a, "--participants", "1"]) == 0
+    rows = _rows(out, "P1")
+    assert len(rows) == 6 and all(r["status"] == "ok" for r in rows)
+    assert all(Path(r["clip"]).parent.name == "Actor_02" for r in rows)  # the last actor
+    assert len(list(cache.glob("perception-*/mccnn.pt"))) == 2  # its own, beside the default
