@@ -36,9 +36,9 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "replay",
         help="synthetic participants tell NICO stories; NICO learns from their ratings",
-        description="Replay the paper's user study in simulation: each participant tells a "
-        "21-dialogue training story (NICO learns online from their ratings) and a 10-dialogue "
-        "evaluation story rated by them and by simulated annotators. Writes videos, the mood "
+        description="Replay the paper's user study in simulation: each participant tells a\n"
+        "21-dialogue training story (NICO learns online from their ratings) and a 10-dialogue\n"
+        "evaluation story rated by them and by simulated annotators. Writes videos, the mood\n"
         "and appropriateness figures, logs and OUT/index.md.",
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -59,9 +59,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("--no-video", action="store_true", help="skip the story videos")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     g = p.add_argument_group("online learning and raters")
-    g.add_argument("--updates-per-dialogue", type=int, default=lr.updates_per_dialogue)
-    g.add_argument("--batch-size", type=int, default=lr.batch_size)
-    g.add_argument("--annotators", type=int, default=10)
+    g.add_argument(
+        "--updates-per-dialogue",
+        type=int,
+        default=lr.updates_per_dialogue,
+        help=f"DDPG updates after each rated dialogue (default {lr.updates_per_dialogue})",
+    )
+    g.add_argument("--batch-size", type=int, default=lr.batch_size, help=f"default {lr.batch_size}")
+    g.add_argument("--annotators", type=int, default=10, help="simulated annotators (default 10)")
     g = p.add_argument_group("models (built once, then cached)")
     g.add_argument("--actors", type=int, default=m.actors, help="synthetic training actors")
     g.add_argument("--statements", type=int, default=m.statements, help="per synthetic actor")
