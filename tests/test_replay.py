@@ -298,3 +298,34 @@ def test_data_folder_actors_are_the_participants(
     assert len(rows) == 6 and all(r["status"] == "ok" for r in rows)
     assert all(Path(r["clip"]).parent.name == "Actor_02" for r in rows)  # the last actor
     assert len(list(cache.glob("perception-*/mccnn.pt"))) == 2  # its own, beside the default
+
+
+def test_empathy_chain_answers_a_clip_without_the_simulator(
+    setup: dict[str, Any], uninterrupted: Path
+) -> None:
+    import numpy as np
+
+    from affect.empathy import EmpathyChain
+    from affect.expression.ddpg import DDPG
+    from affect.intrinsic import PerceptionMemory
+    from affect.perception.encoder import Perception
+    from nicosim.replay_models import ModelsConfig, ensure_models
+
+    a = setup["args"]
+    mcfg = ModelsConfig(actors=2, statements=1, epochs_vision=1, epochs_audio=1, epochs_joint=1,
+                        gwr_epochs=3, expression_episodes=40)  # fmt: skip
+    models = ensure_models(Path(a[a.index("--cache") + 1]), mcfg)
+    chain = EmpathyChain(
+        Perception.load(models.perception),
+        PerceptionMemory.load(models.perception_gwr),
+        DDPG.load(models.agent),
+    )
+    clip = _rows(uninterrupted, "P1")[0]["clip"]
+    response = chain.respond(chain.new_user(seed=3), clip)
+    assert response.encoding.features.shape[1] == 300
+    assert response.state.mood.sum() == pytest.approx(1.0)
+    assert response.code.shape == (16,) and np.all(np.abs(response.code) <= 1)
+    # The same three steps by hand, for a user with the same seed: the same face.
+    user = chain.new_user(seed=3)
+    state = chain.feel(user, chain.perceive(clip))
+    np.testing.assert_array_equal(chain.express(state.mood), response.code)
