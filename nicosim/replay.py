@@ -193,29 +193,36 @@ def run_replay(
         Job(u, stories, models, cfg, oracle, out, recordings, key, resume, input_fn=input_fn)
         for u in users
     ]
-    results: dict[str, list[dict[str, Any]]] = {}
-    if workers == 1:
-        for job in jobs:
-            job.queue = _BarQueue(bar)
-            results[job.user.pid] = run_job(job)
-    else:
-        ctx = multiprocessing.get_context("spawn")  # no inherited GL or torch thread state
-        with ctx.Manager() as manager, ProcessPoolExecutor(workers, mp_context=ctx) as pool:
-            queue = manager.Queue()
+    try:
+        if workers == 1:
+            results = {}
             for job in jobs:
-                job.queue = queue
-            futures = {pool.submit(run_job, job): job.user.pid for job in jobs}
-            pending: set[Any] = set(futures)
-            while pending:
-                _, pending = wait(pending, timeout=0.1, return_when=FIRST_EXCEPTION)
-                while not queue.empty():  # one row per completed dialogue
-                    queue.get()
-                    bar.update(1)
-            for f, pid in futures.items():
-                results[pid] = f.result()  # a worker's error (e.g. a bad state) surfaces here
-    bar.close()
+                job.queue = _BarQueue(bar)
+                results[job.user.pid] = run_job(job)
+        else:
+            results = _run_parallel(jobs, workers, bar)
+    finally:
+        bar.close()  # before any message: an interruption's note starts on its own line
     print(f"replayed {total} dialogues of {len(users)} participants into {out}", file=sys.stderr)
     return {u.pid: results[u.pid] for u in users}
+
+
+def _run_parallel(jobs: list[Job], workers: int, bar: Any) -> dict[str, list[dict[str, Any]]]:
+    """Run the jobs in ``workers`` spawned processes, counting their dialogues on ``bar``."""
+    ctx = multiprocessing.get_context("spawn")  # no inherited GL or torch thread state
+    with ctx.Manager() as manager, ProcessPoolExecutor(workers, mp_context=ctx) as pool:
+        queue = manager.Queue()
+        for job in jobs:
+            job.queue = queue
+        futures = {pool.submit(run_job, job): job.user.pid for job in jobs}
+        pending: set[Any] = set(futures)
+        while pending:
+            _, pending = wait(pending, timeout=0.1, return_when=FIRST_EXCEPTION)
+            while not queue.empty():  # one row per completed dialogue
+                queue.get()
+                bar.update(1)
+        # A worker's error (e.g. a state of another run) surfaces here.
+        return {pid: f.result() for f, pid in futures.items()}
 
 
 def _done(folder: Path) -> int:

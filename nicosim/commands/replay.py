@@ -9,6 +9,7 @@ with ``--resume``, to exactly the results of an uninterrupted run.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -158,6 +159,13 @@ def replay_command(args: argparse.Namespace) -> int:
             workers=args.workers,
             progress=not args.quiet,
         )
+    except KeyboardInterrupt:
+        print(
+            f"interrupted: every completed dialogue is saved in {args.out}; the same command "
+            "with --resume continues from there, to the results of an uninterrupted run",
+            file=sys.stderr,
+        )
+        raise
     except RatingStopped:
         print(
             f"stopped: every rating given is kept in {args.out}/<participant>/ratings.json; "
