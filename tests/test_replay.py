@@ -238,12 +238,13 @@ def test_missing_and_corrupt_clips_are_reported_and_the_story_goes_on(
     from nicosim.users import DatasetRecordings, default_participants
 
     # A RAVDESS-layout folder for actor 01: happiness and sadness clips (taken from the
-    # synthetic participant's recordings), a corrupt anger clip, and no surprise at all.
+    # perception's synthetic training set), a corrupt anger clip, and no surprise at all.
     data = setup["root"] / "ravdess" / "Actor_01"
     data.mkdir(parents=True)
-    clips = {r["expressed"]: r["clip"] for r in _rows(uninterrupted, "P2")}
-    shutil.copy(clips["happiness"], data / "01-01-03-01-01-01-01.mp4")
-    shutil.copy(clips["sadness"], data / "01-01-04-01-01-01-01.mp4")
+    a = setup["args"]
+    source = next(Path(a[a.index("--cache") + 1]).glob("perception-*/synthetic/Actor_01"))
+    for name in ("01-01-03-01-01-01-01.mp4", "01-01-04-01-01-01-01.mp4"):
+        shutil.copy(source / name, data / name)
     (data / "01-01-05-01-01-01-01.mp4").write_bytes(b"\x00not a video" * 100)
     index = read_dataset("ravdess", data.parent)
     users = default_participants(1, actors=["01"])
