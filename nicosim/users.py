@@ -163,7 +163,10 @@ class SyntheticRecordings:
         )
         target.parent.mkdir(parents=True, exist_ok=True)
         sr = cfg.sample_rate
-        write_mp4(target, frames, cfg.fps, soxr.resample(audio, 16000, sr), sr)
+        voice = soxr.resample(audio, 16000, sr).astype(np.float32)
+        # Encoded as the perception's training clips are (ultrafast): x264's veryfast output
+        # varied from run to run in a process that had encoded before, ultrafast's does not.
+        write_mp4(target, frames, cfg.fps, voice, sr, preset="ultrafast")
         return target
 
 

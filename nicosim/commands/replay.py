@@ -143,7 +143,8 @@ def replay_command(args: argparse.Namespace) -> int:
     models = ensure_models(cache, mcfg)
     if args.data is None:
         key = mcfg.key("seed", "difficulty")
-        recordings = synthetic_recordings(cache / f"participants-{key}", args.seed, args.difficulty)
+        folder = cache / f"participants-v2-{key}"  # v2: encoded reproducibly (ultrafast)
+        recordings = synthetic_recordings(folder, args.seed, args.difficulty)
     t1 = time.perf_counter()
     try:
         rows = run_replay(
