@@ -22,9 +22,8 @@ import numpy as np
 
 from affect.emotions import EMOTIONS
 from affect.expression.appropriateness import AppropriatenessOracle
-from affect.expression.human import ANSWERS
+from affect.expression.human import ask_answer
 from affect.expression.moods import describe_mood
-from affect.expression.rewards import RatingStopped
 
 __all__ = ["AnnotatorPanel", "HumanParticipant", "Rating", "ScriptedParticipant"]
 
@@ -134,17 +133,8 @@ class HumanParticipant:
             f"(portrays {intended})\n  NICO's face: {context.get('face', '?')}\n"
             f"  NICO's mood: {describe_mood(mood)}"
         )
-        while True:
-            try:
-                raw = self.input_fn("Was NICO's expression appropriate? [y/n/s] ")
-            except EOFError:
-                self._print("\nend of input: stopping; every rating given so far is kept")
-                raise RatingStopped("the participant closed the input") from None
-            answer = ANSWERS.get(raw.strip().lower())
-            if answer == "yes":
-                return Rating(True, 1.0, answer)
-            if answer == "no":
-                return Rating(False, 0.0, answer)
-            if answer == "skip":
-                return Rating(None, None, answer)
-            self._print(f"please answer yes, no or skip (y/n/s), not {raw.strip()!r}")
+        answer = ask_answer(
+            self.input_fn, self._print, "Was NICO's expression appropriate? [y/n/s] "
+        )
+        reward = {"yes": 1.0, "no": 0.0}.get(answer)
+        return Rating(None if reward is None else reward == 1.0, reward, answer)

@@ -112,7 +112,9 @@ def _table_array(table: dict[str, dict[str, float]], where: str) -> npt.NDArray[
 class AppropriatenessOracle:
     """The scripted judge of a robot face as a response to a portrayed emotion."""
 
-    table: dict[str, dict[str, float]] = field(default_factory=lambda: DEFAULT_TABLE)
+    table: dict[str, dict[str, float]] = field(
+        default_factory=lambda: {k: dict(v) for k, v in DEFAULT_TABLE.items()}
+    )
     """Appropriateness of each expression (inner) for each portrayed emotion (outer)."""
     threshold: float = 0.5
     """Entry at or above which a face counts as appropriate."""

@@ -28,7 +28,7 @@ from affect.expression.moods import describe_mood, validate_mood
 from affect.expression.rewards import RatingStopped, RewardSourceError
 from affect.io import atomic_write
 
-__all__ = ["ANSWERS", "HumanReward", "Rating"]
+__all__ = ["ANSWERS", "HumanReward", "Rating", "ask_answer"]
 
 ANSWERS: Final[dict[str, str]] = {
     "y": "yes",
@@ -113,16 +113,9 @@ class HumanReward:
 
     def ask(self) -> str:
         """Ask until the answer is yes, no or skip; raise :class:`RatingStopped` at end of input."""
-        while True:
-            try:
-                raw = self.input_fn("Is this expression appropriate for the mood? [y/n/s] ")
-            except EOFError:
-                self._print("\nend of input: stopping; every answer given so far is kept")
-                raise RatingStopped("the rater closed the input") from None
-            answer = ANSWERS.get(raw.strip().lower())
-            if answer is not None:
-                return answer
-            self._print(f"please answer yes, no or skip (y/n/s), not {raw.strip()!r}")
+        return ask_answer(
+            self.input_fn, self._print, "Is this expression appropriate for the mood? [y/n/s] "
+        )
 
     def rate(self, mood: npt.ArrayLike, code: npt.ArrayLike) -> float | None:
         """Show the face and the mood, ask, and return the reward (None for skip)."""
@@ -135,3 +128,23 @@ class HumanReward:
         reward = self.rewards.get(answer)
         self.ratings.append(Rating(m, c, answer, reward, image))
         return reward
+
+
+def ask_answer(
+    input_fn: Callable[[str], str], print_fn: Callable[[str], None], question: str
+) -> str:
+    """Ask ``question`` until the answer is yes, no or skip (see :data:`ANSWERS`).
+
+    Raises:
+        RatingStopped: at the end of input (``input_fn`` raised ``EOFError``).
+    """
+    while True:
+        try:
+            raw = input_fn(question)
+        except EOFError:
+            print_fn("\nend of input: stopping; every answer given so far is kept")
+            raise RatingStopped("the rater closed the input") from None
+        answer = ANSWERS.get(raw.strip().lower())
+        if answer is not None:
+            return answer
+        print_fn(f"please answer yes, no or skip (y/n/s), not {raw.strip()!r}")
