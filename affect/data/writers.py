@@ -38,7 +38,10 @@ def write_mp4(
         audio: mono float samples, or None for a video without an audio track.
         sample_rate: sample rate of ``audio``.
         crf: x264 constant rate factor (lower is better quality).
-        preset: x264 speed preset.
+        preset: x264 speed preset. ``veryfast`` (the default, as a camera's CABAC stream) is
+            not bit-reproducible when one process encodes several files; ``ultrafast`` and
+            ``superfast`` are, so data that must be the same in every run use ``ultrafast``
+            (the synthetic data set, the replay's participants).
 
     Raises:
         ValueError: no frames, frames of different or odd sizes.
