@@ -14,7 +14,7 @@ import ctypes
 import ctypes.util
 import os
 import tempfile
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -220,6 +220,8 @@ def write_mp4(
     progress: bool = True,
     crf: int = 20,
     preset: str = "veryfast",
+    audio: Callable[[], npt.NDArray[np.float32]] | None = None,
+    sample_rate: int = 16000,
 ) -> Path:
     """Atomically encode RGB frames to an H.264 MP4 (yuv420p, plays everywhere).
 
@@ -231,6 +233,9 @@ def write_mp4(
         progress: show a progress bar on stderr.
         crf: x264 constant rate factor (lower is better quality).
         preset: x264 speed preset (``ultrafast`` ... ``veryslow``: faster is larger).
+        audio: gives the mono sound track (floats in [-1, 1]) as AAC; it is called after the
+            last frame, so a frame generator can build the track as it goes.
+        sample_rate: the sound track's sample rate.
     """
     import av
     import cv2
@@ -240,7 +245,7 @@ def write_mp4(
     if target.suffix.lower() != ".mp4":
         raise UserError(f"video path {target} must end in .mp4")
     with atomic_output(target) as tmp, av.open(str(tmp), mode="w", format="mp4") as container:
-        stream = None
+        stream = sound = None
         for frame in tqdm(
             frames,
             total=total,
@@ -256,6 +261,10 @@ def write_mp4(
                 stream = container.add_stream("libx264", rate=round(fps))
                 stream.width, stream.height, stream.pix_fmt = w, h, "yuv420p"
                 stream.options = {"crf": str(crf), "preset": preset}
+                # Streams must exist before the first packet is written: the sound track's
+                # stream is added now, its samples encoded after the last frame.
+                if audio is not None:
+                    sound = container.add_stream("aac", rate=sample_rate, layout="mono")
             # OpenCV's BT.601 limited-range conversion gives swscale's exact YUV values at a
             # tenth of the cost of letting the encoder convert RGB.
             rgb = np.ascontiguousarray(frame)
@@ -265,6 +274,13 @@ def write_mp4(
         if stream is None:
             raise UserError(f"no frames to write to {target}")
         container.mux(stream.encode(None))
+        if sound is not None and audio is not None:
+            pcm = np.clip(np.asarray(audio(), np.float32).reshape(1, -1), -1.0, 1.0)
+            if pcm.size:
+                af = av.AudioFrame.from_ndarray(np.ascontiguousarray(pcm), "fltp", "mono")
+                af.sample_rate = sample_rate
+                container.mux(sound.encode(af))
+            container.mux(sound.encode(None))
     return target
 
 

@@ -147,7 +147,8 @@ class Session:
     ) -> dict[str, Any]:
         user = self.user
         expressed = user.expressed(phase, index, dialogue)
-        clip = self.recordings.clip(user, phase, index, dialogue, expressed)
+        take = self.recordings.clip(user, phase, index, dialogue, expressed)
+        clip = take.video
         row: dict[str, Any] = {
             "participant": user.pid,
             "phase": phase,
@@ -157,6 +158,7 @@ class Session:
             "portrayed": dialogue.emotion,
             "expressed": expressed,
             "clip": str(clip),
+            "audio": None if take.audio is None else str(take.audio),
             "duration_s": dialogue.duration_s,
             "status": "ok",
             "error": None,
@@ -164,7 +166,7 @@ class Session:
         seconds: dict[str, float] = {}
         t = time.perf_counter()
         try:
-            enc = chain.perceive(clip)
+            enc = chain.perceive(clip, take.audio)
         except (MediaError, NoFaceError, OSError) as exc:
             return {**row, **self._skipped(f"{clip.name}: {exc}")}
         seconds["perception"] = time.perf_counter() - t

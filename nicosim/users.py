@@ -12,7 +12,8 @@ with the procedural actors of :mod:`affect.data.synthetic` (unseen actors: numbe
 perception's training actors) and keeps it as an MP4 in a cache folder, like a recorded
 session; :class:`DatasetRecordings` takes the actor's clips of that emotion from a data set
 (RAVDESS), in turn. A missing or unreadable clip is the replay's business (it is reported and
-the dialogue skipped), not this module's.
+the dialogue skipped), not this module's. A clip is a :class:`Recording`: a video, and a
+separate audio file where the data set keeps the sound apart (SAVEE, RAVDESS video-only takes).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ __all__ = [
     "DEFAULT_PROFILES",
     "DatasetRecordings",
     "ExpressivityProfile",
+    "Recording",
     "Recordings",
     "SyntheticRecordings",
     "SyntheticUser",
@@ -119,13 +121,23 @@ def default_participants(
     ]
 
 
+@dataclass(frozen=True)
+class Recording:
+    """One clip of a participant: the files the perception reads."""
+
+    video: Path
+    """The video (it may be missing or corrupt: the replay checks)."""
+    audio: Path | None = None
+    """A separate audio file, or None for the video's own sound track."""
+
+
 class Recordings(Protocol):
     """Where a participant's clip of a dialogue comes from."""
 
     def clip(
         self, user: SyntheticUser, phase: str, index: int, dialogue: Dialogue, expressed: str
-    ) -> Path:
-        """The clip's path (it may be missing or corrupt: the caller checks)."""
+    ) -> Recording:
+        """The clip's files (they may be missing or corrupt: the caller checks)."""
         ...
 
 
@@ -148,11 +160,11 @@ class SyntheticRecordings:
 
     def clip(
         self, user: SyntheticUser, phase: str, index: int, dialogue: Dialogue, expressed: str
-    ) -> Path:
+    ) -> Recording:
         """The cached clip, rendered and written (atomically) on first use."""
         target = self.path(user, phase, index, expressed)
         if target.is_file():
-            return target
+            return Recording(target)
         import soxr
 
         cfg = replace(self.config, n_actors=1, duration_s=dialogue.duration_s)
@@ -167,7 +179,7 @@ class SyntheticRecordings:
         # Encoded as the perception's training clips are (ultrafast): x264's veryfast output
         # varied from run to run in a process that had encoded before, ultrafast's does not.
         write_mp4(target, frames, cfg.fps, voice, sr, preset="ultrafast")
-        return target
+        return Recording(target)
 
 
 class DatasetRecordings:
@@ -175,16 +187,17 @@ class DatasetRecordings:
 
     def __init__(self, index: DatasetIndex) -> None:
         self.index = index
-        self._by: dict[tuple[str, str], list[Path]] = defaultdict(list)
+        self._by: dict[tuple[str, str], list[Recording]] = defaultdict(list)
         for item in index.items:
-            self._by[(item.actor, item.emotion.label)].append(item.video)
+            self._by[(item.actor, item.emotion.label)].append(Recording(item.video, item.audio))
 
     def clip(
         self, user: SyntheticUser, phase: str, index: int, dialogue: Dialogue, expressed: str
-    ) -> Path:
-        """The actor's clips of ``expressed`` in turn (a missing emotion: a path that is not)."""
+    ) -> Recording:
+        """The actor's clips of ``expressed`` in turn, each with its separate audio file where
+        the data set has one (a missing emotion: a path that is not)."""
         clips = self._by.get((user.actor, expressed), [])
         if not clips:
-            return self.index.root / f"<no {expressed} clip of actor {user.actor}>"
+            return Recording(self.index.root / f"<no {expressed} clip of actor {user.actor}>")
         offset = 0 if phase == "training" else 7  # another take for the evaluation story
         return clips[(index + offset) % len(clips)]

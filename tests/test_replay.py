@@ -105,6 +105,7 @@ def test_replay_writes_what_a_researcher_needs(uninterrupted: Path) -> None:
         assert all(r["baseline"]["shown"] for r in rows[4:])
         with av.open(str(out / pid / "story.mp4")) as video:
             assert video.streams.video[0].frames > 25 * 6 * 5
+            assert video.streams.audio[0].codec_context.name == "aac"  # the voices
         assert (out / pid / "mood.png").stat().st_size > 1000
     summary = json.loads((out / "summary.json").read_text())
     assert summary["timing"]["dialogues"] == 12
@@ -231,20 +232,26 @@ def test_missing_and_corrupt_clips_are_reported_and_the_story_goes_on(
     import shutil
 
     from affect.data import read_dataset
+    from affect.data.writers import write_mp4, write_wav
     from affect.expression.appropriateness import AppropriatenessOracle
+    from affect.perception.media import read_audio, read_frames
     from nicosim.commands.replay import _stories
     from nicosim.replay import ReplayConfig, run_replay
     from nicosim.replay_models import ModelsConfig, ensure_models
     from nicosim.users import DatasetRecordings, default_participants
 
-    # A RAVDESS-layout folder for actor 01: happiness and sadness clips (taken from the
-    # perception's synthetic training set), a corrupt anger clip, and no surprise at all.
+    # A RAVDESS-layout folder for actor 01 (clips taken from the perception's synthetic
+    # training set): an audio-visual happiness clip; sadness as a video-only take with its
+    # audio-only twin, as RAVDESS also ships them; a corrupt anger clip; no surprise at all.
     data = setup["root"] / "ravdess" / "Actor_01"
     data.mkdir(parents=True)
     a = setup["args"]
     source = next(Path(a[a.index("--cache") + 1]).glob("perception-*/synthetic/Actor_01"))
-    for name in ("01-01-03-01-01-01-01.mp4", "01-01-04-01-01-01-01.mp4"):
-        shutil.copy(source / name, data / name)
+    shutil.copy(source / "01-01-03-01-01-01-01.mp4", data / "01-01-03-01-01-01-01.mp4")
+    sad = source / "01-01-04-01-01-01-01.mp4"
+    frames, fps = read_frames(sad)
+    write_mp4(data / "02-01-04-01-01-01-01.mp4", frames, fps, None, preset="ultrafast")
+    write_wav(data / "03-01-04-01-01-01-01.wav", read_audio(sad, 48000), 48000)
     (data / "01-01-05-01-01-01-01.mp4").write_bytes(b"\x00not a video" * 100)
     index = read_dataset("ravdess", data.parent)
     users = default_participants(1, actors=["01"])
@@ -277,7 +284,9 @@ def test_missing_and_corrupt_clips_are_reported_and_the_story_goes_on(
     by = {r["expressed"]: r for r in rows}
     assert by["anger"]["status"] == "skipped"
     assert "01-01-05-01-01-01-01.mp4" in by["anger"]["error"]
-    assert by["happiness"]["status"] == "ok" and by["sadness"]["status"] == "ok"
+    assert by["happiness"]["status"] == "ok" and by["happiness"]["audio"] is None
+    assert by["sadness"]["status"] == "ok"  # heard through its separate audio file
+    assert Path(by["sadness"]["audio"]).name == "03-01-04-01-01-01-01.wav"
     assert [r["step"] for r in rows] == list(range(6))  # the story went on to the end
     skipped = [r for r in rows if r["status"] == "skipped"]
     for r in skipped:  # the face stays as it was

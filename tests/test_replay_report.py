@@ -17,6 +17,7 @@ from affect.data.synthetic import SyntheticConfig, render_clip
 from affect.data.writers import write_mp4
 from affect.emotions import EMOTIONS
 from affect.expression.layout import preset
+from affect.perception.media import read_audio
 from nicosim.replay_report import (
     APPROPRIATENESS_PNG,
     MOOD_GRID_PNG,
@@ -30,7 +31,7 @@ from nicosim.replay_report import (
     plot_mood_grid,
     write_summary_page,
 )
-from nicosim.replay_video import SKIPPED_S, write_participant_video
+from nicosim.replay_video import SKIPPED_S, SOUND_RATE, write_participant_video
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -142,6 +143,21 @@ def test_video(tmp_path: Path, clips: dict[str, Path]) -> None:
     assert clip(first_b)[:20].mean() < 10 and clip(first_b)[100:140].mean() > 40
     # A corrupt clip is shown as skipped, not a crash.
     assert np.abs(clip(len(frames) - 30) - 96).mean() < 10
+    # The sound track: each clip's voice while it plays, silence elsewhere, no drift.
+    sound = read_audio(out, SOUND_RATE)
+    assert abs(len(sound) - len(frames) * SOUND_RATE // 25) <= 2048  # AAC frame padding
+
+    def rms(t0: float, t1: float) -> float:
+        return float(np.sqrt(np.mean(sound[int(t0 * SOUND_RATE) : int(t1 * SOUND_RATE)] ** 2)))
+
+    # Clip a plays in 0-1 s; then a response, the grey panel and its response (1-4.52 s);
+    # clip b (the same voice) in 4.52-5.52 s; its response, the corrupt clip's grey panel and
+    # the last response (5.52-9.04 s). Margins of 0.1 s allow for the AAC encoder's delay.
+    voice = rms(0.1, 0.9)
+    assert voice > 0.01
+    assert rms(4.62, 5.42) == pytest.approx(voice, rel=0.1)
+    for t0, t1 in ((1.1, 4.42), (5.62, 8.9)):
+        assert rms(t0, t1) < 0.01 * voice
 
 
 def test_mood_figures(tmp_path: Path) -> None:
