@@ -6,7 +6,9 @@ changed setting builds a new one and never overwrites another:
 * ``perception-<key>/``: exactly what ``nicosim train perception --out`` writes (the MCCNN
   ``mccnn.pt``, ``metrics.json`` and plots), on generated synthetic actors or on ``--data``;
   plus ``perception_gwr.npz``, the Perception GWR trained on the MCCNN's 300-d features of
-  every training window (paper, section II-A: 50 epochs, maximum age 50).
+  every training window (paper, section II-A: 50 epochs, maximum age 50). On ``--data``, the
+  actors who are the replay's participants are held out of both, as the paper's participants
+  were not in the data sets its perception learnt from.
 * ``expression-<key>/``: what ``nicosim train expression --out`` writes: the DDPG actor
   pre-trained with the symmetry reward (paper, section III-A), ``agent.pt``.
 
@@ -48,6 +50,8 @@ class ModelsConfig:
     """Perception training data: ``synthetic``, ``ravdess`` or ``savee``."""
     data: str | None = None
     """Data set folder (not used for synthetic)."""
+    held_out: tuple[str, ...] = ()
+    """Actors of ``data`` the perception never sees (the replay's participants)."""
     actors: int = 16
     """Synthetic actors of the perception's training set."""
     statements: int = 2
@@ -118,6 +122,8 @@ def _train_perception(folder: Path, cfg: ModelsConfig) -> None:
     argv += ["--difficulty", str(cfg.difficulty), "--statements", str(cfg.statements)]
     if cfg.data is not None:
         argv += ["--data", cfg.data]
+    if cfg.held_out:
+        argv += ["--exclude-actors", ",".join(cfg.held_out)]
     for stage in ("vision", "audio", "joint"):
         epochs = getattr(cfg, f"epochs_{stage}")
         if epochs is not None:
@@ -137,7 +143,7 @@ def _train_perception_gwr(folder: Path, target: Path, cfg: ModelsConfig) -> None
 
     ckpt = load_checkpoint(folder / "mccnn.pt")
     data = Path(cfg.data) if cfg.data is not None else folder / "synthetic"
-    index = read_dataset(cfg.dataset, data)
+    index = read_dataset(cfg.dataset, data).without_actors(cfg.held_out)
     # The front-end inputs are in the training's cache: this reads them, nothing is decoded.
     feats = extract_dataset(index, ckpt.face_config, ckpt.audio_config, folder / "cache", 2)
     features, _ = ckpt.model.encode(torch.from_numpy(feats.faces), torch.from_numpy(feats.mels))
@@ -158,8 +164,10 @@ def _train_expression(folder: Path, cfg: ModelsConfig) -> None:
 
 def ensure_models(cache: Path, cfg: ModelsConfig) -> Models:
     """Build whatever is missing from ``cache`` (with progress on the terminal); return paths."""
-    perception = cache / f"perception-{cfg.key(*_PERCEPTION_FIELDS)}"
-    gwr_key = cfg.key(*_PERCEPTION_FIELDS, "gwr_epochs")
+    # Held-out actors join the key only when there are some: default caches keep their names.
+    fields = _PERCEPTION_FIELDS + (("held_out",) if cfg.held_out else ())
+    perception = cache / f"perception-{cfg.key(*fields)}"
+    gwr_key = cfg.key(*fields, "gwr_epochs")
     expression = cache / f"expression-{cfg.key('seed', 'expression_episodes')}"
     gwr_path = perception / f"perception_gwr-{gwr_key}.npz"
     steps = (

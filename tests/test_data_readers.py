@@ -128,3 +128,14 @@ def test_missing_folders_are_clear_errors(tmp_path: Path) -> None:
         read_dataset("savee", tmp_path)
     with pytest.raises(ValueError, match="unknown data set"):
         read_dataset("iemocap", tmp_path)
+
+
+def test_actors_can_be_held_out(ravdess: Path) -> None:
+    index = read_dataset("ravdess", ravdess)
+    rest = index.without_actors(["06"])
+    assert rest.actors == ["05"] and len(rest.items) == 2
+    assert rest.skipped["excluded actor"] == 1
+    assert rest.skipped["calm (not one of the five emotions)"] == 1  # the rest is kept
+    assert "excluded actor" not in index.skipped  # the original is untouched
+    with pytest.raises(ValueError, match=r"no actor 07 in ravdess \(its actors: 05, 06\)"):
+        index.without_actors(["07"])

@@ -76,7 +76,7 @@ def _one_line_error(capsys, fragment: str) -> None:
     assert len(err) == 1 and fragment in err[0], err
 
 
-def test_errors_are_one_line(trained: Path, tmp_path: Path, capsys) -> None:
+def test_errors_are_one_line(trained: Path, framed_set: Path, tmp_path: Path, capsys) -> None:
     ck = str(trained / "mccnn.pt")
     assert main(["encode", str(tmp_path / "nope.mp4"), "--checkpoint", ck]) == 2
     _one_line_error(capsys, "nope.mp4: no such file")
@@ -91,3 +91,6 @@ def test_errors_are_one_line(trained: Path, tmp_path: Path, capsys) -> None:
     _one_line_error(capsys, "no usable ravdess clip")
     assert main(["train", "perception", "--dataset", "savee", "--out", str(tmp_path / "o")]) == 2
     _one_line_error(capsys, "--data is required for --dataset savee")
+    argv = ["train", "perception", "--dataset", "ravdess", "--data", str(framed_set)]
+    assert main([*argv, "--out", str(tmp_path / "o"), "--exclude-actors", "03,24"]) == 2
+    _one_line_error(capsys, "no actor 24 in ravdess (its actors: 01, 02, 03)")

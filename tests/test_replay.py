@@ -297,17 +297,40 @@ def test_missing_and_corrupt_clips_are_reported_and_the_story_goes_on(
 def test_data_folder_actors_are_the_participants(
     setup: dict[str, Any], uninterrupted: Path
 ) -> None:
-    """``--data``: the perception is trained on that folder and its actors tell the stories."""
+    """``--data``: the perception is trained on that folder's other actors, and the held-out
+    last actor tells the stories."""
+    from affect.data.synthetic import SyntheticConfig, generate
+
     a = setup["args"]
     cache = Path(a[a.index("--cache") + 1])
-    data = next(cache.glob("perception-*/synthetic"))  # a RAVDESS-layout folder, 2 actors
+    data = setup["root"] / "three_actors"  # a RAVDESS-layout folder
+    generate(data, SyntheticConfig(n_actors=3, statements=1, seed=5), workers=2)
     out = setup["root"] / "data_cli"
     argv = ["replay", "--out", str(out), "--data", str(data), "--no-video", "--workers", "1"]
     assert main([*argv, *a, "--participants", "1"]) == 0
     rows = _rows(out, "P1")
     assert len(rows) == 6 and all(r["status"] == "ok" for r in rows)
-    assert all(Path(r["clip"]).parent.name == "Actor_02" for r in rows)  # the last actor
-    assert len(list(cache.glob("perception-*/mccnn.pt"))) == 2  # its own, beside the default
+    assert all(Path(r["clip"]).parent.name == "Actor_03" for r in rows)  # the last actor
+    own = [p for p in cache.glob("perception-*/metrics.json") if "three_actors" in p.read_text()]
+    assert len(own) == 1  # its own perception, beside the default
+    metrics = json.loads(own[0].read_text())
+    assert metrics["excluded_actors"] == ["03"] and metrics["files_left_out"]["excluded actor"] == 9
+    assert sorted(metrics["train_actors"] + metrics["val_actors"]) == ["01", "02"]
+
+
+def test_data_folder_with_too_few_actors_is_refused(setup: dict[str, Any], capsys) -> None:
+    """Participants are held out of the perception: 2 actors cannot give 1 participant."""
+    data = setup["root"] / "two_actors"
+    for actor in ("01", "02"):
+        folder = data / f"Actor_{actor}"
+        folder.mkdir(parents=True)
+        (folder / f"01-01-03-01-01-01-{actor}.mp4").write_bytes(b"")  # names are enough
+    cache = setup["root"] / "unused_cache"
+    argv = ["replay", "--out", str(setup["root"] / "refused"), "--data", str(data)]
+    assert main([*argv, "--participants", "1", "--cache", str(cache), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "leaving 1 to train and validate the perception, which needs 2" in err
+    assert not cache.exists() and not (setup["root"] / "refused").exists()
 
 
 def test_empathy_chain_answers_a_clip_without_the_simulator(

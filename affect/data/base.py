@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -49,6 +50,25 @@ class DatasetIndex:
     def actors(self) -> list[str]:
         """Actor ids, sorted."""
         return sorted({i.actor for i in self.items})
+
+    def without_actors(self, actors: Iterable[str]) -> DatasetIndex:
+        """This index less the clips of ``actors`` (counted as skipped, "excluded actor").
+
+        Raises:
+            ValueError: an actor the data set does not have (the message lists its actors).
+        """
+        drop = set(actors)
+        unknown = sorted(drop - set(self.actors))
+        if unknown:
+            raise ValueError(
+                f"{self.root}: no actor {', '.join(unknown)} in {self.name} "
+                f"(its actors: {', '.join(self.actors)})"
+            )
+        kept = [i for i in self.items if i.actor not in drop]
+        skipped = Counter(self.skipped)
+        if len(kept) < len(self.items):
+            skipped["excluded actor"] += len(self.items) - len(kept)
+        return DatasetIndex(self.name, self.root, kept, skipped, list(self.unparsed))
 
     def summary(self) -> str:
         """One line: clips, actors and what was skipped."""

@@ -82,7 +82,22 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--val-fraction", type=float, default=tc.val_fraction, help="fraction of actors held out"
     )
+    p.add_argument(
+        "--exclude-actors",
+        type=_actor_list,
+        default=(),
+        metavar="A,B,...",
+        help="actors left out of training and validation, e.g. a study's participants",
+    )
     p.add_argument("--workers", type=int, default=2, help="threads for generation and front-end")
+
+
+def _actor_list(text: str) -> tuple[str, ...]:
+    """``"19,20"`` -> ``("19", "20")`` (actor ids as the data set's reader names them)."""
+    actors = tuple(a.strip() for a in text.split(",") if a.strip())
+    if not actors:
+        raise argparse.ArgumentTypeError(f"expected actor ids separated by commas, got {text!r}")
+    return actors
 
 
 def train_command(args: argparse.Namespace) -> int:
@@ -120,7 +135,7 @@ def train_command(args: argparse.Namespace) -> int:
     elif data is None:
         raise UserError(f"--data is required for --dataset {args.dataset}")
     try:
-        index = read_dataset(args.dataset, data)
+        index = read_dataset(args.dataset, data).without_actors(args.exclude_actors)
         face_cfg = FaceConfig(detector=args.detector, min_face=args.min_face)
     except (FileNotFoundError, ValueError) as exc:
         raise UserError(str(exc)) from exc
@@ -161,6 +176,7 @@ def train_command(args: argparse.Namespace) -> int:
         "clips_used": len(feats.clip_names),
         "clips_failed": feats.failures,
         "files_left_out": dict(index.skipped),
+        "excluded_actors": sorted(args.exclude_actors),
         **{
             k: result.metrics[k]
             for k in ("train_actors", "val_actors", "train_windows", "val_windows")

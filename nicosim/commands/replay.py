@@ -48,7 +48,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("--participants", type=int, default=6, help="participants (default 6)")
     p.add_argument("--seed", type=int, default=0, help="seeds everything (default 0)")
     p.add_argument("--reward", choices=("scripted", "human"), default="scripted")
-    p.add_argument("--data", type=Path, help="a data set folder: its actors are the participants")
+    p.add_argument(
+        "--data",
+        type=Path,
+        help="a data set folder: its last actors are the participants, the others train the "
+        "perception",
+    )
     p.add_argument("--dataset", choices=("ravdess", "savee"), default="ravdess")
     p.add_argument("--training-story", type=Path, help="story file (default: the built-in one)")
     p.add_argument("--evaluation-story", type=Path, help="story file (default: built-in)")
@@ -111,9 +116,19 @@ def replay_command(args: argparse.Namespace) -> int:
             else AppropriatenessOracle()
         )
         recordings: Any
+        held_out: tuple[str, ...] = ()
         if args.data is not None:
             index = read_dataset(args.dataset, args.data)
             users = default_participants(args.participants, args.seed, index.actors[::-1])
+            held_out = tuple(sorted(u.actor for u in users))
+            left, most = len(index.actors) - len(held_out), len(index.actors) - 2
+            if left < 2:  # the perception's training needs one actor to train, one to validate
+                raise UserError(
+                    f"{args.data}: of its {len(index.actors)} actors, {len(held_out)} would be "
+                    f"participants (held out of the perception's training), leaving {left} to "
+                    "train and validate the perception, which needs 2: "
+                    + (f"use --participants {most} or fewer" if most > 0 else "too few actors")
+                )
             recordings = DatasetRecordings(index)
         else:
             users = default_participants(args.participants, args.seed)
@@ -121,6 +136,7 @@ def replay_command(args: argparse.Namespace) -> int:
             seed=args.seed,
             dataset=args.dataset if args.data is not None else "synthetic",
             data=str(args.data.resolve()) if args.data is not None else None,
+            held_out=held_out,
             actors=args.actors,
             statements=args.statements,
             difficulty=args.difficulty,
