@@ -17,7 +17,7 @@ from affect.emotions import EMOTIONS
 from nicosim.errors import UserError
 from nicosim.replay_figures import emotion_rgb
 
-__all__ = ["Layout", "draw_caption", "draw_mood", "fit_size", "grey_panel"]
+__all__ = ["Image", "Layout", "Row", "draw_caption", "draw_mood", "fit_size", "grey_panel"]
 
 Row = Mapping[str, Any]
 Image = npt.NDArray[np.uint8]
