@@ -178,6 +178,13 @@ def _link(out: Path, rel: str, text: str, image: bool = False) -> str:
     return f"![{text}]({rel})" if image else f"[{text}]({rel})"
 
 
+def _face(out: Path, pid: str, face: str | None, shown: str | None) -> str | None:
+    """The emotion a face shows, linked to its image where there is one."""
+    if shown is None or not face or not (out / pid / face).is_file():
+        return shown
+    return f"[{shown}]({pid}/{face})"
+
+
 def _participant_section(
     out: Path, pid: str, rows: Sequence[Row], s: Mapping[str, Any]
 ) -> list[str]:
@@ -192,11 +199,12 @@ def _participant_section(
     for r in (r for r in rows if r["phase"] == "evaluation"):
         b = r.get("baseline") or {}
         text = r["text"] if r["status"] == "ok" else f"(skipped: {r.get('error')}) {r['text']}"
-        table.append([int(r["index"]) + 1, text, r["portrayed"], r["expressed"], r["shown"]])
+        table.append([int(r["index"]) + 1, text, r["portrayed"], r["expressed"]])
         table[-1] += [
+            _face(out, pid, r.get("face"), r.get("shown")),
             r.get("participant_rating"),
             _votes(r),
-            b.get("shown"),
+            _face(out, pid, b.get("face"), b.get("shown")),
             b.get("participant_rating"),
         ]
     return [*lines, "Evaluation story:", "", *_table(header, table), ""]

@@ -8,12 +8,11 @@ told). The head renders it, the participant rates it (their rating is the reward
 annotators judge it. Each rated training interaction goes into the participant's online replay
 buffer and the agent, which starts from the pre-trained actor, is trained from it at once.
 
-The evaluation story is only rated. The pre-trained actor's face for the same mood is rated
-too (the ``baseline``), so the two actors are compared on exactly the same moods; the baseline
-is always rated by the scripted participant and the annotators (with ``--reward human`` the
-person is asked only about the face NICO really showed). A dialogue whose clip is missing or
-unreadable is logged as ``skipped`` with the reason, and the story goes on with the face
-unchanged.
+The evaluation story is only rated. The pre-trained actor's face for the same mood (the
+``baseline``, kept as ``faces/*-pretrained.png``) is rated too, by the same participant and
+annotators, so the two actors are compared on exactly the same moods; a person rates the two
+blind (:mod:`nicosim.replay_rating`). A dialogue whose clip is missing or unreadable is logged
+as ``skipped`` with the reason, and the story goes on with the face unchanged.
 """
 
 from __future__ import annotations
@@ -37,13 +36,14 @@ from affect.io import atomic_write
 from affect.perception.encoder import Perception
 from affect.perception.faces import NoFaceError
 from affect.perception.media import MediaError
-from nicosim.raters import AnnotatorPanel, Rating
+from nicosim.raters import AnnotatorPanel
 from nicosim.render import write_png
+from nicosim.replay_rating import rate_and_learn
 from nicosim.replay_state import ParticipantState
 from nicosim.story import Story
 from nicosim.users import Recordings, SyntheticUser
 
-__all__ = ["Learner", "Session", "rate_and_learn"]
+__all__ = ["Learner", "Session"]
 
 PHASES = ("training", "evaluation")
 
@@ -193,8 +193,12 @@ class Session:
             seconds=seconds,
             face_latency_s=seconds["affect"] + seconds["actor"] + seconds["render"],
         )
-        if phase == "evaluation":
-            row["baseline"] = {"code": baseline.act(state.mood).tolist()}
+        if phase == "evaluation":  # the pre-trained actor's face for the same mood
+            base = baseline.act(state.mood)
+            head.set_expression(base)
+            base_face = face.with_name(f"{face.stem}-pretrained.png")
+            write_png(self.folder / base_face, head.render("front", *self.face_size))
+            row["baseline"] = {"code": base.tolist(), "face": str(base_face)}
         return row
 
     def _skipped(self, reason: str) -> dict[str, Any]:
@@ -220,54 +224,3 @@ class Session:
             "seconds": {},
             "face_latency_s": None,
         }
-
-
-def rate_and_learn(
-    s: Session, row: dict[str, Any], agent: DDPG, buffer: ReplayBuffer, journal: dict[str, Any]
-) -> None:
-    """Rate the face (participant, annotators; the baseline too), then learn from the rating."""
-    t = time.perf_counter()
-    code = np.asarray(row["code"], np.float32)
-    shown = s.oracle.judge(row["portrayed"], code)[2]
-    key = str(row["step"])
-    if key in journal:  # a person's answer given before an interruption
-        rating = Rating(**journal[key])
-    else:
-        context = {
-            "mood": row["mood"],
-            "text": row["text"],
-            "face": s.folder / row["face"],
-            "header": f"{s.user.pid}, {row['phase']} story, dialogue {row['index'] + 1}",
-        }
-        rating = s.participant.rate(row["portrayed"], code, **context)
-        if s.participant.name == "human":
-            s.state.journal(row["step"], rating.__dict__)
-    panel = s.annotators.rate(
-        s.oracle, row["expressed"], shown, s.user.pid, row["phase"], row["index"]
-    )
-    row.update(
-        shown=shown,
-        reward=rating.reward if row["phase"] == "training" else None,
-        participant_rating=rating.appropriate,
-        participant_answer=rating.answer,
-        annotator_ratings=panel,
-        annotator_mean=float(np.mean(panel)),
-    )
-    if row["phase"] == "evaluation":
-        base = np.asarray(row["baseline"]["code"], np.float32)
-        ok, _, base_shown = s.oracle.judge(row["portrayed"], base)
-        votes = s.annotators.rate(
-            s.oracle, row["expressed"], base_shown, s.user.pid, "baseline", row["index"]
-        )
-        row["baseline"].update(
-            shown=base_shown, participant_rating=ok, annotator_mean=float(np.mean(votes))
-        )
-    else:
-        row["baseline"] = None
-    row["seconds"]["reward"] = time.perf_counter() - t
-    t = time.perf_counter()
-    if row["phase"] == "training" and rating.reward is not None:
-        buffer.add(row["mood"], code, rating.reward)
-        for _ in range(s.learner.updates_per_dialogue):
-            agent.update(buffer.sample(s.learner.batch_size, agent.sample_rng))
-    row["seconds"]["learn"] = time.perf_counter() - t

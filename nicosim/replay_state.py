@@ -126,10 +126,10 @@ class ParticipantState:
             raise SaveFileError(f"{self.ratings_file}: expected an object of ratings by step")
         return data
 
-    def journal(self, step: int, rating: dict[str, Any]) -> None:
-        """Keep one rating (atomically, with all earlier ones)."""
+    def journal(self, key: str, rating: dict[str, Any]) -> None:
+        """Keep one rating under ``key`` (atomically, with all earlier ones)."""
         data = self.ratings()
-        data[str(step)] = rating
+        data[key] = rating
         self.ratings_file.parent.mkdir(parents=True, exist_ok=True)
         write_json(self.ratings_file, data)
 

@@ -209,16 +209,28 @@ def test_human_ratings_from_stdin_are_learnt_and_never_lost(setup: dict[str, Any
     assert "every rating given is kept" in first.stdout
     journal = json.loads((out / "P1" / "ratings.json").read_text())
     assert [v["answer"] for v in journal.values()] == ["yes", "no"]
-    # Resume: the two given ratings are not asked again; four more answers finish the stories.
+    # Resume: the two given ratings are not asked again; two more answers finish the training
+    # story, and four the evaluation story (each dialogue: NICO's face and the pre-trained
+    # actor's, blind, in a keyed order).
+    answers = "s\ny\n" + "y\nn\n" + "n\ny\n"
     second = subprocess.run(
-        [*cmd, "--resume"], input="s\ny\ny\nn\n", capture_output=True, text=True, timeout=600
+        [*cmd, "--resume"], input=answers, capture_output=True, text=True, timeout=600
     )
     assert second.returncode == 0, second.stderr
+    assert second.stdout.count("face 1 of 2") == 2 and "pretrained" not in second.stdout
     rows = _rows(out, "P1")
-    answers = [r["participant_answer"] for r in rows]
-    assert answers == ["yes", "no", "skip", "yes", "yes", "no"]
+    assert [r["participant_answer"] for r in rows[:4]] == ["yes", "no", "skip", "yes"]
     assert [r["reward"] for r in rows[:4]] == [1.0, 0.0, None, 1.0]
-    assert [r["participant_rating"] for r in rows[4:]] == [True, False]
+    journal = json.loads((out / "P1" / "ratings.json").read_text())
+    assert sorted(journal) == ["0", "1", "2", "3", "4", "4-baseline", "5", "5-baseline"]
+    for r, given in zip(rows[4:], (("yes", "no"), ("no", "yes")), strict=True):
+        step = r["step"] + 1
+        first_face = (out / "P1" / "blind" / f"{step:02d}-face1.png").read_bytes()
+        nico_first = first_face == (out / "P1" / r["face"]).read_bytes()
+        assert first_face == (out / "P1" / r["baseline"]["face"]).read_bytes() or nico_first
+        nico, base = given if nico_first else given[::-1]
+        assert (r["participant_answer"], r["baseline"]["participant_answer"]) == (nico, base)
+        assert r["participant_rating"] == (nico == "yes")
     state = out / "P1" / "state"
     buffer = next(state.glob("step-*")) / "buffer.npz"
     from affect.expression.replay_buffer import ReplayBuffer
