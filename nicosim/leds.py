@@ -24,7 +24,7 @@ from __future__ import annotations
 import ctypes
 from collections.abc import Callable
 from functools import cache
-from typing import Any, Final
+from typing import Any, Final, cast
 
 import mujoco
 import numba
@@ -227,8 +227,10 @@ def _respecify(gl_name: int, rgba: UInt8Image) -> None:
     GL.glBindTexture(GL.GL_TEXTURE_2D, gl_name)
     GL.glPixelStorei(GL.GL_UNPACK_ALIGNMENT, 1)
     h, w = rgba.shape[:2]
+    # PyOpenGL 4's hints name no numpy array (it takes one, as 3.1 did): cast for mypy.
+    pixels = cast(Any, rgba)
     GL.glTexImage2D(
-        GL.GL_TEXTURE_2D, 0, GL.GL_RGBA8, w, h, 0, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, rgba
+        GL.GL_TEXTURE_2D, 0, GL.GL_RGBA8, w, h, 0, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, pixels
     )
     GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MIN_FILTER, GL.GL_LINEAR)
     GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MAX_LEVEL, 0)
