@@ -34,7 +34,7 @@ from nicosim.raters import AnnotatorPanel
 from nicosim.replay_models import Models
 from nicosim.replay_session import Learner
 from nicosim.story import Story
-from nicosim.users import SyntheticUser
+from nicosim.users import Recordings, SyntheticUser
 
 __all__ = ["Job", "ReplayConfig", "run_job", "run_replay"]
 
@@ -83,10 +83,12 @@ def run_key(
     models: Models,
     cfg: ReplayConfig,
     oracle: AppropriatenessOracle,
+    recordings: Recordings,
 ) -> str:
     """Digest of everything that determines a participant's results: resume refuses others."""
     doc = {
         "users": [asdict(u) for u in users],
+        "recordings": recordings.source,
         "stories": [asdict(s) | {"source": ""} for s in stories],
         "models": [str(models.perception), str(models.perception_gwr), str(models.agent)],
         "config": asdict(cfg) | {"video": None},
@@ -182,7 +184,7 @@ def run_replay(
     from tqdm import tqdm
 
     _prepare(out, users, resume, overwrite)
-    key = run_key(users, stories, models, cfg, oracle)
+    key = run_key(users, stories, models, cfg, oracle, recordings)
     total = len(users) * sum(len(s) for s in stories)
     human = cfg.reward == "human"
     workers = 1 if human else max(1, min(workers, len(users)))

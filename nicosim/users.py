@@ -134,6 +134,11 @@ class Recording:
 class Recordings(Protocol):
     """Where a participant's clip of a dialogue comes from."""
 
+    @property
+    def source(self) -> str:
+        """Where the clips are (a replay's run key includes it: resume never mixes sources)."""
+        ...
+
     def clip(
         self, user: SyntheticUser, phase: str, index: int, dialogue: Dialogue, expressed: str
     ) -> Recording:
@@ -152,6 +157,11 @@ class SyntheticRecordings:
     def __init__(self, folder: Path, config: SyntheticConfig | None = None) -> None:
         self.folder = Path(folder)
         self.config = config or SyntheticConfig()
+
+    @property
+    def source(self) -> str:
+        """The cache folder of the recordings."""
+        return str(self.folder.resolve())
 
     def path(self, user: SyntheticUser, phase: str, index: int, expressed: str) -> Path:
         """Where a clip is kept."""
@@ -190,6 +200,11 @@ class DatasetRecordings:
         self._by: dict[tuple[str, str], list[Recording]] = defaultdict(list)
         for item in index.items:
             self._by[(item.actor, item.emotion.label)].append(Recording(item.video, item.audio))
+
+    @property
+    def source(self) -> str:
+        """The data set and its folder."""
+        return f"{self.index.name}:{self.index.root.resolve()}"
 
     def clip(
         self, user: SyntheticUser, phase: str, index: int, dialogue: Dialogue, expressed: str

@@ -132,6 +132,20 @@ def test_a_replay_in_the_folder_is_not_overwritten_silently(
     assert (uninterrupted / "P1" / "log.jsonl").read_text() == before
 
 
+def test_a_resume_with_other_settings_is_refused(
+    setup: dict[str, Any], uninterrupted: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import shutil
+
+    out = setup["root"] / "other_settings"
+    shutil.copytree(uninterrupted, out)
+    before = (out / "P1" / "log.jsonl").read_text()
+    argv = ["replay", "--out", str(out), "--resume", "--workers", "1", *setup["args"]]
+    assert main([*argv, "--updates-per-dialogue", "11"]) == 2
+    assert "made by a replay with other settings or models" in capsys.readouterr().err
+    assert (out / "P1" / "log.jsonl").read_text() == before
+
+
 def test_killed_replay_resumes_to_the_same_results(
     setup: dict[str, Any], uninterrupted: Path
 ) -> None:
