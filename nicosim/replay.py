@@ -185,6 +185,8 @@ def run_replay(
 
     _prepare(out, users, resume, overwrite)
     key = run_key(users, stories, models, cfg, oracle, recordings)
+    if resume:
+        _check_resumable(out, users, key)
     total = len(users) * sum(len(s) for s in stories)
     human = cfg.reward == "human"
     workers = 1 if human else max(1, min(workers, len(users)))
@@ -225,6 +227,21 @@ def _run_parallel(jobs: list[Job], workers: int, bar: Any) -> dict[str, list[dic
                 bar.update(1)
         # A worker's error (e.g. a state of another run) surfaces here.
         return {pid: f.result() for f, pid in futures.items()}
+
+
+def _check_resumable(out: Path, users: list[SyntheticUser], key: str) -> None:
+    """Refuse, before any work, a resume of a replay made with other settings or models."""
+    for u in users:
+        progress = out / u.pid / "state" / "progress.json"
+        try:
+            saved = json.loads(progress.read_text()).get("key")
+        except (OSError, ValueError, AttributeError):
+            continue  # none, or unreadable: the participant's own load reports it
+        if saved != key:
+            raise UserError(
+                f"{progress}: made by a replay with other settings or models; "
+                "use another --out folder, or --overwrite to start this one afresh"
+            )
 
 
 def _done(folder: Path) -> int:
