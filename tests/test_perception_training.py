@@ -53,6 +53,20 @@ def test_same_seed_same_network() -> None:
     assert [h["stage"] for h in a.history] == ["vision", "audio", "fused"]
 
 
+def test_joint_stage_fine_tunes_the_convolutions_only_when_asked() -> None:
+    data = _random_set()
+    base = {"epochs_vision": 1, "epochs_audio": 1, "batch_size": 8, "seed": 4}
+
+    def convs(**kw: object) -> list[torch.Tensor]:
+        model = train_mccnn(data, TrainConfig(**base, **kw), progress=False).model  # type: ignore[arg-type]
+        return [p.detach().clone() for p in [*model.vision.parameters(), *model.audio.parameters()]]
+
+    frozen_1, frozen_2 = convs(epochs_joint=1), convs(epochs_joint=2)
+    tuned = convs(epochs_joint=1, joint_convs=True)
+    assert all(torch.equal(a, b) for a, b in zip(frozen_1, frozen_2, strict=True))
+    assert not all(torch.equal(a, b) for a, b in zip(frozen_1, tuned, strict=True))
+
+
 @pytest.fixture(scope="module")
 def synthetic_features(tmp_path_factory: pytest.TempPathFactory) -> FeatureSet:
     root = tmp_path_factory.mktemp("actors")

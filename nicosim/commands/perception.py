@@ -83,6 +83,12 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
         "--val-fraction", type=float, default=tc.val_fraction, help="fraction of actors held out"
     )
     p.add_argument(
+        "--joint-convs",
+        action="store_true",
+        help="fine-tune the convolutions in the joint stage too, as the paper does (about "
+        "four times slower); by default they stay as the channel pre-training left them",
+    )
+    p.add_argument(
         "--exclude-actors",
         type=_actor_list,
         default=(),
@@ -155,6 +161,7 @@ def train_command(args: argparse.Namespace) -> int:
         epochs_vision=args.epochs_vision,
         epochs_audio=args.epochs_audio,
         epochs_joint=args.epochs_joint,
+        joint_convs=args.joint_convs,
         val_fraction=args.val_fraction,
         seed=args.seed,
     )
