@@ -39,7 +39,7 @@ import numpy.typing as npt
 from affect.emotions import EMOTIONS
 from affect.expression.layout import preset
 from nicosim.head import NicoHead
-from nicosim.render import render_expression_video
+from nicosim.video import render_expression_video
 from nicosim.wavelet import rasterize, rasterize_batch
 
 BARE = """<mujoco><visual><quality shadowsize="0" offsamples="0"/>

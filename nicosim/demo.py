@@ -70,7 +70,8 @@ def run_demo(out: Path, size: tuple[int, int] = (640, 480), seconds_per: float =
     """
     from affect.io import atomic_write
     from nicosim.head import NicoHead
-    from nicosim.render import render_expression_video, write_png
+    from nicosim.render import write_png
+    from nicosim.video import render_expression_video
 
     if out.exists() and not out.is_dir():
         raise UserError(f"output folder {out} exists and is not a folder")

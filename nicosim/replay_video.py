@@ -24,7 +24,6 @@ from affect.expression.layout import preset
 from affect.perception.media import MediaError, frame_rate_fraction, iter_frames, probe, read_audio
 from nicosim.errors import UserError
 from nicosim.head import NicoHead
-from nicosim.render import write_mp4
 from nicosim.replay_panels import (
     Image,
     Layout,
@@ -34,6 +33,7 @@ from nicosim.replay_panels import (
     fit_size,
     grey_panel,
 )
+from nicosim.video import write_mp4
 
 __all__ = ["EASE_S", "RESPONSE_S", "SKIPPED_S", "SOUND_RATE", "write_participant_video"]
 
@@ -199,7 +199,7 @@ def write_participant_video(
         fps: frames per second; clips of another rate are resampled by time.
         progress: show a progress bar on stderr.
         crf: x264 quality (lower is better).
-        preset: x264 speed preset (see :func:`nicosim.render.write_mp4`). The default pair,
+        preset: x264 speed preset (see :func:`nicosim.video.write_mp4`). The default pair,
             ``ultrafast`` at 30, encodes at about 1.2 ms a frame here (``veryfast`` at 26:
             2.9 ms, the biggest cost of a cached replay) into about 2.5 MB per participant;
             the text and the LEDs stay sharp.

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from affect.expression.layout import preset
-from nicosim import render
+from nicosim import render, video
 from nicosim.errors import UserError
 
 
@@ -58,7 +58,7 @@ def test_this_machine_has_a_working_backend() -> None:
 
 def test_sequence_holds_then_eases_between_keys() -> None:
     a, b, c = preset("anger"), preset("happiness"), preset("sadness")
-    frames = render.expression_sequence([a, b, c], seconds_per=1.0, fps=20, hold=0.4)
+    frames = video.expression_sequence([a, b, c], seconds_per=1.0, fps=20, hold=0.4)
     assert frames.shape == (60, 16) and frames.dtype == np.float32
     np.testing.assert_allclose(frames[:8], np.tile(a, (8, 1)))  # held 40 %
     np.testing.assert_allclose(frames[20], b)  # the next key is reached at its slot
@@ -73,9 +73,9 @@ def test_sequence_holds_then_eases_between_keys() -> None:
 
 def test_sequence_rejects_bad_keys() -> None:
     with pytest.raises(ValueError, match="key expression #1"):
-        render.expression_sequence([preset("anger"), np.full(16, 2.0)], 1.0, 25)
+        video.expression_sequence([preset("anger"), np.full(16, 2.0)], 1.0, 25)
     with pytest.raises(UserError, match="positive"):
-        render.expression_sequence([preset("anger")], -1.0, 25)
+        video.expression_sequence([preset("anger")], -1.0, 25)
 
 
 def test_write_png_is_atomic_and_validated(tmp_path: Path) -> None:
@@ -97,6 +97,6 @@ def test_failed_video_leaves_the_old_file(tmp_path: Path) -> None:
         raise RuntimeError("renderer died")
 
     with pytest.raises(RuntimeError, match="renderer died"):
-        render.write_mp4(out, frames(), fps=25, progress=False)
+        video.write_mp4(out, frames(), fps=25, progress=False)
     assert out.read_bytes() == b"an older video"
     assert [p.name for p in tmp_path.iterdir()] == ["v.mp4"]

@@ -85,7 +85,7 @@ def _render(args: argparse.Namespace) -> int:
 
 
 def _video(args: argparse.Namespace) -> int:
-    from nicosim.render import render_expression_video
+    from nicosim.video import render_expression_video
 
     names = [e for e in args.emotions.split(",") if e.strip()]
     if not names:
