@@ -1,12 +1,12 @@
 """DDPG for expression generation, as the paper specifies (section II-C, Fig. 5).
 
-The algorithm: config, agent, update, save/load; the actor and critic networks are in
-:mod:`affect.expression.policies` (re-exported here, as stable-baselines3 splits them), the
-losses' gradients in :mod:`affect.expression.losses` and the optimiser step in
-:mod:`affect.expression.fused_adam` (both written for speed on these tiny networks). Target
-networks track both by soft updates. Every expression is a terminal state, so the discount is 0
-and the critic's target is the reward itself; the target networks are still kept and updated,
-as in the paper, and enter the target whenever ``gamma > 0``.
+The algorithm: agent, update, save/load. Its config is in :mod:`affect.expression.ddpg_config`
+and the actor and critic networks in :mod:`affect.expression.policies` (both re-exported here,
+as stable-baselines3 splits them), the losses' gradients in :mod:`affect.expression.losses` and
+the optimiser step in :mod:`affect.expression.fused_adam` (both written for speed on these tiny
+networks). Target networks track both by soft updates. Every expression is a terminal state,
+so the discount is 0 and the critic's target is the reward itself; the target networks are
+still kept and updated, as in the paper, and enter the target whenever ``gamma > 0``.
 
 Choices the paper leaves open, made and measured here (1000 episodes, normalised score on
 held-out moods, see ``benchmarks/bench_expression.py``): hidden units are SiLU, because a ReLU
@@ -29,7 +29,6 @@ import copy
 import dataclasses
 import json
 import os
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
 
@@ -37,11 +36,12 @@ import numpy as np
 import numpy.typing as npt
 import torch
 
+from affect.expression.ddpg_config import DDPGConfig
 from affect.expression.fused_adam import FusedAdamStep
 from affect.expression.layout import CODE_SIZE
 from affect.expression.losses import losses_and_grads
 from affect.expression.noise import make_noise
-from affect.expression.policies import ACTIVATIONS, BRANCHES, Actor, Critic
+from affect.expression.policies import BRANCHES, Actor, Critic
 from affect.expression.replay_buffer import Batch, ReplayBuffer
 from affect.io import SaveFileError, atomic_write
 
@@ -58,86 +58,6 @@ __all__ = [
 CHECKPOINT_FORMAT: Final = "affect.expression.ddpg"
 CHECKPOINT_VERSION: Final = 1
 FloatArray = npt.NDArray[np.float32]
-
-
-@dataclass(frozen=True)
-class DDPGConfig:
-    """Hyper-parameters of the agent; the architecture fields follow the paper."""
-
-    branch_units: int = 50
-    """Units of each of the actor's three dense layers (paper: 50)."""
-    critic_units: int = 50
-    """Units of the critic's mood and action dense layers (paper: 50 each)."""
-    critic_joint_units: int = 10
-    """Units of the critic's dense layer after the concatenation (paper: 10)."""
-    activation: str = "silu"
-    """Hidden activation of both networks: ``"silu"``, ``"elu"``, ``"tanh"`` or ``"relu"``."""
-    gamma: float = 0.0
-    """Discount; 0 because every expression is a terminal state (paper)."""
-    tau: float = 0.05
-    """Soft-update rate of the target networks."""
-    actor_lr: float = 2.5e-4
-    """Adam learning rate of the actor."""
-    critic_lr: float = 1.5e-3
-    """Adam learning rate of the critic."""
-    preactivation_l2: float = 1e-3
-    """Weight of the actor's penalty on its squared pre-tanh outputs (0: none)."""
-    batch_size: int = 128
-    """Minibatch size of one gradient update."""
-    buffer_size: int = 100_000
-    """Capacity of the replay buffer."""
-    noise: str = "gaussian"
-    """Exploration noise, ``"gaussian"`` or ``"ou"`` (Ornstein-Uhlenbeck)."""
-    noise_sigma: float = 0.3
-    """Initial scale of the exploration noise."""
-    noise_sigma_final: float = 0.2
-    """Scale of the exploration noise after ``noise_decay_episodes`` episodes."""
-    noise_decay_episodes: int = 800
-    """Episodes over which the noise scale decays linearly (0: constant)."""
-    updates_per_episode: int = 8
-    """Gradient updates after each episode (both networks and the targets)."""
-    learning_starts: int = 32
-    """Episodes stored before the first gradient update."""
-    seed: int = 0
-    """Seed of the weights, the exploration noise and the minibatches."""
-
-    def __post_init__(self) -> None:
-        positive = (
-            "branch_units",
-            "critic_units",
-            "critic_joint_units",
-            "batch_size",
-            "buffer_size",
-        )
-        for name in positive:
-            if int(getattr(self, name)) <= 0:
-                raise ValueError(f"DDPGConfig.{name} must be positive, got {getattr(self, name)}")
-        if not 0.0 <= self.gamma < 1.0:
-            raise ValueError(f"DDPGConfig.gamma must be in [0, 1), got {self.gamma}")
-        if not 0.0 < self.tau <= 1.0:
-            raise ValueError(f"DDPGConfig.tau must be in (0, 1], got {self.tau}")
-        if self.activation not in ACTIVATIONS:
-            raise ValueError(
-                f"DDPGConfig.activation must be one of {', '.join(ACTIVATIONS)}, "
-                f"got {self.activation!r}"
-            )
-        if self.noise not in ("gaussian", "ou"):
-            raise ValueError(f"DDPGConfig.noise must be 'gaussian' or 'ou', got {self.noise!r}")
-        if min(self.updates_per_episode, self.learning_starts, self.noise_decay_episodes) < 0:
-            raise ValueError("DDPGConfig counts (updates, learning starts, decay) must be >= 0")
-
-    def to_dict(self) -> dict[str, Any]:
-        """The config as plain JSON types."""
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any], *, where: str = "config") -> DDPGConfig:
-        """Build a config from :meth:`to_dict`'s output, naming unknown fields."""
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(d) - names)
-        if unknown:
-            raise ValueError(f"{where}: unknown DDPG config fields {', '.join(unknown)}")
-        return cls(**d)
 
 
 class DDPG:
