@@ -346,16 +346,21 @@ def test_data_folder_actors_are_the_participants(
 
 def test_data_folder_with_too_few_actors_is_refused(setup: dict[str, Any], capsys) -> None:
     """Participants are held out of the perception: 2 actors cannot give 1 participant."""
-    data = setup["root"] / "two_actors"
-    for actor in ("01", "02"):
-        folder = data / f"Actor_{actor}"
-        folder.mkdir(parents=True)
-        (folder / f"01-01-03-01-01-01-{actor}.mp4").write_bytes(b"")  # names are enough
     cache = setup["root"] / "unused_cache"
-    argv = ["replay", "--out", str(setup["root"] / "refused"), "--data", str(data)]
-    assert main([*argv, "--participants", "1", "--cache", str(cache), "--quiet"]) == 2
-    err = capsys.readouterr().err
-    assert "leaving 1 to train and validate the perception, which needs 2" in err
+    for n, participants, says in (
+        (2, "1", "leaving 1 to train and validate the perception, which needs 2: too few"),
+        (4, "6", "of its 4 actors, 4 would be participants (held out of the perception's "
+         "training), leaving 0 to train and validate the perception, which needs 2: use "
+         "--participants 2 or fewer"),
+    ):  # fmt: skip
+        data = setup["root"] / f"{n}_actors"
+        for actor in range(1, n + 1):
+            folder = data / f"Actor_{actor:02d}"
+            folder.mkdir(parents=True)
+            (folder / f"01-01-03-01-01-01-{actor:02d}.mp4").write_bytes(b"")  # names suffice
+        argv = ["replay", "--out", str(setup["root"] / "refused"), "--data", str(data)]
+        assert main([*argv, "--participants", participants, "--cache", str(cache)]) == 2
+        assert says in capsys.readouterr().err
     assert not cache.exists() and not (setup["root"] / "refused").exists()
 
 

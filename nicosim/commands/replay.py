@@ -119,16 +119,17 @@ def replay_command(args: argparse.Namespace) -> int:
         held_out: tuple[str, ...] = ()
         if args.data is not None:
             index = read_dataset(args.dataset, args.data)
-            users = default_participants(args.participants, args.seed, index.actors[::-1])
-            held_out = tuple(sorted(u.actor for u in users))
-            left, most = len(index.actors) - len(held_out), len(index.actors) - 2
-            if left < 2:  # the perception's training needs one actor to train, one to validate
+            n, most = len(index.actors), len(index.actors) - 2
+            if args.participants > most:  # the perception trains on one actor, validates on one
                 raise UserError(
-                    f"{args.data}: of its {len(index.actors)} actors, {len(held_out)} would be "
-                    f"participants (held out of the perception's training), leaving {left} to "
-                    "train and validate the perception, which needs 2: "
+                    f"{args.data}: of its {n} actors, {min(args.participants, n)} would be "
+                    f"participants (held out of the perception's training), leaving "
+                    f"{max(0, n - args.participants)} to train and validate the perception, "
+                    "which needs 2: "
                     + (f"use --participants {most} or fewer" if most > 0 else "too few actors")
                 )
+            users = default_participants(args.participants, args.seed, index.actors[::-1])
+            held_out = tuple(sorted(u.actor for u in users))
             recordings = DatasetRecordings(index)
         else:
             users = default_participants(args.participants, args.seed)
