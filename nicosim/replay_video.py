@@ -102,12 +102,12 @@ class _SoundTrack:
         self.frames = 0
         self.chunks: list[npt.NDArray[np.float32]] = []
 
+    def _at(self, frames: int) -> int:
+        return round(frames * self.sample_rate / self.fps)
+
     def _samples(self, frames: int) -> int:
         """Samples from the current end to ``frames`` more frames (no drift for any rate)."""
-        end = self.frames + frames
-        return round(end * self.sample_rate / self.fps) - round(
-            self.frames * self.sample_rate / self.fps
-        )
+        return self._at(self.frames + frames) - self._at(self.frames)
 
     def silence(self, frames: int) -> None:
         self.chunks.append(np.zeros(self._samples(frames), np.float32))
