@@ -231,17 +231,12 @@ def _run_parallel(jobs: list[Job], workers: int, bar: Any) -> dict[str, list[dic
 
 def _check_resumable(out: Path, users: list[SyntheticUser], key: str) -> None:
     """Refuse, before any work, a resume of a replay made with other settings or models."""
+    from nicosim.replay_state import ParticipantState
+
     for u in users:
-        progress = out / u.pid / "state" / "progress.json"
-        try:
-            saved = json.loads(progress.read_text()).get("key")
-        except (OSError, ValueError, AttributeError):
-            continue  # none, or unreadable: the participant's own load reports it
-        if saved != key:
-            raise UserError(
-                f"{progress}: made by a replay with other settings or models; "
-                "use another --out folder, or --overwrite to start this one afresh"
-            )
+        state = ParticipantState(out / u.pid / "state", key)
+        if state.exists():
+            state.check()
 
 
 def _done(folder: Path) -> int:

@@ -78,12 +78,12 @@ class ParticipantState:
             if old != step:
                 shutil.rmtree(old, ignore_errors=True)
 
-    def load(self, perception: PerceptionMemory) -> Snapshot:
-        """Read the last committed state.
+    def check(self) -> dict[str, Any]:
+        """The progress document, if it is this run's (read before any work is started).
 
         Raises:
-            SaveFileError: a foreign, corrupt or incomplete state, or one of another run
-                (other settings or models): the message says to start afresh.
+            SaveFileError: a foreign or corrupt progress file, or one of another run (other
+                settings or models): the message says to start afresh.
         """
         try:
             doc = read_json(self.progress)
@@ -98,6 +98,15 @@ class ParticipantState:
                 f"{self.progress}: made by a replay with other settings or models; "
                 "use another --out folder, or --overwrite to start this one afresh"
             )
+        return doc
+
+    def load(self, perception: PerceptionMemory) -> Snapshot:
+        """Read the last committed state.
+
+        Raises:
+            SaveFileError: see :meth:`check`; also an incomplete state.
+        """
+        doc = self.check()
         try:
             step = self.folder / str(doc["step"])
             done, rows = int(doc["done"]), list(doc["rows"])
