@@ -72,6 +72,11 @@ def setup(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     return {"root": root, "args": args}
 
 
+def _command(out: Path, *args: str) -> list[str]:
+    """``nicosim replay --out OUT ARGS`` as a separate Python process."""
+    return [sys.executable, "-m", "nicosim.cli", "replay", "--out", str(out), *args]
+
+
 def _rows(out: Path, pid: str) -> list[dict[str, Any]]:
     return [json.loads(line) for line in (out / pid / "log.jsonl").read_text().splitlines()]
 
@@ -150,18 +155,7 @@ def test_killed_replay_resumes_to_the_same_results(
     setup: dict[str, Any], uninterrupted: Path
 ) -> None:
     out = setup["root"] / "killed"
-    cmd = [
-        sys.executable,
-        "-m",
-        "nicosim.cli",
-        "replay",
-        "--out",
-        str(out),
-        "--workers",
-        "1",
-        "--no-video",
-        *setup["args"],
-    ]
+    cmd = _command(out, "--workers", "1", "--no-video", *setup["args"])
     proc = subprocess.Popen(
         cmd,
         stdout=subprocess.DEVNULL,
@@ -179,21 +173,8 @@ def test_killed_replay_resumes_to_the_same_results(
     proc.wait()
     done = json.loads(progress.read_text())["done"]
     assert 2 <= done < 6
-    assert (
-        main(
-            [
-                "replay",
-                "--out",
-                str(out),
-                "--resume",
-                "--workers",
-                "1",
-                "--no-video",
-                *setup["args"],
-            ]
-        )
-        == 0
-    )
+    assert main(["replay", "--out", str(out), "--resume", "--workers", "1", "--no-video",
+                 *setup["args"]]) == 0  # fmt: skip
     for pid in ("P1", "P2"):
         assert _stable(_rows(out, pid)) == _stable(_rows(uninterrupted, pid))
     assert len(list((out / "P1" / "state").glob("step-*"))) == 1
@@ -201,20 +182,7 @@ def test_killed_replay_resumes_to_the_same_results(
 
 def test_human_ratings_from_stdin_are_learnt_and_never_lost(setup: dict[str, Any]) -> None:
     out = setup["root"] / "human"
-    cmd = [
-        sys.executable,
-        "-m",
-        "nicosim.cli",
-        "replay",
-        "--out",
-        str(out),
-        "--reward",
-        "human",
-        "--no-video",
-        *setup["args"],
-        "--participants",
-        "1",
-    ]
+    cmd = _command(out, "--reward", "human", "--no-video", *setup["args"], "--participants", "1")
     # Two answers (one of them after a bad one), then the input ends: the session stops.
     first = subprocess.run(cmd, input="y\nwhat\nn\n", capture_output=True, text=True, timeout=600)
     assert first.returncode == 0, first.stderr

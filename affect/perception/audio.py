@@ -250,13 +250,8 @@ def clip_mels(
 ) -> npt.NDArray[np.float32]:
     """Log-mel windows of a clip's audio (a wav, or a video's audio track): n x 64 x 65.
 
-    Args:
-        path: the audio or video file.
-        config: front-end settings.
-        fps: the video's frame rate, to align windows with its face windows.
-        frames_per_mean: frames per face window.
-        n_windows: how many windows to return (the face windows' count); windows past the end
-            of the audio are padded with silence.
+    :func:`audio_mels` of the file's decoded audio; ``path`` is the audio or video file, the
+    other arguments are :func:`audio_mels`'s.
 
     Raises:
         MediaError: unreadable file or no audio; AudioTooShortError below one window.
