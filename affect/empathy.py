@@ -4,7 +4,7 @@
 the expression actor) and :meth:`EmpathyChain.respond` takes one dialogue's clip to the robot's
 16 expression parameters through the user's own :class:`~affect.intrinsic.IntrinsicEmotions`.
 It needs no simulator: on a real NICO the code goes to the face's LED driver; in nicosim the
-story replay (:mod:`nicosim.replay_session`) times each stage of the same three calls.
+story replay (:mod:`nicosim.replay.session`) times each stage of the same three calls.
 """
 
 from __future__ import annotations

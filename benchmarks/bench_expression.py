@@ -42,7 +42,7 @@ from affect.expression.moods import plausible_moods, softmax_noise_moods
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.expression.rewards import SymmetryReward, optimal_code
 from nicosim import tasks
-from nicosim.commands.train_expression import pretrain
+from nicosim.training.expression import pretrain
 
 
 def env_steps_per_s(n: int = 1000) -> float:

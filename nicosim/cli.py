@@ -1,7 +1,9 @@
 """The ``nicosim`` command: render NICO's face, make videos, train and replay.
 
-User errors (bad codes, unknown emotions or cameras, unwritable paths, bad files) are printed
-as one line on stderr with exit code 2; tracebacks are kept for real bugs.
+The commands are thin adapters: each builds the library's typed configuration from its options
+and calls the library. Errors the project raises on purpose (:class:`nicosim.errors.NicosimError`:
+bad codes, unknown emotions or cameras, unwritable paths, bad files) are printed as one line on
+stderr with exit code 2; tracebacks are kept for real bugs.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from collections.abc import Sequence
 
 import nicosim.commands
 from affect.io import SaveFileError
-from nicosim.errors import UserError
+from nicosim.errors import NicosimError
 
 __all__ = ["build_parser", "main"]
 
@@ -65,7 +67,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except (UserError, SaveFileError) as exc:
+    except (NicosimError, SaveFileError) as exc:
         print(f"nicosim {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -13,7 +13,7 @@ import numpy.typing as npt
 
 from affect.emotions import EMOTIONS
 from affect.expression.layout import preset
-from nicosim.errors import UserError
+from nicosim.errors import InvalidInput
 
 __all__ = ["GALLERY", "contact_sheet", "gallery_codes", "run_demo"]
 
@@ -66,7 +66,7 @@ def run_demo(out: Path, size: tuple[int, int] = (640, 480), seconds_per: float =
     """Render the gallery, LED matrices and transition video into ``out``; return index.md.
 
     Raises:
-        UserError: ``out`` exists and is not a folder, or cannot be created.
+        InvalidInput: ``out`` exists and is not a folder, or cannot be created.
     """
     from affect.io import atomic_write
     from nicosim.head import NicoHead
@@ -74,11 +74,11 @@ def run_demo(out: Path, size: tuple[int, int] = (640, 480), seconds_per: float =
     from nicosim.video import render_expression_video
 
     if out.exists() and not out.is_dir():
-        raise UserError(f"output folder {out} exists and is not a folder")
+        raise InvalidInput(f"output folder {out} exists and is not a folder")
     try:
         (out / "faces").mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise UserError(f"cannot create output folder {out}: {exc.strerror}") from None
+        raise InvalidInput(f"cannot create output folder {out}: {exc.strerror}") from None
     started = time.perf_counter()
     codes = gallery_codes()
     front: dict[str, npt.NDArray[np.uint8]] = {}

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from nicosim.errors import UserError
+from nicosim.errors import InvalidInput
 
 __all__ = ["RMS_TOLERANCE", "SIZE", "Comparison", "compare", "reference_names", "write_references"]
 
@@ -37,7 +37,7 @@ def _read_png(path: Path) -> npt.NDArray[np.uint8]:
 
     bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if bgr is None:
-        raise UserError(f"cannot read reference image {path}")
+        raise InvalidInput(f"cannot read reference image {path}")
     return np.ascontiguousarray(bgr[:, :, ::-1])
 
 
@@ -81,7 +81,9 @@ def compare(folder: Path) -> list[Comparison]:
             stem = name.replace("+", "_")
             png, txt = folder / f"{stem}.png", folder / f"{stem}_leds.txt"
             if not png.is_file() or not txt.is_file():
-                raise UserError(f"missing reference {png} or {txt}; run `nicosim golden --update`")
+                raise InvalidInput(
+                    f"missing reference {png} or {txt}; run `nicosim golden --update`"
+                )
             head.set_expression(code)
             actual = head.render(CAMERA, *SIZE)
             expected = _read_png(png)

@@ -12,7 +12,7 @@ obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
 Each episode is one expression: ``terminated`` is True after the first step. ``reset(seed=)``
 re-seeds the task's random state, so equal seeds give equal moods. ``render()`` returns the
 front-camera image of the face. Keyword arguments of ``gym.make`` other than ``render_mode``,
-``render_width`` and ``render_height`` go to :class:`nicosim.tasks.expression.ExpressTask`.
+``render_width`` and ``render_height`` go to :class:`nicosim.tasks.nico_head.ExpressTask`.
 """
 
 from __future__ import annotations

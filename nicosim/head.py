@@ -23,7 +23,7 @@ import numpy.typing as npt
 
 from affect.expression.layout import preset, validate_code
 from nicosim import paths
-from nicosim.errors import UserError
+from nicosim.errors import InvalidInput
 from nicosim.leds import LedTextures, bare_gl
 from nicosim.wavelet import LedFace, rasterize, rasterize_valid
 
@@ -162,12 +162,12 @@ class NicoHead:
             True when the LEDs changed (and so the textures will be re-uploaded).
 
         Raises:
-            UserError: wrong length, NaN, or (without ``clip``) values outside [-1, 1].
+            InvalidInput: wrong length, NaN, or (without ``clip``) values outside [-1, 1].
         """
         try:
             self._code = validate_code(code, clip=clip)
         except ValueError as exc:
-            raise UserError(str(exc)) from None
+            raise InvalidInput(str(exc)) from None
         leds = rasterize_valid(self._code)
         self._leds = leds
         return self._textures.write(leds)  # compares panel by panel, writes what changed
@@ -181,12 +181,12 @@ class NicoHead:
         """Pose the neck (radians) and hold it: sets the joints and the actuator targets.
 
         Raises:
-            UserError: a non-finite angle or one outside the joint's range.
+            InvalidInput: a non-finite angle or one outside the joint's range.
         """
         for name, value in (("head_pan", pan), ("head_tilt", tilt)):
             lo, hi = self.joint_range(name)
             if not math.isfinite(value) or not lo - 1e-9 <= value <= hi + 1e-9:
-                raise UserError(
+                raise InvalidInput(
                     f"{name} = {value:.4g} rad ({math.degrees(value):.1f} degrees) is outside "
                     f"its range [{math.degrees(lo):.0f}, {math.degrees(hi):.0f}] degrees"
                 )
@@ -206,16 +206,18 @@ class NicoHead:
 
     # -- rendering -----------------------------------------------------------------------
     def check_camera(self, camera: str) -> None:
-        """Raise a UserError listing the valid cameras when ``camera`` is not one of them."""
+        """Raise a InvalidInput listing the valid cameras when ``camera`` is not one of them."""
         if camera not in self.cameras:
-            raise UserError(f"unknown camera {camera!r}; valid cameras: {', '.join(self.cameras)}")
+            raise InvalidInput(
+                f"unknown camera {camera!r}; valid cameras: {', '.join(self.cameras)}"
+            )
 
     @staticmethod
     def check_size(width: int, height: int) -> None:
-        """Raise a UserError for an image size outside [16, 4096] pixels."""
+        """Raise a InvalidInput for an image size outside [16, 4096] pixels."""
         for what, v in (("width", width), ("height", height)):
             if not isinstance(v, int | np.integer) or not MIN_SIZE <= v <= MAX_SIZE:
-                raise UserError(
+                raise InvalidInput(
                     f"image {what} {v!r} must be an integer in [{MIN_SIZE}, {MAX_SIZE}]"
                 )
 
@@ -251,7 +253,7 @@ class NicoHead:
             except Exception as exc:  # MuJoCo raises plain exceptions for GL failures
                 from nicosim.render import DEBIAN_GL_PACKAGES
 
-                raise UserError(
+                raise InvalidInput(
                     f"cannot create an off-screen GL context ({exc}); install "
                     f"`apt-get install {DEBIAN_GL_PACKAGES}` or set MUJOCO_GL=egl|osmesa"
                 ) from exc
@@ -268,7 +270,7 @@ class NicoHead:
         physics: Any = self._physics
         vis = self.model.vis.global_
         if width > vis.offwidth or height > vis.offheight:
-            raise UserError(
+            raise InvalidInput(
                 f"{width}x{height} exceeds the physics' off-screen buffer "
                 f"{vis.offwidth}x{vis.offheight}"
             )

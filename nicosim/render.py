@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from nicosim.errors import UserError
+from nicosim.errors import InvalidInput, NicosimError
 
 __all__ = [
     "DEBIAN_GL_PACKAGES",
@@ -34,7 +34,7 @@ DEBIAN_GL_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libosmesa6
 _BACKENDS = ("egl", "osmesa", "glfw")
 
 
-class GLBackendError(UserError):
+class GLBackendError(NicosimError):
     """No off-screen OpenGL back-end works on this machine."""
 
 
@@ -130,16 +130,16 @@ def atomic_output(path: str | os.PathLike[str]) -> Iterator[Path]:
     On error the temporary file is removed and nothing is left at ``path``.
 
     Raises:
-        UserError: the folder does not exist or is not writable.
+        InvalidInput: the folder does not exist or is not writable.
     """
     target = Path(path)
     folder = target.parent
     if not folder.is_dir():
-        raise UserError(f"cannot write {target}: folder {folder} does not exist")
+        raise InvalidInput(f"cannot write {target}: folder {folder} does not exist")
     if not os.access(folder, os.W_OK):
-        raise UserError(f"cannot write {target}: folder {folder} is not writable")
+        raise InvalidInput(f"cannot write {target}: folder {folder} is not writable")
     if target.is_dir():
-        raise UserError(f"cannot write {target}: it is a folder")
+        raise InvalidInput(f"cannot write {target}: it is a folder")
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix, dir=folder)
     os.close(fd)
     tmp = Path(tmp_name)
@@ -162,6 +162,6 @@ def write_png(path: str | os.PathLike[str], image: npt.ArrayLike) -> Path:
     with atomic_output(path) as tmp:
         ok, buf = cv2.imencode(".png", bgr)
         if not ok:
-            raise UserError(f"cannot encode {path} as PNG")
+            raise InvalidInput(f"cannot encode {path} as PNG")
         tmp.write_bytes(buf.tobytes())
     return Path(path)

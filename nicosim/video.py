@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from nicosim.errors import UserError
+from nicosim.errors import InvalidInput
 from nicosim.render import atomic_output
 
 if TYPE_CHECKING:
@@ -46,9 +46,9 @@ def expression_sequence(
 
     codes = np.stack([validate_code(k, what=f"key expression #{i}") for i, k in enumerate(keys)])
     if len(codes) == 0:
-        raise UserError("a video needs at least one key expression")
+        raise InvalidInput("a video needs at least one key expression")
     if not (seconds_per > 0 and fps > 0 and 0.0 <= hold <= 1.0):
-        raise UserError(f"seconds per key ({seconds_per}) and fps ({fps}) must be positive")
+        raise InvalidInput(f"seconds per key ({seconds_per}) and fps ({fps}) must be positive")
     per = max(1, round(seconds_per * fps))
     hold_n = round(per * hold)
     frames = []
@@ -92,7 +92,7 @@ def write_mp4(
 
     target = Path(path)
     if target.suffix.lower() != ".mp4":
-        raise UserError(f"video path {target} must end in .mp4")
+        raise InvalidInput(f"video path {target} must end in .mp4")
     with atomic_output(target) as tmp, av.open(str(tmp), mode="w", format="mp4") as container:
         stream = sound = None
         for frame in tqdm(
@@ -106,7 +106,7 @@ def write_mp4(
             if stream is None:
                 h, w = frame.shape[:2]
                 if h % 2 or w % 2:
-                    raise UserError(f"video frames must have even width and height, got {w}x{h}")
+                    raise InvalidInput(f"video frames must have even width and height, got {w}x{h}")
                 stream = container.add_stream("libx264", rate=round(fps))
                 stream.width, stream.height, stream.pix_fmt = w, h, "yuv420p"
                 stream.options = {"crf": str(crf), "preset": preset}
@@ -121,7 +121,7 @@ def write_mp4(
             video_frame = av.VideoFrame.from_ndarray(yuv, format="yuv420p")
             container.mux(stream.encode(video_frame))
         if stream is None:
-            raise UserError(f"no frames to write to {target}")
+            raise InvalidInput(f"no frames to write to {target}")
         container.mux(stream.encode(None))
         if sound is not None and audio is not None:
             pcm = np.clip(np.asarray(audio(), np.float32).reshape(1, -1), -1.0, 1.0)

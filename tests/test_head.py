@@ -11,7 +11,7 @@ from dm_control import mujoco as dm_mujoco
 
 from affect.expression.layout import preset, wavelet_slice
 from nicosim import paths
-from nicosim.errors import UserError
+from nicosim.errors import InvalidInput
 from nicosim.head import NicoHead
 from nicosim.wavelet import rasterize
 
@@ -176,20 +176,20 @@ def test_dm_control_physics_renders_the_same_face() -> None:
 )
 def test_bad_codes(head: NicoHead, code: np.ndarray, message: str) -> None:
     before = head.leds
-    with pytest.raises(UserError, match=message):
+    with pytest.raises(InvalidInput, match=message):
         head.set_expression(code)
     assert head.leds == before, "a rejected code changes nothing"
 
 
 def test_bad_camera_size_and_neck(head: NicoHead) -> None:
-    with pytest.raises(UserError, match="valid cameras: front"):
+    with pytest.raises(InvalidInput, match="valid cameras: front"):
         head.render("nose")
     for size in [(0, 240), (320, 10**6), (320.5, 240)]:
-        with pytest.raises(UserError, match="must be an integer"):
+        with pytest.raises(InvalidInput, match="must be an integer"):
             head.render("front", *size)  # type: ignore[arg-type]
-    with pytest.raises(UserError, match=r"head_tilt .* outside"):
+    with pytest.raises(InvalidInput, match=r"head_tilt .* outside"):
         head.set_neck(0.0, 2.0)
-    with pytest.raises(UserError, match="head_pan"):
+    with pytest.raises(InvalidInput, match="head_pan"):
         head.set_neck(float("nan"), 0.0)
 
 

@@ -13,9 +13,9 @@ from affect.emotions import EMOTIONS
 from affect.expression.appropriateness import AppropriatenessOracle, read_face
 from affect.expression.layout import preset
 from affect.expression.rewards import RatingStopped
-from nicosim.raters import AnnotatorPanel, HumanParticipant, ScriptedParticipant
-from nicosim.story import Dialogue
-from nicosim.users import ExpressivityProfile, SyntheticUser, default_participants
+from nicosim.replay.raters import AnnotatorPanel, HumanParticipant, ScriptedParticipant
+from nicosim.replay.story import Dialogue
+from nicosim.replay.users import ExpressivityProfile, SyntheticUser, default_participants
 
 
 @pytest.mark.parametrize("emotion", EMOTIONS)

@@ -9,7 +9,7 @@ import pytest
 
 from affect.expression.layout import preset
 from nicosim import render, video
-from nicosim.errors import UserError
+from nicosim.errors import InvalidInput
 
 
 def test_backend_respects_mujoco_gl(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -74,7 +74,7 @@ def test_sequence_holds_then_eases_between_keys() -> None:
 def test_sequence_rejects_bad_keys() -> None:
     with pytest.raises(ValueError, match="key expression #1"):
         video.expression_sequence([preset("anger"), np.full(16, 2.0)], 1.0, 25)
-    with pytest.raises(UserError, match="positive"):
+    with pytest.raises(InvalidInput, match="positive"):
         video.expression_sequence([preset("anger")], -1.0, 25)
 
 

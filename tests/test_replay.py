@@ -230,9 +230,9 @@ def test_missing_and_corrupt_clips_are_reported_and_the_story_goes_on(
     from affect.expression.appropriateness import AppropriatenessOracle
     from affect.perception.media import read_audio, read_frames
     from nicosim.commands.replay import _stories
-    from nicosim.replay import ReplayConfig, run_replay
-    from nicosim.replay_models import ModelsConfig, ensure_models
-    from nicosim.users import DatasetRecordings, default_participants
+    from nicosim.replay.models import ModelsConfig, ensure_models
+    from nicosim.replay.run import ReplayConfig, run_replay
+    from nicosim.replay.users import DatasetRecordings, default_participants
 
     # A RAVDESS-layout folder for actor 01 (clips taken from the perception's synthetic
     # training set): an audio-visual happiness clip; sadness as a video-only take with its
@@ -341,7 +341,7 @@ def test_empathy_chain_answers_a_clip_without_the_simulator(
     from affect.expression.ddpg import DDPG
     from affect.intrinsic import PerceptionMemory
     from affect.perception.encoder import Perception
-    from nicosim.replay_models import ModelsConfig, ensure_models
+    from nicosim.replay.models import ModelsConfig, ensure_models
 
     a = setup["args"]
     mcfg = ModelsConfig(actors=2, statements=1, epochs_vision=1, epochs_audio=1, epochs_joint=1,

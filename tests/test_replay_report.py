@@ -18,20 +18,11 @@ from affect.data.writers import write_mp4
 from affect.emotions import EMOTIONS
 from affect.expression.layout import preset
 from affect.perception.media import read_audio
-from nicosim.replay_report import (
-    APPROPRIATENESS_PNG,
-    MOOD_GRID_PNG,
-    MOOD_PNG,
-    VIDEO_MP4,
-    cohen_kappa,
-    evaluation_summary,
-    mean_annotator_votes,
-    plot_appropriateness,
-    plot_mood_evolution,
-    plot_mood_grid,
-    write_summary_page,
-)
-from nicosim.replay_video import SKIPPED_S, SOUND_RATE, write_participant_video
+from nicosim.replay.figures import plot_appropriateness, plot_mood_evolution, plot_mood_grid
+from nicosim.replay.log import APPROPRIATENESS_PNG, MOOD_GRID_PNG, MOOD_PNG, VIDEO_MP4
+from nicosim.replay.report import write_summary_page
+from nicosim.replay.summary import cohen_kappa, evaluation_summary, mean_annotator_votes
+from nicosim.replay.video import SKIPPED_S, SOUND_RATE, write_participant_video
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

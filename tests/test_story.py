@@ -8,7 +8,7 @@ import pytest
 
 from affect.emotions import EMOTIONS
 from nicosim.cli import main
-from nicosim.story import StoryError, builtin_story, load_story
+from nicosim.replay.story import StoryError, builtin_story, load_story
 
 GOOD = """format = 1
 title = "Test"

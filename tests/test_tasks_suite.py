@@ -13,7 +13,7 @@ from dm_control.rl import control
 from affect.expression.layout import preset
 from affect.expression.rewards import RatingStopped, RewardSourceError
 from nicosim import tasks
-from nicosim.errors import UserError
+from nicosim.errors import InvalidInput
 
 TASKS = [pytest.param(d, t, id=f"{d}-{t}") for d, t in tasks.ALL_TASKS]
 
@@ -136,11 +136,11 @@ def test_express_episode_is_one_terminal_step() -> None:
 def test_express_bad_actions_and_reward_sources() -> None:
     env = tasks.load("nico_head", "express", task_kwargs={"random": 0})
     env.reset()
-    with pytest.raises(UserError, match=r"action: .* outside \[-1, 1\]"):
+    with pytest.raises(InvalidInput, match=r"action: .* outside \[-1, 1\]"):
         env.step(np.full(16, 1.5))
-    with pytest.raises(UserError, match="16 numbers"):
+    with pytest.raises(InvalidInput, match="16 numbers"):
         env.step(np.zeros(3))
-    with pytest.raises(UserError, match="non-finite"):
+    with pytest.raises(InvalidInput, match="non-finite"):
         env.step(np.full(16, np.nan))
     clipped = tasks.load("nico_head", "express", task_kwargs={"random": 0, "clip_actions": True})
     clipped.reset()
@@ -165,9 +165,9 @@ def test_express_bad_actions_and_reward_sources() -> None:
     skip = tasks.load("nico_head", "express", task_kwargs={"reward": lambda m, c: None})
     skip.reset()
     assert np.isnan(skip.step(np.zeros(16)).reward)
-    with pytest.raises(UserError, match="unknown reward 'smiles'"):
+    with pytest.raises(InvalidInput, match="unknown reward 'smiles'"):
         tasks.load("nico_head", "express", task_kwargs={"reward": "smiles"})
-    with pytest.raises(UserError, match="row 0 has negative values"):
+    with pytest.raises(InvalidInput, match="row 0 has negative values"):
         tasks.load("nico_head", "express", task_kwargs={"moods": -np.eye(5)})
 
 
@@ -179,7 +179,7 @@ def test_express_mood_file(tmp_path: Path) -> None:
     env = tasks.load("nico_head", "express", task_kwargs={"moods": path, "n_noise": 0})
     moods = {tuple(env.reset().observation["mood"]) for _ in range(30)}
     assert moods <= {tuple(r) for r in np.eye(5, dtype=np.float32)}
-    with pytest.raises(UserError, match="no such file"):
+    with pytest.raises(InvalidInput, match="no such file"):
         tasks.load("nico_head", "express", task_kwargs={"moods": tmp_path / "none.npz"})
 
 

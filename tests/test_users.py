@@ -11,8 +11,13 @@ from affect.data.synthetic import SyntheticConfig
 from affect.data.writers import write_wav
 from affect.perception.clip import clip_inputs
 from affect.perception.faces import FaceConfig
-from nicosim.story import Dialogue
-from nicosim.users import DatasetRecordings, Recording, SyntheticRecordings, default_participants
+from nicosim.replay.story import Dialogue
+from nicosim.replay.users import (
+    DatasetRecordings,
+    Recording,
+    SyntheticRecordings,
+    default_participants,
+)
 from tests.perception_fixtures import face_frames, tone, write_avi
 
 LINE = Dialogue("I won the garden prize!", "happiness", 5.0)

@@ -13,7 +13,7 @@ import numpy.typing as npt
 
 from affect.emotions import EMOTIONS, parse_emotion
 from affect.expression.layout import CODE_SIZE, preset, validate_code
-from nicosim.errors import UserError
+from nicosim.errors import InvalidInput
 
 __all__ = ["register"]
 
@@ -29,7 +29,7 @@ def _emotion_code(name: str) -> npt.NDArray[np.float32]:
     try:
         return preset(parse_emotion(name))
     except ValueError as exc:
-        raise UserError(str(exc)) from None
+        raise InvalidInput(str(exc)) from None
 
 
 def _add_view_options(p: argparse.ArgumentParser, default_size: str) -> None:
@@ -73,7 +73,7 @@ def _render(args: argparse.Namespace) -> int:
         try:
             code = validate_code(args.code, clip=args.clip, what="--code")
         except ValueError as exc:
-            raise UserError(str(exc)) from None
+            raise InvalidInput(str(exc)) from None
     else:
         code = _emotion_code(args.emotion)
     with _head(args) as head:
@@ -89,7 +89,7 @@ def _video(args: argparse.Namespace) -> int:
 
     names = [e for e in args.emotions.split(",") if e.strip()]
     if not names:
-        raise UserError(f"--emotions needs at least one of: {', '.join(EMOTIONS)}")
+        raise InvalidInput(f"--emotions needs at least one of: {', '.join(EMOTIONS)}")
     keys = [_emotion_code(n) for n in names]
     with _head(args) as head:
         render_expression_video(

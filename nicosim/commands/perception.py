@@ -1,24 +1,18 @@
-"""Train the audio-visual emotion perception network (MCCNN); encode clips with it.
+"""``nicosim train perception`` and ``nicosim encode CLIP``: the perception on the command line.
 
-``nicosim train perception`` and ``nicosim encode CLIP``.
-
-Training writes, in ``--out``: ``mccnn.pt`` (the checkpoint), ``metrics.json`` (held-out
-accuracies of the fused network and of each channel, the split, the skipped clips, timings,
-the per-epoch history), ``training_curve.png`` and ``confusion_matrix.png``; front-end inputs
-are cached in ``--out/cache`` so a second run skips the front-end.
+Training is :func:`nicosim.training.perception.train_perception` (what it writes is described
+there); encoding runs :class:`affect.perception.encoder.Perception` on one clip.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
-from nicosim.errors import UserError
+from nicosim.errors import InvalidInput
 
 __all__ = ["add_train_arguments", "encode_command", "register", "train_command"]
 
@@ -56,31 +50,32 @@ def register(subparsers: Any) -> None:
 
 def add_train_arguments(p: argparse.ArgumentParser) -> None:
     """Options of ``nicosim train perception``."""
-    from affect.data.synthetic import SyntheticConfig
-    from affect.perception.training import TrainConfig
+    from nicosim.training.perception import DATASETS, DETECTORS, PerceptionTraining
 
-    sc, tc = SyntheticConfig(), TrainConfig()
+    d = PerceptionTraining(out=Path())
     p.epilog = _EPILOG
-    p.add_argument("--dataset", choices=("synthetic", "ravdess", "savee"), default="synthetic")
+    p.add_argument("--dataset", choices=DATASETS, default=d.dataset)
     p.add_argument(
         "--data",
         type=Path,
         help="data folder (synthetic: generated there if empty; default OUT/synthetic)",
     )
     p.add_argument("--out", type=Path, required=True, help="output folder")
-    p.add_argument("--seed", type=int, default=0, help="seeds data generation and training")
-    p.add_argument("--actors", type=int, default=sc.n_actors, help="synthetic actors")
+    p.add_argument("--seed", type=int, default=d.seed, help="seeds data generation and training")
+    p.add_argument("--actors", type=int, default=d.actors, help="synthetic actors")
     p.add_argument(
-        "--statements", type=int, default=sc.statements, help="synthetic statements (1 or 2)"
+        "--statements", type=int, default=d.statements, help="synthetic statements (1 or 2)"
     )
-    p.add_argument("--difficulty", type=float, default=sc.difficulty, help="synthetic difficulty")
-    p.add_argument("--detector", choices=("dlib", "haar", "none"), default="dlib")
-    p.add_argument("--min-face", type=int, default=100, help="smallest face side to find (px)")
-    p.add_argument("--epochs-vision", type=int, default=tc.epochs_vision)
-    p.add_argument("--epochs-audio", type=int, default=tc.epochs_audio)
-    p.add_argument("--epochs-joint", type=int, default=tc.epochs_joint)
+    p.add_argument("--difficulty", type=float, default=d.difficulty, help="synthetic difficulty")
+    p.add_argument("--detector", choices=DETECTORS, default=d.detector)
     p.add_argument(
-        "--val-fraction", type=float, default=tc.val_fraction, help="fraction of actors held out"
+        "--min-face", type=int, default=d.min_face, help="smallest face side to find (px)"
+    )
+    p.add_argument("--epochs-vision", type=int, default=d.epochs_vision)
+    p.add_argument("--epochs-audio", type=int, default=d.epochs_audio)
+    p.add_argument("--epochs-joint", type=int, default=d.epochs_joint)
+    p.add_argument(
+        "--val-fraction", type=float, default=d.val_fraction, help="fraction of actors held out"
     )
     p.add_argument(
         "--joint-convs",
@@ -95,7 +90,9 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
         metavar="A,B,...",
         help="actors left out of training and validation, e.g. a study's participants",
     )
-    p.add_argument("--workers", type=int, default=2, help="threads for generation and front-end")
+    p.add_argument(
+        "--workers", type=int, default=d.workers, help="threads for generation and front-end"
+    )
 
 
 def _actor_list(text: str) -> tuple[str, ...]:
@@ -107,115 +104,31 @@ def _actor_list(text: str) -> tuple[str, ...]:
 
 
 def train_command(args: argparse.Namespace) -> int:
-    """Generate or read the data, extract, train, and write checkpoint, metrics and plots."""
-    from affect.data import read_dataset
-    from affect.data.synthetic import SyntheticConfig, generate
-    from affect.io import write_json
-    from affect.perception.audio import AudioConfig
-    from affect.perception.checkpoint import save_checkpoint
-    from affect.perception.faces import FaceConfig
-    from affect.perception.features import NoUsableDataError, extract_dataset
-    from affect.perception.plots import plot_confusions, plot_history
-    from affect.perception.training import TrainConfig, train_mccnn
+    """Run :func:`nicosim.training.perception.train_perception` with the options given."""
+    from nicosim.training.perception import PerceptionTraining, train_perception
 
-    out: Path = args.out
-    if out.exists() and not out.is_dir():
-        raise UserError(f"--out {out} is a file, not a folder")
-    out.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    seconds: dict[str, float] = {}
-    data = args.data
-    if args.dataset == "synthetic":
-        data = data or out / "synthetic"
-        cfg = SyntheticConfig(
-            n_actors=args.actors,
-            statements=args.statements,
-            difficulty=args.difficulty,
-            seed=args.seed,
-        )
-        try:
-            generate(data, cfg, workers=args.workers)
-        except ValueError as exc:
-            raise UserError(str(exc)) from exc
-        seconds["generate"] = time.perf_counter() - t0
-    elif data is None:
-        raise UserError(f"--data is required for --dataset {args.dataset}")
-    try:
-        index = read_dataset(args.dataset, data).without_actors(args.exclude_actors)
-        face_cfg = FaceConfig(detector=args.detector, min_face=args.min_face)
-    except (FileNotFoundError, ValueError) as exc:
-        raise UserError(str(exc)) from exc
-    if not index.items:
-        raise UserError(f"{data}: no usable {args.dataset} clip ({index.summary()})")
-    print(index.summary(), file=sys.stderr)
-    t1 = time.perf_counter()
-    audio_cfg = AudioConfig()
-    try:
-        feats = extract_dataset(index, face_cfg, audio_cfg, out / "cache", args.workers)
-    except NoUsableDataError as exc:
-        raise UserError(str(exc)) from exc
-    seconds["front_end"] = time.perf_counter() - t1
-    if feats.failures:
-        print(f"{len(feats.failures)} clip(s) skipped (listed in metrics.json)", file=sys.stderr)
-    tcfg = TrainConfig(
+    cfg = PerceptionTraining(
+        out=args.out,
+        dataset=args.dataset,
+        data=args.data,
+        seed=args.seed,
+        actors=args.actors,
+        statements=args.statements,
+        difficulty=args.difficulty,
+        detector=args.detector,
+        min_face=args.min_face,
         epochs_vision=args.epochs_vision,
         epochs_audio=args.epochs_audio,
         epochs_joint=args.epochs_joint,
-        joint_convs=args.joint_convs,
         val_fraction=args.val_fraction,
-        seed=args.seed,
+        joint_convs=args.joint_convs,
+        exclude_actors=tuple(args.exclude_actors),
+        workers=args.workers,
     )
-    t2 = time.perf_counter()
-    try:
-        result = train_mccnn(feats, tcfg)
-    except ValueError as exc:
-        raise UserError(f"{data}: {exc}") from exc
-    seconds["train"] = time.perf_counter() - t2
-    seconds["total"] = time.perf_counter() - t0
-    metrics: dict[str, Any] = {
-        **{
-            k: result.metrics[k]
-            for k in ("val_accuracy_fused", "val_accuracy_vision", "val_accuracy_audio")
-        },
-        "dataset": args.dataset,
-        "data": str(data),
-        "seed": args.seed,
-        "clips_used": len(feats.clip_names),
-        "clips_failed": feats.failures,
-        "files_left_out": dict(index.skipped),
-        "excluded_actors": sorted(args.exclude_actors),
-        **{
-            k: result.metrics[k]
-            for k in ("train_actors", "val_actors", "train_windows", "val_windows")
-        },
-        "confusion_fused": result.confusions["fused"].tolist(),
-        "seconds": {k: round(v, 1) for k, v in seconds.items()},
-        "train_config": dataclasses.asdict(tcfg),
-        "history": result.history,
-    }
-    save_checkpoint(
-        out / "mccnn.pt",
-        result.model,
-        face_cfg,
-        audio_cfg,
-        {
-            "dataset": args.dataset,
-            "seed": args.seed,
-            "val_accuracy_fused": metrics["val_accuracy_fused"],
-        },
-    )
-    write_json(out / "metrics.json", metrics)
-    plot_history(out / "training_curve.png", result.history)
-    plot_confusions(out / "confusion_matrix.png", result.confusions)
-    print(
-        json.dumps(
-            {
-                k: round(metrics[k], 3)
-                for k in ("val_accuracy_fused", "val_accuracy_vision", "val_accuracy_audio")
-            }
-            | {"seconds": metrics["seconds"]["total"], "out": str(out)}
-        )
-    )
+    metrics = train_perception(cfg)
+    accuracies = ("val_accuracy_fused", "val_accuracy_vision", "val_accuracy_audio")
+    headline = {k: round(metrics[k], 3) for k in accuracies}
+    print(json.dumps(headline | {"seconds": metrics["seconds"]["total"], "out": str(args.out)}))
     return 0
 
 
@@ -230,7 +143,7 @@ def encode_command(args: argparse.Namespace) -> int:
     try:
         enc = perception.encode(args.clip, args.audio)
     except (MediaError, NoFaceError) as exc:
-        raise UserError(str(exc)) from exc
+        raise InvalidInput(str(exc)) from exc
     if args.out is not None:
         suffix = args.out.suffix.lower()
         if suffix == ".npz":
@@ -252,7 +165,7 @@ def encode_command(args: argparse.Namespace) -> int:
                 },
             )
         else:
-            raise UserError(f"--out {args.out}: use a .npz or .json file name")
+            raise InvalidInput(f"--out {args.out}: use a .npz or .json file name")
     from affect.emotions import EMOTIONS
 
     print("time_s  emotion     " + " ".join(f"{e[:5]:>6}" for e in EMOTIONS))

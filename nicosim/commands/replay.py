@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from nicosim.errors import UserError
+from nicosim.errors import InvalidInput
 
 __all__ = ["register", "replay_command"]
 
@@ -30,8 +30,8 @@ examples:
 
 def register(subparsers: Any) -> None:
     """Add ``nicosim replay``."""
-    from nicosim.replay_models import ModelsConfig
-    from nicosim.replay_session import Learner
+    from nicosim.replay.models import ModelsConfig
+    from nicosim.replay.rating import Learner
 
     m, lr = ModelsConfig(), Learner()
     p = subparsers.add_parser(
@@ -85,7 +85,7 @@ def register(subparsers: Any) -> None:
 
 
 def _stories(args: argparse.Namespace) -> Any:
-    from nicosim.story import builtin_story, load_story
+    from nicosim.replay.story import builtin_story, load_story
 
     train = load_story(args.training_story) if args.training_story else builtin_story("training")
     ev = load_story(args.evaluation_story) if args.evaluation_story else builtin_story("evaluation")
@@ -97,18 +97,18 @@ def replay_command(args: argparse.Namespace) -> int:
     from affect.data import read_dataset
     from affect.expression.appropriateness import AppropriatenessOracle
     from affect.expression.rewards import RatingStopped
-    from nicosim.replay import ReplayConfig, run_replay, synthetic_recordings
-    from nicosim.replay_models import ModelsConfig, default_cache, ensure_models
-    from nicosim.replay_outputs import write_outputs
-    from nicosim.replay_session import Learner
-    from nicosim.users import DatasetRecordings, default_participants
+    from nicosim.replay.models import ModelsConfig, default_cache, ensure_models
+    from nicosim.replay.rating import Learner
+    from nicosim.replay.report import write_outputs
+    from nicosim.replay.run import ReplayConfig, run_replay, synthetic_recordings
+    from nicosim.replay.users import DatasetRecordings, default_participants
 
     t0 = time.perf_counter()
     stories = _stories(args)  # a bad story file stops here, before anything runs
     if args.resume and args.overwrite:
-        raise UserError("--resume and --overwrite contradict each other: choose one")
+        raise InvalidInput("--resume and --overwrite contradict each other: choose one")
     if args.workers < 1 or args.updates_per_dialogue < 0 or args.batch_size < 1:
-        raise UserError("--workers and --batch-size must be >= 1, --updates-per-dialogue >= 0")
+        raise InvalidInput("--workers and --batch-size must be >= 1, --updates-per-dialogue >= 0")
     try:
         oracle = (
             AppropriatenessOracle.from_json(args.appropriateness)
@@ -121,7 +121,7 @@ def replay_command(args: argparse.Namespace) -> int:
             index = read_dataset(args.dataset, args.data)
             n, most = len(index.actors), len(index.actors) - 2
             if args.participants > most:  # the perception trains on one actor, validates on one
-                raise UserError(
+                raise InvalidInput(
                     f"{args.data}: of its {n} actors, {min(args.participants, n)} would be "
                     f"participants (held out of the perception's training), leaving "
                     f"{max(0, n - args.participants)} to train and validate the perception, "
@@ -155,7 +155,7 @@ def replay_command(args: argparse.Namespace) -> int:
             video=not args.no_video,
         )
     except (FileNotFoundError, ValueError) as exc:
-        raise UserError(str(exc)) from None
+        raise InvalidInput(str(exc)) from None
     cache: Path = args.cache or default_cache()
     models = ensure_models(cache, mcfg)
     if args.data is None:

@@ -5,7 +5,7 @@ implements it and a one-line help. That module defines
 
 * ``add_train_arguments(parser)``: adds its options to the ``nicosim train NAME`` parser;
 * ``train_command(args) -> int``: runs the training and returns the exit code (raising
-  :class:`nicosim.errors.UserError` for bad input).
+  :class:`nicosim.errors.InvalidInput` for bad input).
 
 Adding a trainable is one line here plus its own module. A module under
 ``nicosim/commands/`` is also discovered by the CLI and must then define ``register`` too

@@ -15,11 +15,11 @@ from typing import Any
 
 from dm_control.rl import control
 
-from nicosim.tasks import expression
+from nicosim.tasks import nico_head
 
 __all__ = ["ALL_TASKS", "BENCHMARKING", "DOMAINS", "TASKS_BY_DOMAIN", "load"]
 
-DOMAINS: dict[str, Any] = {"nico_head": expression}
+DOMAINS: dict[str, Any] = {"nico_head": nico_head}
 """Domain name -> module with a ``SUITE``."""
 
 ALL_TASKS: tuple[tuple[str, str], ...] = tuple(

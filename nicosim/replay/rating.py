@@ -16,26 +16,54 @@ from __future__ import annotations
 import shutil
 import time
 import zlib
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 
+from affect.expression.appropriateness import AppropriatenessOracle
 from affect.expression.ddpg import DDPG
 from affect.expression.replay_buffer import ReplayBuffer
-from nicosim.raters import Rating
+from nicosim.replay.log import BLIND_DIR, DialogueRow, code_of
+from nicosim.replay.raters import AnnotatorPanel, Rating
+from nicosim.replay.state import ParticipantState
+from nicosim.replay.users import SyntheticUser
 
-if TYPE_CHECKING:
-    from nicosim.replay_session import Session
+__all__ = ["Learner", "RatingSession", "rate_and_learn"]
 
-__all__ = ["rate_and_learn"]
+
+@dataclass(frozen=True)
+class Learner:
+    """How the agent learns online from the participant's ratings."""
+
+    updates_per_dialogue: int = 50
+    """Gradient updates after each rated training dialogue."""
+    batch_size: int = 32
+    """Minibatch size (drawn with replacement from the participant's buffer)."""
+    buffer_size: int = 1000
+    """Capacity of the participant's online buffer."""
+
+
+class RatingSession(Protocol):
+    """What rating needs of a participant's session (:class:`~nicosim.replay.session.Session`
+    has it all)."""
+
+    user: SyntheticUser
+    participant: Any
+    """A rater with ``name`` and ``rate(intended, code, **context) -> Rating``."""
+    oracle: AppropriatenessOracle
+    annotators: AnnotatorPanel
+    learner: Learner
+    folder: Path
+    state: ParticipantState
 
 
 def _ask(
-    s: Session,
+    s: RatingSession,
     journal: dict[str, Any],
     key: str,
-    row: dict[str, Any],
+    row: DialogueRow,
     code: np.ndarray,
     face: Path,
     header: str,
@@ -51,17 +79,19 @@ def _ask(
 
 
 def _participant_ratings(
-    s: Session, row: dict[str, Any], journal: dict[str, Any]
+    s: RatingSession, row: DialogueRow, journal: dict[str, Any]
 ) -> tuple[Rating, Rating | None]:
     """The participant's ratings of NICO's face and, in the evaluation story, the baseline's."""
-    step, code = row["step"], np.asarray(row["code"], np.float32)
+    step, code = row["step"], code_of(row)
     header = f"{s.user.pid}, {row['phase']} story, dialogue {row['index'] + 1}"
     if row["phase"] != "evaluation":
         return _ask(s, journal, str(step), row, code, s.folder / row["face"], header), None
-    base = np.asarray(row["baseline"]["code"], np.float32)
+    baseline = row["baseline"]
+    assert baseline is not None  # every evaluation row that was not skipped has one
+    base = code_of(baseline)
     faces = [
         (str(step), code, s.folder / row["face"]),
-        (f"{step}-baseline", base, s.folder / row["baseline"]["face"]),
+        (f"{step}-baseline", base, s.folder / baseline["face"]),
     ]
     blind = s.participant.name == "human"
     order = np.random.default_rng([s.user.seed, zlib.crc32(s.user.pid.encode()), step])
@@ -71,7 +101,7 @@ def _participant_ratings(
     for k, (key, face_code, path) in enumerate(faces):
         shown = path
         if blind:  # a copy whose name does not say which actor made the face
-            shown = s.folder / "blind" / f"{step + 1:02d}-face{k + 1}.png"
+            shown = s.folder / BLIND_DIR / f"{step + 1:02d}-face{k + 1}.png"
             shown.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(path, shown)
         title = f"{header}, face {k + 1} of 2" if blind else header
@@ -80,36 +110,32 @@ def _participant_ratings(
 
 
 def rate_and_learn(
-    s: Session, row: dict[str, Any], agent: DDPG, buffer: ReplayBuffer, journal: dict[str, Any]
+    s: RatingSession, row: DialogueRow, agent: DDPG, buffer: ReplayBuffer, journal: dict[str, Any]
 ) -> None:
     """Rate the face (participant, annotators; the baseline too), then learn from the rating."""
     t = time.perf_counter()
-    code = np.asarray(row["code"], np.float32)
+    code = code_of(row)
     shown = s.oracle.judge(row["portrayed"], code)[2]
     rating, base_rating = _participant_ratings(s, row, journal)
     panel = s.annotators.rate(
         s.oracle, row["expressed"], shown, s.user.pid, row["phase"], row["index"]
     )
-    row.update(
-        shown=shown,
-        reward=rating.reward if row["phase"] == "training" else None,
-        participant_rating=rating.appropriate,
-        participant_answer=rating.answer,
-        annotator_ratings=panel,
-        annotator_mean=float(np.mean(panel)),
-    )
-    if base_rating is not None:
-        base = np.asarray(row["baseline"]["code"], np.float32)
-        base_shown = s.oracle.judge(row["portrayed"], base)[2]
+    row["shown"] = shown
+    row["reward"] = rating.reward if row["phase"] == "training" else None
+    row["participant_rating"] = rating.appropriate
+    row["participant_answer"] = rating.answer
+    row["annotator_ratings"] = panel
+    row["annotator_mean"] = float(np.mean(panel))
+    baseline = row.get("baseline")
+    if base_rating is not None and baseline is not None:
+        base_shown = s.oracle.judge(row["portrayed"], code_of(baseline))[2]
         votes = s.annotators.rate(
             s.oracle, row["expressed"], base_shown, s.user.pid, "baseline", row["index"]
         )
-        row["baseline"].update(
-            shown=base_shown,
-            participant_rating=base_rating.appropriate,
-            participant_answer=base_rating.answer,
-            annotator_mean=float(np.mean(votes)),
-        )
+        baseline["shown"] = base_shown
+        baseline["participant_rating"] = base_rating.appropriate
+        baseline["participant_answer"] = base_rating.answer
+        baseline["annotator_mean"] = float(np.mean(votes))
     else:
         row["baseline"] = None
     row["seconds"]["reward"] = time.perf_counter() - t

@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any, Final
 
 from affect.emotions import EMOTIONS
-from nicosim.errors import UserError
+from nicosim.errors import InvalidInput
 from nicosim.paths import assets_dir
 
 __all__ = [
@@ -49,7 +49,7 @@ BUILTIN_STORIES: Final = ("training", "evaluation")
 """Names of the stories shipped in ``assets/stories/``."""
 
 
-class StoryError(UserError):
+class StoryError(InvalidInput):
     """A story file that cannot be used; the message names the file, dialogue and field."""
 
 

@@ -11,7 +11,8 @@ buffer and the agent, which starts from the pre-trained actor, is trained from i
 The evaluation story is only rated. The pre-trained actor's face for the same mood (the
 ``baseline``, kept as ``faces/*-pretrained.png``) is rated too, by the same participant and
 annotators, so the two actors are compared on exactly the same moods; a person rates the two
-blind (:mod:`nicosim.replay_rating`). A dialogue whose clip is missing or unreadable is logged
+blind (:mod:`nicosim.replay.rating`). Each dialogue is one
+:class:`~nicosim.replay.log.DialogueRow`. A dialogue whose clip is missing or unreadable is logged
 as ``skipped`` with the reason, and the story goes on with the face unchanged.
 """
 
@@ -32,32 +33,27 @@ from affect.expression.ddpg import DDPG
 from affect.expression.layout import preset
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.intrinsic import IntrinsicEmotions, PerceptionMemory
-from affect.io import atomic_write
 from affect.perception.encoder import Perception
 from affect.perception.faces import NoFaceError
 from affect.perception.media import MediaError
-from nicosim.raters import AnnotatorPanel
 from nicosim.render import write_png
-from nicosim.replay_rating import rate_and_learn
-from nicosim.replay_state import ParticipantState
-from nicosim.story import Story
-from nicosim.users import Recordings, SyntheticUser
+from nicosim.replay.log import (
+    FACES_DIR,
+    LOG_JSONL,
+    PHASES,
+    DialogueRow,
+    Phase,
+    code_of,
+    face_path,
+    write_log,
+)
+from nicosim.replay.raters import AnnotatorPanel
+from nicosim.replay.rating import Learner, rate_and_learn
+from nicosim.replay.state import ParticipantState
+from nicosim.replay.story import Dialogue, Story
+from nicosim.replay.users import Recordings, SyntheticUser
 
 __all__ = ["Learner", "Session"]
-
-PHASES = ("training", "evaluation")
-
-
-@dataclass(frozen=True)
-class Learner:
-    """How the agent learns online from the participant's ratings."""
-
-    updates_per_dialogue: int = 50
-    """Gradient updates after each rated training dialogue."""
-    batch_size: int = 32
-    """Minibatch size (drawn with replacement from the participant's buffer)."""
-    buffer_size: int = 1000
-    """Capacity of the participant's online buffer."""
 
 
 @dataclass
@@ -78,15 +74,15 @@ class Session:
     folder: Path
     state: ParticipantState
     face_size: tuple[int, int] = (320, 240)
-    on_dialogue: Callable[[dict[str, Any]], None] | None = None
-    rows: list[dict[str, Any]] = field(default_factory=list)
+    on_dialogue: Callable[[DialogueRow], None] | None = None
+    rows: list[DialogueRow] = field(default_factory=list)
 
-    def plan(self) -> list[tuple[str, int, Any]]:
+    def plan(self) -> list[tuple[Phase, int, Dialogue]]:
         """(phase, index, dialogue) of every dialogue, in order."""
         pairs = zip(PHASES, self.stories, strict=True)
         return [(p, i, d) for p, story in pairs for i, d in enumerate(story.dialogues)]
 
-    def run(self, resume: bool) -> list[dict[str, Any]]:
+    def run(self, resume: bool) -> list[DialogueRow]:
         """Tell both stories (continuing a saved state with ``resume``); return the log rows."""
         from nicosim.head import NicoHead
 
@@ -105,7 +101,7 @@ class Session:
         chain = EmpathyChain(self.perception, self.perception_gwr, agent, intrinsic.config)
         baseline = DDPG.load(self.pretrained)
         journal = self.state.ratings()
-        (self.folder / "faces").mkdir(parents=True, exist_ok=True)
+        (self.folder / FACES_DIR).mkdir(parents=True, exist_ok=True)
         with NicoHead() as head:
             self._warm_up(head, intrinsic)
             for step, (phase, index, dialogue) in enumerate(self.plan()):
@@ -116,8 +112,7 @@ class Session:
                     rate_and_learn(self, row, agent, buffer, journal)
                 self.rows.append(row)
                 self.state.save(step + 1, self.rows, intrinsic, agent, buffer)
-                with atomic_write(self.folder / "log.jsonl", "w") as fh:
-                    fh.write(self.state.dumps(self.rows))
+                write_log(self.folder / LOG_JSONL, self.rows)
                 if self.on_dialogue is not None:
                     self.on_dialogue(row)
         return self.rows
@@ -132,24 +127,24 @@ class Session:
         scratch.interact(self.perception_gwr.gwr.weights[:2])
 
     def _face(self) -> np.ndarray:
-        return np.asarray(self.rows[-1]["code"] if self.rows else preset("neutral"), np.float32)
+        return code_of(self.rows[-1]) if self.rows else preset("neutral")
 
     def _dialogue(
         self,
         step: int,
-        phase: str,
+        phase: Phase,
         index: int,
-        dialogue: Any,
+        dialogue: Dialogue,
         chain: EmpathyChain,
         intrinsic: IntrinsicEmotions,
         baseline: DDPG,
         head: Any,
-    ) -> dict[str, Any]:
+    ) -> DialogueRow:
         user = self.user
         expressed = user.expressed(phase, index, dialogue)
         take = self.recordings.clip(user, phase, index, dialogue, expressed)
         clip = take.video
-        row: dict[str, Any] = {
+        row: DialogueRow = {
             "participant": user.pid,
             "phase": phase,
             "index": index,
@@ -168,7 +163,7 @@ class Session:
         try:
             enc = chain.perceive(clip, take.audio)
         except (MediaError, NoFaceError, OSError) as exc:
-            return {**row, **self._skipped(f"{clip.name}: {exc}")}
+            return self._skip(row, f"{clip.name}: {exc}")
         seconds["perception"] = time.perf_counter() - t
         t = time.perf_counter()
         state = chain.feel(intrinsic, enc)
@@ -180,47 +175,45 @@ class Session:
         head.set_expression(code)
         image = head.render("front", *self.face_size)
         seconds["render"] = time.perf_counter() - t
-        face = Path("faces") / f"{step + 1:02d}-{phase}-{index + 1:02d}.png"
+        face = face_path(step, phase, index)
         write_png(self.folder / face, image)
-        row.update(
-            windows=len(enc.features),
-            perceived=enc.emotions,
-            memory=state.memory.tolist(),
-            mood=state.mood.tolist(),
-            valence=state.valence,
-            code=code.tolist(),
-            face=str(face),
-            seconds=seconds,
-            face_latency_s=seconds["affect"] + seconds["actor"] + seconds["render"],
-        )
+        row["windows"] = len(enc.features)
+        row["perceived"] = enc.emotions
+        row["memory"] = state.memory.tolist()
+        row["mood"] = state.mood.tolist()
+        row["valence"] = state.valence
+        row["code"] = code.tolist()
+        row["face"] = str(face)
+        row["seconds"] = seconds
+        row["face_latency_s"] = seconds["affect"] + seconds["actor"] + seconds["render"]
         if phase == "evaluation":  # the pre-trained actor's face for the same mood
             base = baseline.act(state.mood)
             head.set_expression(base)
-            base_face = face.with_name(f"{face.stem}-pretrained.png")
+            base_face = face_path(step, phase, index, pretrained=True)
             write_png(self.folder / base_face, head.render("front", *self.face_size))
             row["baseline"] = {"code": base.tolist(), "face": str(base_face)}
         return row
 
-    def _skipped(self, reason: str) -> dict[str, Any]:
-        last = self.rows[-1] if self.rows else {}
+    def _skip(self, row: DialogueRow, reason: str) -> DialogueRow:
+        """Mark ``row`` skipped: it keeps the last face and mood, and has no ratings."""
+        last: DialogueRow | None = self.rows[-1] if self.rows else None
         zero = [0.0] * len(EMOTIONS)
         code = self._face()
-        return {
-            "status": "skipped",
-            "error": reason,
-            "windows": 0,
-            "perceived": [],
-            "memory": last.get("memory", zero),
-            "mood": last.get("mood", zero),
-            "valence": last.get("valence", 0),
-            "code": code.tolist(),
-            "shown": self.oracle.judge("neutral", code)[2],
-            "face": last.get("face", ""),
-            "reward": None,
-            "participant_rating": None,
-            "annotator_ratings": None,
-            "annotator_mean": None,
-            "baseline": None,
-            "seconds": {},
-            "face_latency_s": None,
-        }
+        row["status"] = "skipped"
+        row["error"] = reason
+        row["windows"] = 0
+        row["perceived"] = []
+        row["memory"] = last["memory"] if last else zero
+        row["mood"] = last["mood"] if last else zero
+        row["valence"] = last["valence"] if last else 0
+        row["code"] = code.tolist()
+        row["shown"] = self.oracle.judge("neutral", code)[2]
+        row["face"] = last["face"] if last else ""
+        row["reward"] = None
+        row["participant_rating"] = None
+        row["annotator_ratings"] = None
+        row["annotator_mean"] = None
+        row["baseline"] = None
+        row["seconds"] = {}
+        row["face_latency_s"] = None
+        return row

@@ -17,6 +17,7 @@ import numpy as np
 
 from affect.emotions import EMOTIONS
 from affect.io import atomic_write
+from nicosim.replay.log import DialogueRow
 
 __all__ = [
     "EMOTION_COLOURS",
@@ -25,8 +26,6 @@ __all__ = [
     "plot_mood_evolution",
     "plot_mood_grid",
 ]
-
-Row = Mapping[str, Any]
 
 EMOTION_COLOURS: dict[str, str] = {
     "anger": "#d62728",
@@ -60,7 +59,7 @@ def _save(fig: Any, path: str | os.PathLike[str]) -> None:
     plt.close(fig)
 
 
-def _mood_axes(ax: Any, rows: Sequence[Row], title: str) -> None:
+def _mood_axes(ax: Any, rows: Sequence[DialogueRow], title: str) -> None:
     """Stacked mood fractions per interaction, evaluation shaded."""
     x = np.array([int(r["step"]) + 1 for r in rows])
     mood = np.array([r["mood"] for r in rows], dtype=float).reshape(len(rows), len(EMOTIONS))
@@ -89,7 +88,7 @@ def _mood_axes(ax: Any, rows: Sequence[Row], title: str) -> None:
         ax.set_xlim(x.min() - 0.5, x.max() + 0.5)
 
 
-def plot_mood_evolution(rows: Sequence[Row], path: str | os.PathLike[str]) -> None:
+def plot_mood_evolution(rows: Sequence[DialogueRow], path: str | os.PathLike[str]) -> None:
     """One participant's mood over the training and evaluation dialogues (Fig. 7), as a PNG.
 
     Args:
@@ -106,7 +105,7 @@ def plot_mood_evolution(rows: Sequence[Row], path: str | os.PathLike[str]) -> No
 
 
 def plot_mood_grid(
-    rows_by_participant: Mapping[str, Sequence[Row]], path: str | os.PathLike[str]
+    rows_by_participant: Mapping[str, Sequence[DialogueRow]], path: str | os.PathLike[str]
 ) -> None:
     """Every participant's mood evolution in one grid of panels (three per row), as a PNG."""
     plt = _pyplot()
@@ -152,7 +151,7 @@ def _grouped_bars(ax: Any, labels: list[str], series: dict[str, list[float]]) ->
 
 
 def plot_appropriateness(
-    rows_by_participant: Mapping[str, Sequence[Row]],
+    rows_by_participant: Mapping[str, Sequence[DialogueRow]],
     path: str | os.PathLike[str],
     kappa: float | None,
 ) -> None:
@@ -175,7 +174,8 @@ def plot_appropriateness(
         labels.append(pid)
         part.append(_fraction([r["participant_rating"] for r in ev]))
         annot.append(_mean([r["annotator_mean"] for r in ev]))
-        base.append(_fraction([(r["baseline"] or {}).get("participant_rating") for r in ev]))
+        baselines = [r.get("baseline") for r in ev]
+        base.append(_fraction([b.get("participant_rating") if b else None for b in baselines]))
     labels.append("mean")
     for values in (part, annot, base):
         finite = [v for v in values if not math.isnan(v)]

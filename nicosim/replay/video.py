@@ -22,12 +22,12 @@ import numpy.typing as npt
 
 from affect.expression.layout import preset
 from affect.perception.media import MediaError, frame_rate_fraction, iter_frames, probe, read_audio
-from nicosim.errors import UserError
+from nicosim.errors import InvalidInput
 from nicosim.head import NicoHead
-from nicosim.replay_panels import (
+from nicosim.replay.log import DialogueRow, code_of
+from nicosim.replay.panels import (
     Image,
     Layout,
-    Row,
     draw_caption,
     draw_mood,
     fit_size,
@@ -129,7 +129,7 @@ class _SoundTrack:
 
 
 def _frames(
-    rows: Sequence[Row], layout: Layout, head: NicoHead, fps: int, sound: _SoundTrack
+    rows: Sequence[DialogueRow], layout: Layout, head: NicoHead, fps: int, sound: _SoundTrack
 ) -> Iterator[Image]:
     """Yield the video's frames; every one is the same canvas, valid until the next."""
     canvas = np.zeros((layout.height, layout.width, 3), np.uint8)
@@ -165,7 +165,7 @@ def _frames(
             sound.silence(round(SKIPPED_S * fps))
         # The response: new mood and ratings; the face eases in unless the dialogue was
         # skipped (NICO then keeps the face it had).
-        new_code = np.asarray(row["code"], np.float32) if row["status"] == "ok" else code
+        new_code = code_of(row) if row["status"] == "ok" else code
         mood = row["mood"]
         draw_mood(mood_panel, mood, layout.scale)
         draw_caption(caption_panel, row, total, responded=True, scale=layout.scale)
@@ -180,7 +180,7 @@ def _frames(
 
 
 def write_participant_video(
-    rows: Sequence[Row],
+    rows: Sequence[DialogueRow],
     out_path: str | os.PathLike[str],
     *,
     size: tuple[int, int] = (640, 360),
@@ -210,10 +210,10 @@ def write_participant_video(
         The path written.
 
     Raises:
-        UserError: no rows, or a bad size.
+        InvalidInput: no rows, or a bad size.
     """
     if not rows:
-        raise UserError(f"no dialogues to write to {out_path}")
+        raise InvalidInput(f"no dialogues to write to {out_path}")
     layout = Layout.of(*size)
     n_resp = round(RESPONSE_S * fps)
     # For the progress bar only: a clip's real length is known once it is decoded.

@@ -13,7 +13,6 @@ learnt from it, and a resumed replay takes it from there instead of asking again
 
 from __future__ import annotations
 
-import json
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +22,7 @@ from affect.expression.ddpg import DDPG
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.intrinsic import IntrinsicEmotions, PerceptionMemory
 from affect.io import SaveFileError, read_json, write_json
+from nicosim.replay.log import PROGRESS_JSON, RATINGS_JSON, STATE_DIR, DialogueRow
 
 __all__ = ["ParticipantState", "Snapshot"]
 
@@ -36,7 +36,7 @@ class Snapshot:
 
     done: int
     """Dialogues completed (training and evaluation together)."""
-    rows: list[dict[str, Any]]
+    rows: list[DialogueRow]
     """Their log rows."""
     intrinsic: IntrinsicEmotions
     agent: DDPG
@@ -49,17 +49,30 @@ class ParticipantState:
     def __init__(self, folder: Path, run_key: str) -> None:
         self.folder = folder
         self.run_key = run_key
-        self.progress = folder / "progress.json"
-        self.ratings_file = folder.parent / "ratings.json"
+        self.progress = folder / PROGRESS_JSON
+        self.ratings_file = folder.parent / RATINGS_JSON
+
+    @classmethod
+    def of(cls, participant_folder: Path, run_key: str) -> ParticipantState:
+        """The state of the participant whose outputs are in ``participant_folder``."""
+        return cls(participant_folder / STATE_DIR, run_key)
 
     def exists(self) -> bool:
         """Whether a previous replay left progress here."""
         return self.progress.is_file()
 
+    def done(self) -> int:
+        """Dialogues the saved state has completed (0 if there is none or it is unreadable)."""
+        try:
+            doc = read_json(self.progress)
+            return int(doc["done"]) if isinstance(doc, dict) and doc.get("format") == FORMAT else 0
+        except (SaveFileError, KeyError, TypeError, ValueError):
+            return 0
+
     def save(
         self,
         done: int,
-        rows: list[dict[str, Any]],
+        rows: list[DialogueRow],
         intrinsic: IntrinsicEmotions,
         agent: DDPG,
         buffer: ReplayBuffer,
@@ -141,8 +154,3 @@ class ParticipantState:
         data[key] = rating
         self.ratings_file.parent.mkdir(parents=True, exist_ok=True)
         write_json(self.ratings_file, data)
-
-    @staticmethod
-    def dumps(rows: list[dict[str, Any]]) -> str:
-        """The log as JSON lines."""
-        return "".join(json.dumps(r) + "\n" for r in rows)

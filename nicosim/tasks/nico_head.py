@@ -40,7 +40,7 @@ from affect.expression.rewards import (
     check_reward,
 )
 from nicosim import paths
-from nicosim.errors import UserError
+from nicosim.errors import InvalidInput
 from nicosim.head import NicoHead
 
 __all__ = ["SUITE", "ExpressTask", "Physics", "express", "get_model_and_assets"]
@@ -94,12 +94,12 @@ class Physics(mujoco.Physics):
         """Show a code on the LEDs (validated; out-of-range values clipped if ``clip``).
 
         Raises:
-            UserError: wrong length, NaN, or (without ``clip``) values outside [-1, 1].
+            InvalidInput: wrong length, NaN, or (without ``clip``) values outside [-1, 1].
         """
         try:
             self._code = validate_code(code, clip=clip)
         except ValueError as exc:  # the same message as NicoHead.set_expression's
-            raise UserError(str(exc)) from None
+            raise InvalidInput(str(exc)) from None
         self._code_shown = False
 
     def leds(self) -> np.ndarray:
@@ -137,14 +137,14 @@ def _reward_source(reward: RewardSpec) -> RewardSource:
     if isinstance(reward, str):
         if reward == "scripted":
             return ScriptedReward()
-        raise UserError(
+        raise InvalidInput(
             f"unknown reward {reward!r}: use 'scripted', a RewardSource or a callable(mood, code)"
         )
     if isinstance(reward, RewardSource):
         return reward
     if callable(reward):
         return CallbackReward(reward, name=getattr(reward, "__name__", "callback"))
-    raise UserError(f"reward must be 'scripted', a RewardSource or a callable, got {reward!r}")
+    raise InvalidInput(f"reward must be 'scripted', a RewardSource or a callable, got {reward!r}")
 
 
 class ExpressTask(base.Task):
@@ -192,7 +192,7 @@ class ExpressTask(base.Task):
                 self.mood_pool = np.concatenate([data[pick], self.mood_pool])
                 self.mood_pool = self.mood_pool[rng.permutation(len(self.mood_pool))]
         except ValueError as exc:  # SaveFileError is a ValueError too
-            raise UserError(str(exc)) from None
+            raise InvalidInput(str(exc)) from None
         self.reward_source = _reward_source(reward)
         self.pixels = pixels
         self.camera, self.width, self.height = camera, width, height
@@ -221,7 +221,7 @@ class ExpressTask(base.Task):
         try:
             code = validate_code(action, clip=self.clip_actions, what="action")
         except ValueError as exc:
-            raise UserError(f"{exc} (the action spec is 16 values in [-1, 1])") from None
+            raise InvalidInput(f"{exc} (the action spec is 16 values in [-1, 1])") from None
         physics.set_expression(code)
 
     def after_step(self, physics: Physics) -> None:

@@ -3,14 +3,15 @@
 Three models, each in its own cache folder named by a digest of what it was built from, so a
 changed setting builds a new one and never overwrites another:
 
-* ``perception-<key>/``: exactly what ``nicosim train perception --out`` writes (the MCCNN
-  ``mccnn.pt``, ``metrics.json`` and plots), on generated synthetic actors or on ``--data``;
+* ``perception-<key>/``: exactly what :func:`nicosim.training.perception.train_perception`
+  (``nicosim train perception --out``) writes (the MCCNN ``mccnn.pt``, ``metrics.json`` and
+  plots), on generated synthetic actors or on ``--data``;
   plus ``perception_gwr.npz``, the Perception GWR trained on the MCCNN's 300-d features of
   every training window (paper, section II-A: 50 epochs, maximum age 50). On ``--data``, the
   actors who are the replay's participants are held out of both, as the paper's participants
   were not in the data sets its perception learnt from.
-* ``expression-<key>/``: what ``nicosim train expression --out`` writes: the DDPG actor
-  pre-trained with the symmetry reward (paper, section III-A), ``agent.pt``.
+* ``expression-<key>/``: what :func:`nicosim.training.expression.train_expression` writes: the
+  DDPG actor pre-trained with the symmetry reward (paper, section III-A), ``agent.pt``.
 
 The cache defaults to ``$NICOSIM_CACHE``, else ``$XDG_CACHE_HOME/nicosim``, else
 ``~/.cache/nicosim``. Every file in it is written atomically, so an interrupted build is
@@ -19,7 +20,6 @@ simply built again.
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import os
@@ -28,6 +28,8 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
+
+from affect.perception.faces import DetectorName
 
 __all__ = ["Models", "ModelsConfig", "default_cache", "ensure_models"]
 
@@ -58,7 +60,7 @@ class ModelsConfig:
     """Statements each synthetic actor speaks (1 or 2)."""
     difficulty: float = 1.0
     """Synthetic difficulty."""
-    detector: str = "dlib"
+    detector: DetectorName = "dlib"
     """Face detector of the perception (dlib, haar, none)."""
     epochs_vision: int | None = None
     """Perception epochs per stage (None: the training defaults)."""
@@ -108,27 +110,27 @@ class Models:
     """The perception's held-out accuracies (from its ``metrics.json``)."""
 
 
-def _parse(add_arguments: Any, argv: list[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser()
-    add_arguments(parser)
-    return parser.parse_args(argv)
-
-
 def _train_perception(folder: Path, cfg: ModelsConfig) -> None:
-    from nicosim.commands import perception
+    from nicosim.training.perception import PerceptionTraining, train_perception
 
-    argv = ["--out", str(folder), "--seed", str(cfg.seed), "--dataset", cfg.dataset]
-    argv += ["--detector", cfg.detector, "--actors", str(cfg.actors)]
-    argv += ["--difficulty", str(cfg.difficulty), "--statements", str(cfg.statements)]
-    if cfg.data is not None:
-        argv += ["--data", cfg.data]
-    if cfg.held_out:
-        argv += ["--exclude-actors", ",".join(cfg.held_out)]
-    for stage in ("vision", "audio", "joint"):
-        epochs = getattr(cfg, f"epochs_{stage}")
-        if epochs is not None:
-            argv += [f"--epochs-{stage}", str(epochs)]
-    perception.train_command(_parse(perception.add_train_arguments, argv))
+    epochs = {
+        f"epochs_{stage}": getattr(cfg, f"epochs_{stage}")
+        for stage in ("vision", "audio", "joint")
+        if getattr(cfg, f"epochs_{stage}") is not None
+    }
+    training = PerceptionTraining(
+        out=folder,
+        dataset=cfg.dataset,
+        data=Path(cfg.data) if cfg.data is not None else None,
+        seed=cfg.seed,
+        actors=cfg.actors,
+        statements=cfg.statements,
+        difficulty=cfg.difficulty,
+        detector=cfg.detector,
+        exclude_actors=cfg.held_out,
+        **epochs,
+    )
+    train_perception(training)
 
 
 def _train_perception_gwr(folder: Path, target: Path, cfg: ModelsConfig) -> None:
@@ -155,11 +157,12 @@ def _train_perception_gwr(folder: Path, target: Path, cfg: ModelsConfig) -> None
 
 
 def _train_expression(folder: Path, cfg: ModelsConfig) -> None:
-    from nicosim.commands import train_expression
+    from nicosim.training.expression import ExpressionTraining, train_expression
 
-    argv = ["--out", str(folder), "--seed", str(cfg.seed)]
-    argv += ["--episodes", str(cfg.expression_episodes), "--checkpoint-every", "0"]
-    train_expression.train_command(_parse(train_expression.add_train_arguments, argv))
+    training = ExpressionTraining(
+        out=folder, episodes=cfg.expression_episodes, seed=cfg.seed, checkpoint_every=0
+    )
+    train_expression(training)
 
 
 def ensure_models(cache: Path, cfg: ModelsConfig) -> Models:

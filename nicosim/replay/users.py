@@ -1,8 +1,8 @@
 """Participants of the simulated user study: who they are, how faithfully they act, their clips.
 
-A :class:`SyntheticUser` tells a :class:`~nicosim.story.Story` dialogue by dialogue. The story
-says which emotion to portray; the participant's :class:`ExpressivityProfile` decides which
-emotion their clip actually shows: the paper observed participants whose expressions conveyed
+A :class:`SyntheticUser` tells a :class:`~nicosim.replay.story.Story` dialogue by dialogue.
+The story says which emotion to portray; the participant's :class:`ExpressivityProfile` decides
+which emotion their clip actually shows: the paper observed participants whose expressions conveyed
 another emotion than the one they intended (section IV), and the annotators, who only see the
 clip, judge by what was expressed. The draw is keyed by (seed, participant, phase, dialogue),
 so it is the same in every run and after a resume.
@@ -30,7 +30,7 @@ from affect.data.base import DatasetIndex
 from affect.data.synthetic import SyntheticConfig, render_clip
 from affect.data.writers import write_mp4
 from affect.emotions import EMOTIONS
-from nicosim.story import Dialogue
+from nicosim.replay.story import Dialogue
 
 __all__ = [
     "DEFAULT_PROFILES",

@@ -3,11 +3,12 @@
 :func:`run_replay` reproduces the paper's user study (section III-B) in simulation: each
 participant tells the 21-dialogue training story, during which NICO learns online from their
 ratings, then the 10-dialogue evaluation story, rated by them and by ten annotators. The models
-it needs come from the cache (:mod:`nicosim.replay_models`, built on first use); each
-participant runs in a :class:`~nicosim.replay_session.Session`, in parallel worker processes
+it needs come from the cache (:mod:`nicosim.replay.models`, built on first use); each
+participant runs in a :class:`~nicosim.replay.session.Session`, in parallel worker processes
 when ``workers`` > 1 (participants are independent, so the results do not depend on it).
 
-``OUT/`` receives, per participant ``OUT/<pid>/``: ``log.jsonl`` (every dialogue), ``faces/``
+``OUT/`` receives (the names are in :mod:`nicosim.replay.log`), per participant
+``OUT/<pid>/``: ``log.jsonl`` (every dialogue), ``faces/``
 (NICO's face after each dialogue), ``mood.png`` (the paper's Fig. 7), ``story.mp4`` (the clip,
 NICO's face and a live mood chart) and ``state/`` (for ``--resume``); across participants:
 ``appropriateness.png`` (Fig. 9, with Cohen's kappa), ``moods.png``, ``summary.json`` and
@@ -29,12 +30,14 @@ from typing import Any
 
 from affect.data.synthetic import SyntheticConfig
 from affect.expression.appropriateness import AppropriatenessOracle
-from nicosim.errors import UserError
-from nicosim.raters import AnnotatorPanel
-from nicosim.replay_models import Models
-from nicosim.replay_session import Learner
-from nicosim.story import Story
-from nicosim.users import Recordings, SyntheticUser
+from nicosim.errors import InvalidInput
+from nicosim.replay.log import LOG_JSONL, MOOD_PNG, VIDEO_MP4, DialogueRow
+from nicosim.replay.models import Models
+from nicosim.replay.raters import AnnotatorPanel
+from nicosim.replay.rating import Learner
+from nicosim.replay.state import ParticipantState
+from nicosim.replay.story import Story
+from nicosim.replay.users import Recordings, SyntheticUser
 
 __all__ = ["Job", "ReplayConfig", "run_job", "run_replay"]
 
@@ -68,7 +71,7 @@ class Job:
     oracle: AppropriatenessOracle
     out: Path
     recordings: Any
-    """A picklable :class:`~nicosim.users.Recordings`."""
+    """A picklable :class:`~nicosim.replay.users.Recordings`."""
     run_key: str
     resume: bool
     queue: Any = None
@@ -97,16 +100,15 @@ def run_key(
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def run_job(job: Job) -> list[dict[str, Any]]:
+def run_job(job: Job) -> list[DialogueRow]:
     """Run one participant (in a worker, or in this process); write their video and figure."""
     import torch
 
     import nicosim  # noqa: F401  (chooses the GL back-end before MuJoCo loads)
     from affect.intrinsic import PerceptionMemory
     from affect.perception.encoder import Perception
-    from nicosim.raters import HumanParticipant, ScriptedParticipant
-    from nicosim.replay_session import Session
-    from nicosim.replay_state import ParticipantState
+    from nicosim.replay.raters import HumanParticipant, ScriptedParticipant
+    from nicosim.replay.session import Session
 
     torch.set_num_threads(1)  # tiny networks; the same result with any number of workers
     folder = job.out / job.user.pid
@@ -125,17 +127,17 @@ def run_job(job: Job) -> list[dict[str, Any]]:
         annotators=AnnotatorPanel(job.config.annotators, seed=job.config.seed),
         learner=job.config.learner,
         folder=folder,
-        state=ParticipantState(folder / "state", job.run_key),
+        state=ParticipantState.of(folder, job.run_key),
         face_size=job.config.face_size,
         on_dialogue=job.queue.put if job.queue is not None else None,
     )
     rows = session.run(job.resume)
-    from nicosim.replay_report import plot_mood_evolution
+    from nicosim.replay.figures import plot_mood_evolution
 
-    log = folder / "log.jsonl"
+    log = folder / LOG_JSONL
     for path, write in (
-        (folder / "mood.png", lambda p: plot_mood_evolution(rows, p)),
-        (folder / "story.mp4", lambda p: _video(rows, p) if job.config.video else None),
+        (folder / MOOD_PNG, lambda p: plot_mood_evolution(rows, p)),
+        (folder / VIDEO_MP4, lambda p: _video(rows, p) if job.config.video else None),
     ):
         # A finished participant resumed again keeps what is already up to date.
         if not (path.is_file() and path.stat().st_mtime >= log.stat().st_mtime):
@@ -143,8 +145,8 @@ def run_job(job: Job) -> list[dict[str, Any]]:
     return rows
 
 
-def _video(rows: list[dict[str, Any]], path: Path) -> None:
-    from nicosim.replay_video import write_participant_video
+def _video(rows: list[DialogueRow], path: Path) -> None:
+    from nicosim.replay.video import write_participant_video
 
     write_participant_video(rows, path, progress=False)
 
@@ -152,10 +154,10 @@ def _video(rows: list[dict[str, Any]], path: Path) -> None:
 def _prepare(out: Path, users: list[SyntheticUser], resume: bool, overwrite: bool) -> None:
     """Refuse to lose saved state: an earlier replay in ``out`` needs --resume or --overwrite."""
     if out.exists() and not out.is_dir():
-        raise UserError(f"--out {out} is a file, not a folder")
-    previous = [u.pid for u in users if (out / u.pid / "state" / "progress.json").is_file()]
+        raise InvalidInput(f"--out {out} is a file, not a folder")
+    previous = [u.pid for u in users if ParticipantState.of(out / u.pid, "").exists()]
     if previous and not (resume or overwrite):
-        raise UserError(
+        raise InvalidInput(
             f"{out} holds a replay ({', '.join(previous)}): pass --resume to continue it, "
             "or --overwrite to start afresh (its state is then deleted)"
         )
@@ -179,7 +181,7 @@ def run_replay(
     workers: int = 2,
     progress: bool = True,
     input_fn: Callable[[str], str] | None = None,
-) -> dict[str, list[dict[str, Any]]]:
+) -> dict[str, list[DialogueRow]]:
     """Replay the stories for every participant; return their log rows by participant id."""
     from tqdm import tqdm
 
@@ -190,7 +192,7 @@ def run_replay(
     total = len(users) * sum(len(s) for s in stories)
     human = cfg.reward == "human"
     workers = 1 if human else max(1, min(workers, len(users)))
-    done = sum(_done(out / u.pid) for u in users) if resume else 0
+    done = sum(ParticipantState.of(out / u.pid, key).done() for u in users) if resume else 0
     bar = tqdm(total=total, initial=done, desc="replay", unit="dialogue",
                disable=not progress or human)  # fmt: skip
     jobs = [
@@ -211,7 +213,7 @@ def run_replay(
     return {u.pid: results[u.pid] for u in users}
 
 
-def _run_parallel(jobs: list[Job], workers: int, bar: Any) -> dict[str, list[dict[str, Any]]]:
+def _run_parallel(jobs: list[Job], workers: int, bar: Any) -> dict[str, list[DialogueRow]]:
     """Run the jobs in ``workers`` spawned processes, counting their dialogues on ``bar``."""
     ctx = multiprocessing.get_context("spawn")  # no inherited GL or torch thread state
     with ctx.Manager() as manager, ProcessPoolExecutor(workers, mp_context=ctx) as pool:
@@ -231,20 +233,10 @@ def _run_parallel(jobs: list[Job], workers: int, bar: Any) -> dict[str, list[dic
 
 def _check_resumable(out: Path, users: list[SyntheticUser], key: str) -> None:
     """Refuse, before any work, a resume of a replay made with other settings or models."""
-    from nicosim.replay_state import ParticipantState
-
     for u in users:
-        state = ParticipantState(out / u.pid / "state", key)
+        state = ParticipantState.of(out / u.pid, key)
         if state.exists():
             state.check()
-
-
-def _done(folder: Path) -> int:
-    """Dialogues a participant's saved state has completed (0 if none or unreadable)."""
-    try:
-        return int(json.loads((folder / "state" / "progress.json").read_text())["done"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return 0
 
 
 class _BarQueue:
@@ -253,12 +245,12 @@ class _BarQueue:
     def __init__(self, bar: Any) -> None:
         self.bar = bar
 
-    def put(self, row: dict[str, Any]) -> None:
+    def put(self, row: DialogueRow) -> None:
         self.bar.update(1)
 
 
 def synthetic_recordings(folder: Path, seed: int, difficulty: float) -> Any:
     """The synthetic participants' recordings cache (the perception's population)."""
-    from nicosim.users import SyntheticRecordings
+    from nicosim.replay.users import SyntheticRecordings
 
     return SyntheticRecordings(folder, SyntheticConfig(seed=seed, difficulty=difficulty))

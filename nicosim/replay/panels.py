@@ -6,20 +6,19 @@ with the frame height, so that a 640x360 and a 1280x720 video look alike.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from affect.emotions import EMOTIONS
-from nicosim.errors import UserError
-from nicosim.replay_figures import emotion_rgb
+from nicosim.errors import InvalidInput
+from nicosim.replay.figures import emotion_rgb
+from nicosim.replay.log import DialogueRow
 
-__all__ = ["Image", "Layout", "Row", "draw_caption", "draw_mood", "fit_size", "grey_panel"]
+__all__ = ["Image", "Layout", "draw_caption", "draw_mood", "fit_size", "grey_panel"]
 
-Row = Mapping[str, Any]
 Image = npt.NDArray[np.uint8]
 
 _FONT = 0  # cv2.FONT_HERSHEY_SIMPLEX
@@ -39,7 +38,9 @@ class Layout:
     def of(cls, width: int, height: int) -> Layout:
         """Clip and face side by side on top (2/3 of the height), mood and caption below."""
         if width % 2 or height % 2 or width < 320 or height < 180:
-            raise UserError(f"video size must be even and at least 320x180, got {width}x{height}")
+            raise InvalidInput(
+                f"video size must be even and at least 320x180, got {width}x{height}"
+            )
         top = 2 * round(height / 3)
         half = 2 * (width // 4)
         bars = 2 * round(width * 0.2)
@@ -113,7 +114,9 @@ def draw_mood(panel: Image, mood: Sequence[float] | None, scale: float) -> None:
         _text(panel, label, x1 + 3, y + int(row_h * 0.7), 0.34 * scale, _WHITE)
 
 
-def draw_caption(panel: Image, row: Row, total: int, *, responded: bool, scale: float) -> None:
+def draw_caption(
+    panel: Image, row: DialogueRow, total: int, *, responded: bool, scale: float
+) -> None:
     """Who, which dialogue and its text, portrayed vs expressed, then the response."""
     panel[:] = _BG
     s, dy = 0.4 * scale, int(18 * scale)

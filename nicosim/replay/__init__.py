@@ -1,0 +1,38 @@
+"""The simulated user study: synthetic participants tell NICO stories, and their ratings close
+the loop (the paper's section III-B), as ``nicosim replay`` runs it.
+
+The package, in the order a replay uses it:
+
+* :mod:`~nicosim.replay.story`: the stories (TOML), dialogue by dialogue;
+* :mod:`~nicosim.replay.users`: the participants (expressivity profiles) and their recordings;
+* :mod:`~nicosim.replay.models`: the trained models a replay needs, built once and cached;
+* :mod:`~nicosim.replay.run`: the replay of every participant (:func:`run_replay`), in
+  parallel worker processes;
+* :mod:`~nicosim.replay.session`: one participant's dialogues through the whole chain;
+* :mod:`~nicosim.replay.rating` and :mod:`~nicosim.replay.raters`: the participant's and the
+  annotators' ratings, and the online learning from them;
+* :mod:`~nicosim.replay.state`: the resumable state on disk; :mod:`~nicosim.replay.log`: the
+  record of one dialogue and the names of every output file;
+* :mod:`~nicosim.replay.summary`, :mod:`~nicosim.replay.report`,
+  :mod:`~nicosim.replay.figures`, :mod:`~nicosim.replay.panels`, :mod:`~nicosim.replay.video`:
+  the numbers, the page, the figures and the story videos.
+
+Lower modules never import higher ones: ``log`` and ``story`` import nothing of the replay;
+``run`` imports the session, which imports rating, state and the rest; ``report`` sits on top.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["Job", "ReplayConfig", "run_job", "run_replay"]
+
+
+def __getattr__(name: str) -> Any:
+    # The run module imports torch and the perception: load it only when it is asked for, so
+    # ``nicosim.replay.story`` or ``.log`` stay light to import.
+    if name in __all__:
+        from nicosim.replay import run
+
+        return getattr(run, name)
+    raise AttributeError(f"module 'nicosim.replay' has no attribute {name!r}")

@@ -1,0 +1,217 @@
+"""What a finished replay writes across participants: the figures, ``summary.json`` and the
+page a researcher reads first, ``index.md``.
+
+:func:`write_outputs` does it all; :func:`write_summary_page` writes ``OUT/index.md`` with the
+run's provenance, the numbers of :mod:`nicosim.replay.summary` and the figures of
+:mod:`nicosim.replay.figures`. Every file name is one of :mod:`nicosim.replay.log`'s.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from affect.expression.appropriateness import AppropriatenessOracle
+from affect.io import atomic_write, write_json
+from nicosim.replay.figures import plot_appropriateness, plot_mood_grid
+from nicosim.replay.log import (
+    APPROPRIATENESS_PNG,
+    INDEX_MD,
+    LOG_JSONL,
+    MOOD_GRID_PNG,
+    MOOD_PNG,
+    SUMMARY_JSON,
+    VIDEO_MP4,
+    Baseline,
+    DialogueRow,
+)
+from nicosim.replay.models import Models
+from nicosim.replay.run import ReplayConfig
+from nicosim.replay.story import Story
+from nicosim.replay.summary import evaluation_summary, timing_summary
+from nicosim.replay.users import SyntheticUser
+
+__all__ = ["write_outputs", "write_summary_page"]
+
+
+def _fmt(value: Any) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else f"{value:.3g}"
+    return str(value).replace("|", "\\|").replace("\n", " ")
+
+
+def _flat(d: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    out: list[tuple[str, Any]] = []
+    for k, v in d.items():
+        if isinstance(v, Mapping):
+            out += _flat(v, f"{prefix}{k}.")
+        else:
+            out.append((f"{prefix}{k}", v))
+    return out
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return lines + ["| " + " | ".join(_fmt(c) for c in row) + " |" for row in rows]
+
+
+def _votes(row: DialogueRow) -> str:
+    votes = row.get("annotator_ratings")
+    return "-" if votes is None else f"{sum(bool(v) for v in votes)}/{len(votes)}"
+
+
+def _link(out: Path, rel: str, text: str, image: bool = False) -> str:
+    """A relative Markdown link (or image) to ``rel``, or a note that it was not written."""
+    if not (out / rel).is_file():
+        return f"*({text} not written)*"
+    return f"![{text}]({rel})" if image else f"[{text}]({rel})"
+
+
+def _face(out: Path, pid: str, face: str | None, shown: str | None) -> str | None:
+    """The emotion a face shows, linked to its image where there is one."""
+    if shown is None or not face or not (out / pid / face).is_file():
+        return shown
+    return f"[{shown}]({pid}/{face})"
+
+
+def _participant_section(
+    out: Path, pid: str, rows: Sequence[DialogueRow], s: Mapping[str, Any]
+) -> list[str]:
+    lines = [f"## {pid}", ""]
+    video, log = f"{pid}/{VIDEO_MP4}", f"{pid}/{LOG_JSONL}"
+    lines += [f"{_link(out, video, 'video')} · {_link(out, log, 'log')}", ""]
+    lines += [*_table(["measure", "value"], [(k, v) for k, v in s.items()]), ""]
+    lines += [_link(out, f"{pid}/{MOOD_PNG}", f"{pid} mood", image=True), ""]
+    header = ["#", "text", "portrayed", "expressed", "shown", "participant", "annotators"]
+    header += ["pre-trained shown", "pre-trained participant"]
+    table = []
+    for r in (r for r in rows if r["phase"] == "evaluation"):
+        b: Baseline | dict[str, Any] = r.get("baseline") or {}
+        text = r["text"] if r["status"] == "ok" else f"(skipped: {r.get('error')}) {r['text']}"
+        table.append([int(r["index"]) + 1, text, r["portrayed"], r["expressed"]])
+        table[-1] += [
+            _face(out, pid, r.get("face"), r.get("shown")),
+            r.get("participant_rating"),
+            _votes(r),
+            _face(out, pid, b.get("face"), b.get("shown")),
+            b.get("participant_rating"),
+        ]
+    return [*lines, "Evaluation story:", "", *_table(header, table), ""]
+
+
+def write_summary_page(
+    out_dir: str | os.PathLike[str],
+    rows_by_participant: Mapping[str, Sequence[DialogueRow]],
+    summary: Mapping[str, Any],
+    extra: Mapping[str, Any],
+) -> Path:
+    """Write ``out_dir/index.md`` (atomically): provenance, headline numbers, figures, and a
+    section per participant. Links and images are relative and name only files that exist.
+
+    Args:
+        out_dir: the replay's output folder.
+        rows_by_participant: each participant's log rows.
+        summary: :func:`evaluation_summary` of those rows.
+        extra: what was run (config, seed, timings, model provenance), shown as a table;
+            nested mappings are flattened to dotted keys.
+
+    Returns:
+        The page's path.
+    """
+    out = Path(out_dir)
+    o = summary["overall"]
+    lines = ["# NICO story replay", ""]
+    lines += [
+        f"{o['participants']} synthetic participants told NICO a training story (the robot "
+        "learned online from their ratings), then an evaluation story rated by the "
+        "participant and by simulated annotators.",
+        "",
+    ]
+    lines += ["## What was run", "", *_table(["setting", "value"], _flat(extra)), ""]
+    lines += ["## Headline", ""]
+    lines += _table(
+        ["evaluation story, fraction appropriate", "pre-trained actor", "online-trained actor"],
+        [
+            ("participant", o["baseline_appropriateness"], o["appropriateness"]),
+            (
+                "mean annotator",
+                o["baseline_annotator_appropriateness"],
+                o["annotator_appropriateness"],
+            ),
+        ],
+    )
+    lines += ["", f"Change after online training (participant): {_fmt(o['improvement'])}; "]
+    lines[-1] += f"Cohen's kappa, participant vs mean annotator: {_fmt(o['kappa'])}; "
+    lines[-1] += f"skipped dialogues: {o['skipped']}."
+    lines += ["", _link(out, APPROPRIATENESS_PNG, "appropriateness", image=True), ""]
+    lines += [_link(out, MOOD_GRID_PNG, "mood of every participant", image=True), ""]
+    for pid, rows in rows_by_participant.items():
+        lines += _participant_section(out, pid, rows, summary["participants"][pid])
+    path = out / INDEX_MD
+    with atomic_write(path, mode="w") as fh:
+        fh.write("\n".join(lines))
+    return path
+
+
+def write_outputs(
+    out: Path,
+    rows_by: Mapping[str, Sequence[DialogueRow]],
+    users: list[SyntheticUser],
+    stories: tuple[Story, Story],
+    models: Models,
+    cfg: ReplayConfig,
+    oracle: AppropriatenessOracle,
+    seconds: dict[str, float],
+) -> Path:
+    """Write the figures, ``summary.json`` and ``index.md``; print the headline; return the page."""
+    summary = evaluation_summary(rows_by)
+    timing = timing_summary(rows_by)
+    kappa = summary.get("overall", {}).get("kappa")
+    plot_appropriateness(rows_by, out / APPROPRIATENESS_PNG, kappa)
+    plot_mood_grid(rows_by, out / MOOD_GRID_PNG)
+    extra = {
+        "participants": {u.pid: f"actor {u.actor}: {u.profile.description}" for u in users},
+        "stories": {s.title: f"{len(s)} dialogues, {s.seconds:.1f} s" for s in stories},
+        "reward": cfg.reward,
+        "seed": cfg.seed,
+        "online learning": asdict(cfg.learner),
+        "annotators": cfg.annotators,
+        "models": {
+            "perception": str(models.perception),
+            "perception accuracy (held-out)": models.metrics,
+            "perception GWR": str(models.perception_gwr),
+            "pre-trained actor": str(models.agent),
+        },
+        "seconds": seconds,
+        "timing": timing,
+    }
+    write_json(
+        out / SUMMARY_JSON,
+        {
+            "evaluation": summary,
+            "timing": timing,
+            "seconds": seconds,
+            "oracle": oracle.to_json(),
+            "config": asdict(cfg),
+            "models": {k: str(v) for k, v in asdict(models).items()},
+        },
+    )
+    page = write_summary_page(out, rows_by, summary, extra)
+    overall = summary.get("overall", {})
+    print(
+        "evaluation appropriateness (participants): pre-trained "
+        f"{overall.get('baseline_appropriateness')}, after online training "
+        f"{overall.get('appropriateness')}; kappa {kappa}; realtime factor "
+        f"{timing.get('realtime_factor')}",
+        file=sys.stderr,
+    )
+    return page

@@ -1,0 +1,167 @@
+"""Train the audio-visual emotion perception network (MCCNN) on synthetic actors or a data set.
+
+:func:`train_perception` writes, in ``out``: ``mccnn.pt`` (the checkpoint), ``metrics.json``
+(held-out accuracies of the fused network and of each channel, the split, the skipped clips,
+timings, the per-epoch history), ``training_curve.png`` and ``confusion_matrix.png``; front-end
+inputs are cached in ``out/cache`` so a second run skips the front-end. ``nicosim train
+perception`` is its command line; the story replay's model cache calls it directly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from affect.data.synthetic import SyntheticConfig
+from affect.perception.faces import DetectorName
+from affect.perception.training import TrainConfig
+from nicosim.errors import InvalidInput
+
+__all__ = ["DATASETS", "DETECTORS", "PerceptionTraining", "train_perception"]
+
+DATASETS = ("synthetic", "ravdess", "savee")
+DETECTORS = ("dlib", "haar", "none")
+
+_SYNTHETIC, _TRAIN = SyntheticConfig(), TrainConfig()
+
+
+@dataclass(frozen=True)
+class PerceptionTraining:
+    """What to train the perception on, and how (defaults: the project's, as the paper's)."""
+
+    out: Path
+    """Output folder (checkpoint, metrics, plots, front-end cache)."""
+    dataset: str = "synthetic"
+    """``synthetic`` (generated), ``ravdess`` or ``savee``."""
+    data: Path | None = None
+    """Data folder (synthetic: generated there if empty; default ``out/synthetic``)."""
+    seed: int = 0
+    """Seeds data generation and training."""
+    actors: int = _SYNTHETIC.n_actors
+    """Synthetic actors."""
+    statements: int = _SYNTHETIC.statements
+    """Statements each synthetic actor speaks (1 or 2)."""
+    difficulty: float = _SYNTHETIC.difficulty
+    """Synthetic difficulty (noise, intensity, identity overlap)."""
+    detector: DetectorName = "dlib"
+    """Face detector: dlib, haar or none (clips framed on the face)."""
+    min_face: int = 100
+    """Smallest face side to find (pixels)."""
+    epochs_vision: int = _TRAIN.epochs_vision
+    """Epochs of the vision channel's pre-training."""
+    epochs_audio: int = _TRAIN.epochs_audio
+    """Epochs of the audio channel's pre-training."""
+    epochs_joint: int = _TRAIN.epochs_joint
+    """Epochs of the joint (fused) stage."""
+    val_fraction: float = _TRAIN.val_fraction
+    """Fraction of actors held out for validation."""
+    joint_convs: bool = False
+    """Fine-tune the convolutions in the joint stage too, as the paper does."""
+    exclude_actors: tuple[str, ...] = field(default=())
+    """Actors left out of training and validation (a study's participants)."""
+    workers: int = 2
+    """Threads for generation and the front-end."""
+
+
+def train_perception(cfg: PerceptionTraining) -> dict[str, Any]:
+    """Generate or read the data, extract, train; write checkpoint, metrics and plots.
+
+    Returns:
+        The metrics written to ``metrics.json``.
+
+    Raises:
+        InvalidInput: ``out`` is a file, no data folder for a data set, no usable clip, or too
+            few actors to split (each message names the folder).
+    """
+    from affect.data import read_dataset
+    from affect.data.synthetic import generate
+    from affect.io import write_json
+    from affect.perception.audio import AudioConfig
+    from affect.perception.checkpoint import save_checkpoint
+    from affect.perception.faces import FaceConfig
+    from affect.perception.features import NoUsableDataError, extract_dataset
+    from affect.perception.plots import plot_confusions, plot_history
+    from affect.perception.training import train_mccnn
+
+    out = cfg.out
+    if out.exists() and not out.is_dir():
+        raise InvalidInput(f"--out {out} is a file, not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    seconds: dict[str, float] = {}
+    data = cfg.data
+    if cfg.dataset == "synthetic":
+        data = data or out / "synthetic"
+        synthetic = SyntheticConfig(
+            n_actors=cfg.actors, statements=cfg.statements, difficulty=cfg.difficulty, seed=cfg.seed
+        )
+        try:
+            generate(data, synthetic, workers=cfg.workers)
+        except ValueError as exc:
+            raise InvalidInput(str(exc)) from exc
+        seconds["generate"] = time.perf_counter() - t0
+    elif data is None:
+        raise InvalidInput(f"--data is required for --dataset {cfg.dataset}")
+    try:
+        index = read_dataset(cfg.dataset, data).without_actors(cfg.exclude_actors)
+        face_cfg = FaceConfig(detector=cfg.detector, min_face=cfg.min_face)
+    except (FileNotFoundError, ValueError) as exc:
+        raise InvalidInput(str(exc)) from exc
+    if not index.items:
+        raise InvalidInput(f"{data}: no usable {cfg.dataset} clip ({index.summary()})")
+    print(index.summary(), file=sys.stderr)
+    t1 = time.perf_counter()
+    audio_cfg = AudioConfig()
+    try:
+        feats = extract_dataset(index, face_cfg, audio_cfg, out / "cache", cfg.workers)
+    except NoUsableDataError as exc:
+        raise InvalidInput(str(exc)) from exc
+    seconds["front_end"] = time.perf_counter() - t1
+    if feats.failures:
+        print(f"{len(feats.failures)} clip(s) skipped (listed in metrics.json)", file=sys.stderr)
+    tcfg = TrainConfig(
+        epochs_vision=cfg.epochs_vision,
+        epochs_audio=cfg.epochs_audio,
+        epochs_joint=cfg.epochs_joint,
+        joint_convs=cfg.joint_convs,
+        val_fraction=cfg.val_fraction,
+        seed=cfg.seed,
+    )
+    t2 = time.perf_counter()
+    try:
+        result = train_mccnn(feats, tcfg)
+    except ValueError as exc:
+        raise InvalidInput(f"{data}: {exc}") from exc
+    seconds["train"] = time.perf_counter() - t2
+    seconds["total"] = time.perf_counter() - t0
+    accuracies = ("val_accuracy_fused", "val_accuracy_vision", "val_accuracy_audio")
+    split = ("train_actors", "val_actors", "train_windows", "val_windows")
+    metrics: dict[str, Any] = {
+        **{k: result.metrics[k] for k in accuracies},
+        "dataset": cfg.dataset,
+        "data": str(data),
+        "seed": cfg.seed,
+        "clips_used": len(feats.clip_names),
+        "clips_failed": feats.failures,
+        "files_left_out": dict(index.skipped),
+        "excluded_actors": sorted(cfg.exclude_actors),
+        **{k: result.metrics[k] for k in split},
+        "confusion_fused": result.confusions["fused"].tolist(),
+        "seconds": {k: round(v, 1) for k, v in seconds.items()},
+        "train_config": dataclasses.asdict(tcfg),
+        "history": result.history,
+    }
+    provenance = {
+        "dataset": cfg.dataset,
+        "seed": cfg.seed,
+        "val_accuracy_fused": metrics["val_accuracy_fused"],
+    }
+    save_checkpoint(out / "mccnn.pt", result.model, face_cfg, audio_cfg, provenance)
+    write_json(out / "metrics.json", metrics)
+    plot_history(out / "training_curve.png", result.history)
+    plot_confusions(out / "confusion_matrix.png", result.confusions)
+    return metrics
