@@ -11,7 +11,7 @@ from sklearn.datasets import load_digits
 from sklearn.model_selection import train_test_split
 
 from affect.gwr import GWR, GWRConfig
-from affect.gwr_kernels import REBASE_AT
+from affect.gwr.kernels import REBASE_AT
 
 DIGITS = GWRConfig(num_labels=10)
 

@@ -12,7 +12,7 @@ so they vectorise). Every update that numpy would do element-wise (weights, firi
 learning rates) is done in the weights' dtype one rounded operation at a time, as numpy does it:
 float32 operands give float32 results, and a value computed in float64 is rounded by storing it.
 
-State: the arrays of :class:`affect.gwr_graph.GWRGraph` (see its docstring), passed as one tuple
+State: the arrays of :class:`affect.gwr.graph.GWRGraph` (see its docstring), passed as one tuple
 ``g = (W, h, c, adj, stamp, hist)`` (weights with a ``|w|^2`` column, firing counters, win
 counters, adjacency with every node its own neighbour, edge stamps, label histograms) and changed
 in place for the first ``n`` nodes; their length is the capacity, which only the caller grows.
@@ -33,7 +33,7 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
-from affect.gwr_config import GWRConfig
+from affect.gwr.config import GWRConfig
 
 __all__ = ["REBASE_AT", "SELF_STAMP", "kernel_params", "prune_all", "rebase_node", "train_epoch"]
 

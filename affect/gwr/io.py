@@ -1,7 +1,7 @@
 """Saving and loading GWR networks: an atomic, versioned ``.npz`` of plain arrays, no pickle.
 
 The archive (format ``nicosim.gwr``, version 1) holds ``config`` (JSON of the
-:class:`~affect.gwr_config.GWRConfig`), ``dim``, ``weights`` ``(n, dim)``, ``firing`` ``(n,)``,
+:class:`~affect.gwr.config.GWRConfig`), ``dim``, ``weights`` ``(n, dim)``, ``firing`` ``(n,)``,
 ``wins`` ``(n,)``, ``edges`` ``(E, 2)`` with ``i < j``, their ``ages`` ``(E,)``, ``histograms``
 ``(n, num_labels)`` and ``rng`` (JSON of the PCG64 state). Loading checks every array, so a
 truncated, corrupt or inconsistent file is a :class:`~affect.io.SaveFileError`, never a silently
@@ -17,9 +17,9 @@ from typing import Any, Self
 
 import numpy as np
 
-from affect.gwr_config import GWRConfig
-from affect.gwr_graph import REBASE_AT, SELF_STAMP, GWRGraph
-from affect.gwr_inputs import NORM_TOLERANCE
+from affect.gwr.config import GWRConfig
+from affect.gwr.graph import REBASE_AT, SELF_STAMP, GWRGraph
+from affect.gwr.inputs import NORM_TOLERANCE
 from affect.io import SaveFileError, load_npz, save_npz
 
 __all__ = ["FORMAT", "VERSION", "GWRState"]
@@ -30,7 +30,7 @@ _STATE_KEYS = {"config", "dim", "weights", "firing", "wins", "edges", "ages", "h
 
 
 class GWRState(GWRGraph):
-    """A :class:`~affect.gwr_graph.GWRGraph` that saves and loads itself."""
+    """A :class:`~affect.gwr.graph.GWRGraph` that saves and loads itself."""
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Atomically write the network, with its random stream, to an ``.npz`` file."""

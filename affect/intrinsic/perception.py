@@ -2,7 +2,7 @@
 
 :class:`PerceptionMemory` is an unsupervised GWR of the 300-d MCCNN features whose nodes are
 labelled by emotion; its two best-matching units per window (:class:`Winners`) are the input of
-each user's affective memory and mood (:mod:`affect.intrinsic_mood`).
+each user's affective memory and mood (:mod:`affect.intrinsic.mood`).
 """
 
 from __future__ import annotations

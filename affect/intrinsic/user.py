@@ -17,14 +17,14 @@ import numpy as np
 import numpy.typing as npt
 
 from affect.gwr import GWR, GWRConfig
-from affect.intrinsic_mood import (
+from affect.intrinsic.mood import (
     AffectiveMemory,
     Mood,
     default_memory_config,
     default_mood_config,
     dominant_valence,
 )
-from affect.intrinsic_perception import PerceptionMemory, check_count, check_emotion_gwr
+from affect.intrinsic.perception import PerceptionMemory, check_count, check_emotion_gwr
 from affect.io import SaveFileError, load_npz, save_npz
 
 __all__ = ["AffectState", "IntrinsicConfig", "IntrinsicEmotions"]

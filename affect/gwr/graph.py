@@ -11,15 +11,15 @@ winner and its neighbours. All arrays grow by capacity doubling.
 
 :class:`GWRGraph` holds this state and keeps it consistent (inserting, moving and removing
 nodes, ageing and pruning edges, the last two with the compiled functions of
-:mod:`affect.gwr_kernels` that training uses); the learning rule itself is in :mod:`affect.gwr`.
+:mod:`affect.gwr.kernels` that training uses); the learning rule itself is in :mod:`affect.gwr`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from affect.gwr_config import GWRConfig
-from affect.gwr_kernels import REBASE_AT, SELF_STAMP, Graph, prune_all, rebase_node
+from affect.gwr.config import GWRConfig
+from affect.gwr.kernels import REBASE_AT, SELF_STAMP, Graph, prune_all, rebase_node
 
 __all__ = ["REBASE_AT", "SELF_STAMP", "GWRGraph"]
 
@@ -99,12 +99,12 @@ class GWRGraph:
         self._n = 2
 
     def _graph(self) -> Graph:
-        """The arrays the compiled functions of :mod:`affect.gwr_kernels` take and change."""
+        """The arrays the compiled functions of :mod:`affect.gwr.kernels` take and change."""
         return self._W, self._h, self._c, self._adj, self._stamp, self._hist
 
     def _prune_all(self) -> None:
         """edge_aging='all', after an epoch: drop old edges, then lonely nodes (see
-        :func:`affect.gwr_kernels.prune_all`; training runs it itself)."""
+        :func:`affect.gwr.kernels.prune_all`; training runs it itself)."""
         self._n, self._t = prune_all(self._graph(), self._n, self._t, self.config.max_age)
 
     def _rebase(self, b: int, idx: np.ndarray | None = None) -> None:

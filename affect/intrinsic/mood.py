@@ -25,7 +25,7 @@ import numpy.typing as npt
 
 from affect.emotions import NUM_EMOTIONS, VALENCE
 from affect.gwr import GWR, GWRConfig
-from affect.intrinsic_perception import check_count, check_emotion_gwr, emotion_labels
+from affect.intrinsic.perception import check_count, check_emotion_gwr, emotion_labels
 
 __all__ = [
     "AffectiveMemory",

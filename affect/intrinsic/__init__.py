@@ -11,13 +11,13 @@ Data flow for one interaction (the 0.5 s windows of a 5-6 s dialogue):
    (50 epochs, maximum age 20); its *mood affect vector* is the robot's intrinsic state.
 
 The parts live in their own modules and are re-exported here: the perception in
-:mod:`affect.intrinsic_perception`, the memory, the mood and the modulation in
-:mod:`affect.intrinsic_mood`, the per-user state with its save/load in :mod:`affect.intrinsic_user`.
+:mod:`affect.intrinsic.perception`, the memory, the mood and the modulation in
+:mod:`affect.intrinsic.mood`, the per-user state with its save/load in :mod:`affect.intrinsic.user`.
 """
 
 from __future__ import annotations
 
-from affect.intrinsic_mood import (
+from affect.intrinsic.mood import (
     AffectiveMemory,
     Mood,
     default_memory_config,
@@ -25,8 +25,8 @@ from affect.intrinsic_mood import (
     dominant_valence,
     modulate,
 )
-from affect.intrinsic_perception import PerceptionConfig, PerceptionMemory, Winners, emotion_labels
-from affect.intrinsic_user import AffectState, IntrinsicConfig, IntrinsicEmotions
+from affect.intrinsic.perception import PerceptionConfig, PerceptionMemory, Winners, emotion_labels
+from affect.intrinsic.user import AffectState, IntrinsicConfig, IntrinsicEmotions
 
 __all__ = [
     "AffectState",

@@ -1,30 +1,4 @@
-"""Growing-When-Required network (Marsland, Shapiro and Nehmzow, 2002), trained compiled.
-
-One training step, for an input ``x`` with optional label ``l`` (this is the whole algorithm; the
-plainly written reference in ``tests/test_gwr_reference.py`` follows it line by line):
-
-1. Find the best and second-best matching nodes ``b`` and ``s`` (Euclidean distance) and the
-   activity ``a = exp(-||x - w_b||)``.
-2. If ``a < activity_threshold``, ``h_b < firing_threshold`` and the network has fewer than
-   ``max_nodes`` nodes: insert ``r`` with ``w_r = (w_b + x) / 2``, ``h_r = 1`` and a label
-   histogram holding ``label_increment`` at ``l``; connect ``r`` to ``b`` and to ``s`` (age 0) and
-   remove the edge ``b-s``.
-3. Otherwise: connect ``b-s`` (age 0, created if missing); move ``b`` and each neighbour ``n`` of
-   ``b`` toward ``x``: ``w += eps * h * (x - w)`` (``epsilon_b`` for ``b``, ``epsilon_n`` for
-   neighbours); habituate their firing counters, ``h += tau * (kappa * (1 - h) - 1)`` (``tau_b``,
-   ``tau_n``); add ``label_increment`` to ``b``'s histogram at ``l`` and take
-   ``label_decrement`` from its other bins, floored at 0.
-4. Age the edges: with ``edge_aging='winner'`` (Marsland et al.) every edge of ``b`` by one,
-   then remove edges older than ``max_age`` and the nodes they leave without edges (highest
-   index first; the last node moves into a removed node's slot). With ``edge_aging='all'``
-   (Parisi's gwr-tb) every edge by one, and that removal waits for the end of each epoch.
-
-The label histograms never steer training; they only name the nodes (:meth:`GWR.node_labels`).
-
-Input scaling is described in :mod:`affect.gwr_inputs`, the storage that makes a step cheap in
-:mod:`affect.gwr_graph`, the compiled training loop in :mod:`affect.gwr_kernels` and the save
-format in :mod:`affect.gwr_io`.
-"""
+"""The :class:`GWR` network: training, queries and labels (the algorithm is in :mod:`affect.gwr`)."""
 
 from __future__ import annotations
 
@@ -35,10 +9,10 @@ import numpy as np
 import numpy.typing as npt
 from threadpoolctl import ThreadpoolController
 
-from affect.gwr_config import GWRConfig
-from affect.gwr_inputs import check_labels, preprocess
-from affect.gwr_io import FORMAT, VERSION, GWRState
-from affect.gwr_kernels import kernel_params, train_epoch
+from affect.gwr.config import GWRConfig
+from affect.gwr.inputs import check_labels, preprocess
+from affect.gwr.io import FORMAT, VERSION, GWRState
+from affect.gwr.kernels import kernel_params, train_epoch
 
 __all__ = ["FORMAT", "GWR", "VERSION", "GWRConfig"]
 
@@ -129,7 +103,7 @@ class GWR(GWRState):
 
         ``xx`` holds each ``|x[i]|^2`` and ``labs`` the labels (empty for unlabelled samples).
 
-        The steps run compiled (:func:`affect.gwr_kernels.train_epoch`); it returns early only
+        The steps run compiled (:func:`affect.gwr.kernels.train_epoch`); it returns early only
         when a node must be inserted into full storage, which is grown here before going on.
         """
         pos, end = 0, len(order)
@@ -155,7 +129,7 @@ class GWR(GWRState):
     def preprocess(self, X: npt.ArrayLike) -> np.ndarray:
         """Check samples and bring them into the network's input space.
 
-        See :func:`affect.gwr_inputs.preprocess`; ``(dim,)`` is taken as one sample.
+        See :func:`affect.gwr.inputs.preprocess`; ``(dim,)`` is taken as one sample.
 
         Raises:
             ValueError: not numeric, wrong shape, NaN or infinite values, or (``normalize=False``)
