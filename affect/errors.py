@@ -1,4 +1,4 @@
-"""The project's exception hierarchy, shared by the model (``affect``) and the testbed (``nicosim``).
+"""The project's exception hierarchy, shared by the model (``affect``) and testbed (``nicosim``).
 
 ``affect`` sits below ``nicosim`` and never imports it, so the base classes live here and
 ``nicosim.errors`` re-exports them. A library caller catches :class:`InvalidInput` (also a

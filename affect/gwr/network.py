@@ -1,4 +1,4 @@
-"""The :class:`GWR` network: training, queries and labels (the algorithm is in :mod:`affect.gwr`)."""
+"""The :class:`GWR` network: training, queries, labels (the algorithm: :mod:`affect.gwr`)."""
 
 from __future__ import annotations
 
