@@ -31,6 +31,7 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
+from affect.types import UInt8Array
 from nicosim.wavelet import BROW_SHAPE, MOUTH_SHAPE, LedFace
 
 __all__ = [
@@ -61,11 +62,9 @@ UNLIT_RGB = np.array([226, 218, 216], dtype=np.float64)
 BACKGROUND_RGB = np.array([255, 255, 255], dtype=np.float64)
 """The face mask's colour (white: its emissive material saturates)."""
 
-UInt8Image = npt.NDArray[np.uint8]
-
 
 @cache
-def _tiles() -> UInt8Image:
+def _tiles() -> UInt8Array:
     """(2, TEXELS, TEXELS, 3): the unlit and the lit LED tile."""
     c = (np.arange(TEXELS) + 0.5) / TEXELS - 0.5
     r = np.hypot(c[:, None], c[None, :]) * 2.0  # 0 at the centre, 1 at the tile's edge midpoint
@@ -81,7 +80,7 @@ def _tiles() -> UInt8Image:
     return tiles
 
 
-def panel_image(matrix: npt.NDArray[np.bool_]) -> UInt8Image:
+def panel_image(matrix: npt.NDArray[np.bool_]) -> UInt8Array:
     """Texture image (rows*TEXELS, cols*TEXELS, 3) of one LED matrix, row 0 at the top."""
     m = np.asarray(matrix, dtype=bool)
     rows, cols = m.shape
@@ -97,8 +96,8 @@ def _paint(
     matrix: npt.NDArray[np.bool_],
     r0: int,
     c0: int,
-    tiles: tuple[UInt8Image, npt.NDArray[np.uint32]],
-    rgb: UInt8Image,
+    tiles: tuple[UInt8Array, npt.NDArray[np.uint32]],
+    rgb: UInt8Array,
     rgba: npt.NDArray[np.uint32],
     span: npt.NDArray[np.int64],
 ) -> None:  # pragma: no cover - compiled; the tests compare the atlas with panel_image
@@ -132,8 +131,8 @@ def _paint_face(
     left: npt.NDArray[np.bool_],
     right: npt.NDArray[np.bool_],
     mouth: npt.NDArray[np.bool_],
-    tiles: tuple[UInt8Image, npt.NDArray[np.uint32]],
-    rgb: UInt8Image,
+    tiles: tuple[UInt8Array, npt.NDArray[np.uint32]],
+    rgb: UInt8Array,
     rgba: npt.NDArray[np.uint32],
     span: npt.NDArray[np.int64],
 ) -> None:  # pragma: no cover - compiled
@@ -145,7 +144,7 @@ def _paint_face(
 
 
 @cache
-def _tile_rows() -> tuple[UInt8Image, npt.NDArray[np.uint32]]:
+def _tile_rows() -> tuple[UInt8Array, npt.NDArray[np.uint32]]:
     """The LED tiles as :func:`_paint` reads them: RGB rows and RGBA texels."""
     tiles = _tiles()
     rgba = np.concatenate([tiles, np.full((*tiles.shape[:3], 1), 255, np.uint8)], axis=3)
@@ -221,7 +220,7 @@ class LedTextures:
             _sub_upload(int(context.texture[self.tex_id]), self._rgba, *region)
 
 
-def _respecify(gl_name: int, rgba: UInt8Image) -> None:
+def _respecify(gl_name: int, rgba: UInt8Array) -> None:
     from OpenGL import GL
 
     GL.glBindTexture(GL.GL_TEXTURE_2D, gl_name)
@@ -257,7 +256,7 @@ def bare_gl(name: str, *argtypes: type, restype: type | None = None) -> Callable
     return ctypes.CFUNCTYPE(restype, *argtypes)((name, lib))
 
 
-def _sub_upload(gl_name: int, rgba: UInt8Image, top: int, bottom: int) -> None:
+def _sub_upload(gl_name: int, rgba: UInt8Array, top: int, bottom: int) -> None:
     """Upload texel rows [top, bottom) of the C-contiguous RGBA atlas to texture ``gl_name``."""
     bare_gl("glBindTexture", _U, _U)(_GL_TEXTURE_2D, gl_name)
     bare_gl("glPixelStorei", _U, _I)(_GL_UNPACK_ALIGNMENT, 1)

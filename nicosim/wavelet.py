@@ -30,6 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from affect.expression.layout import CODE_SIZE, PARAMS, WAVELETS, validate_code, wavelet_slice
+from affect.types import BoolArray
 
 __all__ = [
     "BROW_SHAPE",
@@ -51,8 +52,6 @@ PANELS: Final = ("left_brow", "right_brow", "mouth")
 LIP_THICKNESS: Final = 1.2
 BROW_THICKNESS: Final = 0.6
 _T_EXTREMA: Final = float(np.sqrt(1.5) / (np.pi * FREQ))  # minima of r(t), about +-1.95
-
-BoolArray = npt.NDArray[np.bool_]
 
 
 def ricker(t: npt.ArrayLike, freq: float = FREQ) -> npt.NDArray[np.float64]:

@@ -44,6 +44,7 @@ from affect.expression.noise import make_noise
 from affect.expression.policies import BRANCHES, Actor, Critic
 from affect.expression.replay_buffer import Batch, ReplayBuffer
 from affect.io import SaveFileError, atomic_write
+from affect.types import FloatArray
 
 __all__ = [
     "BRANCHES",
@@ -57,7 +58,6 @@ __all__ = [
 
 CHECKPOINT_FORMAT: Final = "affect.expression.ddpg"
 CHECKPOINT_VERSION: Final = 1
-FloatArray = npt.NDArray[np.float32]
 
 
 class DDPG:

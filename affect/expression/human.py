@@ -27,6 +27,7 @@ from affect.expression.layout import validate_code
 from affect.expression.moods import describe_mood, validate_mood
 from affect.expression.rewards import RatingStopped, RewardSourceError
 from affect.io import atomic_write
+from affect.types import FloatArray
 
 __all__ = ["ANSWERS", "HumanReward", "Rating", "ask_answer"]
 
@@ -39,8 +40,6 @@ ANSWERS: Final[dict[str, str]] = {
     "skip": "skip",
 }
 """Accepted answers (any case, surrounding blanks ignored) and what they mean."""
-
-FloatArray = npt.NDArray[np.float32]
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from affect.emotions import EMOTIONS, parse_emotion
+from affect.types import FloatArray
 
 __all__ = [
     "CODE_SIZE",
@@ -29,7 +30,6 @@ __all__ = [
     "wavelet_slice",
 ]
 
-FloatArray = npt.NDArray[np.float32]
 
 WAVELETS: Final[tuple[str, ...]] = ("left_brow", "right_brow", "upper_lip", "lower_lip")
 """Wavelets in code order."""

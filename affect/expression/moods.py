@@ -19,6 +19,7 @@ import numpy.typing as npt
 
 from affect.emotions import EMOTIONS, NUM_EMOTIONS
 from affect.io import SaveFileError, load_npz, save_npz
+from affect.types import FloatArray
 
 __all__ = [
     "MOOD_FILE_FORMAT",
@@ -34,7 +35,6 @@ __all__ = [
     "validate_moods",
 ]
 
-FloatArray = npt.NDArray[np.float32]
 
 MOOD_FILE_FORMAT: Final = "affect.moods"
 MOOD_FILE_VERSION: Final = 1

@@ -11,11 +11,10 @@ from __future__ import annotations
 from typing import Any, Protocol
 
 import numpy as np
-import numpy.typing as npt
+
+from affect.types import FloatArray
 
 __all__ = ["ActionNoise", "GaussianNoise", "OrnsteinUhlenbeckNoise", "make_noise"]
-
-FloatArray = npt.NDArray[np.float32]
 
 
 class ActionNoise(Protocol):

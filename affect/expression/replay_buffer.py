@@ -19,12 +19,12 @@ import numpy.typing as npt
 from affect.emotions import NUM_EMOTIONS
 from affect.expression.layout import CODE_SIZE
 from affect.io import SaveFileError, load_npz, save_npz
+from affect.types import FloatArray
 
 __all__ = ["BUFFER_FORMAT", "BUFFER_VERSION", "Batch", "ReplayBuffer"]
 
 BUFFER_FORMAT: Final = "affect.expression.replay_buffer"
 BUFFER_VERSION: Final = 1
-FloatArray = npt.NDArray[np.float32]
 
 
 @dataclass(frozen=True)

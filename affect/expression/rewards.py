@@ -54,6 +54,7 @@ import numpy.typing as npt
 from affect.emotions import EMOTIONS
 from affect.expression.layout import CODE_SIZE, WAVELETS, validate_code, wavelet_slice
 from affect.expression.moods import validate_mood, validate_moods
+from affect.types import FloatArray
 
 __all__ = [
     "EXPRESSION_TABLE",
@@ -69,7 +70,6 @@ __all__ = [
     "target_table",
 ]
 
-FloatArray = npt.NDArray[np.float32]
 Target = tuple[float, float, float]  # (yStretch, yOffset, |xStretch|)
 
 _ARCH, _DIP, _FLAT = (1.0, 0.0, 1.0), (-1.0, 0.0, 1.0), (0.0, 0.0, 1.0)

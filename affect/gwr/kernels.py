@@ -31,9 +31,15 @@ from typing import Any
 
 import numba
 import numpy as np
-import numpy.typing as npt
 
 from affect.gwr.config import GWRConfig
+
+# Short local names keep the compiled signatures on one line each.
+from affect.types import AnyFloatArray as Floats
+from affect.types import BoolArray as Bools
+from affect.types import Float64Array
+from affect.types import Int32Array as Ints
+from affect.types import Int64Array as Idx
 
 __all__ = ["REBASE_AT", "SELF_STAMP", "kernel_params", "prune_all", "rebase_node", "train_epoch"]
 
@@ -42,15 +48,11 @@ SELF_STAMP = 2**30
 REBASE_AT = 2**28
 """A win counter (or the step clock) is rebased here, so int32 stamps never overflow."""
 
-Floats = npt.NDArray[np.floating]
-Ints = npt.NDArray[np.int32]
-Bools = npt.NDArray[np.bool_]
-Idx = npt.NDArray[np.int64]
-Graph = tuple[Floats, Floats, Ints, Bools, Ints, npt.NDArray[np.float64]]
+Graph = tuple[Floats, Floats, Ints, Bools, Ints, Float64Array]
 """``(W, h, c, adj, stamp, hist)``, see the module docstring."""
 
 
-def kernel_params(config: GWRConfig) -> npt.NDArray[np.float64]:
+def kernel_params(config: GWRConfig) -> Float64Array:
     """The ``params`` vector of :func:`train_epoch` for ``config``.
 
     Habituation ``h += tau (kappa (1 - h) - 1)`` is affine in ``h``: ``h * mul + add``. The
@@ -187,14 +189,14 @@ def prune_all(g: Graph, n: int, t: int, max_age: int) -> tuple[int, int]:  # pra
 def train_epoch(
     g: Graph,
     x: Floats,
-    xx: npt.NDArray[np.float64],
+    xx: Float64Array,
     labs: Idx,
-    steps: npt.NDArray[np.float64],
+    steps: Float64Array,
     order: Idx,
     start: int,
     n: int,
     t: int,
-    params: npt.NDArray[np.float64],
+    params: Float64Array,
 ) -> tuple[int, int, int]:  # pragma: no cover - compiled; checked by tests/test_gwr_reference.py
     """Steps 1-4 of :mod:`affect.gwr` on ``x[i]`` for ``i`` in ``order[start:]``.
 
