@@ -30,12 +30,11 @@ import numpy as np
 import torch
 
 from affect.data.synthetic import SyntheticConfig, render_clip
-from affect.data.writers import write_mp4
+from affect.media import iter_frames, probe, read_audio, write_mp4
 from affect.perception.audio import AudioConfig, audio_mels
 from affect.perception.clip import clip_inputs
 from affect.perception.faces import FaceConfig, FaceDetector, crop_face
 from affect.perception.mccnn import MCCNN
-from affect.perception.media import iter_frames, probe, read_audio
 
 
 def make_clip(path: Path, seconds: float) -> None:

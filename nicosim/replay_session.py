@@ -33,9 +33,9 @@ from affect.expression.layout import preset
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.intrinsic import IntrinsicEmotions, PerceptionMemory
 from affect.io import atomic_write
+from affect.media import MediaError
 from affect.perception.encoder import Perception
 from affect.perception.faces import NoFaceError
-from affect.perception.media import MediaError
 from nicosim.raters import AnnotatorPanel
 from nicosim.render import write_png
 from nicosim.replay_rating import rate_and_learn

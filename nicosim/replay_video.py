@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from affect.expression.layout import preset
-from affect.perception.media import MediaError, frame_rate_fraction, iter_frames, probe, read_audio
+from affect.media import MediaError, frame_rate_fraction, iter_frames, probe, read_audio, write_mp4
 from nicosim.errors import UserError
 from nicosim.head import NicoHead
 from nicosim.replay_panels import (
@@ -33,7 +33,7 @@ from nicosim.replay_panels import (
     fit_size,
     grey_panel,
 )
-from nicosim.video import write_mp4
+from nicosim.video import VIDEO_THREADS
 
 __all__ = ["EASE_S", "RESPONSE_S", "SKIPPED_S", "SOUND_RATE", "write_participant_video"]
 
@@ -199,7 +199,7 @@ def write_participant_video(
         fps: frames per second; clips of another rate are resampled by time.
         progress: show a progress bar on stderr.
         crf: x264 quality (lower is better).
-        preset: x264 speed preset (see :func:`nicosim.video.write_mp4`). The default pair,
+        preset: x264 speed preset (see :func:`affect.media.write_mp4`). The default pair,
             ``ultrafast`` at 30, encodes at about 1.2 ms a frame here (``veryfast`` at 26:
             2.9 ms, the biggest cost of a cached replay) into about 2.5 MB per participant;
             the text and the LEDs stay sharp.
@@ -233,6 +233,8 @@ def write_participant_video(
             preset=preset,
             audio=sound,
             sample_rate=SOUND_RATE,
+            fast_yuv=True,
+            threads=VIDEO_THREADS,
         )
     finally:
         if own:

@@ -28,8 +28,8 @@ import numpy as np
 
 from affect.data.base import DatasetIndex
 from affect.data.synthetic import SyntheticConfig, render_clip
-from affect.data.writers import write_mp4
 from affect.emotions import EMOTIONS
+from affect.media import write_mp4
 from nicosim.story import Dialogue
 
 __all__ = [

@@ -1,26 +1,32 @@
-"""H.264 videos of NICO's face: eased transitions between key expressions, atomic MP4 files.
+"""H.264 videos of NICO's face: eased transitions between key expressions.
 
-Frames are encoded with x264 through PyAV (yuv420p, so every player opens them), with an
-optional mono AAC sound track; the file appears only once it is complete.
+The frames are encoded by :func:`affect.media.write_mp4` (atomic, yuv420p) with OpenCV's
+cheap YUV conversion (a face video is watched, never read back as data) and
+:data:`VIDEO_THREADS` x264 threads, as the replay's videos are.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
+from affect.media import write_mp4
 from nicosim.errors import UserError
-from nicosim.render import atomic_output
 
 if TYPE_CHECKING:
     from nicosim.head import NicoHead
 
-__all__ = ["expression_sequence", "render_expression_video", "write_mp4"]
+__all__ = ["VIDEO_THREADS", "expression_sequence", "render_expression_video"]
+
+VIDEO_THREADS = 2
+"""x264 threads of the face videos, fixed so their bytes do not depend on the machine (x264's
+automatic choice follows the cores; on the two-core machine these videos were first made on it
+gave the same bytes as 2; one thread would encode them about 1.6 times slower)."""
 
 
 def _smoothstep(u: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -60,79 +66,6 @@ def expression_sequence(
     return np.concatenate(frames).astype(np.float32)
 
 
-def write_mp4(
-    path: str | os.PathLike[str],
-    frames: Iterable[npt.NDArray[np.uint8]],
-    fps: float,
-    *,
-    total: int | None = None,
-    progress: bool = True,
-    crf: int = 20,
-    preset: str = "veryfast",
-    audio: Callable[[], npt.NDArray[np.float32]] | None = None,
-    sample_rate: int = 16000,
-) -> Path:
-    """Atomically encode RGB frames to an H.264 MP4 (yuv420p, plays everywhere).
-
-    Args:
-        path: output ``.mp4`` file.
-        frames: RGB uint8 frames, all of one even-sized shape.
-        fps: frames per second.
-        total: number of frames, for the progress bar.
-        progress: show a progress bar on stderr.
-        crf: x264 constant rate factor (lower is better quality).
-        preset: x264 speed preset (``ultrafast`` ... ``veryslow``: faster is larger).
-        audio: gives the mono sound track (floats in [-1, 1]) as AAC; it is called after the
-            last frame, so a frame generator can build the track as it goes.
-        sample_rate: the sound track's sample rate.
-    """
-    import av
-    import cv2
-    from tqdm import tqdm
-
-    target = Path(path)
-    if target.suffix.lower() != ".mp4":
-        raise UserError(f"video path {target} must end in .mp4")
-    with atomic_output(target) as tmp, av.open(str(tmp), mode="w", format="mp4") as container:
-        stream = sound = None
-        for frame in tqdm(
-            frames,
-            total=total,
-            desc=f"video {target.name}",
-            unit="frame",
-            disable=None if progress else True,  # None: off when stderr is not a terminal
-            leave=False,
-        ):
-            if stream is None:
-                h, w = frame.shape[:2]
-                if h % 2 or w % 2:
-                    raise UserError(f"video frames must have even width and height, got {w}x{h}")
-                stream = container.add_stream("libx264", rate=round(fps))
-                stream.width, stream.height, stream.pix_fmt = w, h, "yuv420p"
-                stream.options = {"crf": str(crf), "preset": preset}
-                # Streams must exist before the first packet is written: the sound track's
-                # stream is added now, its samples encoded after the last frame.
-                if audio is not None:
-                    sound = container.add_stream("aac", rate=sample_rate, layout="mono")
-            # OpenCV's BT.601 limited-range conversion gives swscale's exact YUV values at a
-            # tenth of the cost of letting the encoder convert RGB.
-            rgb = np.ascontiguousarray(frame)
-            yuv = np.asarray(cv2.cvtColor(rgb, cv2.COLOR_RGB2YUV_I420), dtype=np.uint8)
-            video_frame = av.VideoFrame.from_ndarray(yuv, format="yuv420p")
-            container.mux(stream.encode(video_frame))
-        if stream is None:
-            raise UserError(f"no frames to write to {target}")
-        container.mux(stream.encode(None))
-        if sound is not None and audio is not None:
-            pcm = np.clip(np.asarray(audio(), np.float32).reshape(1, -1), -1.0, 1.0)
-            if pcm.size:
-                af = av.AudioFrame.from_ndarray(np.ascontiguousarray(pcm), "fltp", "mono")
-                af.sample_rate = sample_rate
-                container.mux(sound.encode(af))
-            container.mux(sound.encode(None))
-    return target
-
-
 def render_expression_video(
     head: NicoHead,
     path: str | os.PathLike[str],
@@ -155,4 +88,12 @@ def render_expression_video(
             head.set_expression(code)
             yield head.render(camera, width, height)
 
-    return write_mp4(path, frames(), fps, total=len(codes), progress=progress)
+    return write_mp4(
+        path,
+        frames(),
+        fps,
+        total=len(codes),
+        progress=progress,
+        fast_yuv=True,
+        threads=VIDEO_THREADS,
+    )

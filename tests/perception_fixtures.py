@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from affect.data.synthetic import SyntheticConfig, render_clip
-from affect.data.writers import write_mp4, write_wav
+from affect.media import write_mp4, write_wav
 
 __all__ = ["SMALL", "tone", "write_synthetic_clip"]
 

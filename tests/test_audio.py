@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from affect.data.writers import write_mp4, write_wav
+from affect.media import MediaError, read_audio, write_mp4, write_wav
 from affect.perception.audio import (
     AudioConfig,
     AudioTooShortError,
@@ -18,7 +18,6 @@ from affect.perception.audio import (
     silent_windows,
     window_starts,
 )
-from affect.perception.media import MediaError, read_audio
 from tests.perception_fixtures import tone
 
 CFG = AudioConfig()

@@ -8,12 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from affect.data.writers import write_mp4
+from affect.media import ClipInfo, iter_frames, probe, write_mp4
 from affect.perception import clip as clip_module
 from affect.perception.audio import AudioConfig, clip_mels
 from affect.perception.clip import clip_inputs
 from affect.perception.faces import FaceConfig, NoFaceError, face_windows
-from affect.perception.media import ClipInfo, iter_frames, probe
 from tests.perception_fixtures import (
     face_frames,
     tone,

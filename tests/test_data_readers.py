@@ -9,8 +9,8 @@ import pytest
 from affect.data import read_dataset
 from affect.data.ravdess import parse_name
 from affect.data.savee import read_savee
-from affect.data.writers import write_mp4, write_wav
 from affect.emotions import Emotion
+from affect.media import write_mp4, write_wav
 from affect.perception.clip import clip_inputs
 from affect.perception.faces import FaceConfig
 from tests.perception_fixtures import face_frames, tone, write_avi
@@ -112,7 +112,7 @@ def test_savee_reader_pairs_video_and_audio(savee: Path) -> None:
 
 
 def test_savee_clips_run_through_the_front_end(savee: Path) -> None:
-    from affect.perception.media import MediaError
+    from affect.media import MediaError
 
     items = {i.video.name: i for i in read_savee(savee).items}
     ci = clip_inputs(items["sa12.avi"].video, items["sa12.avi"].audio, FRAMED)

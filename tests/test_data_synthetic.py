@@ -11,7 +11,7 @@ import pytest
 from affect.data import read_dataset
 from affect.data.synthetic import SyntheticConfig, generate, render_clip
 from affect.emotions import EMOTIONS
-from affect.perception.media import probe, read_audio
+from affect.media import probe, read_audio
 
 TINY = SyntheticConfig(n_actors=1, duration_s=1.0, seed=5)
 

@@ -9,12 +9,11 @@ import pytest
 from skimage import data
 
 from affect.data import read_dataset
-from affect.data.writers import write_mp4, write_wav
+from affect.media import MediaError, write_mp4, write_wav
 from affect.perception.audio import AudioConfig
 from affect.perception.clip import clip_inputs
 from affect.perception.faces import FaceConfig, NoFaceError
 from affect.perception.features import NoUsableDataError, extract_dataset
-from affect.perception.media import MediaError
 from tests.perception_fixtures import face_frames, tone
 
 FRAMED = FaceConfig(detector="none")

@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from affect.data.writers import write_mp4
 from affect.emotions import EMOTIONS
 from affect.io import load_npz
+from affect.media import write_mp4
 from affect.perception.checkpoint import load_checkpoint
 from nicosim.cli import main
 from tests.perception_fixtures import face_frames, tone

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from affect import media
 from affect.expression.layout import preset
 from nicosim import render, video
 from nicosim.errors import UserError
@@ -97,6 +98,6 @@ def test_failed_video_leaves_the_old_file(tmp_path: Path) -> None:
         raise RuntimeError("renderer died")
 
     with pytest.raises(RuntimeError, match="renderer died"):
-        video.write_mp4(out, frames(), fps=25, progress=False)
+        media.write_mp4(out, frames(), fps=25)
     assert out.read_bytes() == b"an older video"
     assert [p.name for p in tmp_path.iterdir()] == ["v.mp4"]

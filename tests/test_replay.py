@@ -226,9 +226,8 @@ def test_missing_and_corrupt_clips_are_reported_and_the_story_goes_on(
     import shutil
 
     from affect.data import read_dataset
-    from affect.data.writers import write_mp4, write_wav
     from affect.expression.appropriateness import AppropriatenessOracle
-    from affect.perception.media import read_audio, read_frames
+    from affect.media import read_audio, read_frames, write_mp4, write_wav
     from nicosim.commands.replay import _stories
     from nicosim.replay import ReplayConfig, run_replay
     from nicosim.replay_models import ModelsConfig, ensure_models

@@ -14,10 +14,9 @@ import pytest
 import soxr
 
 from affect.data.synthetic import SyntheticConfig, render_clip
-from affect.data.writers import write_mp4
 from affect.emotions import EMOTIONS
 from affect.expression.layout import preset
-from affect.perception.media import read_audio
+from affect.media import read_audio, write_mp4
 from nicosim.replay_report import (
     APPROPRIATENESS_PNG,
     MOOD_GRID_PNG,

@@ -8,7 +8,7 @@ import pytest
 
 from affect.data.savee import read_savee
 from affect.data.synthetic import SyntheticConfig
-from affect.data.writers import write_wav
+from affect.media import write_wav
 from affect.perception.clip import clip_inputs
 from affect.perception.faces import FaceConfig
 from nicosim.story import Dialogue

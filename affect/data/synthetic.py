@@ -33,9 +33,9 @@ from affect.data.synthetic_face import (
     render_head,
 )
 from affect.data.synthetic_voice import PROSODY, random_voice, synthesize
-from affect.data.writers import write_mp4
 from affect.emotions import EMOTIONS
 from affect.io import read_json, write_json
+from affect.media import write_mp4
 
 __all__ = ["RAVDESS_CODES", "SyntheticConfig", "generate", "render_clip"]
 

@@ -1,8 +1,7 @@
 """Audio-visual emotion perception: face and audio front-ends and the Multi-Channel CNN.
 
-Modules, in the order data flows:
+Modules, in the order data flows (clips are read by :mod:`affect.media`):
 
-* :mod:`~affect.perception.media`: reading video frames and audio tracks (PyAV).
 * :mod:`~affect.perception.faces`: dlib/Haar face detection, 64x64 crops, 12-frame means.
 * :mod:`~affect.perception.audio`: 16 kHz mono, pre-emphasis, 0.5 s windows, 64x65 log-mels.
 * :mod:`~affect.perception.clip`: one clip -> aligned face means and log-mels.

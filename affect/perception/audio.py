@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from affect.perception.media import MediaError, read_audio
+from affect.media import MediaError, read_audio
 
 __all__ = [
     "AudioConfig",
@@ -219,7 +219,7 @@ def audio_mels(
     """Log-mel windows of decoded audio (mono, at ``config.sample_rate``): n x 64 x 65.
 
     Args:
-        y: the samples, as :func:`affect.perception.media.read_audio` returns them.
+        y: the samples, as :func:`affect.media.read_audio` returns them.
         source: the file they came from, for error messages.
         config: front-end settings.
         fps: the video's frame rate, to align windows with its face windows.

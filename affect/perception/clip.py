@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from affect.media import MediaError, iter_frames, probe, read_audio
 from affect.perception.audio import AudioConfig, audio_mels, prepare
 from affect.perception.faces import FaceConfig, FaceDetector, face_windows
-from affect.perception.media import MediaError, iter_frames, probe, read_audio
 
 __all__ = ["ClipInputs", "clip_inputs"]
 

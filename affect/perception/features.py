@@ -21,10 +21,10 @@ import numpy.typing as npt
 
 from affect.data.base import ClipItem, DatasetIndex
 from affect.io import SaveFileError, load_npz, save_npz
+from affect.media import MediaError
 from affect.perception.audio import AudioConfig, prepare
 from affect.perception.clip import clip_inputs
 from affect.perception.faces import FaceConfig, FaceDetector, NoFaceError
-from affect.perception.media import MediaError
 
 __all__ = ["FeatureSet", "NoUsableDataError", "extract_dataset"]
 

@@ -222,9 +222,9 @@ def train_command(args: argparse.Namespace) -> int:
 def encode_command(args: argparse.Namespace) -> int:
     """Encode one clip; print a table of windows, or save the arrays."""
     from affect.io import save_npz, write_json
+    from affect.media import MediaError
     from affect.perception.encoder import Perception
     from affect.perception.faces import NoFaceError
-    from affect.perception.media import MediaError
 
     perception = Perception.load(args.checkpoint, args.detector)
     try:

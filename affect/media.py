@@ -1,13 +1,15 @@
-"""Reading clips: video frames and audio tracks of mp4/avi/wav files, through PyAV (FFmpeg).
+"""Reading and writing clips through PyAV (FFmpeg): video frames and audio of mp4/avi/wav files.
 
-Every failure is a :class:`MediaError` whose message names the file and the reason, so a batch
-job can report which clip was bad and go on.
+Reading: every failure is a :class:`MediaError` whose message names the file and the reason, so a
+batch job can report which clip was bad and go on. Writing: :func:`write_mp4` (H.264 + AAC) and
+:func:`write_wav` (16-bit PCM), each atomic (:func:`affect.io.atomic_write`), so an interrupted
+writer never leaves a half-written clip that a later reader would trip on.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -17,14 +19,28 @@ import numpy as np
 import numpy.typing as npt
 from av.video.reformatter import VideoReformatter
 
-__all__ = ["ClipInfo", "MediaError", "iter_frames", "probe", "read_audio", "read_frames"]
+from affect.errors import InvalidInput
+from affect.io import atomic_write
+from affect.types import UInt8Array
+
+__all__ = [
+    "ClipInfo",
+    "MediaError",
+    "frame_rate_fraction",
+    "iter_frames",
+    "probe",
+    "read_audio",
+    "read_frames",
+    "write_mp4",
+    "write_wav",
+]
 
 _FFmpegError = av.error.FFmpegError
 _DECODER_THREADS = 0
 """FFmpeg decoder threads (0: FFmpeg's choice, one more than the cores)."""
 
 
-class MediaError(ValueError):
+class MediaError(InvalidInput):
     """A clip cannot be used: missing, empty, corrupt, or lacking the stream asked for."""
 
 
@@ -185,3 +201,122 @@ def read_audio(path: str | os.PathLike[str], sample_rate: int = 16000) -> npt.ND
 def frame_rate_fraction(fps: float) -> Fraction:
     """A frame rate as the exact fraction encoders want (25 -> 25/1, 29.97 -> 30000/1001)."""
     return Fraction(fps).limit_denominator(1001)
+
+
+def write_mp4(
+    path: str | os.PathLike[str],
+    frames: Iterable[UInt8Array],
+    fps: float = 25.0,
+    audio: npt.NDArray[np.floating] | Callable[[], npt.NDArray[np.floating]] | None = None,
+    sample_rate: int = 48000,
+    *,
+    crf: int = 20,
+    preset: str = "veryfast",
+    threads: int = 1,
+    fast_yuv: bool = False,
+    total: int | None = None,
+    progress: bool = False,
+) -> Path:
+    """Atomically encode RGB frames (and an optional mono sound track) as an H.264/AAC mp4.
+
+    The video is yuv420p, so every player opens it; the frame rate is stored as the exact
+    fraction (:func:`frame_rate_fraction`: 25 -> 25/1, 29.97 -> 30000/1001).
+
+    Args:
+        path: the ``.mp4`` to write; its folder must exist.
+        frames: RGB uint8 frames, all of one even width and height (any iterable: a generator
+            is encoded as it yields, never held in memory).
+        fps: frame rate.
+        audio: mono float samples in [-1, 1], or a function giving them, called after the
+            last frame (so a frame generator can build the track as it goes); None: no
+            audio track.
+        sample_rate: sample rate of ``audio``.
+        crf: x264 constant rate factor (lower is better quality).
+        preset: x264 speed preset. ``veryfast`` (the default, as a camera's CABAC stream) is
+            not bit-reproducible when one process encodes several files; ``ultrafast`` and
+            ``superfast`` are, so data that must be the same in every run use ``ultrafast``
+            (the synthetic data set, the replay's participants).
+        threads: x264 frame threads. A fixed number (never x264's automatic one, which
+            follows the machine's cores) keeps the bytes the same on every machine.
+        fast_yuv: convert RGB to YUV with OpenCV (BT.601 limited range, 2x2 chroma means),
+            about five times cheaper than swscale's conversion (the default) but not
+            bit-equal to it. The data sets are written with swscale, the face videos with
+            OpenCV, each as it always was.
+        total: number of frames, for the progress bar only.
+        progress: show a progress bar on stderr (off when stderr is not a terminal).
+
+    Returns:
+        The path written.
+
+    Raises:
+        InvalidInput: not an ``.mp4`` path, no frames, frames of odd or different sizes.
+    """
+    import cv2
+    from tqdm import tqdm
+
+    target = Path(path)
+    if target.suffix.lower() != ".mp4":
+        raise InvalidInput(f"video path {target} must end in .mp4")
+    with atomic_write(target) as fh, av.open(fh, mode="w", format="mp4") as out:
+        stream = sound = None
+        h = w = 0
+        for i, img in enumerate(
+            tqdm(
+                frames,
+                total=total,
+                desc=f"video {target.name}",
+                unit="frame",
+                disable=None if progress else True,  # None: off when stderr is not a terminal
+                leave=False,
+            )
+        ):
+            if stream is None:
+                h, w = img.shape[:2]
+                if h % 2 or w % 2:
+                    raise InvalidInput(
+                        f"{target}: H.264 (yuv420p) needs even frame sizes, got {w}x{h}"
+                    )
+                stream = out.add_stream("libx264", rate=frame_rate_fraction(fps))
+                stream.width, stream.height, stream.pix_fmt = w, h, "yuv420p"
+                stream.options = {"crf": str(crf), "preset": preset, "threads": str(threads)}
+                # Streams must exist before the first packet is written: the sound track's
+                # stream is added now, its samples encoded after the last frame.
+                if audio is not None:
+                    sound = out.add_stream("aac", rate=sample_rate, layout="mono")
+            elif img.shape[:2] != (h, w):
+                raise InvalidInput(
+                    f"{target}: frame {i} is {img.shape[1]}x{img.shape[0]}, not {w}x{h}"
+                )
+            rgb = np.ascontiguousarray(img)
+            if fast_yuv:
+                yuv = np.asarray(cv2.cvtColor(rgb, cv2.COLOR_RGB2YUV_I420), dtype=np.uint8)
+                frame = av.VideoFrame.from_ndarray(yuv, format="yuv420p")
+            else:
+                frame = av.VideoFrame.from_ndarray(rgb, format="rgb24")
+            out.mux(stream.encode(frame))
+        if stream is None:
+            raise InvalidInput(f"{target}: no frames to write")
+        out.mux(stream.encode(None))
+        if sound is not None and audio is not None:
+            samples = audio() if callable(audio) else audio
+            pcm = np.clip(np.asarray(samples, dtype=np.float32).reshape(1, -1), -1.0, 1.0)
+            if pcm.size:
+                aframe = av.AudioFrame.from_ndarray(
+                    np.ascontiguousarray(pcm), format="fltp", layout="mono"
+                )
+                aframe.sample_rate = sample_rate
+                out.mux(sound.encode(aframe))
+            out.mux(sound.encode(None))
+    return target
+
+
+def write_wav(
+    path: str | os.PathLike[str], audio: npt.NDArray[np.floating], sample_rate: int = 48000
+) -> Path:
+    """Atomically write mono or (samples x channels) float audio in [-1, 1] as 16-bit PCM wav."""
+    import soundfile as sf
+
+    data = np.clip(np.asarray(audio, dtype=np.float32), -1.0, 1.0)
+    with atomic_write(path) as fh:
+        sf.write(fh, data, sample_rate, subtype="PCM_16", format="WAV")
+    return Path(path)
