@@ -27,21 +27,41 @@ class SaveFileError(ValueError):
     """A saved file is missing, truncated, corrupt, of another format or of another version."""
 
 
+def _umask() -> int:
+    """The process's umask, read without changing it where the kernel says (Linux 4.7+)."""
+    with contextlib.suppress(OSError, ValueError):
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    mask = os.umask(0o022)  # elsewhere: set and restore (a short race with other threads)
+    os.umask(mask)
+    return mask
+
+
 @contextlib.contextmanager
 def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO[Any]]:
     """Open a temporary file beside ``path``; on success fsync it and rename it over ``path``.
 
+    The file gets the permissions a plain ``open`` would give it (0666 less the umask, so
+    colleagues and a web server can read results), not the temporary file's private 0600.
     On any exception the temporary file is removed and ``path`` is left untouched.
 
     Raises:
-        OSError: the folder does not exist or is not writable (the message names the path).
+        OSError: the folder does not exist or is not writable, or ``path`` is a folder (the
+            message names the path).
     """
     target = Path(path)
     folder = target.parent
     if not folder.is_dir():
         raise OSError(f"cannot write {target}: folder {folder} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    if target.is_dir():
+        raise IsADirectoryError(f"cannot write {target}: it is a folder")
     try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    except PermissionError as exc:
+        raise PermissionError(f"cannot write {target}: folder {folder} is not writable") from exc
+    try:
+        os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, mode) as fh:
             yield fh
             fh.flush()

@@ -40,7 +40,7 @@ def plot_reward_curve(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from nicosim.render import atomic_output
+    from affect.io import atomic_write
 
     r = np.asarray(rewards, dtype=np.float64)
     episodes = np.arange(1, len(r) + 1)
@@ -54,8 +54,8 @@ def plot_reward_curve(
     ax.set(xlabel="episode", ylabel="reward", ylim=(0, 1), title="Expression learning: reward")
     ax.legend(loc="lower right")
     fig.tight_layout()
-    with atomic_output(path) as tmp:
-        fig.savefig(tmp)
+    with atomic_write(path) as fh:
+        fig.savefig(fh, format="png")
     plt.close(fig)
 
 
@@ -66,8 +66,9 @@ def render_gallery(folder: Path, agent: DDPG) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from affect.io import atomic_write
     from nicosim.head import NicoHead
-    from nicosim.render import atomic_output, write_png
+    from nicosim.render import write_png
 
     folder.mkdir(parents=True, exist_ok=True)
     codes = agent.act_batch(np.stack(list(GALLERY_MOODS.values())))
@@ -87,7 +88,7 @@ def render_gallery(folder: Path, agent: DDPG) -> list[Path]:
         ax.imshow(image)
         ax.set_title(name, fontsize=9)
     fig.tight_layout()
-    with atomic_output(folder / "gallery.png") as tmp:
-        fig.savefig(tmp)
+    with atomic_write(folder / "gallery.png") as fh:
+        fig.savefig(fh, format="png")
     plt.close(fig)
     return [*written, folder / "gallery.png"]

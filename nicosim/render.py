@@ -9,23 +9,20 @@ made before anything has to fail inside MuJoCo.
 
 from __future__ import annotations
 
-import contextlib
 import ctypes
 import ctypes.util
 import os
-import tempfile
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
+from affect.io import atomic_write
 from nicosim.errors import UserError
 
 __all__ = [
     "DEBIAN_GL_PACKAGES",
     "GLBackendError",
-    "atomic_output",
     "select_gl_backend",
     "write_png",
 ]
@@ -123,34 +120,6 @@ def select_gl_backend() -> str:
     return chosen
 
 
-@contextlib.contextmanager
-def atomic_output(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary path beside ``path`` (same suffix); rename it over ``path`` on success.
-
-    On error the temporary file is removed and nothing is left at ``path``.
-
-    Raises:
-        UserError: the folder does not exist or is not writable.
-    """
-    target = Path(path)
-    folder = target.parent
-    if not folder.is_dir():
-        raise UserError(f"cannot write {target}: folder {folder} does not exist")
-    if not os.access(folder, os.W_OK):
-        raise UserError(f"cannot write {target}: folder {folder} is not writable")
-    if target.is_dir():
-        raise UserError(f"cannot write {target}: it is a folder")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix, dir=folder)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
-        yield tmp
-        tmp.replace(target)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-
-
 def write_png(path: str | os.PathLike[str], image: npt.ArrayLike) -> Path:
     """Atomically write an RGB (H, W, 3) or grey (H, W) uint8 image as PNG."""
     import cv2
@@ -159,9 +128,9 @@ def write_png(path: str | os.PathLike[str], image: npt.ArrayLike) -> Path:
     if img.dtype != np.uint8 or img.ndim not in (2, 3) or (img.ndim == 3 and img.shape[2] != 3):
         raise ValueError(f"image must be uint8 (H, W) or (H, W, 3), got {img.dtype} {img.shape}")
     bgr = img if img.ndim == 2 else np.ascontiguousarray(img[:, :, ::-1])
-    with atomic_output(path) as tmp:
-        ok, buf = cv2.imencode(".png", bgr)
-        if not ok:
-            raise UserError(f"cannot encode {path} as PNG")
-        tmp.write_bytes(buf.tobytes())
+    ok, buf = cv2.imencode(".png", bgr)
+    if not ok:
+        raise UserError(f"cannot encode {path} as PNG")
+    with atomic_write(path) as fh:
+        fh.write(buf.tobytes())
     return Path(path)
