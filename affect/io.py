@@ -20,10 +20,12 @@ from typing import IO, Any
 import numpy as np
 import numpy.typing as npt
 
+from affect.errors import InvalidInput
+
 __all__ = ["SaveFileError", "atomic_write", "load_npz", "read_json", "save_npz", "write_json"]
 
 
-class SaveFileError(ValueError):
+class SaveFileError(InvalidInput):
     """A saved file is missing, truncated, corrupt, of another format or of another version."""
 
 

@@ -52,6 +52,7 @@ import numpy as np
 import numpy.typing as npt
 
 from affect.emotions import EMOTIONS
+from affect.errors import NicosimError
 from affect.expression.layout import CODE_SIZE, WAVELETS, validate_code, wavelet_slice
 from affect.expression.moods import validate_mood, validate_moods
 from affect.types import FloatArray
@@ -195,7 +196,7 @@ def optimal_code(mood: npt.ArrayLike) -> FloatArray:
     return (validate_mood(mood) @ _TABLE).astype(np.float32)
 
 
-class RewardSourceError(RuntimeError):
+class RewardSourceError(NicosimError, RuntimeError):
     """A reward source failed or returned something that is not a reward."""
 
 

@@ -26,6 +26,8 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from affect.errors import InvalidInput
+
 __all__ = [
     "Box",
     "FaceConfig",
@@ -40,7 +42,7 @@ DetectorName = Literal["dlib", "haar", "none"]
 _DLIB_WINDOW = 80  # dlib's HOG detector scans an 80x80 window: smaller faces are never found
 
 
-class NoFaceError(ValueError):
+class NoFaceError(InvalidInput):
     """A clip or image has no usable face (or too few frames for one window)."""
 
 

@@ -20,6 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from affect.data.base import ClipItem, DatasetIndex
+from affect.errors import InvalidInput
 from affect.io import SaveFileError, load_npz, save_npz
 from affect.media import MediaError
 from affect.perception.audio import AudioConfig, prepare
@@ -31,7 +32,7 @@ __all__ = ["FeatureSet", "NoUsableDataError", "extract_dataset"]
 _FORMAT, _VERSION = "nicosim-clip-inputs", 1
 
 
-class NoUsableDataError(ValueError):
+class NoUsableDataError(InvalidInput):
     """No clip of a data set could be used."""
 
 
