@@ -1,4 +1,4 @@
-"""The project's exception hierarchy, shared by the model (``affect``) and the testbed.
+"""The project's exception hierarchy, shared by the model (``affect``) and testbed (``nicosim``).
 
 ``affect`` sits below ``nicosim`` and never imports it, so the base classes live here and
 ``nicosim.errors`` re-exports them. A library caller catches :class:`InvalidInput` (also a
@@ -8,7 +8,7 @@
 
 from __future__ import annotations
 
-__all__ = ["InvalidInput", "NicosimError"]
+__all__ = ["InvalidInput", "NicosimError", "UnwritablePath"]
 
 
 class NicosimError(Exception):
@@ -20,3 +20,8 @@ class InvalidInput(NicosimError, ValueError):
 
     The message names the file or argument, the field and what was expected.
     """
+
+
+class UnwritablePath(InvalidInput):
+    """An output path that cannot be written: its folder is missing or read-only, or it is a
+    folder itself (the message names the path)."""

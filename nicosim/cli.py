@@ -15,7 +15,6 @@ import sys
 from collections.abc import Sequence
 
 import nicosim.commands
-from affect.io import SaveFileError
 from nicosim.errors import NicosimError
 
 __all__ = ["build_parser", "main"]
@@ -67,7 +66,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except (NicosimError, SaveFileError) as exc:
+    except NicosimError as exc:
         print(f"nicosim {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -14,10 +14,9 @@ import pytest
 import soxr
 
 from affect.data.synthetic import SyntheticConfig, render_clip
-from affect.data.writers import write_mp4
 from affect.emotions import EMOTIONS
 from affect.expression.layout import preset
-from affect.perception.media import read_audio
+from affect.media import read_audio, write_mp4
 from nicosim.replay.figures import plot_appropriateness, plot_mood_evolution, plot_mood_grid
 from nicosim.replay.log import APPROPRIATENESS_PNG, MOOD_GRID_PNG, MOOD_PNG, VIDEO_MP4
 from nicosim.replay.report import write_summary_page

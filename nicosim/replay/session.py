@@ -33,9 +33,9 @@ from affect.expression.ddpg import DDPG
 from affect.expression.layout import preset
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.intrinsic import IntrinsicEmotions, PerceptionMemory
+from affect.media import MediaError
 from affect.perception.encoder import Perception
 from affect.perception.faces import NoFaceError
-from affect.perception.media import MediaError
 from nicosim.render import write_png
 from nicosim.replay.log import (
     FACES_DIR,
