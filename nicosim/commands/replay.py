@@ -30,6 +30,7 @@ examples:
 
 def register(subparsers: Any) -> None:
     """Add ``nicosim replay``."""
+    from nicosim.replay.conditions import CONDITIONS
     from nicosim.replay.models import ModelsConfig
     from nicosim.replay.rating import Learner
 
@@ -47,6 +48,15 @@ def register(subparsers: Any) -> None:
     p.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
     p.add_argument("--participants", type=int, default=6, help="participants (default 6)")
     p.add_argument("--seed", type=int, default=0, help="seeds everything (default 0)")
+    p.add_argument(
+        "--model-seed", type=int, help="seeds the models and the recordings (default: --seed)"
+    )
+    p.add_argument(
+        "--condition",
+        choices=CONDITIONS,
+        default="full",
+        help="full (the paper's model, default), no-memory, mimicry, pretrained or random",
+    )
     p.add_argument("--reward", choices=("scripted", "human"), default="scripted")
     p.add_argument(
         "--data",
@@ -133,8 +143,9 @@ def replay_command(args: argparse.Namespace) -> int:
             recordings = DatasetRecordings(index)
         else:
             users = default_participants(args.participants, args.seed)
+        model_seed = args.seed if args.model_seed is None else args.model_seed
         mcfg = ModelsConfig(
-            seed=args.seed,
+            seed=model_seed,
             dataset=args.dataset if args.data is not None else "synthetic",
             data=str(args.data.resolve()) if args.data is not None else None,
             held_out=held_out,
@@ -153,6 +164,7 @@ def replay_command(args: argparse.Namespace) -> int:
             learner=Learner(args.updates_per_dialogue, args.batch_size),
             annotators=args.annotators,
             video=not args.no_video,
+            condition=args.condition,
         )
     except (FileNotFoundError, ValueError) as exc:
         raise InvalidInput(str(exc)) from None
@@ -161,7 +173,7 @@ def replay_command(args: argparse.Namespace) -> int:
     if args.data is None:
         key = mcfg.key("seed", "difficulty")
         folder = cache / f"participants-v2-{key}"  # v2: encoded reproducibly (ultrafast)
-        recordings = synthetic_recordings(folder, args.seed, args.difficulty)
+        recordings = synthetic_recordings(folder, model_seed, args.difficulty)
     t1 = time.perf_counter()
     try:
         rows = run_replay(

@@ -110,9 +110,16 @@ def _participant_ratings(
 
 
 def rate_and_learn(
-    s: RatingSession, row: DialogueRow, agent: DDPG, buffer: ReplayBuffer, journal: dict[str, Any]
+    s: RatingSession,
+    row: DialogueRow,
+    agent: DDPG,
+    buffer: ReplayBuffer,
+    journal: dict[str, Any],
+    *,
+    learn: bool = True,
 ) -> None:
-    """Rate the face (participant, annotators; the baseline too), then learn from the rating."""
+    """Rate the face (participant, annotators; the baseline too), then learn from the rating
+    (unless ``learn`` is False: a condition without online learning)."""
     t = time.perf_counter()
     code = code_of(row)
     shown = s.oracle.judge(row["portrayed"], code)[2]
@@ -140,7 +147,7 @@ def rate_and_learn(
         row["baseline"] = None
     row["seconds"]["reward"] = time.perf_counter() - t
     t = time.perf_counter()
-    if row["phase"] == "training" and rating.reward is not None:
+    if learn and row["phase"] == "training" and rating.reward is not None:
         buffer.add(row["mood"], code, rating.reward)
         for _ in range(s.learner.updates_per_dialogue):
             agent.update(buffer.sample(s.learner.batch_size, agent.sample_rng))

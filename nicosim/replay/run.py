@@ -31,6 +31,7 @@ from typing import Any
 from affect.data.synthetic import SyntheticConfig
 from affect.expression.appropriateness import AppropriatenessOracle
 from nicosim.errors import InvalidInput
+from nicosim.replay.conditions import Condition, check_condition
 from nicosim.replay.log import LOG_JSONL, MOOD_PNG, VIDEO_MP4, DialogueRow
 from nicosim.replay.models import Models
 from nicosim.replay.raters import AnnotatorPanel
@@ -58,6 +59,12 @@ class ReplayConfig:
     """Size of the face images (width, height)."""
     video: bool = True
     """Write each participant's story video."""
+    condition: Condition = "full"
+    """What NICO runs with: ``full`` (the paper's model) or a lesion of it
+    (:mod:`nicosim.replay.conditions`)."""
+
+    def __post_init__(self) -> None:
+        check_condition(self.condition, "ReplayConfig.condition")
 
 
 @dataclass
@@ -78,6 +85,8 @@ class Job:
     """Where each completed dialogue's row is put (progress), or None."""
     input_fn: Callable[[str], str] | None = None
     """For ``human``: how answers are read (default :func:`input`)."""
+    perception_cache: Path | None = None
+    """A :class:`~nicosim.replay.perception_cache.PerceptionCache` folder shared by runs."""
 
 
 def run_key(
@@ -89,12 +98,15 @@ def run_key(
     recordings: Recordings,
 ) -> str:
     """Digest of everything that determines a participant's results: resume refuses others."""
+    config = asdict(cfg) | {"video": None}
+    if cfg.condition == "full":  # the keys of replays made before conditions existed
+        del config["condition"]
     doc = {
         "users": [asdict(u) for u in users],
         "recordings": recordings.source,
         "stories": [asdict(s) | {"source": ""} for s in stories],
         "models": [str(models.perception), str(models.perception_gwr), str(models.agent)],
-        "config": asdict(cfg) | {"video": None},
+        "config": config,
         "oracle": oracle.to_json(),
     }
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
@@ -110,15 +122,21 @@ def run_job(job: Job) -> list[DialogueRow]:
     from nicosim.replay.raters import HumanParticipant, ScriptedParticipant
     from nicosim.replay.session import Session
 
+    from nicosim.replay.perception_cache import PerceptionCache
+
     torch.set_num_threads(1)  # tiny networks; the same result with any number of workers
     folder = job.out / job.user.pid
+    perception = Perception.load(job.models.perception)
+    cache = None
+    if job.perception_cache is not None:
+        cache = PerceptionCache(job.perception_cache, perception, job.models.perception)
     participant: Any = ScriptedParticipant(job.oracle)
     if job.config.reward == "human":
         participant = HumanParticipant(job.input_fn or input)
     session = Session(
         user=job.user,
         stories=job.stories,
-        perception=Perception.load(job.models.perception),
+        perception=perception,
         perception_gwr=PerceptionMemory.load(job.models.perception_gwr),
         pretrained=job.models.agent,
         recordings=job.recordings,
@@ -130,6 +148,8 @@ def run_job(job: Job) -> list[DialogueRow]:
         state=ParticipantState.of(folder, job.run_key),
         face_size=job.config.face_size,
         on_dialogue=job.queue.put if job.queue is not None else None,
+        condition=job.config.condition,
+        perception_cache=cache,
     )
     rows = session.run(job.resume)
     from nicosim.replay.figures import plot_mood_evolution

@@ -19,6 +19,7 @@ as ``skipped`` with the reason, and the story goes on with the face unchanged.
 from __future__ import annotations
 
 import time
+import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,11 +33,12 @@ from affect.expression.appropriateness import AppropriatenessOracle
 from affect.expression.ddpg import DDPG
 from affect.expression.layout import preset
 from affect.expression.replay_buffer import ReplayBuffer
-from affect.intrinsic import IntrinsicEmotions, PerceptionMemory
+from affect.intrinsic import AffectState, IntrinsicConfig, IntrinsicEmotions, PerceptionMemory
 from affect.media import MediaError
 from affect.perception.encoder import Perception
 from affect.perception.faces import NoFaceError
 from nicosim.render import write_png
+from nicosim.replay.conditions import Condition, behaviour
 from nicosim.replay.log import (
     FACES_DIR,
     LOG_JSONL,
@@ -47,6 +49,7 @@ from nicosim.replay.log import (
     face_path,
     write_log,
 )
+from nicosim.replay.perception_cache import PerceptionCache
 from nicosim.replay.raters import AnnotatorPanel
 from nicosim.replay.rating import Learner, rate_and_learn
 from nicosim.replay.state import ParticipantState
@@ -75,6 +78,10 @@ class Session:
     state: ParticipantState
     face_size: tuple[int, int] = (320, 240)
     on_dialogue: Callable[[DialogueRow], None] | None = None
+    condition: Condition = "full"
+    """What NICO runs with (:mod:`nicosim.replay.conditions`)."""
+    perception_cache: PerceptionCache | None = None
+    """Where clips already perceived (in another run of a study) are found, or None."""
     rows: list[DialogueRow] = field(default_factory=list)
 
     def plan(self) -> list[tuple[Phase, int, Dialogue]]:
@@ -94,9 +101,11 @@ class Session:
             done, self.rows = 0, []
             agent = DDPG.load(self.pretrained)
             seed = [self.user.seed, int(self.user.pid.lstrip("P") or 0)]
-            intrinsic = EmpathyChain(self.perception, self.perception_gwr, agent).new_user(
-                np.random.default_rng(seed)
-            )
+            # No modulation: each winner reaches the mood once, whatever the memory holds.
+            config = None if behaviour(self.condition).modulation else IntrinsicConfig(copies=1)
+            intrinsic = EmpathyChain(
+                self.perception, self.perception_gwr, agent, config
+            ).new_user(np.random.default_rng(seed))
             buffer = ReplayBuffer(self.learner.buffer_size)
         chain = EmpathyChain(self.perception, self.perception_gwr, agent, intrinsic.config)
         baseline = DDPG.load(self.pretrained)
@@ -109,7 +118,8 @@ class Session:
                     continue
                 row = self._dialogue(step, phase, index, dialogue, chain, intrinsic, baseline, head)
                 if row["status"] == "ok":
-                    rate_and_learn(self, row, agent, buffer, journal)
+                    learn = behaviour(self.condition).learns
+                    rate_and_learn(self, row, agent, buffer, journal, learn=learn)
                 self.rows.append(row)
                 self.state.save(step + 1, self.rows, intrinsic, agent, buffer)
                 write_log(self.folder / LOG_JSONL, self.rows)
@@ -161,15 +171,30 @@ class Session:
         seconds: dict[str, float] = {}
         t = time.perf_counter()
         try:
-            enc = chain.perceive(clip, take.audio)
+            if self.perception_cache is not None:
+                enc = self.perception_cache.encode(clip, take.audio)
+            else:
+                enc = chain.perceive(clip, take.audio)
         except (MediaError, NoFaceError, OSError) as exc:
             return self._skip(row, f"{clip.name}: {exc}")
         seconds["perception"] = time.perf_counter() - t
+        how = behaviour(self.condition)
         t = time.perf_counter()
-        state = chain.feel(intrinsic, enc)
+        if how.face == "mimic":  # no memory or mood: the dialogue's perceived emotions
+            counts = np.bincount(enc.probabilities.argmax(axis=1), minlength=len(EMOTIONS))
+            perceived = (counts / counts.sum()).astype(np.float32)
+            state = AffectState(np.zeros(len(EMOTIONS), np.float32), perceived, 0)
+        else:
+            state = chain.feel(intrinsic, enc)
         seconds["affect"] = time.perf_counter() - t
         t = time.perf_counter()
-        code = chain.express(state.mood, explore=phase == "training")
+        if how.face == "mimic":
+            code = preset(int(state.mood.argmax()))
+        elif how.face == "random":  # keyed like the participant's draws: same in every run
+            rng = np.random.default_rng([user.seed, zlib.crc32(user.pid.encode()), step])
+            code = rng.uniform(-1.0, 1.0, 16).astype(np.float32)
+        else:
+            code = chain.express(state.mood, explore=how.learns and phase == "training")
         seconds["actor"] = time.perf_counter() - t
         t = time.perf_counter()
         head.set_expression(code)
