@@ -4,11 +4,12 @@ The perception of a clip depends only on the clip's bytes (and its separate audi
 perception network, so a study that replays the same participant's recordings under several
 conditions and seeds perceives each recording once: the first run that meets a clip encodes it
 and stores the :class:`~affect.perception.encoder.Encoding` as ``<digest>.npz`` (written
-atomically), the others load it. The digest covers the network's checkpoint bytes, its face
-front-end settings and the clip's files, so a changed model or a re-rendered clip is a new entry, never a
-stale one. An exclusive ``flock`` on ``<digest>.lock`` while an entry is made keeps two worker
-processes (on one machine or on a shared file system) from encoding the same clip at once; the
-kernel releases it when a process dies, so a killed worker never blocks the others.
+atomically), the others load it. The digest covers the network's checkpoint bytes, its
+front-end settings and the clip's files, so a changed model or a re-rendered clip is a new
+entry, never a stale one. An exclusive ``flock`` on ``<digest>.lock`` while an entry is made
+keeps two worker processes (on one machine or on a shared file system) from encoding the same
+clip at once; the kernel releases it when a process dies, so a killed worker never blocks the
+others.
 
 Clips that fail (unreadable, no face) are not cached: the caller skips the dialogue each time.
 """

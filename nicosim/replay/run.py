@@ -119,10 +119,9 @@ def run_job(job: Job) -> list[DialogueRow]:
     import nicosim  # noqa: F401  (chooses the GL back-end before MuJoCo loads)
     from affect.intrinsic import PerceptionMemory
     from affect.perception.encoder import Perception
+    from nicosim.replay.perception_cache import PerceptionCache
     from nicosim.replay.raters import HumanParticipant, ScriptedParticipant
     from nicosim.replay.session import Session
-
-    from nicosim.replay.perception_cache import PerceptionCache
 
     torch.set_num_threads(1)  # tiny networks; the same result with any number of workers
     folder = job.out / job.user.pid

@@ -103,9 +103,9 @@ class Session:
             seed = [self.user.seed, int(self.user.pid.lstrip("P") or 0)]
             # No modulation: each winner reaches the mood once, whatever the memory holds.
             config = None if behaviour(self.condition).modulation else IntrinsicConfig(copies=1)
-            intrinsic = EmpathyChain(
-                self.perception, self.perception_gwr, agent, config
-            ).new_user(np.random.default_rng(seed))
+            intrinsic = EmpathyChain(self.perception, self.perception_gwr, agent, config).new_user(
+                np.random.default_rng(seed)
+            )
             buffer = ReplayBuffer(self.learner.buffer_size)
         chain = EmpathyChain(self.perception, self.perception_gwr, agent, intrinsic.config)
         baseline = DDPG.load(self.pretrained)

@@ -1,0 +1,237 @@
+"""Running a study on Dask: one task per (condition, seed, participant) replay.
+
+The study's folder ``STUDY/``:
+
+* ``study.json``: the design (a rerun with another design is refused: use another folder);
+* ``runs/<condition>/seed-<s>/<pid>/``: one replay, exactly the folder ``nicosim replay
+  --condition C --seed S --model-seed M --out STUDY/runs/C/seed-S`` writes for that participant
+  (its log, faces, mood figure and resumable state);
+* ``perception/``: the shared :class:`~nicosim.replay.perception_cache.PerceptionCache`, so a
+  recording met under several conditions and seeds is perceived once.
+
+The models are built (or found in the cache) once, here, before any task; the recordings are
+rendered into the cache on first use, atomically. A task resumes its run's saved state, so a
+worker process that dies mid-run (killed, out of memory) loses at most one dialogue: Dask gives
+the task to another worker, which continues from the last saved dialogue to exactly the results
+of an uninterrupted run. A run whose state is complete is not submitted again.
+
+The cluster is a :class:`distributed.LocalCluster` of worker processes bound to 127.0.0.1 by
+default; ``scheduler="tcp://HOST:PORT"`` joins a running scheduler (started by hand, by
+dask-jobqueue on Slurm or PBS, or on Kubernetes), whose workers must see the same file system.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from affect.expression.appropriateness import AppropriatenessOracle
+from affect.io import write_json
+from nicosim.replay.log import LOG_JSONL, MOOD_PNG, DialogueRow, read_log
+from nicosim.replay.models import Models, default_cache, ensure_models
+from nicosim.replay.rating import Learner
+from nicosim.replay.run import Job, ReplayConfig, run_job, run_key, synthetic_recordings
+from nicosim.replay.state import ParticipantState
+from nicosim.replay.story import Story, builtin_story, load_story
+from nicosim.replay.users import SyntheticUser
+from nicosim.study.config import StudyConfig, StudyError
+from nicosim.study.population import draw_participants
+
+__all__ = ["RunSpec", "StudyResult", "plan_study", "run_study", "study_cluster"]
+
+STUDY_JSON = "study.json"
+RUNS_DIR = "runs"
+PERCEPTION_DIR = "perception"
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One replay of a study: everything a worker needs (paths, no open objects)."""
+
+    condition: str
+    seed: int
+    job: Job
+
+    @property
+    def name(self) -> str:
+        """``<condition>/seed-<s>/<pid>``."""
+        return f"{self.condition}/seed-{self.seed}/{self.job.user.pid}"
+
+    @property
+    def folder(self) -> Path:
+        """The run's replay folder."""
+        return self.job.out / self.job.user.pid
+
+    def finished(self) -> bool:
+        """Its state is complete and its mood figure written: nothing left to do."""
+        total = sum(len(s) for s in self.job.stories)
+        state = ParticipantState.of(self.folder, self.job.run_key)
+        return (
+            state.exists()
+            and (self.folder / LOG_JSONL).is_file()
+            and (self.folder / MOOD_PNG).is_file()
+            and state.done() >= total
+        )
+
+
+@dataclass
+class StudyResult:
+    """The rows of every run, and how the study went."""
+
+    rows: dict[tuple[str, int, str], list[DialogueRow]]
+    """(condition, seed, pid) -> that run's log rows."""
+    users: dict[str, SyntheticUser]
+    """The participants (their seed-0 form: profiles and actors)."""
+    ran: int
+    """Runs done now (the others were finished before)."""
+    seconds: dict[str, float]
+    """Wall time of the models' preparation and of the runs."""
+    models: Models
+
+
+def _stories(study: StudyConfig) -> tuple[Story, Story]:
+    train = study.training_story
+    ev = study.evaluation_story
+    return (
+        load_story(train) if train else builtin_story("training"),
+        load_story(ev) if ev else builtin_story("evaluation"),
+    )
+
+
+def plan_study(
+    out: Path, study: StudyConfig, models: Models, cache: Path, *, share_perception: bool = True
+) -> list[RunSpec]:
+    """Every run of the study, in the order they are submitted (seed, participant, condition:
+    the first run of a recording perceives it, the others under other conditions reuse it)."""
+    stories = _stories(study)
+    oracle = AppropriatenessOracle()
+    mcfg = study.models
+    recordings = synthetic_recordings(
+        cache / f"participants-v2-{mcfg.key('seed', 'difficulty')}", mcfg.seed, mcfg.difficulty
+    )
+    shared = out / PERCEPTION_DIR if share_perception else None
+    specs: dict[tuple[int, str, str], RunSpec] = {}
+    for seed in study.seeds:
+        users = draw_participants(study.population, study.participants, seed)
+        for condition in study.conditions:
+            cfg = ReplayConfig(
+                seed=seed,
+                learner=Learner(study.updates_per_dialogue, study.batch_size),
+                annotators=study.annotators,
+                video=study.video,
+                condition=condition,  # type: ignore[arg-type]
+            )
+            # The key of ``nicosim replay`` over the same participants: its --resume accepts it.
+            key = run_key(users, stories, models, cfg, oracle, recordings)
+            run_out = out / RUNS_DIR / condition / f"seed-{seed}"
+            for user in users:
+                job = Job(
+                    user, stories, models, cfg, oracle, run_out, recordings, key, resume=True,
+                    perception_cache=shared,
+                )  # fmt: skip
+                specs[(seed, user.pid, condition)] = RunSpec(condition, seed, job)
+    return [specs[k] for k in sorted(specs, key=lambda k: (k[0], int(k[1][1:]), k[2]))]
+
+
+def run_spec(spec: RunSpec) -> str:
+    """A Dask task: run (or resume) one replay; return its name."""
+    run_job(replace(spec.job, resume=True))
+    return spec.name
+
+
+@contextmanager
+def study_cluster(scheduler: str | None, workers: int) -> Iterator[Any]:
+    """A Dask client: of ``scheduler``'s cluster, or of a local one bound to 127.0.0.1."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        with Client(scheduler, timeout="30s") as client:
+            yield client
+        return
+    with (
+        LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=40,
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        yield client
+
+
+def _check_design(out: Path, study: StudyConfig) -> None:
+    import json
+
+    path = out / STUDY_JSON
+    if out.exists() and not out.is_dir():
+        raise StudyError(f"--out {out} is a file, not a folder")
+    doc = json.loads(json.dumps(study.to_json()))
+    if path.is_file():
+        try:
+            saved = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise StudyError(f"{path}: unreadable ({exc}); remove it to start afresh") from None
+        if saved != doc:
+            changed = sorted(k for k in doc if saved.get(k) != doc[k])
+            raise StudyError(
+                f"{out} holds another study (it differs in {', '.join(changed) or 'format'}): "
+                "use another --out folder"
+            )
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(path, doc)
+
+
+def run_study(
+    out: Path,
+    study: StudyConfig,
+    *,
+    cache: Path | None = None,
+    scheduler: str | None = None,
+    workers: int = 2,
+    share_perception: bool = True,
+    progress: bool = True,
+) -> StudyResult:
+    """Run every unfinished replay of ``study`` into ``out`` on Dask; return all rows."""
+    from distributed import as_completed
+    from tqdm import tqdm
+
+    t0 = time.perf_counter()
+    _check_design(out, study)
+    cache = cache or default_cache()
+    models = ensure_models(cache, study.models)
+    specs = plan_study(out, study, models, cache, share_perception=share_perception)
+    todo = [s for s in specs if not s.finished()]
+    t1 = time.perf_counter()
+    if todo:
+        with study_cluster(scheduler, workers) as client:
+            # pure=False: a run is a side effect on disk; keys name it for the dashboard.
+            futures = [
+                client.submit(run_spec, s, key=f"run-{s.name}", pure=False, retries=2) for s in todo
+            ]
+            bar = tqdm(total=len(specs), initial=len(specs) - len(todo), desc="study",
+                       unit="run", disable=not progress)  # fmt: skip
+            try:
+                for fut in as_completed(futures):
+                    fut.result()  # a run's error stops the study here, with its traceback
+                    bar.update(1)
+            finally:
+                bar.close()
+    rows = {(s.condition, s.seed, s.job.user.pid): read_log(s.folder / LOG_JSONL) for s in specs}
+    users = {u.pid: u for u in draw_participants(study.population, study.participants, 0)}
+    print(f"study: {len(todo)} runs done now, {len(specs) - len(todo)} before, in {out}",
+          file=sys.stderr)  # fmt: skip
+    return StudyResult(
+        rows,
+        users,
+        len(todo),
+        {"models": round(t1 - t0, 1), "runs": round(time.perf_counter() - t1, 1)},
+        models,
+    )

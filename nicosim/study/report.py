@@ -1,0 +1,194 @@
+"""The study's report: ``STUDY/summary.json``, its figures and ``STUDY/index.html``.
+
+* ``summary.json``: the design, and per condition (:func:`nicosim.study.stats.study_statistics`)
+  each measure's mean with its 95 % bootstrap interval over participants, the paired difference
+  against ``full`` with its interval and Wilcoxon p, kappa's distribution over runs and the
+  learning curve over the training story;
+* ``appropriateness.png``: the paper's Fig. 9 per condition, with the intervals as error bars;
+* ``differences.png``: each condition minus ``full``, with intervals (a forest plot);
+* ``kappa.png``: kappa's distribution per condition; ``learning.png``: the learning curves;
+* ``moods-<condition>.png``: the mood over the dialogues of the first participants (seed
+  ``seeds[0]``), one grid per condition.
+"""
+
+from __future__ import annotations
+
+import html
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from affect.io import atomic_write, write_json
+from nicosim.replay.figures import _pyplot, _save, plot_mood_grid
+from nicosim.study.config import StudyConfig
+from nicosim.study.execute import StudyResult
+from nicosim.study.stats import MEASURES, study_statistics
+
+__all__ = ["write_study_report"]
+
+_LABEL = {"appropriateness": "participant", "annotator_appropriateness": "mean annotator"}
+MOOD_PARTICIPANTS = 3
+
+
+def _ci_err(mean: float | None, ci: list[float]) -> tuple[float, float, float]:
+    m = np.nan if mean is None else mean
+    return m, m - ci[0], ci[1] - m
+
+
+def _fig9(stats: dict[str, Any], path: Path) -> None:
+    plt = _pyplot()
+    conds = list(stats["conditions"])
+    fig, ax = plt.subplots(figsize=(1.6 * len(conds) + 2, 3.6))
+    width = 0.38
+    for j, measure in enumerate(MEASURES):
+        vals = [_ci_err(stats["conditions"][c][measure]["mean"],
+                        stats["conditions"][c][measure]["ci95"]) for c in conds]  # fmt: skip
+        x = np.arange(len(conds)) + (j - 0.5) * width
+        ax.bar(x, [v[0] for v in vals], width, label=_LABEL[measure])
+        ax.errorbar(x, [v[0] for v in vals], yerr=[[v[1] for v in vals], [v[2] for v in vals]],
+                    fmt="none", ecolor="black", capsize=3)  # fmt: skip
+    ax.set_xticks(np.arange(len(conds)), conds)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("appropriate (fraction)")
+    ax.set_title(f"Evaluation appropriateness, 95 % CI over {stats['participants']} participants")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def _differences(stats: dict[str, Any], path: Path) -> None:
+    plt = _pyplot()
+    others = [c for c in stats["conditions"] if c != "full"]
+    fig, ax = plt.subplots(figsize=(6, 0.6 * max(1, len(others)) * 2 + 1.2))
+    y = 0
+    ticks, labels = [], []
+    for c in others:
+        for measure in MEASURES:
+            d = stats["conditions"][c][measure].get("vs_full")
+            if d is None or d["difference"] is None:
+                continue
+            m, lo, hi = _ci_err(d["difference"], d["ci95"])
+            ax.errorbar([m], [y], xerr=[[lo], [hi]], fmt="o", capsize=3,
+                        color="C0" if measure == MEASURES[0] else "C1")  # fmt: skip
+            ticks.append(y)
+            labels.append(f"{c} ({_LABEL[measure]}) p={d['wilcoxon_p']:.3g}")
+            y += 1
+    ax.axvline(0, color="grey", lw=1)
+    ax.set_yticks(ticks, labels, fontsize=8)
+    ax.set_xlabel("difference from full (appropriate fraction), 95 % CI")
+    ax.set_title("Each condition against the paper's model")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def _kappa(stats: dict[str, Any], path: Path) -> None:
+    plt = _pyplot()
+    conds = list(stats["conditions"])
+    data = [[k for k in stats["conditions"][c]["kappa"]["runs"] if k is not None] for c in conds]
+    fig, ax = plt.subplots(figsize=(1.4 * len(conds) + 2, 3.2))
+    for i, d in enumerate(data):
+        if d:
+            ax.boxplot([d], positions=[i], widths=0.5)
+            ax.plot(np.full(len(d), i) + np.linspace(-0.12, 0.12, len(d)), d, "k.", alpha=0.5)
+    ax.set_xticks(range(len(conds)), conds)
+    ax.set_ylabel("Cohen's kappa (per run)")
+    ax.set_title("Agreement of participant and mean annotator")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def _learning(stats: dict[str, Any], path: Path) -> None:
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.5, 3.4))
+    for c, entry in stats["conditions"].items():
+        curve = entry["learning_curve"]
+        x = np.arange(1, len(curve) + 1)
+        m = np.array([np.nan if p["mean"] is None else p["mean"] for p in curve])
+        lo = np.array([p["ci95"][0] for p in curve])
+        hi = np.array([p["ci95"][1] for p in curve])
+        ax.plot(x, m, marker=".", label=c)
+        ax.fill_between(x, lo, hi, alpha=0.15)
+    ax.set_xlabel("training dialogue")
+    ax.set_ylabel("rated appropriate (fraction)")
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_title("Learning over the training story (95 % CI over participants)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def _fmt(v: float | None) -> str:
+    return "–" if v is None or np.isnan(v) else f"{v:.3f}"
+
+
+def write_study_report(out: Path, study: StudyConfig, result: StudyResult) -> Path:
+    """Write the summary, the figures and the page; return the page's path."""
+    stats = study_statistics(result.rows, study.conditions)
+    summary = {
+        "design": study.to_json(),
+        "runs": len(result.rows),
+        "ran_now": result.ran,
+        "seconds": result.seconds,
+        "participants": {
+            pid: {"actor": u.actor, "profile": u.profile.description}
+            for pid, u in result.users.items()
+        },
+        "statistics": stats,
+    }
+    write_json(out / "summary.json", summary)
+    _fig9(stats, out / "appropriateness.png")
+    _kappa(stats, out / "kappa.png")
+    _learning(stats, out / "learning.png")
+    has_full = "full" in study.conditions and len(study.conditions) > 1
+    if has_full:
+        _differences(stats, out / "differences.png")
+    seed = study.seeds[0]
+    pids = list(result.users)[:MOOD_PARTICIPANTS]
+    for c in study.conditions:
+        plot_mood_grid({p: result.rows[(c, seed, p)] for p in pids}, out / f"moods-{c}.png")
+
+    e = html.escape
+    rows = []
+    for c, entry in stats["conditions"].items():
+        cells = [f"<td>{e(c)}</td>"]
+        for measure in MEASURES:
+            m = entry[measure]
+            cells.append(f"<td>{_fmt(m['mean'])} [{_fmt(m['ci95'][0])}, {_fmt(m['ci95'][1])}]</td>")
+            d = m.get("vs_full")
+            cells.append(
+                "<td>–</td>"
+                if d is None
+                else f"<td>{_fmt(d['difference'])} [{_fmt(d['ci95'][0])}, {_fmt(d['ci95'][1])}]"
+                f", p = {d['wilcoxon_p']:.3g}</td>"
+            )
+        k = entry["kappa"]
+        cells.append(f"<td>{_fmt(k['median'])}</td>")
+        rows.append("<tr>" + "".join(cells) + "</tr>")
+    people = "".join(
+        f"<li>{e(pid)}: actor {e(v['actor'])}, {e(v['profile'])}</li>"
+        for pid, v in summary["participants"].items()
+    )
+    figs = ["appropriateness.png"] + (["differences.png"] if has_full else [])
+    figs += ["kappa.png", "learning.png"] + [f"moods-{c}.png" for c in study.conditions]
+    images = "".join(f'<p><img src="{f}" alt="{f}"></p>' for f in figs)
+    page = f"""<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>nicosim study</title>
+<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}
+td,th{{padding:.2em .6em;border-bottom:1px solid #ddd}}img{{max-width:100%}}</style></head>
+<body><h1>nicosim study</h1>
+<p>{len(study.conditions)} conditions × {study.participants} participants × {len(study.seeds)}
+seeds = {len(result.rows)} replays ({result.ran} run now). Means over participants (each
+averaged over seeds) with 95 % percentile-bootstrap intervals; differences are paired
+(same participants) against <b>full</b>, with the two-sided Wilcoxon signed-rank p.</p>
+<table><tr><th>condition</th><th>participant</th><th>vs full</th><th>mean annotator</th>
+<th>vs full</th><th>kappa (median)</th></tr>{"".join(rows)}</table>
+{images}
+<h2>Participants</h2><ul>{people}</ul>
+<p>Every run's replay: <code>runs/&lt;condition&gt;/seed-&lt;s&gt;/&lt;pid&gt;/</code>;
+numbers: <a href="summary.json">summary.json</a>.</p>
+</body></html>
+"""
+    with atomic_write(out / "index.html", "w") as fh:
+        fh.write(page)
+    return out / "index.html"

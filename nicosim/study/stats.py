@@ -1,0 +1,140 @@
+"""The study's statistics: per-participant means, bootstrap intervals, paired tests.
+
+The unit of analysis is the participant: a run's measure (the fraction of evaluation dialogues
+rated appropriate) is averaged over the participant's seeds first, so seeds sharpen each
+participant's estimate without counting as more people. Intervals are percentile bootstrap
+intervals over participants (10 000 resamples, seeded: the same study gives the same
+intervals). A condition is compared with ``full`` on the same participants: the paired
+difference per participant, its bootstrap interval, and the Wilcoxon signed-rank test
+(two-sided; p = 1 when every difference is zero).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from nicosim.replay.log import DialogueRow
+from nicosim.replay.summary import cohen_kappa, mean_annotator_votes
+
+__all__ = ["MEASURES", "bootstrap_ci", "paired_test", "run_measures", "study_statistics"]
+
+MEASURES = ("appropriateness", "annotator_appropriateness")
+"""Participant's and mean annotator's appropriateness on the evaluation story."""
+
+RESAMPLES = 10_000
+
+
+def bootstrap_ci(values: Sequence[float], level: float = 0.95, seed: int = 0) -> list[float]:
+    """Percentile bootstrap interval of the mean of ``values`` (one value: [v, v])."""
+    x = np.asarray(values, dtype=float)
+    if len(x) == 0:
+        return [float("nan"), float("nan")]
+    rng = np.random.default_rng(seed)
+    means = x[rng.integers(len(x), size=(RESAMPLES, len(x)))].mean(axis=1)
+    lo, hi = np.percentile(means, [100 * (1 - level) / 2, 100 * (1 + level) / 2])
+    return [float(lo), float(hi)]
+
+
+def paired_test(differences: Sequence[float]) -> float:
+    """Two-sided Wilcoxon signed-rank p-value of paired differences (1.0 when all are zero)."""
+    from scipy.stats import wilcoxon
+
+    d = np.asarray(differences, dtype=float)
+    if len(d) == 0 or not np.any(d != 0):
+        return 1.0
+    return float(wilcoxon(d, zero_method="wilcox", alternative="two-sided").pvalue)
+
+
+def _mean(values: Sequence[float | None]) -> float | None:
+    known = [float(v) for v in values if v is not None]
+    return float(np.mean(known)) if known else None
+
+
+def run_measures(rows: Sequence[DialogueRow]) -> dict[str, Any]:
+    """One run's measures: appropriateness (participant, annotators), kappa, training ratings."""
+    ev = [r for r in rows if r["phase"] == "evaluation"]
+    rated = [
+        r
+        for r in ev
+        if r.get("participant_rating") is not None and r.get("annotator_mean") is not None
+    ]
+    train = [r for r in rows if r["phase"] == "training"]
+    return {
+        "appropriateness": _mean([r.get("participant_rating") for r in ev]),
+        "annotator_appropriateness": _mean([r.get("annotator_mean") for r in ev]),
+        "kappa": cohen_kappa(
+            [bool(r["participant_rating"]) for r in rated], mean_annotator_votes(rated)
+        ),
+        "training_ratings": [
+            None if r.get("participant_rating") is None else float(r["participant_rating"])
+            for r in train
+        ],
+    }
+
+
+def study_statistics(
+    rows: Mapping[tuple[str, int, str], Sequence[DialogueRow]],
+    conditions: Sequence[str],
+    reference: str = "full",
+) -> dict[str, Any]:
+    """Per condition: means and intervals of each measure, the paired comparison with
+    ``reference``, kappa's distribution over runs, and the learning curve; as JSON types."""
+    runs = {k: run_measures(v) for k, v in rows.items()}
+    pids = sorted({k[2] for k in rows}, key=lambda p: int(p[1:]))
+    seeds = sorted({k[1] for k in rows})
+
+    def per_participant(cond: str, measure: str) -> dict[str, float]:
+        out = {}
+        for pid in pids:
+            m = _mean([runs[(cond, s, pid)][measure] for s in seeds if (cond, s, pid) in runs])
+            if m is not None:
+                out[pid] = m
+        return out
+
+    result: dict[str, Any] = {"participants": len(pids), "seeds": seeds, "conditions": {}}
+    for cond in conditions:
+        entry: dict[str, Any] = {}
+        for measure in MEASURES:
+            pp = per_participant(cond, measure)
+            vals = list(pp.values())
+            entry[measure] = {
+                "mean": _mean(vals),
+                "ci95": bootstrap_ci(vals),
+                "per_participant": pp,
+            }
+            if cond != reference and reference in conditions:
+                ref = per_participant(reference, measure)
+                common = [p for p in pp if p in ref]
+                diff = [pp[p] - ref[p] for p in common]
+                entry[measure]["vs_" + reference] = {
+                    "difference": _mean(diff),
+                    "ci95": bootstrap_ci(diff),
+                    "wilcoxon_p": paired_test(diff),
+                    "participants": len(common),
+                }
+        kappas = [runs[k]["kappa"] for k in runs if k[0] == cond]
+        known = [k for k in kappas if k is not None]
+        entry["kappa"] = {
+            "runs": kappas,
+            "median": float(np.median(known)) if known else None,
+            "quartiles": [float(q) for q in np.percentile(known, [25, 75])] if known else None,
+            "undefined": len(kappas) - len(known),
+        }
+        curves = [runs[k]["training_ratings"] for k in runs if k[0] == cond]
+        length = max((len(c) for c in curves), default=0)
+        curve = []
+        for i in range(length):
+            # Per participant first (over seeds), then the interval over participants.
+            by_pid = []
+            for pid in pids:
+                v = _mean([runs[(cond, s, pid)]["training_ratings"][i]
+                           for s in seeds if (cond, s, pid) in runs])  # fmt: skip
+                if v is not None:
+                    by_pid.append(v)
+            curve.append({"mean": _mean(by_pid), "ci95": bootstrap_ci(by_pid, seed=i)})
+        entry["learning_curve"] = curve
+        result["conditions"][cond] = entry
+    return result
