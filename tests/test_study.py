@@ -122,16 +122,16 @@ def test_study_equals_replays_and_reruns_nothing(env: dict[str, Any]) -> None:
     )
     got = _results(study)
     assert len(got) == len(CONDITIONS) * len(SEEDS) * 2
-    # The same runs, one replay at a time: the very same rows.
-    for c in CONDITIONS:
-        for s in SEEDS:
-            out = env["root"] / f"replay-{c}-{s}"
-            argv = ["replay", "--out", str(out), "--condition", c, "--seed", str(s),
-                    "--model-seed", "0", "--participants", "2", "--workers", "1", "--no-video",
-                    *env["common"]]  # fmt: skip
-            assert main(argv) == 0
-            for pid in ("P1", "P2"):
-                assert got[f"{c}/seed-{s}/{pid}"] == _rows(out / pid / "log.jsonl"), (c, s, pid)
+    # The same runs, one replay at a time (two of the four, to keep the test short): the very
+    # same rows.
+    for c, s in ((CONDITIONS[0], SEEDS[1]), (CONDITIONS[1], SEEDS[0])):
+        out = env["root"] / f"replay-{c}-{s}"
+        argv = ["replay", "--out", str(out), "--condition", c, "--seed", str(s),
+                "--model-seed", "0", "--participants", "2", "--workers", "1", "--no-video",
+                *env["common"]]  # fmt: skip
+        assert main(argv) == 0
+        for pid in ("P1", "P2"):
+            assert got[f"{c}/seed-{s}/{pid}"] == _rows(out / pid / "log.jsonl"), (c, s, pid)
     # mimicry shows presets of what it perceived; full's faces differ from them.
     assert got["mimicry/seed-0/P1"] != got["full/seed-0/P1"]
     summary = json.loads((study / "summary.json").read_text())

@@ -54,7 +54,7 @@ def check_condition(name: str, where: str = "condition") -> Condition:
     """``name`` as a :data:`Condition`, or ValueError naming ``where`` and the choices."""
     if name not in CONDITIONS:
         raise ValueError(f"{where} = {name!r}: expected one of {', '.join(CONDITIONS)}")
-    return name  # type: ignore[return-value]
+    return name
 
 
 def behaviour(name: str) -> Behaviour:

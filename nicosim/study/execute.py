@@ -124,7 +124,7 @@ def plan_study(
                 learner=Learner(study.updates_per_dialogue, study.batch_size),
                 annotators=study.annotators,
                 video=study.video,
-                condition=condition,  # type: ignore[arg-type]
+                condition=condition,
             )
             # The key of ``nicosim replay`` over the same participants: its --resume accepts it.
             key = run_key(users, stories, models, cfg, oracle, recordings)

@@ -125,7 +125,7 @@ def _fmt(v: float | None) -> str:
 def write_study_report(out: Path, study: StudyConfig, result: StudyResult) -> Path:
     """Write the summary, the figures and the page; return the page's path."""
     stats = study_statistics(result.rows, study.conditions)
-    summary = {
+    summary: dict[str, Any] = {
         "design": study.to_json(),
         "runs": len(result.rows),
         "ran_now": result.ran,

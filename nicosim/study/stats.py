@@ -69,8 +69,7 @@ def run_measures(rows: Sequence[DialogueRow]) -> dict[str, Any]:
             [bool(r["participant_rating"]) for r in rated], mean_annotator_votes(rated)
         ),
         "training_ratings": [
-            None if r.get("participant_rating") is None else float(r["participant_rating"])
-            for r in train
+            None if (v := r.get("participant_rating")) is None else float(v) for r in train
         ],
     }
 
