@@ -3,7 +3,13 @@
 Files are written to a temporary sibling and renamed into place, so a crash at any moment
 leaves either the old file or the new one, never half of one. Loading never unpickles:
 ``.npz`` archives are read with ``allow_pickle=False`` and torch checkpoints with
-``weights_only=True``. Every archive carries a ``format`` name and a ``version``.
+``weights_only=True``. Every saved file carries a ``format`` name and a ``version``.
+
+Format names have one style, ``nicosim.<what>`` in snake case (``nicosim.gwr``,
+``nicosim.ddpg``, ...): under ``__format__``/``__version__`` in an ``.npz`` archive, under
+``format``/``version`` in a torch checkpoint or a JSON document. Files written before the names
+were unified carry the older spellings of :data:`LEGACY_FORMATS`; :func:`same_format` accepts
+them, so they still load.
 """
 
 from __future__ import annotations
@@ -15,14 +21,16 @@ import tempfile
 import zipfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Final
 
 import numpy as np
 import numpy.typing as npt
 
 from affect.errors import InvalidInput, UnwritablePath
 
-__all__ = ["SaveFileError", "atomic_write", "load_npz", "read_json", "save_npz", "write_json"]
+__all__ = [
+    "LEGACY_FORMATS",
+    "same_format","SaveFileError", "atomic_write", "load_npz", "read_json", "save_npz", "write_json"]
 
 
 class SaveFileError(InvalidInput):
@@ -38,6 +46,25 @@ def _umask() -> int:
     mask = os.umask(0o022)  # elsewhere: set and restore (a short race with other threads)
     os.umask(mask)
     return mask
+
+
+LEGACY_FORMATS: Final[dict[str, str]] = {
+    "affect.expression.ddpg": "nicosim.ddpg",
+    "affect.expression.replay_buffer": "nicosim.replay_buffer",
+    "affect.moods": "nicosim.moods",
+    "nicosim-mccnn": "nicosim.mccnn",
+    "nicosim-clip-inputs": "nicosim.clip_inputs",
+    "nicosim-clip-encoding": "nicosim.clip_encoding",
+    "nicosim-synthetic-actors": "nicosim.synthetic_actors",
+    "nicosim.train_expression.progress": "nicosim.expression_progress",
+    "nicosim.replay.progress": "nicosim.replay_progress",
+}
+"""Format names as files written before version 0.2 spell them -> today's name."""
+
+
+def same_format(found: object, expected: str) -> bool:
+    """Whether a file's format tag ``found`` names the format ``expected`` (old names too)."""
+    return isinstance(found, str) and LEGACY_FORMATS.get(found, found) == expected
 
 
 @contextlib.contextmanager
@@ -104,7 +131,7 @@ def load_npz(path: str | os.PathLike[str], fmt: str, version: int) -> dict[str, 
     except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
         raise SaveFileError(f"{p}: not a readable {fmt} file ({exc})") from exc
     got_fmt = str(data.pop("__format__", ""))
-    if got_fmt != fmt:
+    if not same_format(got_fmt, fmt):
         raise SaveFileError(f"{p}: expected a {fmt} file, found format {got_fmt or 'none'!r}")
     got_version = int(data.pop("__version__", -1))
     if got_version != version:

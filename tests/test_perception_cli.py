@@ -65,7 +65,7 @@ def test_encode_prints_and_saves(trained: Path, framed_set: Path, tmp_path: Path
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].split()[:2] == ["time_s", "emotion"] and len(lines) == 1 + 3
     assert lines[1].split()[1] in EMOTIONS
-    z = load_npz(out, "nicosim-clip-encoding", 1)
+    z = load_npz(out, "nicosim.clip_encoding", 1)
     assert z["features"].shape == (3, 300) and z["features"].dtype == np.float32
     np.testing.assert_allclose(z["probabilities"].sum(1), 1.0, rtol=1e-5)
     np.testing.assert_allclose(z["times"], [0.0, 0.48, 0.96])

@@ -67,10 +67,10 @@ def test_bad_files(tmp_path: Path) -> None:
     with pytest.raises(SaveFileError, match=r"cut\.npz: not a readable"):
         ReplayBuffer.load(cut)
     other = tmp_path / "other.npz"
-    save_npz(other, "affect.gwr", 1, {"w": np.zeros(3)})
-    with pytest.raises(SaveFileError, match=r"expected a affect\.expression\.replay_buffer"):
+    save_npz(other, "nicosim.gwr", 1, {"w": np.zeros(3)})
+    with pytest.raises(SaveFileError, match=r"expected a nicosim\.replay_buffer"):
         ReplayBuffer.load(other)
     wrong = tmp_path / "wrong.npz"
-    save_npz(wrong, "affect.expression.replay_buffer", 1, {"moods": np.zeros((2, 5))})
+    save_npz(wrong, "nicosim.replay_buffer", 1, {"moods": np.zeros((2, 5))})
     with pytest.raises(SaveFileError, match="lacks"):
         ReplayBuffer.load(wrong)

@@ -23,7 +23,7 @@ def _train(out: Path, *extra: str) -> int:
 
 
 def _rewards(out: Path) -> np.ndarray:
-    return load_npz(out / "progress.npz", "nicosim.train_expression.progress", 1)["rewards"]
+    return load_npz(out / "progress.npz", "nicosim.expression_progress", 1)["rewards"]
 
 
 @pytest.mark.slow

@@ -204,7 +204,7 @@ def generate(
             )
     else:
         write_json(
-            manifest, {"format": "nicosim-synthetic-actors", "version": 1, "config": asdict(cfg)}
+            manifest, {"format": "nicosim.synthetic_actors", "version": 1, "config": asdict(cfg)}
         )
     todo, paths = [], []
     for actor, emotion, intensity, statement, rep in clip_plan(cfg):

@@ -43,7 +43,7 @@ from affect.expression.losses import losses_and_grads
 from affect.expression.noise import make_noise
 from affect.expression.policies import BRANCHES, Actor, Critic
 from affect.expression.replay_buffer import Batch, ReplayBuffer
-from affect.io import SaveFileError, atomic_write
+from affect.io import SaveFileError, atomic_write, same_format
 from affect.types import FloatArray
 
 __all__ = [
@@ -56,7 +56,7 @@ __all__ = [
     "DDPGConfig",
 ]
 
-CHECKPOINT_FORMAT: Final = "affect.expression.ddpg"
+CHECKPOINT_FORMAT: Final = "nicosim.ddpg"
 CHECKPOINT_VERSION: Final = 1
 
 
@@ -217,7 +217,7 @@ class DDPG:
             state = torch.load(p, map_location="cpu", weights_only=True)
         except Exception as exc:  # torch's unpickler raises many types on corrupt input
             raise SaveFileError(f"{p}: not a readable DDPG checkpoint ({exc})") from exc
-        if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+        if not isinstance(state, dict) or not same_format(state.get("format"), CHECKPOINT_FORMAT):
             raise SaveFileError(f"{p}: not a DDPG checkpoint (format {CHECKPOINT_FORMAT!r})")
         if state.get("version") != CHECKPOINT_VERSION:
             raise SaveFileError(

@@ -36,7 +36,7 @@ __all__ = [
 ]
 
 
-MOOD_FILE_FORMAT: Final = "affect.moods"
+MOOD_FILE_FORMAT: Final = "nicosim.moods"
 MOOD_FILE_VERSION: Final = 1
 _SUM_TOL: Final = 1e-3
 

@@ -23,7 +23,7 @@ from affect.types import FloatArray
 
 __all__ = ["BUFFER_FORMAT", "BUFFER_VERSION", "Batch", "ReplayBuffer"]
 
-BUFFER_FORMAT: Final = "affect.expression.replay_buffer"
+BUFFER_FORMAT: Final = "nicosim.replay_buffer"
 BUFFER_VERSION: Final = 1
 
 

@@ -16,14 +16,14 @@ from typing import Any
 import torch
 
 from affect.emotions import EMOTIONS
-from affect.io import SaveFileError, atomic_write
+from affect.io import SaveFileError, atomic_write, same_format
 from affect.perception.audio import AudioConfig
 from affect.perception.faces import FaceConfig
 from affect.perception.mccnn import MCCNN, MCCNNConfig
 
 __all__ = ["FORMAT", "VERSION", "Checkpoint", "load_checkpoint", "save_checkpoint"]
 
-FORMAT = "nicosim-mccnn"
+FORMAT = "nicosim.mccnn"
 VERSION = 1
 
 
@@ -109,7 +109,7 @@ def load_checkpoint(path: str | os.PathLike[str], expect: MCCNNConfig | None = N
             f"{p}: not a readable checkpoint ({type(exc).__name__}: "
             f"{str(exc).splitlines()[0] if str(exc) else ''})"
         ) from exc
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
+    if not isinstance(data, dict) or not same_format(data.get("format"), FORMAT):
         raise SaveFileError(
             f"{p}: not an MCCNN checkpoint (format "
             f"{data.get('format') if isinstance(data, dict) else None!r})"

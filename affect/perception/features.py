@@ -29,7 +29,7 @@ from affect.perception.faces import FaceConfig, FaceDetector, NoFaceError
 
 __all__ = ["FeatureSet", "NoUsableDataError", "extract_dataset"]
 
-_FORMAT, _VERSION = "nicosim-clip-inputs", 1
+_FORMAT, _VERSION = "nicosim.clip_inputs", 1
 
 
 class NoUsableDataError(InvalidInput):

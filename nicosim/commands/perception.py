@@ -149,7 +149,7 @@ def encode_command(args: argparse.Namespace) -> int:
         if suffix == ".npz":
             save_npz(
                 args.out,
-                "nicosim-clip-encoding",
+                "nicosim.clip_encoding",
                 1,
                 {"features": enc.features, "probabilities": enc.probabilities, "times": enc.times},
             )

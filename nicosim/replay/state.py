@@ -21,12 +21,12 @@ from typing import Any, Final
 from affect.expression.ddpg import DDPG
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.intrinsic import IntrinsicEmotions, PerceptionMemory
-from affect.io import SaveFileError, read_json, write_json
+from affect.io import SaveFileError, read_json, same_format, write_json
 from nicosim.replay.log import PROGRESS_JSON, RATINGS_JSON, STATE_DIR, DialogueRow
 
 __all__ = ["ParticipantState", "Snapshot"]
 
-FORMAT: Final = "nicosim.replay.progress"
+FORMAT: Final = "nicosim.replay_progress"
 VERSION: Final = 1
 
 
@@ -65,7 +65,7 @@ class ParticipantState:
         """Dialogues the saved state has completed (0 if there is none or it is unreadable)."""
         try:
             doc = read_json(self.progress)
-            return int(doc["done"]) if isinstance(doc, dict) and doc.get("format") == FORMAT else 0
+            return int(doc["done"]) if isinstance(doc, dict) and same_format(doc.get("format"), FORMAT) else 0
         except (SaveFileError, KeyError, TypeError, ValueError):
             return 0
 
@@ -102,7 +102,7 @@ class ParticipantState:
             doc = read_json(self.progress)
         except (OSError, ValueError) as exc:
             raise SaveFileError(f"{self.progress}: unreadable replay progress ({exc})") from None
-        if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        if not isinstance(doc, dict) or not same_format(doc.get("format"), FORMAT):
             raise SaveFileError(f"{self.progress}: not a replay progress file")
         if doc.get("version") != VERSION:
             raise SaveFileError(f"{self.progress}: version {doc.get('version')}, not {VERSION}")

@@ -37,7 +37,7 @@ from nicosim.training.expression_outputs import plot_reward_curve, render_galler
 
 __all__ = ["ExpressionResult", "ExpressionTraining", "pretrain", "train_expression"]
 
-PROGRESS_FORMAT: Final = "nicosim.train_expression.progress"
+PROGRESS_FORMAT: Final = "nicosim.expression_progress"
 PROGRESS_VERSION: Final = 1
 
 
