@@ -30,7 +30,14 @@ from affect.errors import InvalidInput, UnwritablePath
 
 __all__ = [
     "LEGACY_FORMATS",
-    "same_format","SaveFileError", "atomic_write", "load_npz", "read_json", "save_npz", "write_json"]
+    "SaveFileError",
+    "atomic_write",
+    "load_npz",
+    "read_json",
+    "same_format",
+    "save_npz",
+    "write_json",
+]
 
 
 class SaveFileError(InvalidInput):

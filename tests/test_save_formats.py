@@ -13,7 +13,7 @@ from affect.expression.moods import MOOD_FILE_FORMAT, load_moods
 from affect.expression.replay_buffer import BUFFER_FORMAT, ReplayBuffer
 from affect.gwr import FORMAT as GWR_FORMAT
 from affect.intrinsic.user import IntrinsicEmotions
-from affect.io import LEGACY_FORMATS, SaveFileError, load_npz, save_npz, same_format
+from affect.io import LEGACY_FORMATS, SaveFileError, load_npz, same_format, save_npz
 from affect.perception.checkpoint import FORMAT as MCCNN_FORMAT
 from nicosim.replay.state import FORMAT as PROGRESS_FORMAT
 from nicosim.training.expression import PROGRESS_FORMAT as TRAINING_FORMAT
@@ -58,7 +58,7 @@ def test_a_checkpoint_with_an_old_tag_loads(tmp_path: Path) -> None:
 def test_another_format_is_still_refused(tmp_path: Path) -> None:
     path = tmp_path / "x.npz"
     save_npz(path, "nicosim.gwr", 1, {"a": np.zeros(2)})
-    with pytest.raises(SaveFileError, match="expected a nicosim.moods file"):
+    with pytest.raises(SaveFileError, match=r"expected a nicosim\.moods file"):
         load_npz(path, "nicosim.moods", 1)
     assert same_format("nicosim-mccnn", "nicosim.mccnn")
     assert not same_format("nicosim-mccnn", "nicosim.gwr")

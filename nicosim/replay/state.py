@@ -65,7 +65,8 @@ class ParticipantState:
         """Dialogues the saved state has completed (0 if there is none or it is unreadable)."""
         try:
             doc = read_json(self.progress)
-            return int(doc["done"]) if isinstance(doc, dict) and same_format(doc.get("format"), FORMAT) else 0
+            ours = isinstance(doc, dict) and same_format(doc.get("format"), FORMAT)
+            return int(doc["done"]) if ours else 0
         except (SaveFileError, KeyError, TypeError, ValueError):
             return 0
 
