@@ -31,7 +31,7 @@ def centre_vs_edges(m: np.ndarray) -> tuple[float, float]:
     return mean_row(m, centre), mean_row(m, edges)
 
 
-# -- shapes of the learned NICO presets (DESIGN.md) ------------------------------------------
+# -- shapes of the learned NICO presets (docs/design.md) ------------------------------------------
 
 
 def test_happiness_is_a_smile_low_in_the_mouth() -> None:

@@ -124,7 +124,7 @@ def _code(
 
 
 # The expressions the paper's network learned, as shipped with the NICO face software
-# (rounded to two decimals; see DESIGN.md). Surprise has anger's open mouth and sadness's brows.
+# (rounded to two decimals; see docs/design.md). Surprise has anger's open mouth and sadness's brows.
 _ANGER_MOUTH = ((1.00, -0.08, 1.00, 0.01), (-1.00, -0.11, 1.00, 0.04))
 _SAD_BROWS = ((1.00, -0.04, 1.00, -0.05), (1.00, -0.06, 1.00, -0.02))
 PRESETS: Final[dict[str, FloatArray]] = {
