@@ -1,27 +1,39 @@
 """Ricker-wavelet rasteriser: 16 expression parameters -> NICO's boolean LED matrices.
 
-Geometry (the NICO face generator of 2018, as DESIGN.md gives it): the Ricker curve
-``r(t) = (1 - 2 pi^2 f^2 t^2) exp(-pi^2 f^2 t^2)`` with ``f = 0.2`` is sampled over
-``t in [-1, 1)`` for the lips and ``t in [-2, 2)`` for the brows; the stroke passes through
-``(xStretch t + xOffset, yStretch r(t) + yOffset)``; each matrix shows the square
-``[-1.1, 1.1] x [-1.1, 1.1]`` of that plane, y up, row 0 at the top, column 0 at the viewer's
-left. The right brow is the mirror image of its parameters about the face's midline, so equal
-parameters give a symmetric face.
+The drawing is NICO's own (``FaceExpression.draw_wavelet``, ``gen_mouth``, ``gen_eyebrowse``
+and ``sim_show_face`` of the NICO face software), reproduced pixel for pixel, so that a face
+learnt in the simulator lights the same LEDs on the robot:
 
-Rasterisation is exact and analytic, column by column: within one LED column the stroke covers
-the y-range the curve spans over that column's x-interval (the curve's end points there, plus
-its extrema at ``t = 0`` and ``t = +-sqrt(3/2) / (pi f)`` when inside), widened by half the
-stroke thickness (lips 1.2 LED rows, brows 0.6). A LED is lit when its centre lies in that
-band; where a thin band passes between two centres, the LED nearest the band's middle is lit,
-so a stroke never has gaps. :func:`rasterize_batch` is vectorised over codes, columns and rows
-(a batch costs a few dozen numpy calls); :func:`rasterize`, one code as a frame needs it, runs
-the same arithmetic compiled with numba, so it does not pay numpy's per-call overhead fifty
-times over. The tests check that the two agree exactly.
+- Each wavelet (yStretch yS, yOffset yO, xStretch xS, xOffset xO) is sampled once per pixel
+  column of an image ``w`` pixels wide and ``h = 8`` tall: ``t_c = linspace(-xS + xO,
+  (1 - 1/w) xS + xO, w)``, ``y_c = yS r(t_c) + yO`` with the Ricker curve
+  ``r(t) = (1 - 2 pi^2 f^2 t^2) exp(-pi^2 f^2 t^2)``, ``f = 0.2``. The stretch and the offset
+  thus choose which part of the curve the panel shows; the stroke always spans its width.
+- The points ``(c, (y_c + 1) / 2 h)`` are joined by a one-pixel line exactly as PIL's
+  ``ImageDraw.line`` draws it (y points down; coordinates truncated towards zero; Bresenham
+  between consecutive points; pixels outside the image dropped).
+- Both lips go into one 16 x 8 mouth image; each brow is drawn 8 x 8, the right one with yS and
+  yO negated.
+- A viewer sees the mouth and the left brow rotated 180 degrees from their drawn images and the
+  right brow as drawn (NICO's ``sim_show_face``); :class:`LedFace` holds those views. For equal
+  parameters the two brows are mirror images. How the views become the firmware's bitmaps is
+  :mod:`nicosim.robot.panels`' business.
+
+Between two consecutive points (one column apart) Bresenham lights a vertical run split
+between the two columns: with ``d = |Y_{c+1} - Y_c|`` it lights ``(d - 1) // 2 + 1`` rows in
+column ``c`` (starting at ``Y_c``) and the rest, up to the row before ``Y_{c+1}``, in column
+``c + 1``. So every column's lit rows are one interval around its own point, and the whole
+rasteriser is a few array operations on (codes, wavelets, columns): :func:`rasterize_batch`
+does a batch at once in numpy. Both follow NICO's numpy code operation for operation, so every
+truncation falls the same way. :func:`rasterize`, one code as a frame needs it, runs the same
+arithmetic compiled with numba (numpy's per-call overhead would cost some 100 us), except the
+exponential: numpy's vectorised ``exp`` and the C library's differ in the last bit for about one
+argument in twenty, so the compiled path calls numpy's. The tests compare both paths with PIL's
+own drawing.
 """
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 from typing import Final
 
@@ -33,9 +45,11 @@ from affect.expression.layout import CODE_SIZE, PARAMS, WAVELETS, validate_code,
 
 __all__ = [
     "BROW_SHAPE",
+    "FREQ",
     "MOUTH_SHAPE",
     "PANELS",
     "LedFace",
+    "draw_wavelets",
     "rasterize",
     "rasterize_batch",
     "rasterize_valid",
@@ -43,32 +57,35 @@ __all__ = [
 ]
 
 FREQ: Final = 0.2
-VIEW: Final = 1.1
-"""Half-width of the square of the wavelet plane that a matrix shows."""
 BROW_SHAPE: Final = (8, 8)
 MOUTH_SHAPE: Final = (8, 16)
 PANELS: Final = ("left_brow", "right_brow", "mouth")
-LIP_THICKNESS: Final = 1.2
-BROW_THICKNESS: Final = 0.6
-_T_EXTREMA: Final = float(np.sqrt(1.5) / (np.pi * FREQ))  # minima of r(t), about +-1.95
 
 BoolArray = npt.NDArray[np.bool_]
+FloatArray = npt.NDArray[np.float64]
+
+# NICO's constants, computed in its order (Python floats, left to right).
+_A: Final = 2.0 * (np.pi**2) * (FREQ**2)
+_B: Final = -(np.pi**2) * (FREQ**2)
 
 
-def ricker(t: npt.ArrayLike, freq: float = FREQ) -> npt.NDArray[np.float64]:
-    """The Ricker ("Mexican hat") curve r(t) = (1 - 2 a) exp(-a), a = (pi f t)^2."""
-    a = (np.pi * freq * np.asarray(t, dtype=np.float64)) ** 2
-    return (1.0 - 2.0 * a) * np.exp(-a)
+def ricker(t: npt.ArrayLike) -> FloatArray:
+    """The Ricker ("Mexican hat") curve r(t) = (1 - 2 pi^2 f^2 t^2) exp(-pi^2 f^2 t^2), f = 0.2.
+
+    Evaluated as NICO's face software evaluates it, operation for operation.
+    """
+    t2 = np.square(np.asarray(t, dtype=np.float64))
+    return (1.0 - _A * t2) * np.exp(_B * t2)
 
 
 @dataclass(frozen=True, eq=False)
 class LedFace:
-    """The three LED matrices of NICO's face (boolean, row 0 at the top)."""
+    """The three LED matrices of NICO's face as a viewer sees them (boolean, row 0 at the top)."""
 
     left_brow: BoolArray
     """8 x 8, the robot's left brow (on the viewer's right)."""
     right_brow: BoolArray
-    """8 x 8, the robot's right brow, drawn mirrored about the face's midline."""
+    """8 x 8, the robot's right brow; for equal parameters the mirror image of the left one."""
     mouth: BoolArray
     """8 x 16, both lips."""
 
@@ -97,123 +114,67 @@ class LedFace:
         return "\n".join(blocks)
 
 
-def _layout() -> tuple[npt.NDArray[np.float64], ...]:
-    """Column edges, t-range and thickness of the four wavelets, padded to 16 columns.
+def _points(params: FloatArray, width: int, height: int) -> npt.NDArray[np.int64]:
+    """Integer pixel rows of the ``width`` sample points of each wavelet: (..., 4) -> (..., w).
 
-    All four strokes are rasterised in one vectorised pass: the brows' 8 columns are padded
-    with 8 empty (zero-width) columns, so one call costs as many numpy operations as one
-    wavelet would.
+    ``np.linspace``'s own arithmetic (start + i * step, the last point exactly ``stop``), then
+    NICO's mapping ``(y + 1) / 2 h``, then PIL's truncation towards zero.
     """
-    cols = MOUTH_SHAPE[1]
-    brow = np.linspace(-VIEW, VIEW, BROW_SHAPE[1] + 1)
-    brow_edges = np.concatenate([brow, np.full(cols - BROW_SHAPE[1], VIEW)])
-    lip_edges = np.linspace(-VIEW, VIEW, cols + 1)
-    edges = np.stack([brow_edges, brow_edges, lip_edges, lip_edges])
-    t_max = np.array([2.0, 2.0, 1.0, 1.0])[:, None]
-    thickness = np.array([BROW_THICKNESS, BROW_THICKNESS, LIP_THICKNESS, LIP_THICKNESS])[:, None]
-    return edges, t_max, thickness
+    ys, yo, xs, xo = (params[..., i, None] for i in range(len(PARAMS)))
+    start = -1.0 * xs + xo
+    stop = (1.0 - 1.0 / width) * xs + xo
+    t = np.arange(width, dtype=np.float64) * ((stop - start) / (width - 1)) + start
+    t[..., -1:] = stop
+    y = ricker(t) * ys + yo
+    return np.trunc((y + 1.0) / 2.0 * height).astype(np.int64)
 
 
-_EDGES, _T_MAX, _THICKNESS = _layout()
-_ROW_CENTRES = np.arange(MOUTH_SHAPE[0], dtype=np.float64)[None, :, None] + 0.5
-_R_EXT = float(ricker(_T_EXTREMA))  # the curve's minimum, about -0.45
+def _lit(points: npt.NDArray[np.int64], height: int) -> BoolArray:
+    """PIL's one-pixel polyline through (c, points[..., c]): (..., w) -> (..., height, w)."""
+    d = np.diff(points, axis=-1)
+    step, run = np.sign(d), np.abs(d)
+    first = np.maximum(run - 1, 0) // 2  # rows after Y_c that column c gets of its segment
+    lo, hi = points.copy(), points.copy()
+    near = points[..., :-1] + step * first  # segment c's end in column c
+    lo[..., :-1] = np.minimum(lo[..., :-1], near)
+    hi[..., :-1] = np.maximum(hi[..., :-1], near)
+    far = points[..., 1:] - step * np.maximum(run - first - 1, 0)  # its start in column c + 1
+    lo[..., 1:] = np.minimum(lo[..., 1:], far)
+    hi[..., 1:] = np.maximum(hi[..., 1:], far)
+    rows = np.arange(height)[:, None]
+    return (lo[..., None, :] <= rows) & (rows <= hi[..., None, :])
 
 
-@functools.lru_cache(maxsize=8)
-def _tiled(n: int) -> tuple[npt.NDArray[np.float64], ...]:
-    """Column edges, t-range and half thickness for n codes (cached: one code is the hot path)."""
-    return np.tile(_EDGES, (n, 1)), np.tile(_T_MAX, (n, 1)), np.tile(_THICKNESS, (n, 1)) / 2.0
+def draw_wavelets(params: npt.ArrayLike, width: int, height: int = 8) -> BoolArray:
+    """NICO's ``draw_wavelet``: each wavelet drawn into its own image, y pointing down.
 
+    Args:
+        params: (..., 4) wavelets as (yStretch, yOffset, xStretch, xOffset).
+        width: image width in pixels (16 for the mouth, 8 for a brow); one sample per column.
+        height: image height in pixels.
 
-def _strokes(params: npt.NDArray[np.float64]) -> BoolArray:
-    """Rasterise the four wavelets of N codes: params (N, 4, 4) -> (N, 4, 8, 16) booleans."""
-    n = params.shape[0]
-    p = params.reshape(n * 4, 4)
-    ys, yo, xs, xo = (p[:, i, None] for i in range(len(PARAMS)))
-    edges, t_max, half = _tiled(n)
-    # t-interval of each column's x-interval; a vertical stroke (xStretch = 0) fills the column
-    # that contains its x-offset over the whole t-range.
-    flat = np.abs(xs) < 1e-9
-    te = (edges - xo) / np.where(flat, 1.0, xs)
-    t_lo = np.clip(np.minimum(te[:, :-1], te[:, 1:]), -t_max, t_max)
-    t_hi = np.clip(np.maximum(te[:, :-1], te[:, 1:]), -t_max, t_max)
-    inside = (edges[:, :-1] <= xo) & (xo < edges[:, 1:])
-    t_lo = np.where(flat, -t_max, t_lo)
-    t_hi = np.where(flat, t_max, t_hi)
-    present = np.where(flat, inside, t_hi > t_lo)
-    # Range of r over [t_lo, t_hi]: end points plus the extrema that fall inside.
-    r_lo, r_hi = ricker(t_lo), ricker(t_hi)
-    r_min = np.minimum(r_lo, r_hi)
-    r_max = np.where((t_lo <= 0.0) & (t_hi >= 0.0), 1.0, np.maximum(r_lo, r_hi))
-    has_min = ((t_lo <= _T_EXTREMA) & (t_hi >= _T_EXTREMA)) | (
-        (t_lo <= -_T_EXTREMA) & (t_hi >= -_T_EXTREMA)
-    )
-    r_min = np.where(has_min, _R_EXT, r_min)
-    y_a, y_b = ys * r_min + yo, ys * r_max + yo
-    # Band in row coordinates (0 at the top edge, row i's centre at i + 0.5).
-    row_h = 2.0 * VIEW / MOUTH_SHAPE[0]
-    v_lo = (VIEW - np.maximum(y_a, y_b)) / row_h - half
-    v_hi = (VIEW - np.minimum(y_a, y_b)) / row_h + half
-    lit = (v_lo[:, None, :] <= _ROW_CENTRES) & (_ROW_CENTRES <= v_hi[:, None, :])
-    nearest = np.floor((v_lo + v_hi) / 2.0)[:, None, :] == _ROW_CENTRES - 0.5
-    lit |= nearest & ~lit.any(axis=1, keepdims=True)
-    lit &= present[:, None, :]
-    return lit.reshape(n, 4, MOUTH_SHAPE[0], MOUTH_SHAPE[1])
-
-
-@numba.njit(cache=True)
-def _strokes_one(
-    params: npt.NDArray[np.float64],
-    edges: npt.NDArray[np.float64],
-    t_max: npt.NDArray[np.float64],
-    half: npt.NDArray[np.float64],
-    out: npt.NDArray[np.bool_],
-) -> None:  # pragma: no cover - compiled; checked against _strokes in the tests
-    """:func:`_strokes` for one code, compiled: the same arithmetic, column by column.
-
-    One code per frame is the hot path of rendering and of the tasks, where the vectorised
-    version pays numpy's per-call overhead some fifty times for 48 columns.
+    Returns:
+        (..., height, width) booleans, row 0 at the top of the drawn image.
     """
-    rows, cols = out.shape[1], out.shape[2]
-    row_h = 2.0 * VIEW / rows
-    for w in range(4):
-        ys, yo, xs, xo = params[w, 0], params[w, 1], params[w, 2], params[w, 3]
-        tm = t_max[w, 0]
-        flat = abs(xs) < 1e-9
-        for c in range(cols):
-            e0, e1 = edges[w, c], edges[w, c + 1]
-            if flat:
-                t_lo, t_hi = -tm, tm
-                present = e0 <= xo and xo < e1
-            else:
-                a, b = (e0 - xo) / xs, (e1 - xo) / xs
-                t_lo = min(max(min(a, b), -tm), tm)
-                t_hi = min(max(max(a, b), -tm), tm)
-                present = t_hi > t_lo
-            for r in range(rows):
-                out[w, r, c] = False
-            if not present:
-                continue
-            k_lo, k_hi = (np.pi * FREQ * t_lo) ** 2, (np.pi * FREQ * t_hi) ** 2
-            r_lo, r_hi = (1.0 - 2.0 * k_lo) * np.exp(-k_lo), (1.0 - 2.0 * k_hi) * np.exp(-k_hi)
-            r_min = min(r_lo, r_hi)
-            r_max = 1.0 if (t_lo <= 0.0 and t_hi >= 0.0) else max(r_lo, r_hi)
-            if (t_lo <= _T_EXTREMA and t_hi >= _T_EXTREMA) or (
-                t_lo <= -_T_EXTREMA and t_hi >= -_T_EXTREMA
-            ):
-                r_min = _R_EXT
-            y_a, y_b = ys * r_min + yo, ys * r_max + yo
-            v_lo = (VIEW - max(y_a, y_b)) / row_h - half[w, 0]
-            v_hi = (VIEW - min(y_a, y_b)) / row_h + half[w, 0]
-            lit_any = False
-            for r in range(rows):
-                if v_lo <= r + 0.5 <= v_hi:
-                    out[w, r, c] = True
-                    lit_any = True
-            if not lit_any:
-                mid = np.floor((v_lo + v_hi) / 2.0)
-                if 0.0 <= mid < rows:
-                    out[w, int(mid), c] = True
+    p = np.asarray(params, dtype=np.float64)
+    if p.shape[-1:] != (len(PARAMS),) or width < 2 or height < 1:
+        raise ValueError(f"wavelets must have shape (..., 4) and width >= 2, got {p.shape}")
+    return _lit(_points(p, width, height), height)
+
+
+def _faces(params: FloatArray) -> tuple[BoolArray, BoolArray, BoolArray]:
+    """(N, 4, 4) wavelet parameters -> the viewer's (left, right, mouth) matrices."""
+    brows = params[:, :2].copy()
+    brows[:, 1, :2] *= -1.0  # NICO draws the right brow with yStretch and yOffset negated
+    brow = _lit(_points(brows, BROW_SHAPE[1], BROW_SHAPE[0]), BROW_SHAPE[0])
+    lips = _lit(_points(params[:, 2:], MOUTH_SHAPE[1], MOUTH_SHAPE[0]), MOUTH_SHAPE[0])
+    mouth = lips[:, 0] | lips[:, 1]
+    # The viewer sees the mouth and the left brow turned half round, the right brow as drawn.
+    return brow[:, 0, ::-1, ::-1], brow[:, 1], mouth[:, ::-1, ::-1]
+
+
+def _params(arr: npt.NDArray[np.floating]) -> FloatArray:
+    return np.stack([arr[..., wavelet_slice(w)] for w in WAVELETS], axis=-2).astype(np.float64)
 
 
 def rasterize_batch(codes: npt.ArrayLike, *, clip: bool = False) -> tuple[BoolArray, ...]:
@@ -224,7 +185,8 @@ def rasterize_batch(codes: npt.ArrayLike, *, clip: bool = False) -> tuple[BoolAr
         clip: clip values outside [-1, 1] instead of raising.
 
     Returns:
-        (left_brow (N, 8, 8), right_brow (N, 8, 8), mouth (N, 8, 16)) boolean arrays.
+        (left_brow (N, 8, 8), right_brow (N, 8, 8), mouth (N, 8, 16)) boolean arrays, as a
+        viewer sees them.
 
     Raises:
         ValueError: wrong shape, non-finite values or (without ``clip``) values outside [-1, 1].
@@ -240,11 +202,9 @@ def rasterize_batch(codes: npt.ArrayLike, *, clip: bool = False) -> tuple[BoolAr
     elif (np.abs(arr) > 1.0 + 1e-6).any():
         row = int(np.flatnonzero((np.abs(arr) > 1.0 + 1e-6).any(axis=1))[0])
         validate_code(arr[row], what=f"expression code #{row}")
-    params = np.stack([arr[:, wavelet_slice(w)] for w in WAVELETS], axis=1)
-    lit = _strokes(params)
-    brows = BROW_SHAPE[1]
-    # The right brow is drawn mirrored about the face's midline.
-    return lit[:, 0, :, :brows], lit[:, 1, :, brows - 1 :: -1], lit[:, 2] | lit[:, 3]
+    # The codes the head shows are float32 (validate_code): draw exactly those numbers.
+    left, right, mouth = _faces(_params(np.clip(arr, -1.0, 1.0).astype(np.float32)))
+    return (np.ascontiguousarray(left), np.ascontiguousarray(right), np.ascontiguousarray(mouth))
 
 
 def rasterize(code: npt.ArrayLike, *, clip: bool = False) -> LedFace:
@@ -257,15 +217,82 @@ def rasterize(code: npt.ArrayLike, *, clip: bool = False) -> LedFace:
     return rasterize_valid(validate_code(code, clip=clip))
 
 
+_WIDTHS: Final = np.array([BROW_SHAPE[1], BROW_SHAPE[1], MOUTH_SHAPE[1], MOUTH_SHAPE[1]])
+
+
+@numba.njit(cache=True)
+def _exp_args(
+    code: npt.NDArray[np.float32], t: FloatArray, arg: FloatArray
+) -> None:  # pragma: no cover - compiled; checked against the numpy path in the tests
+    """The sample points ``t`` of the four wavelets and the exponent ``B t^2`` (compiled).
+
+    Row w of ``t`` holds wavelet w's samples, in the columns its image has (8 or 16).
+    """
+    for w in range(4):
+        width = _WIDTHS[w]
+        xs, xo = np.float64(code[4 * w + 2]), np.float64(code[4 * w + 3])
+        start = -1.0 * xs + xo
+        stop = (1.0 - 1.0 / width) * xs + xo
+        step = (stop - start) / (width - 1)
+        for c in range(width):
+            t[w, c] = c * step + start
+        t[w, width - 1] = stop
+        for c in range(t.shape[1]):
+            arg[w, c] = _B * (t[w, c] * t[w, c]) if c < width else 0.0
+
+
+@numba.njit(cache=True)
+def _draw_one(
+    code: npt.NDArray[np.float32],
+    t: FloatArray,
+    e: FloatArray,
+    left: BoolArray,
+    right: BoolArray,
+    mouth: BoolArray,
+) -> None:  # pragma: no cover - compiled; checked against the numpy path in the tests
+    """Draw one code from its samples ``t`` and ``e = exp(B t^2)`` into the viewer's matrices."""
+    height = MOUTH_SHAPE[0]
+    left[:] = False
+    right[:] = False
+    mouth[:] = False
+    points = np.empty(t.shape[1], dtype=np.int64)
+    for w in range(4):
+        width = _WIDTHS[w]
+        ys, yo = np.float64(code[4 * w]), np.float64(code[4 * w + 1])
+        if w == 1:  # NICO draws the right brow with yStretch and yOffset negated
+            ys, yo = -ys, -yo
+        for c in range(width):
+            t2 = t[w, c] * t[w, c]
+            y = (1.0 - _A * t2) * e[w, c] * ys + yo
+            points[c] = np.int64(np.trunc((y + 1.0) / 2.0 * height))
+        for c in range(width):
+            lo = hi = points[c]
+            if c + 1 < width:  # segment c's share of column c
+                d = points[c + 1] - points[c]
+                s = 1 if d > 0 else (-1 if d < 0 else 0)
+                near = points[c] + s * (max(abs(d) - 1, 0) // 2)
+                lo, hi = min(lo, near), max(hi, near)
+            if c > 0:  # segment c - 1's share of column c
+                d = points[c] - points[c - 1]
+                s = 1 if d > 0 else (-1 if d < 0 else 0)
+                far = points[c] - s * max(abs(d) - max(abs(d) - 1, 0) // 2 - 1, 0)
+                lo, hi = min(lo, far), max(hi, far)
+            for r in range(max(lo, 0), min(hi, height - 1) + 1):
+                # The viewer sees the mouth and the left brow half turned, the right as drawn.
+                if w == 0:
+                    left[height - 1 - r, width - 1 - c] = True
+                elif w == 1:
+                    right[r, c] = True
+                else:
+                    mouth[height - 1 - r, width - 1 - c] = True
+
+
 def rasterize_valid(code: npt.NDArray[np.float32]) -> LedFace:
     """:func:`rasterize` for a code that :func:`validate_code` already returned (no checks)."""
-    arr = code.astype(np.float64)
-    lit = np.empty((len(WAVELETS), *MOUTH_SHAPE), dtype=np.bool_)
-    edges, t_max, half = _tiled(1)
-    _strokes_one(arr.reshape(len(WAVELETS), len(PARAMS)), edges, t_max, half, lit)
-    brows = BROW_SHAPE[1]
-    return LedFace(
-        left_brow=np.ascontiguousarray(lit[0, :, :brows]),
-        right_brow=np.ascontiguousarray(lit[1, :, brows - 1 :: -1]),
-        mouth=lit[2] | lit[3],
-    )
+    t = np.empty((4, MOUTH_SHAPE[1]))
+    arg = np.empty_like(t)
+    _exp_args(code, t, arg)
+    left, right = np.empty(BROW_SHAPE, np.bool_), np.empty(BROW_SHAPE, np.bool_)
+    mouth = np.empty(MOUTH_SHAPE, np.bool_)
+    _draw_one(code, t, np.exp(arg), left, right, mouth)
+    return LedFace(left_brow=left, right_brow=right, mouth=mouth)

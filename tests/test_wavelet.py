@@ -1,4 +1,4 @@
-"""The Ricker-wavelet rasteriser: geometry of the learned presets, exactness, bad input."""
+"""The Ricker-wavelet rasteriser: NICO's own drawing (against PIL), the presets, bad input."""
 
 from __future__ import annotations
 
@@ -7,7 +7,8 @@ import pytest
 
 from affect.expression.layout import PRESETS, preset, wavelet_slice
 from nicosim import paths
-from nicosim.wavelet import LedFace, rasterize, rasterize_batch, ricker
+from nicosim.wavelet import LedFace, draw_wavelets, rasterize, rasterize_batch, ricker
+from tests import nico_reference
 
 # -- helpers that read shapes off a matrix ---------------------------------------------------
 
@@ -96,7 +97,83 @@ def test_golden_matrices_of_the_presets() -> None:
         assert rasterize(code).to_text() + "\n" == expected, name
 
 
-# -- geometry and exactness ------------------------------------------------------------------
+# -- NICO's own drawing -----------------------------------------------------------------------
+
+
+def _random_codes(n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    codes = rng.uniform(-1, 1, size=(n, 16)).astype(np.float32)  # the code is float32
+    codes[: n // 20, 2] = 0.0  # flat brows (xStretch = 0)
+    codes[n // 20 : n // 10, 10] = 0.0  # flat lips
+    codes[n // 10 : n // 5] = np.round(codes[n // 10 : n // 5], 1)  # points on pixel edges
+    return codes
+
+
+def _matches_nico(codes: np.ndarray) -> None:
+    left, right, mouth = rasterize_batch(codes)
+    for i, code in enumerate(codes):
+        view = nico_reference.face_view(code)
+        for name, got in (("left_brow", left[i]), ("right_brow", right[i]), ("mouth", mouth[i])):
+            assert np.array_equal(got, view[name]), f"code #{i} {code.tolist()}: {name} differs"
+
+
+# NICO face software's trained presets at full precision (left, right, upper lip, lower lip).
+NICO_PRESETS = {
+    "anger": (
+        (-0.99951923, -0.00889372, 0.99983245, -0.14990053),
+        (-0.99873191, 0.08545645, 0.99995756, -0.04182587),
+        (0.99945402, -0.07992669, 0.99940026, 0.01424949),
+        (-0.99829715, -0.11406033, 0.9997558, 0.04432757),
+    ),
+    "happiness": (
+        (0.99983221, -0.07629592, 1.0, -0.04946393),
+        (0.99992925, -0.03617397, 0.99996203, -0.01813084),
+        (-0.96794784, -0.01458586, -0.9989453, 0.00975196),
+        (-0.95078206, -0.03179681, 1.0, 0.01479599),
+    ),
+    "neutral": (
+        (0.03521928, 0.0601279, 0.99998277, -0.05035896),
+        (0.01149672, 0.0500899, 0.99979389, -0.07785152),
+        (-0.026799461, -0.50599956, 0.99360126, -0.01208178),
+        (-0.025511968, -0.50718502, 0.99981982, -0.07333233),
+    ),
+    "sadness": (
+        (0.99999094, -0.03609413, 1.0, -0.05323452),
+        (0.99998903, -0.06230563, 0.99999368, -0.01770263),
+        (0.99979699, -0.902700145, 1.0, -0.002130153),
+        (0.99975657, -0.902467377, 1.0, -0.00777484),
+    ),
+}
+
+
+def test_presets_light_the_leds_nico_lights() -> None:
+    """The five presets, against NICO's drawing done with PIL itself."""
+    _matches_nico(np.stack(list(PRESETS.values())))
+
+
+def test_nicos_full_precision_presets() -> None:
+    """NICO's own numbers (float32, as the head holds a code) draw as NICO draws them."""
+    codes = np.array([np.concatenate(w) for w in NICO_PRESETS.values()], dtype=np.float32)
+    _matches_nico(codes)
+
+
+def test_random_codes_light_the_leds_nico_lights() -> None:
+    _matches_nico(_random_codes(1000, seed=3))
+
+
+def test_draw_wavelets_is_pils_line() -> None:
+    """One wavelet per image, widths 8 and 16, against PIL's ImageDraw.line directly."""
+    from PIL import Image
+
+    rng = np.random.default_rng(5)
+    params = rng.uniform(-1, 1, size=(300, 4))
+    params[:30, 2] = 0.0
+    for width in (8, 16):
+        drawn = draw_wavelets(params, width)
+        for p, got in zip(params, drawn, strict=True):
+            image = Image.new("L", (width, 8))
+            nico_reference.draw_wavelet(image, *(float(v) for v in p))
+            np.testing.assert_array_equal(got, np.asarray(image) > 0)
 
 
 def test_ricker_curve() -> None:
@@ -108,11 +185,29 @@ def test_ricker_curve() -> None:
     assert abs(t[np.argmin(r)]) == pytest.approx(t_min, abs=0.01)
 
 
+def test_strokes_span_the_panel() -> None:
+    """One sample per column: every column of every wavelet's image has a lit pixel when the
+    curve stays inside the panel (here: small stretches around the middle)."""
+    code = np.full(16, 0.0, dtype=np.float32)
+    for w in ("left_brow", "right_brow", "upper_lip", "lower_lip"):
+        code[wavelet_slice(w)] = [0.3, 0.1, 1.0, 0.0]
+    face = rasterize(code)
+    for m in face.arrays():
+        assert m.any(axis=0).all()
+
+
 def test_equal_brow_parameters_give_a_mirror_symmetric_face() -> None:
-    code = preset("anger")
+    """For equal numbers the right brow is the left one mirrored, where the curve stays inside
+    the panel; PIL truncates towards zero, so a point just outside the drawn image's top edge
+    lands on its top row while one just outside the bottom edge is dropped (anger's brows)."""
+    code = preset("happiness")
     code[wavelet_slice("right_brow")] = code[wavelet_slice("left_brow")]
     face = rasterize(code)
     assert np.array_equal(face.right_brow, face.left_brow[:, ::-1])
+    code = preset("anger")
+    code[wavelet_slice("right_brow")] = code[wavelet_slice("left_brow")]
+    face = rasterize(code)
+    assert not np.array_equal(face.right_brow, face.left_brow[:, ::-1])
 
 
 def test_offsets_move_the_stroke() -> None:
@@ -123,65 +218,18 @@ def test_offsets_move_the_stroke() -> None:
     assert mean_row(rasterize(up).mouth, range(16)) < mean_row(rasterize(base).mouth, range(16)) - 2
 
 
-def test_zero_x_stretch_is_a_vertical_stroke() -> None:
+def test_zero_x_stretch_is_a_flat_line() -> None:
+    """xStretch = 0 samples the curve at one t (= xOffset): a straight line across the panel."""
     code = preset("neutral")
-    code[wavelet_slice("left_brow")] = [1.0, 0.0, 0.0, 0.0]
+    code[wavelet_slice("left_brow")] = [0.5, 0.0, 0.0, 0.0]  # y = r(0) / 2: drawn row 6 of 8
     brow = rasterize(code).left_brow
-    assert np.flatnonzero(brow.any(axis=0)).tolist() == [4], "one column, at x = 0"
-
-
-def _reference_rasterize(
-    params: np.ndarray, shape: tuple[int, int], t_max: float, thick: float
-) -> np.ndarray:
-    """The same rule written plainly: per column, dense samples of the curve over the exact
-    t-interval that the column's x-interval spans, then the band test row by row."""
-    rows, cols = shape
-    ys, yo, xs, xo = (float(v) for v in params)
-    out = np.zeros(shape, dtype=bool)
-    edges = np.linspace(-1.1, 1.1, cols + 1)
-    row_h = 2.2 / rows
-    for c in range(cols):
-        if xs == 0.0:
-            if not edges[c] <= xo < edges[c + 1]:
-                continue
-            t_lo, t_hi = -t_max, t_max
-        else:
-            a, b = sorted(((edges[c] - xo) / xs, (edges[c + 1] - xo) / xs))
-            t_lo, t_hi = max(a, -t_max), min(b, t_max)
-            if t_hi <= t_lo:
-                continue
-        y = ys * ricker(np.linspace(t_lo, t_hi, 4001)) + yo
-        v_lo = (1.1 - y.max()) / row_h - thick / 2
-        v_hi = (1.1 - y.min()) / row_h + thick / 2
-        hits = [r for r in range(rows) if v_lo <= r + 0.5 <= v_hi]
-        if not hits:
-            mid = int(np.floor((v_lo + v_hi) / 2))
-            hits = [mid] if 0 <= mid < rows else []
-        for r in hits:
-            out[r, c] = True
-    return out
-
-
-def test_analytic_rasteriser_matches_dense_sampling() -> None:
-    rng = np.random.default_rng(3)
-    codes = rng.uniform(-1, 1, size=(150, 16)).astype(np.float32)  # the code is float32
-    codes[:10, 2] = 0.0  # some vertical brows (xStretch = 0)
-    for code in codes:
-        face = rasterize(code)
-        brow = _reference_rasterize(code[wavelet_slice("left_brow")], (8, 8), 2.0, 0.6)
-        upper = _reference_rasterize(code[wavelet_slice("upper_lip")], (8, 16), 1.0, 1.2)
-        lower = _reference_rasterize(code[wavelet_slice("lower_lip")], (8, 16), 1.0, 1.2)
-        np.testing.assert_array_equal(face.left_brow, brow)
-        np.testing.assert_array_equal(face.mouth, upper | lower)
+    assert np.flatnonzero(brow.any(axis=1)).tolist() == [1], "row 1, seen half turned"
+    assert brow[1].all()
 
 
 def test_batch_equals_single_codes() -> None:
-    """The vectorised batch path and the compiled one-code path agree exactly."""
-    rng = np.random.default_rng(0)
-    codes = rng.uniform(-1, 1, size=(2000, 16)).astype(np.float32)
-    codes[:100, 2] = 0.0  # vertical brows
-    codes[100:200, 10] = 0.0  # vertical lips
-    codes[200:300] = np.round(codes[200:300], 1)  # edges and centres hit exactly
+    """The batch path and the one-code path agree exactly."""
+    codes = _random_codes(2000, seed=0)
     left, right, mouth = rasterize_batch(codes)
     for i, code in enumerate(codes):
         assert rasterize(code) == LedFace(left[i], right[i], mouth[i])
