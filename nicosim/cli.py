@@ -13,6 +13,7 @@ import sys
 from collections.abc import Sequence
 
 import nicosim.commands
+from affect.errors import NicosimError
 from affect.io import SaveFileError
 from nicosim.errors import UserError
 
@@ -36,6 +37,8 @@ examples:
   nicosim train perception --out runs/perception  the MCCNN on generated synthetic actors
   nicosim encode clip.mp4 --checkpoint runs/perception/mccnn.pt   300-d features per 0.5 s
   nicosim train expression --out runs/expression  DDPG pre-training of the face (1000 episodes)
+  nicosim face --port /dev/ttyACM0 --emotion happiness   the same face on the real robot
+  nicosim face --emulate                         NICO's face firmware on a pseudo-terminal
 
 `nicosim COMMAND --help` explains each command's options.
 """
@@ -65,7 +68,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except (UserError, SaveFileError) as exc:
+    except (UserError, SaveFileError, NicosimError) as exc:
         print(f"nicosim {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
