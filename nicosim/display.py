@@ -19,8 +19,9 @@ class ExpressionDisplay(Protocol):
     """Shows 16-parameter expression codes (see :mod:`affect.expression.layout`)."""
 
     def set_expression(self, code: npt.ArrayLike, *, clip: bool = False) -> bool:
-        """Show ``code``; True when any LED changed. A bad code raises an error that names the
-        parameter (``clip`` clips values into [-1, 1] instead)."""
+        """Show ``code``; True when any LED changed. A bad code raises
+        :class:`~nicosim.errors.InvalidInput` naming the parameter (``clip`` clips values into
+        [-1, 1] instead)."""
         ...
 
     def close(self) -> None:

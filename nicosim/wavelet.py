@@ -42,6 +42,7 @@ import numpy as np
 import numpy.typing as npt
 
 from affect.expression.layout import CODE_SIZE, PARAMS, WAVELETS, validate_code, wavelet_slice
+from affect.types import BoolArray, Float64Array
 
 __all__ = [
     "BROW_SHAPE",
@@ -61,15 +62,12 @@ BROW_SHAPE: Final = (8, 8)
 MOUTH_SHAPE: Final = (8, 16)
 PANELS: Final = ("left_brow", "right_brow", "mouth")
 
-BoolArray = npt.NDArray[np.bool_]
-FloatArray = npt.NDArray[np.float64]
-
 # NICO's constants, computed in its order (Python floats, left to right).
 _A: Final = 2.0 * (np.pi**2) * (FREQ**2)
 _B: Final = -(np.pi**2) * (FREQ**2)
 
 
-def ricker(t: npt.ArrayLike) -> FloatArray:
+def ricker(t: npt.ArrayLike) -> Float64Array:
     """The Ricker ("Mexican hat") curve r(t) = (1 - 2 pi^2 f^2 t^2) exp(-pi^2 f^2 t^2), f = 0.2.
 
     Evaluated as NICO's face software evaluates it, operation for operation.
@@ -114,7 +112,7 @@ class LedFace:
         return "\n".join(blocks)
 
 
-def _points(params: FloatArray, width: int, height: int) -> npt.NDArray[np.int64]:
+def _points(params: Float64Array, width: int, height: int) -> npt.NDArray[np.int64]:
     """Integer pixel rows of the ``width`` sample points of each wavelet: (..., 4) -> (..., w).
 
     ``np.linspace``'s own arithmetic (start + i * step, the last point exactly ``stop``), then
@@ -162,7 +160,7 @@ def draw_wavelets(params: npt.ArrayLike, width: int, height: int = 8) -> BoolArr
     return _lit(_points(p, width, height), height)
 
 
-def _faces(params: FloatArray) -> tuple[BoolArray, BoolArray, BoolArray]:
+def _faces(params: Float64Array) -> tuple[BoolArray, BoolArray, BoolArray]:
     """(N, 4, 4) wavelet parameters -> the viewer's (left, right, mouth) matrices."""
     brows = params[:, :2].copy()
     brows[:, 1, :2] *= -1.0  # NICO draws the right brow with yStretch and yOffset negated
@@ -173,7 +171,7 @@ def _faces(params: FloatArray) -> tuple[BoolArray, BoolArray, BoolArray]:
     return brow[:, 0, ::-1, ::-1], brow[:, 1], mouth[:, ::-1, ::-1]
 
 
-def _params(arr: npt.NDArray[np.floating]) -> FloatArray:
+def _params(arr: npt.NDArray[np.floating]) -> Float64Array:
     return np.stack([arr[..., wavelet_slice(w)] for w in WAVELETS], axis=-2).astype(np.float64)
 
 
@@ -222,7 +220,7 @@ _WIDTHS: Final = np.array([BROW_SHAPE[1], BROW_SHAPE[1], MOUTH_SHAPE[1], MOUTH_S
 
 @numba.njit(cache=True)
 def _exp_args(
-    code: npt.NDArray[np.float32], t: FloatArray, arg: FloatArray
+    code: npt.NDArray[np.float32], t: Float64Array, arg: Float64Array
 ) -> None:  # pragma: no cover - compiled; checked against the numpy path in the tests
     """The sample points ``t`` of the four wavelets and the exponent ``B t^2`` (compiled).
 
@@ -244,8 +242,8 @@ def _exp_args(
 @numba.njit(cache=True)
 def _draw_one(
     code: npt.NDArray[np.float32],
-    t: FloatArray,
-    e: FloatArray,
+    t: Float64Array,
+    e: Float64Array,
     left: BoolArray,
     right: BoolArray,
     mouth: BoolArray,

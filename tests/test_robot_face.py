@@ -80,7 +80,9 @@ def emulator() -> Iterator[FirmwareEmulator]:
 
 
 def _face(emu: FirmwareEmulator, **kwargs: Any) -> NicoFace:
-    return NicoFace(emu.port, **{"boot_wait": 0, "reset_wait": 0, **kwargs})
+    """A driver for the emulator: no reset waits; a reply timeout that a busy machine's
+    scheduling cannot reach (the tests of a silent board set their own)."""
+    return NicoFace(emu.port, **{"boot_wait": 0, "reset_wait": 0, "reply_timeout": 5.0, **kwargs})
 
 
 # -- the protocol's bytes ----------------------------------------------------------------------
@@ -257,7 +259,7 @@ def test_a_reset_mid_face_sends_the_whole_face_again(emulator: FirmwareEmulator)
 
 
 def test_wrong_replies_after_three_tries_name_the_port(emulator: FirmwareEmulator) -> None:
-    with _face(emulator, reply_timeout=0.2) as face:
+    with _face(emulator) as face:
         emulator.inject(b"nonsense\r\n", times=3)
         with pytest.raises(
             FaceReplyError, match=r"wrong reply b'nonsense\\r\\n'.*after 3 tries"

@@ -33,9 +33,9 @@ from affect.data.synthetic_face import (
     render_head,
 )
 from affect.data.synthetic_voice import PROSODY, random_voice, synthesize
-from affect.data.writers import write_mp4
 from affect.emotions import EMOTIONS
 from affect.io import read_json, write_json
+from affect.media import write_mp4
 
 __all__ = ["RAVDESS_CODES", "SyntheticConfig", "generate", "render_clip"]
 
@@ -204,7 +204,7 @@ def generate(
             )
     else:
         write_json(
-            manifest, {"format": "nicosim-synthetic-actors", "version": 1, "config": asdict(cfg)}
+            manifest, {"format": "nicosim.synthetic_actors", "version": 1, "config": asdict(cfg)}
         )
     todo, paths = [], []
     for actor, emotion, intensity, statement, rep in clip_plan(cfg):

@@ -52,8 +52,10 @@ import numpy as np
 import numpy.typing as npt
 
 from affect.emotions import EMOTIONS
+from affect.errors import NicosimError
 from affect.expression.layout import CODE_SIZE, WAVELETS, validate_code, wavelet_slice
 from affect.expression.moods import validate_mood, validate_moods
+from affect.types import FloatArray
 
 __all__ = [
     "EXPRESSION_TABLE",
@@ -69,7 +71,6 @@ __all__ = [
     "target_table",
 ]
 
-FloatArray = npt.NDArray[np.float32]
 Target = tuple[float, float, float]  # (yStretch, yOffset, |xStretch|)
 
 _ARCH, _DIP, _FLAT = (1.0, 0.0, 1.0), (-1.0, 0.0, 1.0), (0.0, 0.0, 1.0)
@@ -195,7 +196,7 @@ def optimal_code(mood: npt.ArrayLike) -> FloatArray:
     return (validate_mood(mood) @ _TABLE).astype(np.float32)
 
 
-class RewardSourceError(RuntimeError):
+class RewardSourceError(NicosimError, RuntimeError):
     """A reward source failed or returned something that is not a reward."""
 
 

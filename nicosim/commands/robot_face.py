@@ -9,7 +9,7 @@ from typing import Any
 
 from affect.emotions import EMOTIONS, parse_emotion
 from affect.expression.layout import CODE_SIZE, preset, validate_code
-from nicosim.errors import UserError
+from nicosim.errors import InvalidInput
 
 __all__ = ["register"]
 
@@ -29,11 +29,11 @@ def _code(args: argparse.Namespace) -> Any:
         try:
             return validate_code(args.code, clip=args.clip, what="--code")
         except ValueError as exc:
-            raise UserError(str(exc)) from None
+            raise InvalidInput(str(exc)) from None
     try:
         return preset(parse_emotion(args.emotion))
     except ValueError as exc:
-        raise UserError(str(exc)) from None
+        raise InvalidInput(str(exc)) from None
 
 
 def _side_by_side(face: Any) -> str:
@@ -96,7 +96,7 @@ def _face(args: argparse.Namespace) -> int:
     acting = args.clear or args.calibrate or args.code is not None or args.emotion is not None
     if args.emulate:
         if args.port:
-            raise UserError("--emulate makes its own port: leave out --port")
+            raise InvalidInput("--emulate makes its own port: leave out --port")
         with FirmwareEmulator(baud=args.baud, panels=panels) as emulator:
             if not acting:
                 return _serve(emulator)
@@ -105,7 +105,7 @@ def _face(args: argparse.Namespace) -> int:
             print(f"the emulator's displays show:\n{_side_by_side(emulator.view())}")
         return 0
     if not acting:
-        raise UserError("say what to show: --emotion, --code, --calibrate or --clear")
+        raise InvalidInput("say what to show: --emotion, --code, --calibrate or --clear")
     with NicoFace(args.port, panels=panels, baud=args.baud, boot_wait=args.boot_wait) as face:
         print(_act(face, args))
     return 0

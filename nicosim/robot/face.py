@@ -277,7 +277,7 @@ class NicoFace:
         assert ser is not None
         try:
             ser.write(command)
-            reply = bytes(ser.read(len(expected)))
+            reply = self._read_line(ser, len(expected))
             if reply != expected:
                 time.sleep(0.02)  # the rest of a longer wrong reply, for the message
                 reply += bytes(ser.read(ser.in_waiting))
@@ -287,6 +287,16 @@ class NicoFace:
             raise FaceConnectionError(
                 self.port, f"the port went away mid-session (unplugged?): {exc}"
             ) from None
+
+    def _read_line(self, ser: serial.Serial, size: int) -> bytes:
+        """Read up to the first ``\\n`` (every reply ends with one), ``size`` bytes at most,
+        within the reply timeout; a short wrong reply returns at once."""
+        deadline = time.monotonic() + self._timeout()
+        line = b""
+        while len(line) < size and not line.endswith(b"\n") and time.monotonic() < deadline:
+            want = max(1, min(ser.in_waiting, size - len(line)))
+            line += bytes(ser.read(want))  # returns once ``want`` bytes came, or times out
+        return line
 
     def _reset(self) -> None:
         """Close and reopen the port, as NICO's software does after a wrong reply."""
