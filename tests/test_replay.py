@@ -180,6 +180,80 @@ def test_killed_replay_resumes_to_the_same_results(
     assert len(list((out / "P1" / "state").glob("step-*"))) == 1
 
 
+def _printed_mouths(text: str) -> list[str]:
+    """The mouths ``nicosim face --emulate`` printed, each face's 8 rows as one string."""
+    lines, mouths = text.splitlines(), []
+    for i, line in enumerate(lines):
+        if line.endswith("the face now shows:"):
+            mouths.append("\n".join(x.strip() for x in lines[i + 10 : i + 18]))
+    return mouths
+
+
+def test_robot_face_shows_the_faces_and_its_loss_loses_nothing(
+    setup: dict[str, Any],
+    uninterrupted: Path,
+    capsys: pytest.CaptureFixture[str],
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    """``--robot-face`` on the firmware emulator (another process): the robot shows the
+    dialogues' faces; it is unplugged mid-replay (the emulator stops); the replay logs it,
+    goes on in simulation, and its results are those of a replay without a robot."""
+    import queue
+    import threading
+
+    import numpy as np
+
+    from nicosim.wavelet import rasterize
+
+    emulator = subprocess.Popen(
+        [sys.executable, "-m", "nicosim.cli", "face", "--emulate"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=os.environ | {"PYTHONUNBUFFERED": "1"},
+    )
+    assert emulator.stdout is not None
+    port = emulator.stdout.readline().split()[4]
+    printed: queue.Queue[str] = queue.Queue()
+    threading.Thread(target=lambda: [printed.put(x) for x in emulator.stdout], daemon=True).start()
+    out = setup["root"] / "robot"
+    progress = out / "P1" / "state" / "progress.json"
+
+    def unplug() -> None:  # after two of P1's dialogues, the robot goes away
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline:
+            if progress.is_file() and json.loads(progress.read_text())["done"] >= 2:
+                break
+            time.sleep(0.05)
+        emulator.send_signal(signal.SIGINT)
+
+    threading.Thread(target=unplug, daemon=True).start()
+    argv = ["replay", "--out", str(out), "--no-video", "--robot-face", port, *setup["args"]]
+    with caplog.at_level("WARNING", logger="nicosim.replay.mirror"):
+        assert main(argv) == 0
+    emulator.communicate(timeout=30)
+    assert f"NICO's face on {port} shows the replay's faces" in capsys.readouterr().err
+    [lost] = [r.getMessage() for r in caplog.records]  # logged once
+    assert lost.startswith("P1, ") and port in lost
+    assert "the robot's face is lost" in lost and "goes on in simulation alone" in lost
+    for pid in ("P1", "P2"):
+        assert _stable(_rows(out, pid)) == _stable(_rows(uninterrupted, pid))
+    text = ""
+    while not printed.empty():
+        text += printed.get()
+    mouths = _printed_mouths(text)
+    rows = _rows(out, "P1")
+
+    def mouth(code: list[float]) -> str:
+        m = rasterize(np.array(code, dtype=np.float32)).mouth
+        return "\n".join("".join("#" if v else "." for v in row) for row in m)
+
+    shown = [m for m in mouths if m in (mouth(rows[0]["code"]), mouth(rows[1]["code"]))]
+    assert shown[:2] == [mouth(rows[0]["code"]), mouth(rows[1]["code"])], text
+    assert "robot_face" in rows[0]["seconds"]
+    assert not any("robot_face" in r["seconds"] for r in _rows(out, "P2"))
+
+
 def test_human_ratings_from_stdin_are_learnt_and_never_lost(setup: dict[str, Any]) -> None:
     out = setup["root"] / "human"
     cmd = _command(out, "--reward", "human", "--no-video", *setup["args"], "--participants", "1")

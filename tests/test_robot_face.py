@@ -273,6 +273,8 @@ def test_a_silent_board(emulator: FirmwareEmulator) -> None:
     emulator.inject(None, times=3)
     with pytest.raises(FaceReplyError, match=r"no reply to b'neutral' after 3 tries"):
         _face(emulator, reply_timeout=0.2)
+    with _face(emulator):  # the port was let go: the board answers again now
+        assert emulator.view() == rasterize(preset("neutral"))
 
 
 def test_a_firmware_that_does_not_know_the_command(emulator: FirmwareEmulator) -> None:

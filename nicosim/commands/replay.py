@@ -9,6 +9,7 @@ with ``--resume``, to exactly the results of an uninterrupted run.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import time
 from pathlib import Path
@@ -25,6 +26,7 @@ examples:
   nicosim replay --out runs/me --participants 1 --reward human   you rate NICO's faces
   nicosim replay --out runs/ravdess --data ~/RAVDESS            real actors (RAVDESS layout)
   nicosim replay --training-story my.toml --evaluation-story my_eval.toml --out runs/mine
+  nicosim replay --out out --robot-face /dev/ttyACM0   every face on the robot as well
 """
 
 
@@ -64,6 +66,15 @@ def register(subparsers: Any) -> None:
     p.add_argument("--cache", type=Path, help="models cache (default ~/.cache/nicosim)")
     p.add_argument("--no-video", action="store_true", help="skip the story videos")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    g = p.add_argument_group("NICO's physical face")
+    g.add_argument(
+        "--robot-face",
+        metavar="PORT",
+        help="show every face on the robot too (its serial port, or 'auto' to find it); "
+        "the participants then take turns; if the robot goes away, the replay logs it and "
+        "goes on in simulation",
+    )
+    g.add_argument("--robot-panels", type=Path, metavar="FILE", help="panel file (nicosim face)")
     g = p.add_argument_group("online learning and raters")
     g.add_argument(
         "--updates-per-dialogue",
@@ -156,45 +167,62 @@ def replay_command(args: argparse.Namespace) -> int:
         )
     except (FileNotFoundError, ValueError) as exc:
         raise InvalidInput(str(exc)) from None
-    cache: Path = args.cache or default_cache()
-    models = ensure_models(cache, mcfg)
-    if args.data is None:
-        key = mcfg.key("seed", "difficulty")
-        folder = cache / f"participants-v2-{key}"  # v2: encoded reproducibly (ultrafast)
-        recordings = synthetic_recordings(folder, args.seed, args.difficulty)
-    t1 = time.perf_counter()
-    try:
-        rows = run_replay(
-            args.out,
-            users,
-            stories,
-            models,
-            cfg,
-            oracle,
-            recordings,
-            resume=args.resume,
-            overwrite=args.overwrite,
-            workers=args.workers,
-            progress=not args.quiet,
-        )
-    except KeyboardInterrupt:
-        print(
-            f"interrupted: every completed dialogue is saved in {args.out}; the same command "
-            "with --resume continues from there, to the results of an uninterrupted run",
-            file=sys.stderr,
-        )
-        raise
-    except RatingStopped:
-        print(
-            f"stopped: every rating given is kept in {args.out}/<participant>/ratings.json; "
-            "run the same command with --resume to go on"
-        )
+    with _robot_face(args) as robot:  # a wrong port stops here, before the models
+        cache: Path = args.cache or default_cache()
+        models = ensure_models(cache, mcfg)
+        if args.data is None:
+            key = mcfg.key("seed", "difficulty")
+            folder = cache / f"participants-v2-{key}"  # v2: encoded reproducibly (ultrafast)
+            recordings = synthetic_recordings(folder, args.seed, args.difficulty)
+        t1 = time.perf_counter()
+        try:
+            rows = run_replay(
+                args.out,
+                users,
+                stories,
+                models,
+                cfg,
+                oracle,
+                recordings,
+                resume=args.resume,
+                overwrite=args.overwrite,
+                workers=args.workers,
+                progress=not args.quiet,
+                robot_face=robot,
+            )
+        except KeyboardInterrupt:
+            print(
+                f"interrupted: every completed dialogue is saved in {args.out}; the same command "
+                "with --resume continues from there, to the results of an uninterrupted run",
+                file=sys.stderr,
+            )
+            raise
+        except RatingStopped:
+            print(
+                f"stopped: every rating given is kept in {args.out}/<participant>/ratings.json; "
+                "run the same command with --resume to go on"
+            )
+            return 0
+        seconds = {
+            "models": round(t1 - t0, 1),
+            "replay": round(time.perf_counter() - t1, 1),
+            **{f"build_{k}": v for k, v in models.seconds.items()},
+        }
+        page = write_outputs(args.out, rows, users, stories, models, cfg, oracle, seconds)
+        print(f"open {page}")
         return 0
-    seconds = {
-        "models": round(t1 - t0, 1),
-        "replay": round(time.perf_counter() - t1, 1),
-        **{f"build_{k}": v for k, v in models.seconds.items()},
-    }
-    page = write_outputs(args.out, rows, users, stories, models, cfg, oracle, seconds)
-    print(f"open {page}")
-    return 0
+
+
+def _robot_face(args: argparse.Namespace) -> Any:
+    """NICO's physical face for ``--robot-face`` (a context manager), else a null one."""
+    if args.robot_face is None:
+        if args.robot_panels is not None:
+            raise InvalidInput("--robot-panels needs --robot-face")
+        return contextlib.nullcontext(None)
+    from nicosim.robot.face import NicoFace
+    from nicosim.robot.panels import DEFAULT_PANELS, load_panels
+
+    panels = load_panels(args.robot_panels) if args.robot_panels else DEFAULT_PANELS
+    face = NicoFace(None if args.robot_face == "auto" else args.robot_face, panels=panels)
+    print(f"NICO's face on {face.port} shows the replay's faces", file=sys.stderr)
+    return face

@@ -30,6 +30,7 @@ from typing import Any
 
 from affect.data.synthetic import SyntheticConfig
 from affect.expression.appropriateness import AppropriatenessOracle
+from nicosim.display import ExpressionDisplay
 from nicosim.errors import InvalidInput
 from nicosim.replay.log import LOG_JSONL, MOOD_PNG, VIDEO_MP4, DialogueRow
 from nicosim.replay.models import Models
@@ -76,6 +77,8 @@ class Job:
     resume: bool
     queue: Any = None
     """Where each completed dialogue's row is put (progress), or None."""
+    mirror: Any = None
+    """A :class:`~nicosim.replay.mirror.Mirror` to NICO's physical face (in-process only)."""
     input_fn: Callable[[str], str] | None = None
     """For ``human``: how answers are read (default :func:`input`)."""
 
@@ -131,6 +134,8 @@ def run_job(job: Job) -> list[DialogueRow]:
         face_size=job.config.face_size,
         on_dialogue=job.queue.put if job.queue is not None else None,
     )
+    if job.mirror is not None:
+        session.mirror = job.mirror
     rows = session.run(job.resume)
     from nicosim.replay.figures import plot_mood_evolution
 
@@ -181,9 +186,17 @@ def run_replay(
     workers: int = 2,
     progress: bool = True,
     input_fn: Callable[[str], str] | None = None,
+    robot_face: ExpressionDisplay | None = None,
 ) -> dict[str, list[DialogueRow]]:
-    """Replay the stories for every participant; return their log rows by participant id."""
+    """Replay the stories for every participant; return their log rows by participant id.
+
+    With ``robot_face`` (NICO's physical face, or any display), every face is shown there too,
+    the participants one after another (:mod:`nicosim.replay.mirror`: if it goes away, the
+    replay logs it and goes on in simulation; the results are the same either way).
+    """
     from tqdm import tqdm
+
+    from nicosim.replay.mirror import Mirror
 
     _prepare(out, users, resume, overwrite)
     key = run_key(users, stories, models, cfg, oracle, recordings)
@@ -191,7 +204,8 @@ def run_replay(
         _check_resumable(out, users, key)
     total = len(users) * sum(len(s) for s in stories)
     human = cfg.reward == "human"
-    workers = 1 if human else max(1, min(workers, len(users)))
+    one_display = robot_face is not None  # one robot: the participants take turns
+    workers = 1 if human or one_display else max(1, min(workers, len(users)))
     done = sum(ParticipantState.of(out / u.pid, key).done() for u in users) if resume else 0
     bar = tqdm(total=total, initial=done, desc="replay", unit="dialogue",
                disable=not progress or human)  # fmt: skip
@@ -202,8 +216,9 @@ def run_replay(
     try:
         if workers == 1:
             results = {}
+            mirror = Mirror(robot_face)
             for job in jobs:
-                job.queue = _BarQueue(bar)
+                job.queue, job.mirror = _BarQueue(bar), mirror
                 results[job.user.pid] = run_job(job)
         else:
             results = _run_parallel(jobs, workers, bar)

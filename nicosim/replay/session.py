@@ -4,14 +4,15 @@ For each dialogue (paper, section III-B): the participant's clip goes through
 :class:`affect.empathy.EmpathyChain`: perception (the MCCNN's 300-d features per 0.5 s window),
 the Perception GWR, the participant's affective memory and the robot's mood toward them, and
 the actor, which turns the mood into a face (with exploration noise while the training story is
-told). The head renders it, the participant rates it (their rating is the reward) and the
+told). The head renders it (and NICO's physical face shows it too, with ``--robot-face``:
+:mod:`nicosim.replay.mirror`), the participant rates it (their rating is the reward) and the
 annotators judge it. Each rated training interaction goes into the participant's online replay
 buffer and the agent, which starts from the pre-trained actor, is trained from it at once.
 
 The evaluation story is only rated. The pre-trained actor's face for the same mood (the
 ``baseline``, kept as ``faces/*-pretrained.png``) is rated too, by the same participant and
 annotators, so the two actors are compared on exactly the same moods; a person rates the two
-blind (:mod:`nicosim.replay.rating`). Each dialogue is one
+blind (:mod:`nicosim.replay.rating`); the robot shows only NICO's own face. Each dialogue is one
 :class:`~nicosim.replay.log.DialogueRow`. A dialogue whose clip is missing or unreadable is logged
 as ``skipped`` with the reason, and the story goes on with the face unchanged.
 """
@@ -47,6 +48,7 @@ from nicosim.replay.log import (
     face_path,
     write_log,
 )
+from nicosim.replay.mirror import Mirror
 from nicosim.replay.raters import AnnotatorPanel
 from nicosim.replay.rating import Learner, rate_and_learn
 from nicosim.replay.state import ParticipantState
@@ -75,6 +77,8 @@ class Session:
     state: ParticipantState
     face_size: tuple[int, int] = (320, 240)
     on_dialogue: Callable[[DialogueRow], None] | None = None
+    mirror: Mirror = field(default_factory=lambda: Mirror(None))
+    """Shows each face on NICO's physical face too (see :mod:`nicosim.replay.mirror`)."""
     rows: list[DialogueRow] = field(default_factory=list)
 
     def plan(self) -> list[tuple[Phase, int, Dialogue]]:
@@ -123,6 +127,7 @@ class Session:
         touched."""
         head.set_expression(self._face())
         head.render("front", *self.face_size)
+        self.mirror.show(self._face(), f"{self.user.pid}, the story's start")
         scratch = IntrinsicEmotions(self.perception_gwr, intrinsic.config, seed=0)
         scratch.interact(self.perception_gwr.gwr.weights[:2])
 
@@ -175,6 +180,9 @@ class Session:
         head.set_expression(code)
         image = head.render("front", *self.face_size)
         seconds["render"] = time.perf_counter() - t
+        robot = self.mirror.show(code, f"{user.pid}, {phase} story, dialogue {index + 1}")
+        if robot is not None:
+            seconds["robot_face"] = robot  # not part of the face's latency in the simulator
         face = face_path(step, phase, index)
         write_png(self.folder / face, image)
         row["windows"] = len(enc.features)

@@ -192,7 +192,11 @@ class NicoFace:
     # -- the line --------------------------------------------------------------------------
     def _connect(self) -> None:
         self._open()
-        self._command(protocol.PROBE, protocol.PROBE_REPLY)
+        try:
+            self._command(protocol.PROBE, protocol.PROBE_REPLY)
+        except BaseException:
+            self._close_port()  # a face that does not answer is not held open
+            raise
         self._forget()
 
     def _open(self) -> None:
