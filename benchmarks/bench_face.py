@@ -22,7 +22,8 @@ the simulator's). Figures:
   changed display of one face), beside ``panel_command_ms_max``, the longest single display's
   command on the line (the mouth's) and ``panel_gap_ms_max``, the longest wait between two
   displays of one face (which should not exceed one display's command);
-- ``rasterize_batch_codes_per_s``: :func:`nicosim.wavelet.rasterize_batch` on batches of 1000.
+- ``rasterize_batch_codes_per_s``: :func:`nicosim.wavelet.rasterize_batch` on batches of 1000;
+  ``rasterize_one_us``: one code, as the head draws a frame's.
 
 The best of ``--rounds`` runs is kept (the machine is shared; ``load_average_1min`` says how
 busy it was); latency percentiles come from that run.
@@ -39,11 +40,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from affect.expression.layout import validate_code
 from nicosim.robot import protocol
 from nicosim.robot.emulator import FirmwareEmulator
 from nicosim.robot.face import NicoFace
 from nicosim.robot.panels import DEFAULT_PANELS
-from nicosim.wavelet import rasterize, rasterize_batch
+from nicosim.wavelet import rasterize, rasterize_batch, rasterize_valid
 
 
 def _limit_seconds(codes: np.ndarray, baud: int) -> tuple[float, list[int]]:
@@ -128,6 +130,13 @@ def main() -> None:
         t = time.perf_counter()
         rasterize_batch(batch)
         rate = max(rate, len(batch) / (time.perf_counter() - t))
+    one = [validate_code(c) for c in batch]
+    single = float("inf")
+    for _ in range(3):
+        t = time.perf_counter()
+        for c in one:
+            rasterize_valid(c)
+        single = min(single, (time.perf_counter() - t) / len(one))
     result = {
         "baud": args.baud,
         "faces": args.faces,
@@ -146,6 +155,7 @@ def main() -> None:
         "panel_command_ms_max": round(mouth_s * 1e3, 2),
         "round_trip_exact": all(r.exact for r in runs),
         "rasterize_batch_codes_per_s": round(rate),
+        "rasterize_one_us": round(single * 1e6, 2),
         "rounds": args.rounds,
         "load_average_1min": round(os.getloadavg()[0], 2),
         "cpus": os.cpu_count(),
