@@ -27,6 +27,7 @@ from gymnasium import spaces
 from affect.emotions import NUM_EMOTIONS
 from affect.expression.layout import CODE_SIZE
 from nicosim import tasks
+from nicosim.errors import InvalidInput
 
 __all__ = ["ENV_ID", "ExpressEnv"]
 
@@ -53,7 +54,7 @@ class ExpressEnv(gymnasium.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]
         **task_kwargs: Any,
     ) -> None:
         if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+            raise InvalidInput(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
         self.render_size = (render_width, render_height)
         task_kwargs.setdefault("random", 0)

@@ -164,11 +164,18 @@ class NicoHead:
         Raises:
             InvalidInput: wrong length, NaN, or (without ``clip``) values outside [-1, 1].
         """
-        try:
-            self._code = validate_code(code, clip=clip)
-        except ValueError as exc:
-            raise InvalidInput(str(exc)) from None
-        leds = rasterize_valid(self._code)
+        return self.show_valid(validate_code(code, clip=clip))
+
+    def show_valid(self, code: npt.NDArray[np.float32]) -> bool:
+        """:meth:`set_expression` for a code already validated (a float32 vector of 16 in
+        [-1, 1], e.g. from :func:`affect.expression.layout.validate_code`): the public entry
+        points validate once and pass trusted arrays inward.
+
+        Returns:
+            True when the LEDs changed.
+        """
+        self._code = code
+        leds = rasterize_valid(code)
         self._leds = leds
         return self._textures.write(leds)  # compares panel by panel, writes what changed
 

@@ -14,6 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from affect.emotions import EMOTIONS, parse_emotion
+from affect.errors import InvalidInput
 from affect.types import FloatArray
 
 __all__ = [
@@ -76,22 +77,23 @@ def validate_code(
         what: how the caller names the value, for the error message.
 
     Raises:
-        ValueError: wrong length, non-finite values, or (without ``clip``) values outside [-1, 1].
+        InvalidInput: (a ValueError) wrong length, non-finite values, or (without ``clip``)
+            values outside [-1, 1]; the message names the parameter.
     """
     arr = np.asarray(code, dtype=np.float64)
     if arr.shape != (CODE_SIZE,):
-        raise ValueError(f"{what} must have {CODE_SIZE} numbers, got shape {arr.shape}")
+        raise InvalidInput(f"{what} must have {CODE_SIZE} numbers, got shape {arr.shape}")
     bad = ~np.isfinite(arr)
     if bad.any():
         names = ", ".join(PARAM_NAMES[i] for i in np.flatnonzero(bad))
-        raise ValueError(f"{what} has non-finite values at {names}")
+        raise InvalidInput(f"{what} has non-finite values at {names}")
     if clip:
         arr = np.clip(arr, -1.0, 1.0)
     else:
         out = np.abs(arr) > 1.0 + 1e-6
         if out.any():
             i = int(np.flatnonzero(out)[0])
-            raise ValueError(
+            raise InvalidInput(
                 f"{what}: {PARAM_NAMES[i]} = {arr[i]:.4g} is outside [-1, 1]"
                 + (f" (and {int(out.sum()) - 1} more)" if out.sum() > 1 else "")
             )
@@ -124,7 +126,8 @@ def _code(
 
 
 # The expressions the paper's network learned, as shipped with the NICO face software
-# (rounded to two decimals; see docs/design.md). Surprise has anger's open mouth and sadness's brows.
+# (rounded to two decimals; see docs/design.md). Surprise has anger's open mouth and sadness's
+# brows.
 _ANGER_MOUTH = ((1.00, -0.08, 1.00, 0.01), (-1.00, -0.11, 1.00, 0.04))
 _SAD_BROWS = ((1.00, -0.04, 1.00, -0.05), (1.00, -0.06, 1.00, -0.02))
 PRESETS: Final[dict[str, FloatArray]] = {

@@ -15,6 +15,7 @@ from typing import Any
 
 from dm_control.rl import control
 
+from nicosim.errors import InvalidInput
 from nicosim.tasks import nico_head
 
 __all__ = ["ALL_TASKS", "BENCHMARKING", "DOMAINS", "TASKS_BY_DOMAIN", "load"]
@@ -51,18 +52,19 @@ def load(
             colours, so True is refused.
 
     Raises:
-        ValueError: unknown domain or task (the message lists the valid ones), or
+        InvalidInput: (a ValueError) unknown domain or task (the message lists the valid
+            ones), or
             ``visualize_reward=True``.
     """
     if domain_name not in DOMAINS:
-        raise ValueError(f"unknown domain {domain_name!r}; domains: {', '.join(sorted(DOMAINS))}")
+        raise InvalidInput(f"unknown domain {domain_name!r}; domains: {', '.join(sorted(DOMAINS))}")
     suite = DOMAINS[domain_name].SUITE
     if task_name not in suite:
-        raise ValueError(
+        raise InvalidInput(
             f"unknown task {task_name!r} in domain {domain_name!r}; tasks: {', '.join(suite)}"
         )
     if visualize_reward:
-        raise ValueError("the nico_head tasks do not visualise rewards (no reward colours)")
+        raise InvalidInput("the nico_head tasks do not visualise rewards (no reward colours)")
     kwargs = dict(task_kwargs or {})
     if environment_kwargs is not None:
         kwargs["environment_kwargs"] = environment_kwargs

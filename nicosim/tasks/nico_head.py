@@ -80,7 +80,7 @@ class Physics(mujoco.Physics):
         if self._head is None:
             self._head = NicoHead(self)
         if not self._code_shown and self._code is not None:
-            self._head.set_expression(self._code)
+            self._head.show_valid(self._code)
             self._code_shown = True
         return self._head
 
@@ -96,10 +96,11 @@ class Physics(mujoco.Physics):
         Raises:
             InvalidInput: wrong length, NaN, or (without ``clip``) values outside [-1, 1].
         """
-        try:
-            self._code = validate_code(code, clip=clip)
-        except ValueError as exc:  # the same message as NicoHead.set_expression's
-            raise InvalidInput(str(exc)) from None
+        self.show_valid(validate_code(code, clip=clip))
+
+    def show_valid(self, code: npt.NDArray[np.float32]) -> None:
+        """:meth:`set_expression` for a code already validated (the task's action)."""
+        self._code = code
         self._code_shown = False
 
     def leds(self) -> np.ndarray:
@@ -220,9 +221,9 @@ class ExpressTask(base.Task):
         """Light the LEDs with the action (validated; see ``clip_actions``)."""
         try:
             code = validate_code(action, clip=self.clip_actions, what="action")
-        except ValueError as exc:
+        except InvalidInput as exc:
             raise InvalidInput(f"{exc} (the action spec is 16 values in [-1, 1])") from None
-        physics.set_expression(code)
+        physics.show_valid(code)  # validated once, here
 
     def after_step(self, physics: Physics) -> None:
         """Ask the reward source about the face now shown; the episode is over."""
