@@ -53,8 +53,7 @@ def load(
 
     Raises:
         InvalidInput: (a ValueError) unknown domain or task (the message lists the valid
-            ones), or
-            ``visualize_reward=True``.
+            ones), or ``visualize_reward=True``.
     """
     if domain_name not in DOMAINS:
         raise InvalidInput(f"unknown domain {domain_name!r}; domains: {', '.join(sorted(DOMAINS))}")
