@@ -26,10 +26,7 @@ examples:
 
 def _code(args: argparse.Namespace) -> Any:
     if args.code is not None:
-        try:
-            return validate_code(args.code, clip=args.clip, what="--code")
-        except ValueError as exc:
-            raise InvalidInput(str(exc)) from None
+        return validate_code(args.code, clip=args.clip, what="--code")
     try:
         return preset(parse_emotion(args.emotion))
     except ValueError as exc:

@@ -131,11 +131,7 @@ class NicoFace:
             InvalidInput: wrong length, NaN, or (without ``clip``) values outside [-1, 1].
             FaceConnectionError, FaceReplyError: see the class.
         """
-        try:
-            valid = validate_code(code, clip=clip)
-        except ValueError as exc:
-            raise InvalidInput(str(exc)) from None
-        return self.show(rasterize_valid(valid))
+        return self.show(rasterize_valid(validate_code(code, clip=clip)))
 
     def show(self, matrices: LedFace | Mapping[str, npt.ArrayLike]) -> bool:
         """Show LED matrices as a viewer sees them (a :class:`LedFace`, or a mapping of
