@@ -16,7 +16,10 @@ from typing import Any
 
 from nicosim.errors import InvalidInput
 
-__all__ = ["register", "replay_command"]
+__all__ = ["EXIT_UNFINISHED", "described", "register", "replay_command"]
+
+EXIT_UNFINISHED = 3
+"""Exit code of a ``--reward human`` replay whose input ended before the last rating."""
 
 _EPILOG = """\
 examples:
@@ -28,42 +31,80 @@ examples:
 """
 
 
+_RUN_ONLY = ("help", "out", "resume", "overwrite", "workers", "quiet")
+"""Options that do not change a replay's results: never saved, never a contradiction."""
+_OVERRIDABLE = ("cache",)
+"""Saved (a resume finds the models where they were), but another given value is no conflict."""
+_PATHS = ("data", "training_story", "evaluation_story", "appropriateness")
+_SETTINGS: dict[str, tuple[str, Any, str]] = {}
+"""Every other option: its dest -> (option, real default, help), filled by :func:`register`."""
+
+
 def register(subparsers: Any) -> None:
     """Add ``nicosim replay``."""
+    import dataclasses
+
     from nicosim.replay.models import ModelsConfig
     from nicosim.replay.rating import Learner
+    from nicosim.training.perception import PerceptionTraining
 
     m, lr = ModelsConfig(), Learner()
+    epochs = {f.name: f.default for f in dataclasses.fields(PerceptionTraining)}
     p = subparsers.add_parser(
         "replay",
         help="synthetic participants tell NICO stories; NICO learns from their ratings",
         description="Replay the paper's user study in simulation: each participant tells a\n"
         "21-dialogue training story (NICO learns online from their ratings) and a 10-dialogue\n"
         "evaluation story rated by them and by simulated annotators. Writes videos, the mood\n"
-        "and appropriateness figures, logs and OUT/index.md.",
+        "and appropriateness figures, logs and OUT/index.md. The settings are saved in OUT:\n"
+        "--resume continues with them, and refuses an option that contradicts one.",
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
     p.add_argument("--participants", type=int, default=6, help="participants (default 6)")
     p.add_argument("--seed", type=int, default=0, help="seeds everything (default 0)")
-    p.add_argument("--reward", choices=("scripted", "human"), default="scripted")
+    p.add_argument(
+        "--reward",
+        choices=("scripted", "human"),
+        default="scripted",
+        help="who rates the faces: the participant's script, or you at the terminal "
+        "(default scripted)",
+    )
     p.add_argument(
         "--data",
         type=Path,
         help="a data set folder: its last actors are the participants, the others train the "
-        "perception",
+        "perception (default: synthetic actors)",
     )
-    p.add_argument("--dataset", choices=("ravdess", "savee"), default="ravdess")
-    p.add_argument("--training-story", type=Path, help="story file (default: the built-in one)")
-    p.add_argument("--evaluation-story", type=Path, help="story file (default: built-in)")
-    p.add_argument("--appropriateness", type=Path, help="JSON table of the oracle")
-    p.add_argument("--resume", action="store_true", help="continue the replay in --out")
+    p.add_argument(
+        "--dataset",
+        choices=("ravdess", "savee"),
+        default="ravdess",
+        help="layout of --data (default ravdess)",
+    )
+    p.add_argument(
+        "--training-story", type=Path, help="story file (TOML; default: the built-in one)"
+    )
+    p.add_argument(
+        "--evaluation-story", type=Path, help="story file (TOML; default: the built-in one)"
+    )
+    p.add_argument(
+        "--appropriateness",
+        type=Path,
+        help="JSON table of the oracle (default: the built-in table)",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the replay in --out with its saved settings",
+    )
     p.add_argument("--overwrite", action="store_true", help="delete a replay in --out first")
     p.add_argument("--workers", type=int, default=2, help="participants in parallel (default 2)")
-    p.add_argument("--cache", type=Path, help="models cache (default ~/.cache/nicosim)")
+    p.add_argument("--cache", type=Path, help="models cache (default: $NICOSIM_CACHE, else "
+                   "~/.cache/nicosim)")  # fmt: skip
     p.add_argument("--no-video", action="store_true", help="skip the story videos")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
     g = p.add_argument_group("online learning and raters")
     g.add_argument(
         "--updates-per-dialogue",
@@ -71,17 +112,141 @@ def register(subparsers: Any) -> None:
         default=lr.updates_per_dialogue,
         help=f"DDPG updates after each rated dialogue (default {lr.updates_per_dialogue})",
     )
-    g.add_argument("--batch-size", type=int, default=lr.batch_size, help=f"default {lr.batch_size}")
+    g.add_argument(
+        "--batch-size",
+        type=int,
+        default=lr.batch_size,
+        help=f"DDPG batch size of the online updates (default {lr.batch_size})",
+    )
     g.add_argument("--annotators", type=int, default=10, help="simulated annotators (default 10)")
     g = p.add_argument_group("models (built once, then cached)")
-    g.add_argument("--actors", type=int, default=m.actors, help="synthetic training actors")
-    g.add_argument("--statements", type=int, default=m.statements, help="per synthetic actor")
-    g.add_argument("--difficulty", type=float, default=m.difficulty)
+    g.add_argument(
+        "--actors",
+        type=int,
+        default=m.actors,
+        help=f"synthetic actors the perception trains on (default {m.actors})",
+    )
+    g.add_argument(
+        "--statements",
+        type=int,
+        default=m.statements,
+        help=f"statements per synthetic actor, 1 or 2 (default {m.statements})",
+    )
+    g.add_argument(
+        "--difficulty",
+        type=float,
+        default=m.difficulty,
+        help=f"synthetic difficulty, >= 0 (default {m.difficulty:g})",
+    )
     for stage in ("vision", "audio", "joint"):
-        g.add_argument(f"--epochs-{stage}", type=int, help="perception epochs (default: its own)")
-    g.add_argument("--gwr-epochs", type=int, default=m.gwr_epochs)
-    g.add_argument("--expression-episodes", type=int, default=m.expression_episodes)
+        g.add_argument(
+            f"--epochs-{stage}",
+            type=int,
+            help=f"perception epochs of the {stage} stage (default {epochs[f'epochs_{stage}']})",
+        )
+    g.add_argument(
+        "--gwr-epochs",
+        type=int,
+        default=m.gwr_epochs,
+        help=f"Perception GWR epochs (default {m.gwr_epochs})",
+    )
+    g.add_argument(
+        "--expression-episodes",
+        type=int,
+        default=m.expression_episodes,
+        help=f"DDPG pre-training episodes of the face (default {m.expression_episodes})",
+    )
+    # The settings are absent from the parsed options unless given, so that --resume can
+    # tell a given option from a default; replay_command fills in the defaults.
+    for action in p._actions:
+        if action.dest not in _RUN_ONLY:
+            option = max(action.option_strings, key=len)
+            _SETTINGS[action.dest] = (option, action.default, action.help or "")
+            action.default = argparse.SUPPRESS
     p.set_defaults(func=replay_command)
+
+
+def _plain(dest: str, value: Any) -> Any:
+    """A setting as saved (JSON): paths absolute."""
+    if isinstance(value, Path):
+        return str(value.expanduser().resolve())
+    return value
+
+
+def _settings(args: argparse.Namespace) -> dict[str, Any]:
+    """The replay's settings: given options, else (with --resume) the saved ones, else defaults.
+
+    Raises:
+        InvalidInput: with --resume, a given option contradicts the saved one.
+    """
+    from nicosim.replay.run import read_settings
+
+    given = {d: _plain(d, getattr(args, d)) for d in _SETTINGS if hasattr(args, d)}
+    saved = read_settings(args.out) if args.resume else None
+    settings = {d: _plain(d, default) for d, (_, default, _) in _SETTINGS.items()}
+    if saved is not None:
+        for dest, value in given.items():
+            if dest in saved and saved[dest] != value and dest not in _OVERRIDABLE:
+                option = _SETTINGS[dest][0]
+                raise InvalidInput(
+                    f"{option} {_shown(value)} contradicts the replay in {args.out}, saved "
+                    f"with {option} {_shown(saved[dest])}: leave {option} out to continue it "
+                    "as it was started, or give another --out folder for new settings"
+                )
+        settings |= {d: v for d, v in saved.items() if d in settings}
+    settings |= given
+    for dest, value in settings.items():
+        setattr(args, dest, Path(value) if dest in _PATHS and value is not None else value)
+    return settings
+
+
+def _shown(value: Any) -> str:
+    if value is None:
+        return "(not given)"
+    if isinstance(value, bool):
+        return "(given)" if value else "(not given)"
+    return str(value)
+
+
+def _check_numbers(args: argparse.Namespace) -> None:
+    """Refuse values no replay can run with, before anything is built or written."""
+    import math
+
+    bounds = (
+        ("--participants", args.participants, 1),
+        ("--annotators", args.annotators, 1),
+        ("--actors", args.actors, 2),
+        ("--workers", args.workers, 1),
+        ("--batch-size", args.batch_size, 1),
+        ("--updates-per-dialogue", args.updates_per_dialogue, 0),
+        ("--seed", args.seed, 0),
+        ("--gwr-epochs", args.gwr_epochs, 1),
+        ("--expression-episodes", args.expression_episodes, 1),
+        *((f"--epochs-{s}", getattr(args, f"epochs_{s}"), 1) for s in ("vision", "audio", "joint")),
+    )
+    for option, value, least in bounds:
+        if value is not None and value < least:
+            why = " (the perception trains on one and validates on another)" if least == 2 else ""
+            raise InvalidInput(f"{option} must be >= {least}{why}, got {value}")
+    if args.actors > 99:
+        raise InvalidInput(f"--actors must be at most 99, got {args.actors}")
+    if args.statements not in (1, 2):
+        raise InvalidInput(f"--statements must be 1 or 2, got {args.statements}")
+    if not (math.isfinite(args.difficulty) and args.difficulty >= 0):
+        raise InvalidInput(f"--difficulty must be a number >= 0, got {args.difficulty}")
+    if args.annotators > 1000:
+        raise InvalidInput(f"--annotators must be at most 1000, got {args.annotators}")
+
+
+def described(settings: dict[str, Any]) -> list[tuple[str, str, Any]]:
+    """The settings as (option, what it is, value) for the page and ``summary.json``."""
+    return [(_SETTINGS[d][0], _SETTINGS[d][2].split(" (")[0], v) for d, v in settings.items()]
+
+
+def _cache(args: argparse.Namespace) -> Path:
+    from nicosim.replay.models import default_cache
+
+    return Path(args.cache) if args.cache is not None else default_cache()
 
 
 def _stories(args: argparse.Namespace) -> Any:
@@ -96,30 +261,37 @@ def replay_command(args: argparse.Namespace) -> int:
     """Run ``nicosim replay``."""
     from affect.data import read_dataset
     from affect.expression.appropriateness import AppropriatenessOracle
-    from affect.expression.rewards import RatingStopped
-    from nicosim.replay.models import ModelsConfig, default_cache, ensure_models
+    from nicosim.replay.lock import hold_folder
+    from nicosim.replay.models import ModelsConfig
     from nicosim.replay.rating import Learner
-    from nicosim.replay.report import write_outputs
-    from nicosim.replay.run import ReplayConfig, run_replay, synthetic_recordings
+    from nicosim.replay.run import (
+        ReplayConfig,
+        check_out_folder,
+    )
     from nicosim.replay.users import DatasetRecordings, default_participants
 
     t0 = time.perf_counter()
-    stories = _stories(args)  # a bad story file stops here, before anything runs
     if args.resume and args.overwrite:
         raise InvalidInput("--resume and --overwrite contradict each other: choose one")
-    if args.workers < 1 or args.updates_per_dialogue < 0 or args.batch_size < 1:
-        raise InvalidInput("--workers and --batch-size must be >= 1, --updates-per-dialogue >= 0")
+    settings = _settings(args)
+    _check_numbers(args)
+    stories = _stories(args)  # a bad story file stops here, before anything runs
     try:
         oracle = (
             AppropriatenessOracle.from_json(args.appropriateness)
             if args.appropriateness
             else AppropriatenessOracle()
         )
-        recordings: Any
+        recordings: Any = None  # synthetic: made once the models are there
         held_out: tuple[str, ...] = ()
         if args.data is not None:
             index = read_dataset(args.dataset, args.data)
             n, most = len(index.actors), len(index.actors) - 2
+            if n == 0:
+                raise InvalidInput(
+                    f"--data {args.data}: no {args.dataset.upper()}-named clip in it or its "
+                    "subfolders (e.g. Actor_01/01-01-03-01-01-01-01.mp4 for ravdess)"
+                )
             if args.participants > most:  # the perception trains on one actor, validates on one
                 raise InvalidInput(
                     f"{args.data}: of its {n} actors, {min(args.participants, n)} would be "
@@ -156,8 +328,29 @@ def replay_command(args: argparse.Namespace) -> int:
         )
     except (FileNotFoundError, ValueError) as exc:
         raise InvalidInput(str(exc)) from None
-    cache: Path = args.cache or default_cache()
-    models = ensure_models(cache, mcfg)
+    check_out_folder(args.out, users, args.resume, args.overwrite)  # before models are built
+    with hold_folder(args.out):  # one replay per folder, for its whole life
+        return _replay(args, t0, settings, users, stories, mcfg, cfg, oracle, recordings)
+
+
+def _replay(
+    args: argparse.Namespace,
+    t0: float,
+    settings: dict[str, Any],
+    users: Any,
+    stories: Any,
+    mcfg: Any,
+    cfg: Any,
+    oracle: Any,
+    recordings: Any,
+) -> int:
+    from affect.expression.rewards import RatingStopped
+    from nicosim.replay.models import ensure_models
+    from nicosim.replay.report import write_outputs
+    from nicosim.replay.run import run_replay, synthetic_recordings
+
+    cache = _cache(args)
+    models = ensure_models(cache, mcfg, progress=not args.quiet)
     if args.data is None:
         key = mcfg.key("seed", "difficulty")
         folder = cache / f"participants-v2-{key}"  # v2: encoded reproducibly (ultrafast)
@@ -176,25 +369,37 @@ def replay_command(args: argparse.Namespace) -> int:
             overwrite=args.overwrite,
             workers=args.workers,
             progress=not args.quiet,
+            settings=settings,
         )
     except KeyboardInterrupt:
         print(
-            f"interrupted: every completed dialogue is saved in {args.out}; the same command "
-            "with --resume continues from there, to the results of an uninterrupted run",
+            f"interrupted: every completed dialogue is saved in {args.out}; "
+            f"`nicosim replay --out {args.out} --resume` continues from there, to the results "
+            "of an uninterrupted run",
             file=sys.stderr,
         )
         raise
     except RatingStopped:
         print(
-            f"stopped: every rating given is kept in {args.out}/<participant>/ratings.json; "
-            "run the same command with --resume to go on"
+            f"stopped before the last rating: every rating given is kept in "
+            f"{args.out}/<participant>/ratings.json; `nicosim replay --out {args.out} --resume` "
+            f"goes on (exit code {EXIT_UNFINISHED})"
         )
-        return 0
+        return EXIT_UNFINISHED
     seconds = {
         "models": round(t1 - t0, 1),
         "replay": round(time.perf_counter() - t1, 1),
         **{f"build_{k}": v for k, v in models.seconds.items()},
     }
-    page = write_outputs(args.out, rows, users, stories, models, cfg, oracle, seconds)
+    page = write_outputs(
+        args.out, rows, users, stories, models, cfg, oracle, seconds, settings=described(settings)
+    )
+    skipped = [r for pid in rows for r in rows[pid] if r["status"] != "ok"]
+    if skipped:
+        print(
+            f"skipped {len(skipped)} dialogue(s) whose clip could not be used: each is listed "
+            f"with its file and reason under 'Skipped dialogues' in {page}",
+            file=sys.stderr,
+        )
     print(f"open {page}")
     return 0

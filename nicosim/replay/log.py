@@ -34,6 +34,7 @@ __all__ = [
     "PHASES",
     "PROGRESS_JSON",
     "RATINGS_JSON",
+    "SETTINGS_JSON",
     "STATE_DIR",
     "SUMMARY_JSON",
     "VIDEO_MP4",
@@ -54,6 +55,8 @@ PHASES: Final[tuple[Phase, Phase]] = ("training", "evaluation")
 # Across participants, in OUT/.
 INDEX_MD: Final = "index.md"
 SUMMARY_JSON: Final = "summary.json"
+SETTINGS_JSON: Final = "settings.json"
+"""The options the replay was started with, which ``--resume`` continues with."""
 APPROPRIATENESS_PNG: Final = "appropriateness.png"
 MOOD_GRID_PNG: Final = "moods.png"
 # Per participant, in OUT/<pid>/.

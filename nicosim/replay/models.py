@@ -14,8 +14,10 @@ changed setting builds a new one and never overwrites another:
   DDPG actor pre-trained with the symmetry reward (paper, section III-A), ``agent.pt``.
 
 The cache defaults to ``$NICOSIM_CACHE``, else ``$XDG_CACHE_HOME/nicosim``, else
-``~/.cache/nicosim``. Every file in it is written atomically, so an interrupted build is
-simply built again.
+``~/.cache/nicosim``. Every file in it is written atomically, and a model's folder counts
+only once its ``complete.json`` is written (last), so a build killed half-way is built again.
+Two replays needing the same model do not build it twice: each build holds a lock
+(:func:`nicosim.replay.lock.build_lock`), and the second waits for it, then uses the model.
 """
 
 from __future__ import annotations
@@ -23,13 +25,16 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shutil
 import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
+from affect.io import write_json
 from affect.perception.faces import DetectorName
+from nicosim.replay.lock import build_lock
 
 __all__ = ["Models", "ModelsConfig", "default_cache", "ensure_models"]
 
@@ -110,7 +115,7 @@ class Models:
     """The perception's held-out accuracies (from its ``metrics.json``)."""
 
 
-def _train_perception(folder: Path, cfg: ModelsConfig) -> None:
+def _train_perception(folder: Path, cfg: ModelsConfig, progress: bool) -> None:
     from nicosim.training.perception import PerceptionTraining, train_perception
 
     epochs = {
@@ -128,12 +133,13 @@ def _train_perception(folder: Path, cfg: ModelsConfig) -> None:
         difficulty=cfg.difficulty,
         detector=cfg.detector,
         exclude_actors=cfg.held_out,
+        progress=progress,
         **epochs,
     )
     train_perception(training)
 
 
-def _train_perception_gwr(folder: Path, target: Path, cfg: ModelsConfig) -> None:
+def _train_perception_gwr(folder: Path, target: Path, cfg: ModelsConfig, progress: bool) -> None:
     import dataclasses
 
     import torch
@@ -147,7 +153,9 @@ def _train_perception_gwr(folder: Path, target: Path, cfg: ModelsConfig) -> None
     data = Path(cfg.data) if cfg.data is not None else folder / "synthetic"
     index = read_dataset(cfg.dataset, data).without_actors(cfg.held_out)
     # The front-end inputs are in the training's cache: this reads them, nothing is decoded.
-    feats = extract_dataset(index, ckpt.face_config, ckpt.audio_config, folder / "cache", 2)
+    feats = extract_dataset(
+        index, ckpt.face_config, ckpt.audio_config, folder / "cache", 2, progress=progress
+    )
     features, _ = ckpt.model.encode(torch.from_numpy(feats.faces), torch.from_numpy(feats.mels))
     pcfg = dataclasses.replace(PerceptionConfig(), epochs=cfg.gwr_epochs)
     memory = PerceptionMemory(features.shape[1], pcfg, seed=cfg.seed)
@@ -156,17 +164,35 @@ def _train_perception_gwr(folder: Path, target: Path, cfg: ModelsConfig) -> None
     print(f"Perception GWR: {memory.gwr.num_nodes} nodes from {len(features)} windows")
 
 
-def _train_expression(folder: Path, cfg: ModelsConfig) -> None:
+def _train_expression(folder: Path, cfg: ModelsConfig, progress: bool) -> None:
     from nicosim.training.expression import ExpressionTraining, train_expression
 
     training = ExpressionTraining(
-        out=folder, episodes=cfg.expression_episodes, seed=cfg.seed, checkpoint_every=0
+        out=folder,
+        episodes=cfg.expression_episodes,
+        seed=cfg.seed,
+        checkpoint_every=0,
+        progress=progress,
     )
     train_expression(training)
 
 
-def ensure_models(cache: Path, cfg: ModelsConfig) -> Models:
-    """Build whatever is missing from ``cache`` (with progress on the terminal); return paths."""
+COMPLETE_JSON: Final = "complete.json"
+"""Written last into a model's folder: a folder without it is an unfinished build."""
+_LAST_FILE = {"perception": "confusion_matrix.png", "expression": "reward_curve.png"}
+"""The last file a build wrote before :data:`COMPLETE_JSON` existed (older caches)."""
+
+
+def _complete(folder: Path | None, path: Path) -> bool:
+    """Whether a model was built to the end (a single file is written atomically)."""
+    if folder is None:
+        return path.is_file()
+    legacy = folder / _LAST_FILE[folder.name.split("-")[0]]
+    return path.is_file() and ((folder / COMPLETE_JSON).is_file() or legacy.is_file())
+
+
+def ensure_models(cache: Path, cfg: ModelsConfig, *, progress: bool = True) -> Models:
+    """Build whatever is missing from ``cache`` (progress bars unless not ``progress``)."""
     # Held-out actors join the key only when there are some: default caches keep their names.
     fields = _PERCEPTION_FIELDS + (("held_out",) if cfg.held_out else ())
     perception = cache / f"perception-{cfg.key(*fields)}"
@@ -174,19 +200,44 @@ def ensure_models(cache: Path, cfg: ModelsConfig) -> Models:
     expression = cache / f"expression-{cfg.key('seed', 'expression_episodes')}"
     gwr_path = perception / f"perception_gwr-{gwr_key}.npz"
     steps = (
-        ("perception", perception / "mccnn.pt", lambda: _train_perception(perception, cfg)),
-        ("perception_gwr", gwr_path, lambda: _train_perception_gwr(perception, gwr_path, cfg)),
-        ("expression", expression / "agent.pt", lambda: _train_expression(expression, cfg)),
+        (
+            "perception",
+            perception,
+            perception / "mccnn.pt",
+            lambda: _train_perception(perception, cfg, progress),
+        ),
+        (
+            "perception_gwr",
+            None,
+            gwr_path,
+            lambda: _train_perception_gwr(perception, gwr_path, cfg, progress),
+        ),
+        (
+            "expression",
+            expression,
+            expression / "agent.pt",
+            lambda: _train_expression(expression, cfg, progress),
+        ),
     )
     seconds: dict[str, float] = {}
-    for name, path, build in steps:
+    for name, folder, path, build in steps:
         seconds[name] = 0.0
-        if not path.is_file():
-            print(f"nicosim replay: building the {name} model into {path.parent}", file=sys.stderr)
+        if _complete(folder, path):
+            continue
+        what = f"the {name} model into {path.parent}"
+        with build_lock(cache / f".{(folder or path).name}.lock", what):
+            if _complete(folder, path):  # another replay built it while this one waited
+                print(f"nicosim replay: using {what}, built by another replay", file=sys.stderr)
+                continue
+            print(f"nicosim replay: building {what}", file=sys.stderr)
             t = time.perf_counter()
+            if folder is not None:  # what a killed build left: never taken for a model
+                shutil.rmtree(folder, ignore_errors=True)
             path.parent.mkdir(parents=True, exist_ok=True)
             build()
             seconds[name] = round(time.perf_counter() - t, 2)
+            if folder is not None:
+                write_json(folder / COMPLETE_JSON, {"model": name, "seconds": seconds[name]})
     metrics_file = perception / "metrics.json"
     metrics = json.loads(metrics_file.read_text()) if metrics_file.is_file() else {}
     keep = ("val_accuracy_fused", "val_accuracy_vision", "val_accuracy_audio", "dataset")

@@ -117,6 +117,7 @@ class HumanParticipant:
     ) -> None:
         self.input_fn = input_fn
         self.stream = stream
+        self._introduced = False
 
     def _print(self, text: str) -> None:
         print(text, file=self.stream or sys.stdout, flush=True)
@@ -128,6 +129,14 @@ class HumanParticipant:
             RatingStopped: at the end of input (every answer given before is kept).
         """
         mood = np.asarray(context.get("mood"), dtype=np.float32)
+        if not self._introduced:
+            self._introduced = True
+            self._print(
+                "Rate each of NICO's faces as a response to what was said: y (yes) = "
+                "appropriate, NICO learns from it as reward 1; n (no) = not appropriate, "
+                "reward 0; s (skip) = no rating, nothing is learnt. Every answer is saved at "
+                "once; end the input (Ctrl-D) to stop, and --resume to go on later."
+            )
         self._print(
             f'\n{context.get("header", "")}\n  "{context.get("text", "")}" '
             f"(portrays {intended})\n  NICO's face: {context.get('face', '?')}\n"

@@ -28,6 +28,7 @@ from affect.expression.replay_buffer import ReplayBuffer
 from nicosim.replay.log import BLIND_DIR, DialogueRow, code_of
 from nicosim.replay.raters import AnnotatorPanel, Rating
 from nicosim.replay.state import ParticipantState
+from nicosim.replay.story import Story
 from nicosim.replay.users import SyntheticUser
 
 __all__ = ["Learner", "RatingSession", "rate_and_learn"]
@@ -50,6 +51,7 @@ class RatingSession(Protocol):
     has it all)."""
 
     user: SyntheticUser
+    stories: tuple[Story, Story]
     participant: Any
     """A rater with ``name`` and ``rate(intended, code, **context) -> Rating``."""
     oracle: AppropriatenessOracle
@@ -84,8 +86,16 @@ def _participant_ratings(
     """The participant's ratings of NICO's face and, in the evaluation story, the baseline's."""
     step, code = row["step"], code_of(row)
     header = f"{s.user.pid}, {row['phase']} story, dialogue {row['index'] + 1}"
+    train, ev = (len(story) for story in s.stories)
+    total = train + 2 * ev  # a person rates both faces of an evaluation dialogue
+
+    def left(k: int) -> str:
+        done = row["index"] if row["phase"] != "evaluation" else train + 2 * row["index"] + k
+        return f" ({total - done} of {total} faces left, this one included)"
+
     if row["phase"] != "evaluation":
-        return _ask(s, journal, str(step), row, code, s.folder / row["face"], header), None
+        path = s.folder / row["face"]
+        return _ask(s, journal, str(step), row, code, path, header + left(0)), None
     baseline = row["baseline"]
     assert baseline is not None  # every evaluation row that was not skipped has one
     base = code_of(baseline)
@@ -104,7 +114,7 @@ def _participant_ratings(
             shown = s.folder / BLIND_DIR / f"{step + 1:02d}-face{k + 1}.png"
             shown.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(path, shown)
-        title = f"{header}, face {k + 1} of 2" if blind else header
+        title = f"{header}, face {k + 1} of 2{left(k)}" if blind else header
         got[key] = _ask(s, journal, key, row, face_code, shown, title)
     return got[str(step)], got[f"{step}-baseline"]
 

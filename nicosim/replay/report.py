@@ -36,7 +36,32 @@ from nicosim.replay.story import Story
 from nicosim.replay.summary import evaluation_summary, timing_summary
 from nicosim.replay.users import SyntheticUser
 
-__all__ = ["write_outputs", "write_summary_page"]
+__all__ = ["provenance", "write_outputs", "write_summary_page"]
+
+
+def provenance() -> dict[str, str | None]:
+    """The package version and, in a git checkout, its commit (``+dirty`` with local edits)."""
+    import subprocess
+
+    import nicosim
+    from nicosim.paths import repo_root
+
+    commit = None
+    root = repo_root()
+    if root is not None and (root / ".git").exists():
+        try:
+            git = ["git", "-C", str(root)]
+            commit = subprocess.run(
+                [*git, "rev-parse", "HEAD"], capture_output=True, text=True, check=True, timeout=10
+            ).stdout.strip()
+            dirty = subprocess.run(
+                [*git, "status", "--porcelain", "--untracked-files=no"],
+                capture_output=True, text=True, check=True, timeout=10,
+            ).stdout.strip()  # fmt: skip
+            commit += "+dirty" if dirty else ""
+        except (OSError, subprocess.SubprocessError):
+            commit = None
+    return {"version": nicosim.__version__, "git_commit": commit or None}
 
 
 def _fmt(value: Any) -> str:
@@ -49,14 +74,35 @@ def _fmt(value: Any) -> str:
     return str(value).replace("|", "\\|").replace("\n", " ")
 
 
-def _flat(d: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
-    out: list[tuple[str, Any]] = []
-    for k, v in d.items():
-        if isinstance(v, Mapping):
-            out += _flat(v, f"{prefix}{k}.")
-        else:
-            out.append((f"{prefix}{k}", v))
-    return out
+def _words(value: Any) -> str:
+    """A nested value as a researcher reads it: ``a 1, b 2`` (``a: x; b: y`` for sentences)."""
+    if isinstance(value, Mapping):
+        parts = [(str(k).replace("_", " "), _words(v)) for k, v in value.items()]
+        if not parts:
+            return "-"
+        if any(" " in v for _, v in parts):
+            return "; ".join(f"{k}: {v}" for k, v in parts)
+        return ", ".join(f"{k} {v}" for k, v in parts)
+    return _fmt(value)
+
+
+def _what_was_run(extra: Mapping[str, Any]) -> list[tuple[str, Any]]:
+    """One row per setting, nested ones in words (never dotted keys)."""
+    return [(str(k), _words(v)) for k, v in extra.items()]
+
+
+def _skipped_section(rows_by: Mapping[str, Sequence[DialogueRow]]) -> list[str]:
+    """Every skipped dialogue, with its clip and the reason, or nothing when none was."""
+    table = [
+        (pid, r["phase"], int(r["index"]) + 1, r.get("clip") or "-", r.get("error") or "-")
+        for pid, rows in rows_by.items()
+        for r in rows
+        if r["status"] != "ok"
+    ]
+    if not table:
+        return []
+    header = ["participant", "story", "#", "file", "reason"]
+    return ["## Skipped dialogues", "", *_table(header, table), ""]
 
 
 def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
@@ -121,8 +167,8 @@ def write_summary_page(
         out_dir: the replay's output folder.
         rows_by_participant: each participant's log rows.
         summary: :func:`evaluation_summary` of those rows.
-        extra: what was run (config, seed, timings, model provenance), shown as a table;
-            nested mappings are flattened to dotted keys.
+        extra: what was run (settings, seed, timings, model provenance), shown as a table
+            of a row per key; nested mappings are written out in words.
 
     Returns:
         The page's path.
@@ -136,7 +182,7 @@ def write_summary_page(
         "participant and by simulated annotators.",
         "",
     ]
-    lines += ["## What was run", "", *_table(["setting", "value"], _flat(extra)), ""]
+    lines += ["## What was run", "", *_table(["setting", "value"], _what_was_run(extra)), ""]
     lines += ["## Headline", ""]
     lines += _table(
         ["evaluation story, fraction appropriate", "pre-trained actor", "online-trained actor"],
@@ -151,9 +197,11 @@ def write_summary_page(
     )
     lines += ["", f"Change after online training (participant): {_fmt(o['improvement'])}; "]
     lines[-1] += f"Cohen's kappa, participant vs mean annotator: {_fmt(o['kappa'])}; "
-    lines[-1] += f"skipped dialogues: {o['skipped']}."
+    lines[-1] += f"skipped dialogues: {o['skipped']}"
+    lines[-1] += " (listed below)." if o["skipped"] else "."
     lines += ["", _link(out, APPROPRIATENESS_PNG, "appropriateness", image=True), ""]
     lines += [_link(out, MOOD_GRID_PNG, "mood of every participant", image=True), ""]
+    lines += _skipped_section(rows_by_participant)
     for pid, rows in rows_by_participant.items():
         lines += _participant_section(out, pid, rows, summary["participants"][pid])
     path = out / INDEX_MD
@@ -171,23 +219,32 @@ def write_outputs(
     cfg: ReplayConfig,
     oracle: AppropriatenessOracle,
     seconds: dict[str, float],
+    *,
+    settings: Sequence[tuple[str, str, Any]] = (),
 ) -> Path:
-    """Write the figures, ``summary.json`` and ``index.md``; print the headline; return the page."""
+    """Write the figures, ``summary.json`` and ``index.md``; print the headline; return the page.
+
+    ``settings`` are the options the replay ran with, as (option, what it is, value): they go
+    into ``summary.json`` (``settings``, by option) and the page's "What was run" table.
+    """
     summary = evaluation_summary(rows_by)
     timing = timing_summary(rows_by)
     kappa = summary.get("overall", {}).get("kappa")
     plot_appropriateness(rows_by, out / APPROPRIATENESS_PNG, kappa)
     plot_mood_grid(rows_by, out / MOOD_GRID_PNG)
-    extra = {
+    built = provenance()
+    extra: dict[str, Any] = {
+        "nicosim": f"version {built['version']}"
+        + (f", git commit {built['git_commit']}" if built["git_commit"] else ""),
+        **{f"{option} ({words})": value for option, words, value in settings},
         "participants": {u.pid: f"actor {u.actor}: {u.profile.description}" for u in users},
         "stories": {s.title: f"{len(s)} dialogues, {s.seconds:.1f} s" for s in stories},
-        "reward": cfg.reward,
-        "seed": cfg.seed,
-        "online learning": asdict(cfg.learner),
-        "annotators": cfg.annotators,
+        **({} if settings else {"reward": cfg.reward, "seed": cfg.seed}),
+        "online learning": {k.replace("_", " "): v for k, v in asdict(cfg.learner).items()},
+        **({} if settings else {"annotators": cfg.annotators}),
         "models": {
             "perception": str(models.perception),
-            "perception accuracy (held-out)": models.metrics,
+            "perception accuracy (held-out actors)": models.metrics,
             "perception GWR": str(models.perception_gwr),
             "pre-trained actor": str(models.agent),
         },
@@ -202,7 +259,9 @@ def write_outputs(
             "seconds": seconds,
             "oracle": oracle.to_json(),
             "config": asdict(cfg),
-            "models": {k: str(v) for k, v in asdict(models).items()},
+            "settings": {option: value for option, _, value in settings},
+            "nicosim": built,
+            "models": {k: str(v) if isinstance(v, Path) else v for k, v in asdict(models).items()},
         },
     )
     page = write_summary_page(out, rows_by, summary, extra)

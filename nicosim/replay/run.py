@@ -22,16 +22,18 @@ import json
 import multiprocessing
 import shutil
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 from affect.data.synthetic import SyntheticConfig
 from affect.expression.appropriateness import AppropriatenessOracle
+from affect.io import SaveFileError, read_json, write_json
 from nicosim.errors import InvalidInput
-from nicosim.replay.log import LOG_JSONL, MOOD_PNG, VIDEO_MP4, DialogueRow
+from nicosim.replay.lock import hold_folder
+from nicosim.replay.log import LOG_JSONL, MOOD_PNG, SETTINGS_JSON, VIDEO_MP4, DialogueRow
 from nicosim.replay.models import Models
 from nicosim.replay.raters import AnnotatorPanel
 from nicosim.replay.rating import Learner
@@ -39,7 +41,14 @@ from nicosim.replay.state import ParticipantState
 from nicosim.replay.story import Story
 from nicosim.replay.users import Recordings, SyntheticUser
 
-__all__ = ["Job", "ReplayConfig", "run_job", "run_replay"]
+__all__ = [
+    "Job",
+    "ReplayConfig",
+    "check_out_folder",
+    "read_settings",
+    "run_job",
+    "run_replay",
+]
 
 
 @dataclass(frozen=True)
@@ -151,7 +160,28 @@ def _video(rows: list[DialogueRow], path: Path) -> None:
     write_participant_video(rows, path, progress=False)
 
 
-def _prepare(out: Path, users: list[SyntheticUser], resume: bool, overwrite: bool) -> None:
+SETTINGS_FORMAT: Final = "nicosim.replay.settings"
+
+
+def read_settings(out: Path) -> dict[str, Any] | None:
+    """The settings saved with the replay in ``out`` (None when there is none).
+
+    Raises:
+        SaveFileError: the settings file is unreadable or not one.
+    """
+    path = out / SETTINGS_JSON
+    if not path.is_file():
+        return None
+    doc = read_json(path)
+    if not (isinstance(doc, dict) and doc.get("format") == SETTINGS_FORMAT):
+        raise SaveFileError(f"{path}: not a nicosim replay settings file")
+    options = doc.get("options")
+    if not isinstance(options, dict):
+        raise SaveFileError(f"{path}: no 'options' object")
+    return options
+
+
+def check_out_folder(out: Path, users: list[SyntheticUser], resume: bool, overwrite: bool) -> None:
     """Refuse to lose saved state: an earlier replay in ``out`` needs --resume or --overwrite."""
     if out.exists() and not out.is_dir():
         raise InvalidInput(f"--out {out} is a file, not a folder")
@@ -161,6 +191,11 @@ def _prepare(out: Path, users: list[SyntheticUser], resume: bool, overwrite: boo
             f"{out} holds a replay ({', '.join(previous)}): pass --resume to continue it, "
             "or --overwrite to start afresh (its state is then deleted)"
         )
+
+
+def _prepare(out: Path, users: list[SyntheticUser], resume: bool, overwrite: bool) -> None:
+    """:func:`check_out_folder`, then clear it for ``overwrite``."""
+    check_out_folder(out, users, resume, overwrite)
     if overwrite:
         for u in users:
             shutil.rmtree(out / u.pid, ignore_errors=True)
@@ -181,11 +216,43 @@ def run_replay(
     workers: int = 2,
     progress: bool = True,
     input_fn: Callable[[str], str] | None = None,
+    settings: Mapping[str, Any] | None = None,
 ) -> dict[str, list[DialogueRow]]:
-    """Replay the stories for every participant; return their log rows by participant id."""
+    """Replay the stories for every participant; return their log rows by participant id.
+
+    ``out`` is locked for the call (:func:`nicosim.replay.lock.hold_folder`; a caller may
+    hold it already). ``settings`` (the command's options) are saved in ``OUT/settings.json``
+    for a later ``--resume``, unless a resumed replay saved them already.
+
+    Raises:
+        FolderInUse: another process replays into ``out``.
+    """
+    with hold_folder(out):
+        return _run_replay(out, users, stories, models, cfg, oracle, recordings, resume,
+                           overwrite, workers, progress, input_fn, settings)  # fmt: skip
+
+
+def _run_replay(
+    out: Path,
+    users: list[SyntheticUser],
+    stories: tuple[Story, Story],
+    models: Models,
+    cfg: ReplayConfig,
+    oracle: AppropriatenessOracle,
+    recordings: Any,
+    resume: bool,
+    overwrite: bool,
+    workers: int,
+    progress: bool,
+    input_fn: Callable[[str], str] | None,
+    settings: Mapping[str, Any] | None,
+) -> dict[str, list[DialogueRow]]:
     from tqdm import tqdm
 
     _prepare(out, users, resume, overwrite)
+    if settings is not None and not (resume and (out / SETTINGS_JSON).is_file()):
+        doc = {"format": SETTINGS_FORMAT, "version": 1, "options": dict(settings)}
+        write_json(out / SETTINGS_JSON, doc)
     key = run_key(users, stories, models, cfg, oracle, recordings)
     if resume:
         _check_resumable(out, users, key)

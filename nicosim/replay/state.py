@@ -108,8 +108,9 @@ class ParticipantState:
             raise SaveFileError(f"{self.progress}: version {doc.get('version')}, not {VERSION}")
         if doc.get("key") != self.run_key:
             raise SaveFileError(
-                f"{self.progress}: made by a replay with other settings or models; "
-                "use another --out folder, or --overwrite to start this one afresh"
+                f"{self.progress}: made with other stories, settings or models than this "
+                "command's (was a story or appropriateness file edited, or the cache "
+                "changed?); resume it with the same ones, or use another --out folder"
             )
         return doc
 

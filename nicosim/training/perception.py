@@ -65,6 +65,8 @@ class PerceptionTraining:
     """Actors left out of training and validation (a study's participants)."""
     workers: int = 2
     """Threads for generation and the front-end."""
+    progress: bool = True
+    """Show progress bars."""
 
 
 def train_perception(cfg: PerceptionTraining) -> dict[str, Any]:
@@ -100,7 +102,7 @@ def train_perception(cfg: PerceptionTraining) -> dict[str, Any]:
             n_actors=cfg.actors, statements=cfg.statements, difficulty=cfg.difficulty, seed=cfg.seed
         )
         try:
-            generate(data, synthetic, workers=cfg.workers)
+            generate(data, synthetic, workers=cfg.workers, progress=cfg.progress)
         except ValueError as exc:
             raise InvalidInput(str(exc)) from exc
         seconds["generate"] = time.perf_counter() - t0
@@ -117,7 +119,9 @@ def train_perception(cfg: PerceptionTraining) -> dict[str, Any]:
     t1 = time.perf_counter()
     audio_cfg = AudioConfig()
     try:
-        feats = extract_dataset(index, face_cfg, audio_cfg, out / "cache", cfg.workers)
+        feats = extract_dataset(
+            index, face_cfg, audio_cfg, out / "cache", cfg.workers, progress=cfg.progress
+        )
     except NoUsableDataError as exc:
         raise InvalidInput(str(exc)) from exc
     seconds["front_end"] = time.perf_counter() - t1
@@ -133,7 +137,7 @@ def train_perception(cfg: PerceptionTraining) -> dict[str, Any]:
     )
     t2 = time.perf_counter()
     try:
-        result = train_mccnn(feats, tcfg)
+        result = train_mccnn(feats, tcfg, progress=cfg.progress)
     except ValueError as exc:
         raise InvalidInput(f"{data}: {exc}") from exc
     seconds["train"] = time.perf_counter() - t2
