@@ -102,7 +102,12 @@ def load_npz(path: str | os.PathLike[str], fmt: str, version: int) -> dict[str, 
         with np.load(p, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}
     except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
-        raise SaveFileError(f"{p}: not a readable {fmt} file ({exc})") from exc
+        # numpy's own text for object arrays advises allow_pickle=True, an unsafe cure for a
+        # file that is simply not one of ours.
+        why = "it holds pickled objects" if "pickle" in str(exc) else type(exc).__name__
+        raise SaveFileError(
+            f"{p}: corrupt, or not a nicosim {fmt} file ({why}); nicosim never unpickles"
+        ) from None
     got_fmt = str(data.pop("__format__", ""))
     if got_fmt != fmt:
         raise SaveFileError(f"{p}: expected a {fmt} file, found format {got_fmt or 'none'!r}")

@@ -120,17 +120,42 @@ def select_gl_backend() -> str:
     return chosen
 
 
-def write_png(path: str | os.PathLike[str], image: npt.ArrayLike) -> Path:
-    """Atomically write an RGB (H, W, 3) or grey (H, W) uint8 image as PNG."""
+IMAGE_SUFFIXES = {".png": ".png", ".jpg": ".jpg", ".jpeg": ".jpg"}
+"""File name suffixes :func:`write_image` writes, and the format each gets."""
+
+
+def check_image_path(path: str | os.PathLike[str]) -> None:
+    """Refuse an image name whose suffix is not PNG or JPEG (before anything is rendered).
+
+    Raises:
+        InvalidInput: the suffix, with those that work.
+    """
+    suffix = Path(path).suffix.lower()
+    if suffix not in IMAGE_SUFFIXES:
+        raise InvalidInput(
+            f"--out {path}: {suffix or 'no suffix'} is not an image format nicosim writes; "
+            "name it .png or .jpg"
+        )
+
+
+def write_image(path: str | os.PathLike[str], image: npt.ArrayLike) -> Path:
+    """Atomically write an image as PNG or JPEG (quality 95), as its suffix says."""
+    check_image_path(path)
+    return write_png(path, image, IMAGE_SUFFIXES[Path(path).suffix.lower()])
+
+
+def write_png(path: str | os.PathLike[str], image: npt.ArrayLike, fmt: str = ".png") -> Path:
+    """Atomically write an RGB (H, W, 3) or grey (H, W) uint8 image as PNG (or ``fmt``)."""
     import cv2
 
     img = np.asarray(image)
     if img.dtype != np.uint8 or img.ndim not in (2, 3) or (img.ndim == 3 and img.shape[2] != 3):
         raise ValueError(f"image must be uint8 (H, W) or (H, W, 3), got {img.dtype} {img.shape}")
     bgr = img if img.ndim == 2 else np.ascontiguousarray(img[:, :, ::-1])
-    ok, buf = cv2.imencode(".png", bgr)
+    params = [cv2.IMWRITE_JPEG_QUALITY, 95] if fmt == ".jpg" else []
+    ok, buf = cv2.imencode(fmt, bgr, params)
     if not ok:
-        raise InvalidInput(f"cannot encode {path} as PNG")
+        raise InvalidInput(f"cannot encode {path} as {fmt[1:].upper()}")
     with atomic_write(path) as fh:
         fh.write(buf.tobytes())
     return Path(path)

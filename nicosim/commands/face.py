@@ -67,8 +67,9 @@ def _head(args: argparse.Namespace) -> Any:
 
 
 def _render(args: argparse.Namespace) -> int:
-    from nicosim.render import write_png
+    from nicosim.render import check_image_path, write_image
 
+    check_image_path(args.out)
     if args.code is not None:
         try:
             code = validate_code(args.code, clip=args.clip, what="--code")
@@ -79,7 +80,7 @@ def _render(args: argparse.Namespace) -> int:
     with _head(args) as head:
         head.set_expression(code)
         image = head.render(args.camera, *args.size)
-    write_png(args.out, image)
+    write_image(args.out, image)
     print(f"wrote {args.out} ({args.size[0]}x{args.size[1]}, camera {args.camera})")
     return 0
 
@@ -146,8 +147,8 @@ def register(sub: Any) -> None:
     """Add ``render``, ``video`` and ``demo`` to the CLI."""
     p = sub.add_parser(
         "render",
-        help="render one expression to a PNG",
-        description="Render NICO's face showing one expression to a PNG image.",
+        help="render one expression to a PNG (or JPEG)",
+        description="Render NICO's face showing one expression to a PNG or JPEG image.",
     )
     what = p.add_mutually_exclusive_group()
     what.add_argument(
@@ -165,7 +166,7 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--clip", action="store_true", help="clip --code values into [-1, 1]")
     _add_view_options(p, "640x480")
-    p.add_argument("--out", required=True, help="output PNG file")
+    p.add_argument("--out", required=True, help="output image file: .png or .jpg")
     p.set_defaults(func=_render)
 
     p = sub.add_parser(

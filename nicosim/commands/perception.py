@@ -134,11 +134,16 @@ def train_command(args: argparse.Namespace) -> int:
 
 def encode_command(args: argparse.Namespace) -> int:
     """Encode one clip; print a table of windows, or save the arrays."""
+    import numpy as np
+
+    from affect.emotions import EMOTIONS
     from affect.io import save_npz, write_json
     from affect.media import MediaError
     from affect.perception.encoder import Perception
     from affect.perception.faces import NoFaceError
 
+    if args.out is not None and args.out.suffix.lower() not in (".npz", ".json"):
+        raise InvalidInput(f"--out {args.out}: use a .npz or .json file name")
     perception = Perception.load(args.checkpoint, args.detector)
     try:
         enc = perception.encode(args.clip, args.audio)
@@ -151,7 +156,13 @@ def encode_command(args: argparse.Namespace) -> int:
                 args.out,
                 "nicosim-clip-encoding",
                 1,
-                {"features": enc.features, "probabilities": enc.probabilities, "times": enc.times},
+                {
+                    "features": enc.features,
+                    "probabilities": enc.probabilities,
+                    "times": enc.times,
+                    "emotions": np.asarray(EMOTIONS),  # the order of the probabilities' columns
+                    "perceived": np.asarray(enc.emotions),
+                },
             )
         elif suffix == ".json":
             write_json(
@@ -159,6 +170,7 @@ def encode_command(args: argparse.Namespace) -> int:
                 {
                     "clip": str(args.clip),
                     "times": enc.times.tolist(),
+                    "emotion_order": list(EMOTIONS),
                     "emotions": enc.emotions,
                     "probabilities": enc.probabilities.round(4).tolist(),
                     "features": enc.features.round(5).tolist(),
@@ -166,8 +178,6 @@ def encode_command(args: argparse.Namespace) -> int:
             )
         else:
             raise InvalidInput(f"--out {args.out}: use a .npz or .json file name")
-    from affect.emotions import EMOTIONS
-
     print("time_s  emotion     " + " ".join(f"{e[:5]:>6}" for e in EMOTIONS))
     for t, e, p in zip(enc.times, enc.emotions, enc.probabilities, strict=True):
         print(f"{t:6.2f}  {e:<10}  " + " ".join(f"{v:6.3f}" for v in p))
@@ -178,4 +188,7 @@ def encode_command(args: argparse.Namespace) -> int:
         f"{ci.windows_dropped} window(s) dropped",
         file=sys.stderr,
     )
+    if args.out is not None:
+        print(f"wrote {args.out} ({len(enc.times)} windows: features, probabilities of "
+              f"{', '.join(EMOTIONS)}, times)")  # fmt: skip
     return 0

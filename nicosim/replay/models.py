@@ -191,6 +191,27 @@ def _complete(folder: Path | None, path: Path) -> bool:
     return path.is_file() and ((folder / COMPLETE_JSON).is_file() or legacy.is_file())
 
 
+def _check_loadable(mccnn: Path, gwr: Path, agent: Path) -> None:
+    """Load each cached model once: a broken one is named with the folder to delete.
+
+    Raises:
+        SaveFileError: a cached model is corrupt or not one.
+    """
+    from affect.expression.ddpg import DDPG
+    from affect.intrinsic import PerceptionMemory
+    from affect.io import SaveFileError
+    from affect.perception.checkpoint import load_checkpoint
+
+    for path, load in ((mccnn, load_checkpoint), (gwr, PerceptionMemory.load), (agent, DDPG.load)):
+        try:
+            load(path)
+        except ValueError as exc:  # SaveFileError and the loaders' own checks
+            raise SaveFileError(
+                f"{exc} -- a broken model cache entry: delete {path.parent} and run again to "
+                "rebuild it"
+            ) from None
+
+
 def ensure_models(cache: Path, cfg: ModelsConfig, *, progress: bool = True) -> Models:
     """Build whatever is missing from ``cache`` (progress bars unless not ``progress``)."""
     # Held-out actors join the key only when there are some: default caches keep their names.
@@ -238,6 +259,7 @@ def ensure_models(cache: Path, cfg: ModelsConfig, *, progress: bool = True) -> M
             seconds[name] = round(time.perf_counter() - t, 2)
             if folder is not None:
                 write_json(folder / COMPLETE_JSON, {"model": name, "seconds": seconds[name]})
+    _check_loadable(perception / "mccnn.pt", gwr_path, expression / "agent.pt")
     metrics_file = perception / "metrics.json"
     metrics = json.loads(metrics_file.read_text()) if metrics_file.is_file() else {}
     keep = ("val_accuracy_fused", "val_accuracy_vision", "val_accuracy_audio", "dataset")
