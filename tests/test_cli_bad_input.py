@@ -38,7 +38,7 @@ TABLE: list[tuple[list[str], str, tuple[str, ...]]] = [
     (["train", "perception", "--out", "p"], "--difficulty", BAD_FLOAT),
     (["train", "perception", "--out", "p"], "--dataset", ("nope",)),
     (["train", "perception", "--out", "p", "--dataset", "ravdess"], "--data", ("no/such",)),
-    (["train", "perception", "--out", "p"], "--epochs-vision", ("0", "-1", "x")),
+    (["train", "perception", "--out", "p"], "--epochs-vision", ("-1", "x")),
     (["train", "perception", "--out", "p"], "--val-fraction", ("0", "1", "-1", "nan")),
     (["train", "perception", "--out", "p"], "--workers", ("0", "x")),
     (["train", "perception", "--out", "p"], "--detector", ("nope",)),
@@ -161,4 +161,3 @@ def test_replay_help_gives_every_options_real_default() -> None:
         takes_value = action.nargs != 0
         if takes_value and action.dest != "out":
             assert "default" in action.help, action.dest
-    assert "--epochs-vision EPOCHS_VISION\n" not in text

@@ -147,7 +147,8 @@ def test_a_resume_with_other_settings_is_refused(
     before = (out / "P1" / "log.jsonl").read_text()
     argv = ["replay", "--out", str(out), "--resume", "--workers", "1", *setup["args"]]
     assert main([*argv, "--updates-per-dialogue", "11"]) == 2
-    assert "made by a replay with other settings or models" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--updates-per-dialogue 11 contradicts" in err and "saved with" in err
     assert (out / "P1" / "log.jsonl").read_text() == before
 
 
@@ -185,7 +186,7 @@ def test_human_ratings_from_stdin_are_learnt_and_never_lost(setup: dict[str, Any
     cmd = _command(out, "--reward", "human", "--no-video", *setup["args"], "--participants", "1")
     # Two answers (one of them after a bad one), then the input ends: the session stops.
     first = subprocess.run(cmd, input="y\nwhat\nn\n", capture_output=True, text=True, timeout=600)
-    assert first.returncode == 0, first.stderr
+    assert first.returncode == 3, first.stderr  # unfinished: input ended before the last rating
     assert "please answer yes, no or skip" in first.stdout
     assert "NICO's face: " in first.stdout and "faces/" in first.stdout
     assert "every rating given is kept" in first.stdout

@@ -22,7 +22,25 @@ def _size(text: str) -> tuple[int, int]:
     m = re.fullmatch(r"\s*(\d{1,6})\s*[xX,]\s*(\d{1,6})\s*", text)
     if not m:
         raise argparse.ArgumentTypeError(f"size {text!r} must look like WIDTHxHEIGHT, e.g. 640x480")
-    return int(m.group(1)), int(m.group(2))
+    w, h = int(m.group(1)), int(m.group(2))
+    if not (16 <= w <= 8192 and 16 <= h <= 8192):
+        raise argparse.ArgumentTypeError(f"size {text!r}: width and height must be in 16..8192")
+    return w, h
+
+
+def _bounded(most: float) -> Any:
+    """An argparse type: a finite number in (0, ``most``]."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not 0 < value <= most:  # also refuses nan
+            raise argparse.ArgumentTypeError(f"{text!r} must be in (0, {most:g}]")
+        return value
+
+    return parse
 
 
 def _emotion_code(name: str) -> npt.NDArray[np.float32]:
@@ -180,8 +198,12 @@ def register(sub: Any) -> None:
         default=",".join(EMOTIONS),
         help="comma-separated key emotions (default: all five)",
     )
-    p.add_argument("--seconds-per", type=float, default=1.5, help="seconds per key (default: 1.5)")
-    p.add_argument("--fps", type=float, default=25.0, help="frames per second (default: 25)")
+    p.add_argument(
+        "--seconds-per", type=_bounded(3600), default=1.5, help="seconds per key (default: 1.5)"
+    )
+    p.add_argument(
+        "--fps", type=_bounded(1000), default=25.0, help="frames per second (default: 25)"
+    )
     _add_view_options(p, "640x480")
     p.add_argument("--out", required=True, help="output .mp4 file")
     p.set_defaults(func=_video)
@@ -201,7 +223,12 @@ def register(sub: Any) -> None:
         metavar="WxH",
         help="image size (default: 640x480)",
     )
-    p.add_argument("--seconds-per", type=float, default=1.5, help="video seconds per emotion")
+    p.add_argument(
+        "--seconds-per",
+        type=_bounded(3600),
+        default=1.5,
+        help="video seconds per emotion (default: 1.5)",
+    )
     p.set_defaults(func=_demo)
 
     p = sub.add_parser(

@@ -211,6 +211,10 @@ def train_expression(cfg: ExpressionTraining) -> ExpressionResult:
 
     if cfg.episodes <= 0 or cfg.checkpoint_every < 0:
         raise InvalidInput("--episodes must be positive and --checkpoint-every non-negative")
+    if cfg.moods is not None:  # a bad moods file is refused before the folder is made
+        from affect.expression.moods import load_moods
+
+        load_moods(cfg.moods)
     out = cfg.out
     try:
         out.mkdir(parents=True, exist_ok=True)

@@ -69,6 +69,34 @@ class PerceptionTraining:
     """Show progress bars."""
 
 
+def _check(cfg: PerceptionTraining) -> None:
+    """Refuse settings no training can run with, before any clip is generated."""
+    import math
+
+    for option, value, least in (
+        ("--epochs-vision", cfg.epochs_vision, 0),
+        ("--epochs-audio", cfg.epochs_audio, 0),
+        ("--epochs-joint", cfg.epochs_joint, 0),
+        ("--workers", cfg.workers, 1),
+        ("--min-face", cfg.min_face, 1),
+        ("--seed", cfg.seed, 0),
+    ):
+        if value < least:
+            raise InvalidInput(f"{option} must be >= {least}, got {value}")
+    if cfg.dataset == "synthetic":
+        if not 2 <= cfg.actors <= 99:
+            raise InvalidInput(f"--actors must be in 2..99 (one trains, one validates), got "
+                               f"{cfg.actors}")  # fmt: skip
+        if cfg.statements not in (1, 2):
+            raise InvalidInput(f"--statements must be 1 or 2, got {cfg.statements}")
+        if not (math.isfinite(cfg.difficulty) and cfg.difficulty >= 0):
+            raise InvalidInput(f"--difficulty must be a number >= 0, got {cfg.difficulty}")
+    elif cfg.data is None or not Path(cfg.data).is_dir():
+        raise InvalidInput(f"--data {cfg.data}: no such folder (a {cfg.dataset} data set)")
+    if not 0 < cfg.val_fraction < 1:
+        raise InvalidInput(f"--val-fraction must be between 0 and 1, got {cfg.val_fraction}")
+
+
 def train_perception(cfg: PerceptionTraining) -> dict[str, Any]:
     """Generate or read the data, extract, train; write checkpoint, metrics and plots.
 
@@ -89,6 +117,7 @@ def train_perception(cfg: PerceptionTraining) -> dict[str, Any]:
     from affect.perception.plots import plot_confusions, plot_history
     from affect.perception.training import train_mccnn
 
+    _check(cfg)
     out = cfg.out
     if out.exists() and not out.is_dir():
         raise InvalidInput(f"--out {out} is a file, not a folder")
