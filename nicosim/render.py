@@ -131,7 +131,7 @@ def check_image_path(path: str | os.PathLike[str]) -> None:
         InvalidInput: the suffix, with those that work.
     """
     suffix = Path(path).suffix.lower()
-    if suffix not in IMAGE_SUFFIXES:
+    if suffix not in IMAGE_SUFFIXES and not Path(path).is_dir():  # a folder: atomic_write says so
         raise InvalidInput(
             f"--out {path}: {suffix or 'no suffix'} is not an image format nicosim writes; "
             "name it .png or .jpg"
@@ -141,7 +141,7 @@ def check_image_path(path: str | os.PathLike[str]) -> None:
 def write_image(path: str | os.PathLike[str], image: npt.ArrayLike) -> Path:
     """Atomically write an image as PNG or JPEG (quality 95), as its suffix says."""
     check_image_path(path)
-    return write_png(path, image, IMAGE_SUFFIXES[Path(path).suffix.lower()])
+    return write_png(path, image, IMAGE_SUFFIXES.get(Path(path).suffix.lower(), ".png"))
 
 
 def write_png(path: str | os.PathLike[str], image: npt.ArrayLike, fmt: str = ".png") -> Path:

@@ -238,6 +238,10 @@ def test_summary_page(tmp_path: Path) -> None:
     assert "P1/story.mp4" in targets and "P2/story.mp4" not in targets
     assert MOOD_GRID_PNG not in targets and "not written" in text
     assert all((tmp_path / t).is_file() for t in targets)  # relative links, all resolvable
-    assert "models.actor" in text and "/cache/actor.pt" in text and "| seed | 7 |" in text
+    assert (
+        "models.actor" not in text
+        and "| models | actor /cache/actor.pt |" in text
+        and "| seed | 7 |" in text
+    )
     assert "skipped: corrupt clip c.mp4" in text and "\\|" in text  # pipes escaped in tables
     assert not list(tmp_path.glob(".*tmp"))  # atomic writes leave no temporary files

@@ -21,7 +21,7 @@ pytestmark = pytest.mark.slow
 
 TRAIN = [("happiness", "I won!"), ("anger", "They cut my tree!"), ("sadness", "My dog is ill.")]
 EVAL = [("sadness", "I miss her."), ("happiness", "Holiday!")]
-VOLATILE = ("seconds", "face_latency_s")
+VOLATILE = ("seconds", "face_latency_s", "clip")  # clip: the cache folder's path
 MODELS = ["--actors", "2", "--statements", "1", "--epochs-vision", "1", "--epochs-audio", "1",
           "--epochs-joint", "1", "--gwr-epochs", "3", "--expression-episodes", "40"]  # fmt: skip
 
@@ -130,12 +130,12 @@ def test_a_contradicting_option_on_resume_is_refused_by_name(
 
 def test_a_second_replay_into_a_folder_in_use_is_refused(setup: dict[str, Any]) -> None:
     out = setup["root"] / "busy"
+    # A person rating at the terminal who has not answered yet: the replay holds the folder.
     first = subprocess.Popen(
-        [sys.executable, "-m", "nicosim.cli", "replay", "--out", str(out), *setup["args"]],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+        [sys.executable, "-m", "nicosim.cli", "replay", "--out", str(out), *setup["args"],
+         "--reward", "human"],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
     lock = out / ".nicosim-replay.lock"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not (lock.is_file() and lock.read_text().strip()):
@@ -151,7 +151,7 @@ def test_a_second_replay_into_a_folder_in_use_is_refused(setup: dict[str, Any]) 
             assert f"in use by process {first.pid}" in second.stderr
             assert "Traceback" not in second.stderr and len(second.stderr.splitlines()) == 1
     finally:
-        _, err = first.communicate(timeout=300)
+        _, err = first.communicate(input="y\n" * 7, timeout=300)
     assert first.returncode == 0, err
     assert len(_rows(out)) == 5 and (out / "index.md").is_file()
 

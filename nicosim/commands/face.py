@@ -22,25 +22,15 @@ def _size(text: str) -> tuple[int, int]:
     m = re.fullmatch(r"\s*(\d{1,6})\s*[xX,]\s*(\d{1,6})\s*", text)
     if not m:
         raise argparse.ArgumentTypeError(f"size {text!r} must look like WIDTHxHEIGHT, e.g. 640x480")
-    w, h = int(m.group(1)), int(m.group(2))
-    if not (16 <= w <= 8192 and 16 <= h <= 8192):
-        raise argparse.ArgumentTypeError(f"size {text!r}: width and height must be in 16..8192")
-    return w, h
+    return int(m.group(1)), int(m.group(2))
 
 
-def _bounded(most: float) -> Any:
-    """An argparse type: a finite number in (0, ``most``]."""
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        if not 0 < value <= most:  # also refuses nan
-            raise argparse.ArgumentTypeError(f"{text!r} must be in (0, {most:g}]")
-        return value
-
-    return parse
+def _check_timing(seconds_per: float, fps: float | None = None) -> None:
+    """Refuse a video timing that no video can have (nan, inf, <= 0), before any work."""
+    if not (math.isfinite(seconds_per) and 0 < seconds_per <= 3600):
+        raise InvalidInput(f"--seconds-per {seconds_per} must be positive and at most 3600")
+    if fps is not None and not (math.isfinite(fps) and 0 < fps <= 1000):
+        raise InvalidInput(f"--fps {fps} must be positive and at most 1000")
 
 
 def _emotion_code(name: str) -> npt.NDArray[np.float32]:
@@ -106,6 +96,7 @@ def _render(args: argparse.Namespace) -> int:
 def _video(args: argparse.Namespace) -> int:
     from nicosim.video import render_expression_video
 
+    _check_timing(args.seconds_per, args.fps)
     names = [e for e in args.emotions.split(",") if e.strip()]
     if not names:
         raise InvalidInput(f"--emotions needs at least one of: {', '.join(EMOTIONS)}")
@@ -128,6 +119,10 @@ def _video(args: argparse.Namespace) -> int:
 def _demo(args: argparse.Namespace) -> int:
     from nicosim.demo import run_demo
 
+    _check_timing(args.seconds_per)
+    w, h = args.size
+    if not (16 <= w <= 4096 and 16 <= h <= 4096):
+        raise InvalidInput(f"--size {w}x{h}: width and height must be integers in [16, 4096]")
     out = Path(args.out)
     summary = run_demo(out, size=args.size, seconds_per=args.seconds_per)
     print(f"wrote the gallery, the transition video and {summary.name} to {out}/")
@@ -198,12 +193,8 @@ def register(sub: Any) -> None:
         default=",".join(EMOTIONS),
         help="comma-separated key emotions (default: all five)",
     )
-    p.add_argument(
-        "--seconds-per", type=_bounded(3600), default=1.5, help="seconds per key (default: 1.5)"
-    )
-    p.add_argument(
-        "--fps", type=_bounded(1000), default=25.0, help="frames per second (default: 25)"
-    )
+    p.add_argument("--seconds-per", type=float, default=1.5, help="seconds per key (default: 1.5)")
+    p.add_argument("--fps", type=float, default=25.0, help="frames per second (default: 25)")
     _add_view_options(p, "640x480")
     p.add_argument("--out", required=True, help="output .mp4 file")
     p.set_defaults(func=_video)
@@ -225,7 +216,7 @@ def register(sub: Any) -> None:
     )
     p.add_argument(
         "--seconds-per",
-        type=_bounded(3600),
+        type=float,
         default=1.5,
         help="video seconds per emotion (default: 1.5)",
     )

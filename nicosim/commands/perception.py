@@ -190,5 +190,5 @@ def encode_command(args: argparse.Namespace) -> int:
     )
     if args.out is not None:
         print(f"wrote {args.out} ({len(enc.times)} windows: features, probabilities of "
-              f"{', '.join(EMOTIONS)}, times)")  # fmt: skip
+              f"{', '.join(EMOTIONS)}, times)", file=sys.stderr)  # fmt: skip
     return 0

@@ -91,7 +91,9 @@ def _check(cfg: PerceptionTraining) -> None:
             raise InvalidInput(f"--statements must be 1 or 2, got {cfg.statements}")
         if not (math.isfinite(cfg.difficulty) and cfg.difficulty >= 0):
             raise InvalidInput(f"--difficulty must be a number >= 0, got {cfg.difficulty}")
-    elif cfg.data is None or not Path(cfg.data).is_dir():
+    elif cfg.data is None:
+        raise InvalidInput(f"--data is required for --dataset {cfg.dataset}")
+    elif not Path(cfg.data).is_dir():
         raise InvalidInput(f"--data {cfg.data}: no such folder (a {cfg.dataset} data set)")
     if not 0 < cfg.val_fraction < 1:
         raise InvalidInput(f"--val-fraction must be between 0 and 1, got {cfg.val_fraction}")
