@@ -138,7 +138,7 @@ def test_save_load_round_trip_with_global_aging(tmp_path: Path) -> None:
 def test_truncated_file(saved: Path) -> None:
     data = saved.read_bytes()
     saved.write_bytes(data[: len(data) // 2])
-    with pytest.raises(SaveFileError, match=r"net\.npz: not a readable nicosim\.gwr file"):
+    with pytest.raises(SaveFileError, match=r"net\.npz: corrupt, or not a nicosim\.gwr file"):
         GWR.load(saved)
 
 

@@ -25,6 +25,14 @@ def _size(text: str) -> tuple[int, int]:
     return int(m.group(1)), int(m.group(2))
 
 
+def _check_timing(seconds_per: float, fps: float | None = None) -> None:
+    """Refuse a video timing that no video can have (nan, inf, <= 0), before any work."""
+    if not (math.isfinite(seconds_per) and 0 < seconds_per <= 3600):
+        raise InvalidInput(f"--seconds-per {seconds_per} must be positive and at most 3600")
+    if fps is not None and not (math.isfinite(fps) and 0 < fps <= 1000):
+        raise InvalidInput(f"--fps {fps} must be positive and at most 1000")
+
+
 def _emotion_code(name: str) -> npt.NDArray[np.float32]:
     try:
         return preset(parse_emotion(name))
@@ -67,8 +75,9 @@ def _head(args: argparse.Namespace) -> Any:
 
 
 def _render(args: argparse.Namespace) -> int:
-    from nicosim.render import write_png
+    from nicosim.render import check_image_path, write_image
 
+    check_image_path(args.out)
     if args.code is not None:
         try:
             code = validate_code(args.code, clip=args.clip, what="--code")
@@ -79,7 +88,7 @@ def _render(args: argparse.Namespace) -> int:
     with _head(args) as head:
         head.set_expression(code)
         image = head.render(args.camera, *args.size)
-    write_png(args.out, image)
+    write_image(args.out, image)
     print(f"wrote {args.out} ({args.size[0]}x{args.size[1]}, camera {args.camera})")
     return 0
 
@@ -87,6 +96,7 @@ def _render(args: argparse.Namespace) -> int:
 def _video(args: argparse.Namespace) -> int:
     from nicosim.video import render_expression_video
 
+    _check_timing(args.seconds_per, args.fps)
     names = [e for e in args.emotions.split(",") if e.strip()]
     if not names:
         raise InvalidInput(f"--emotions needs at least one of: {', '.join(EMOTIONS)}")
@@ -109,6 +119,10 @@ def _video(args: argparse.Namespace) -> int:
 def _demo(args: argparse.Namespace) -> int:
     from nicosim.demo import run_demo
 
+    _check_timing(args.seconds_per)
+    w, h = args.size
+    if not (16 <= w <= 4096 and 16 <= h <= 4096):
+        raise InvalidInput(f"--size {w}x{h}: width and height must be integers in [16, 4096]")
     out = Path(args.out)
     summary = run_demo(out, size=args.size, seconds_per=args.seconds_per)
     print(f"wrote the gallery, the transition video and {summary.name} to {out}/")
@@ -146,8 +160,8 @@ def register(sub: Any) -> None:
     """Add ``render``, ``video`` and ``demo`` to the CLI."""
     p = sub.add_parser(
         "render",
-        help="render one expression to a PNG",
-        description="Render NICO's face showing one expression to a PNG image.",
+        help="render one expression to a PNG (or JPEG)",
+        description="Render NICO's face showing one expression to a PNG or JPEG image.",
     )
     what = p.add_mutually_exclusive_group()
     what.add_argument(
@@ -165,7 +179,7 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--clip", action="store_true", help="clip --code values into [-1, 1]")
     _add_view_options(p, "640x480")
-    p.add_argument("--out", required=True, help="output PNG file")
+    p.add_argument("--out", required=True, help="output image file: .png or .jpg")
     p.set_defaults(func=_render)
 
     p = sub.add_parser(
@@ -200,7 +214,12 @@ def register(sub: Any) -> None:
         metavar="WxH",
         help="image size (default: 640x480)",
     )
-    p.add_argument("--seconds-per", type=float, default=1.5, help="video seconds per emotion")
+    p.add_argument(
+        "--seconds-per",
+        type=float,
+        default=1.5,
+        help="video seconds per emotion (default: 1.5)",
+    )
     p.set_defaults(func=_demo)
 
     p = sub.add_parser(
