@@ -38,7 +38,8 @@ def test_render_matches_reference(comparisons: dict[str, golden.Comparison], nam
 
 
 def test_references_cover_the_gallery() -> None:
-    assert len(golden.reference_names()) == 6  # five presets and one mixed expression
+    # five presets, one mixed expression, and what the left eye sees of the room
+    assert len(golden.reference_names()) == 7
     for name in golden.reference_names():
         assert (paths.renders_dir() / f"{name}.png").is_file()
         assert (paths.renders_dir() / f"{name}_leds.txt").is_file()
@@ -50,6 +51,15 @@ def test_the_comparison_detects_a_wrong_face(comparisons: dict[str, golden.Compa
     assert golden.rms(happy.actual, sad.expected) > 2 * golden.RMS_TOLERANCE
     # One LED more or less is caught by the exact LED comparison, not by the RMS.
     assert golden.rms(happy.actual, happy.expected) <= golden.RMS_TOLERANCE
+
+
+def test_the_eye_sees_the_room(comparisons: dict[str, golden.Comparison]) -> None:
+    """An eye view is a sensible picture: the lab (floor, walls, table, person), not a void."""
+    eye = comparisons["left_eye_room"].actual
+    assert eye.std() > 20  # structure, not one flat colour
+    assert (eye.max(axis=2) < 20).mean() < 0.05  # hardly any black
+    top, bottom = eye[: eye.shape[0] // 4], eye[-eye.shape[0] // 4 :]
+    assert abs(float(top.mean()) - float(bottom.mean())) > 10  # ceiling and wall vs floor
 
 
 def test_side_by_side_image(comparisons: dict[str, golden.Comparison]) -> None:
