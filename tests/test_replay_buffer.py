@@ -64,7 +64,7 @@ def test_bad_files(tmp_path: Path) -> None:
     _filled(5, 10).save(path)
     cut = tmp_path / "cut.npz"
     cut.write_bytes(path.read_bytes()[:300])
-    with pytest.raises(SaveFileError, match=r"cut\.npz: not a readable"):
+    with pytest.raises(SaveFileError, match=r"cut\.npz: corrupt, or not a nicosim\.replay_buffer"):
         ReplayBuffer.load(cut)
     other = tmp_path / "other.npz"
     save_npz(other, "nicosim.gwr", 1, {"w": np.zeros(3)})
