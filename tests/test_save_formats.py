@@ -15,13 +15,14 @@ from affect.gwr import FORMAT as GWR_FORMAT
 from affect.intrinsic.user import IntrinsicEmotions
 from affect.io import LEGACY_FORMATS, SaveFileError, load_npz, same_format, save_npz
 from affect.perception.checkpoint import FORMAT as MCCNN_FORMAT
+from nicosim.replay.perception_cache import FORMAT as PERCEPTION_CACHE_FORMAT
 from nicosim.replay.state import FORMAT as PROGRESS_FORMAT
 from nicosim.training.expression import PROGRESS_FORMAT as TRAINING_FORMAT
 
 
 def test_every_format_name_has_the_one_style() -> None:
     names = [CHECKPOINT_FORMAT, MOOD_FILE_FORMAT, BUFFER_FORMAT, GWR_FORMAT, MCCNN_FORMAT]
-    names += [PROGRESS_FORMAT, TRAINING_FORMAT, IntrinsicEmotions.FORMAT]
+    names += [PROGRESS_FORMAT, TRAINING_FORMAT, IntrinsicEmotions.FORMAT, PERCEPTION_CACHE_FORMAT]
     names += list(LEGACY_FORMATS.values())
     for name in names:
         head, _, what = name.partition(".")

@@ -1,9 +1,10 @@
-"""``nicosim study`` on Dask with tiny models: the same numbers as ``nicosim replay`` run by
-run; a rerun does nothing; a scheduler and two workers started separately (on 127.0.0.1), one
-of them SIGKILLed mid-study, give the very same results."""
+"""``nicosim study`` on Dask with tiny models (2 + 1 dialogues, built once for the module): the
+same numbers as ``nicosim replay`` run by run; a rerun does nothing; a scheduler and two workers
+started separately (on 127.0.0.1), one of them SIGKILLed mid-run, give the very same results."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -11,7 +12,9 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -22,21 +25,16 @@ from nicosim.study.config import StudyError, load_study
 from nicosim.study.population import PopulationConfig, draw_participants
 from nicosim.study.stats import bootstrap_ci, paired_test
 
-TRAIN = [
-    ("happiness", "I won the garden prize!"),
-    ("anger", "They cut down my tree!"),
-    ("sadness", "My old dog is very ill."),
-    ("anger", "Nobody listens to us!"),
-]
-EVAL = [("sadness", "I miss my grandmother."), ("happiness", "We are going on holiday!")]
+TRAIN = [("happiness", "I won the garden prize!"), ("anger", "They cut down my tree!")]
+EVAL = [("sadness", "I miss my grandmother.")]
 VOLATILE = ("seconds", "face_latency_s")
-TINY = [
-    "--actors", "2", "--statements", "1", "--epochs-vision", "1", "--epochs-audio", "1",
-    "--epochs-joint", "1", "--gwr-epochs", "3", "--expression-episodes", "40",
-    "--updates-per-dialogue", "10", "--annotators", "4", "--quiet",
-]  # fmt: skip
 CONDITIONS = ("full", "mimicry")
 SEEDS = (0, 1)
+PIDS = ("P1", "P2")
+# The study file's [models] and the replay's options: the same tiny models.
+MODELS = {"actors": 2, "statements": 1, "epochs_vision": 1, "epochs_audio": 1,
+          "epochs_joint": 1, "gwr_epochs": 3, "expression_episodes": 40}  # fmt: skip
+RUNS = {"annotators": 3, "updates_per_dialogue": 10}
 
 
 def _story(path: Path, title: str, items: list[tuple[str, str]]) -> Path:
@@ -64,24 +62,28 @@ def _results(study: Path) -> dict[str, list[dict[str, Any]]]:
 
 
 def _numbers(study: Path) -> Any:
-    stats = json.loads((study / "summary.json").read_text())["statistics"]
-    return {c: {k: v for k, v in e.items()} for c, e in stats["conditions"].items()}
+    return json.loads((study / "summary.json").read_text())["statistics"]["conditions"]
 
 
 @pytest.fixture(scope="module")
-def env(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+def tiny(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """A study file (the documented TOML) and its tiny models, built once into one cache."""
+    from nicosim.replay.models import ensure_models
+
     root = tmp_path_factory.mktemp("study")
-    common = [
-        "--cache", str(root / "cache"),
-        "--training-story", str(_story(root / "train.toml", "Train", TRAIN)),
-        "--evaluation-story", str(_story(root / "eval.toml", "Eval", EVAL)),
-        *TINY,
-    ]  # fmt: skip
-    design = [
-        "--conditions", ",".join(CONDITIONS), "--participants", "2",
-        "--seeds", ",".join(map(str, SEEDS)), "--population", "paper",
-    ]  # fmt: skip
-    return {"root": root, "common": common, "design": design}
+    _story(root / "train.toml", "Train", TRAIN)
+    _story(root / "eval.toml", "Eval", EVAL)
+    models = "".join(f"{k} = {v}\n" for k, v in MODELS.items())
+    runs = "".join(f"{k} = {v}\n" for k, v in RUNS.items())
+    (root / "study.toml").write_text(
+        f"format = 1\nconditions = {json.dumps(list(CONDITIONS))}\nparticipants = {len(PIDS)}\n"
+        f'seeds = {list(SEEDS)}\n{runs}training_story = "train.toml"\n'
+        f'evaluation_story = "eval.toml"\n\n[population]\nkind = "paper"\n\n[models]\n{models}'
+    )
+    study = load_study(root / "study.toml")
+    ensure_models(root / "cache", study.models)
+    common = ["--config", str(root / "study.toml"), "--cache", str(root / "cache"), "--quiet"]
+    return {"root": root, "common": common}
 
 
 def test_population_draws_are_documented_and_stable() -> None:
@@ -115,37 +117,40 @@ def test_statistics() -> None:
 
 
 @pytest.mark.slow
-def test_study_equals_replays_and_reruns_nothing(env: dict[str, Any]) -> None:
-    study = env["root"] / "local"
-    assert (
-        main(["study", "--out", str(study), "--workers", "2", *env["design"], *env["common"]]) == 0
-    )
+def test_study_equals_replays_and_reruns_nothing(tiny: dict[str, Any]) -> None:
+    root = tiny["root"]
+    study = root / "local"
+    assert main(["study", "--out", str(study), "--workers", "2", *tiny["common"]]) == 0
     got = _results(study)
-    assert len(got) == len(CONDITIONS) * len(SEEDS) * 2
-    # The same runs, one replay at a time (two of the four, to keep the test short): the very
-    # same rows.
-    for c, s in ((CONDITIONS[0], SEEDS[1]), (CONDITIONS[1], SEEDS[0])):
-        out = env["root"] / f"replay-{c}-{s}"
+    assert sorted(got) == [f"{c}/seed-{s}/{p}" for c in CONDITIONS for s in SEEDS for p in PIDS]
+    # Two of the (condition, seed) pairs (both conditions, both seeds) again with ``nicosim
+    # replay``, one run at a time: the very same rows.
+    models = [a for k, v in MODELS.items() for a in (f"--{k.replace('_', '-')}", str(v))]
+    runs = [a for k, v in RUNS.items() for a in (f"--{k.replace('_', '-')}", str(v))]
+    for c, s in zip(CONDITIONS, reversed(SEEDS), strict=True):
+        out = root / f"replay-{c}-{s}"
         argv = ["replay", "--out", str(out), "--condition", c, "--seed", str(s),
-                "--model-seed", "0", "--participants", "2", "--workers", "1", "--no-video",
-                *env["common"]]  # fmt: skip
+                "--model-seed", "0", "--participants", str(len(PIDS)), "--workers", "1",
+                "--no-video", "--quiet", "--cache", str(root / "cache"),
+                "--training-story", str(root / "train.toml"),
+                "--evaluation-story", str(root / "eval.toml"), *models, *runs]  # fmt: skip
         assert main(argv) == 0
-        for pid in ("P1", "P2"):
+        for pid in PIDS:
             assert got[f"{c}/seed-{s}/{pid}"] == _rows(out / pid / "log.jsonl"), (c, s, pid)
     # mimicry shows presets of what it perceived; full's faces differ from them.
     assert got["mimicry/seed-0/P1"] != got["full/seed-0/P1"]
     summary = json.loads((study / "summary.json").read_text())
     vs = summary["statistics"]["conditions"]["mimicry"]["appropriateness"]["vs_full"]
-    assert vs["participants"] == 2 and 0.0 <= vs["wilcoxon_p"] <= 1.0
+    assert vs["participants"] == len(PIDS) and 0.0 <= vs["wilcoxon_p"] <= 1.0
     assert (study / "index.html").read_text().count("<img") >= 5
-    # Shared perception: one entry per distinct recording, not per run.
+    # Shared perception: one entry per distinct recording, fewer than the runs' dialogues.
     entries = list((study / "perception").glob("*/*.npz"))
     assert 0 < len(entries) < len(got) * (len(TRAIN) + len(EVAL))
-    env["local"] = got
-    env["local_numbers"] = _numbers(study)
+    tiny["local"] = got
+    tiny["local_numbers"] = _numbers(study)
     # A rerun does no work twice.
     logs = {p: p.stat().st_mtime_ns for p in study.glob("runs/*/*/*/log.jsonl")}
-    assert main(["study", "--out", str(study), *env["design"], *env["common"]]) == 0
+    assert main(["study", "--out", str(study), *tiny["common"]]) == 0
     assert {p: p.stat().st_mtime_ns for p in logs} == logs
     assert json.loads((study / "summary.json").read_text())["ran_now"] == 0
 
@@ -156,47 +161,51 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-@pytest.mark.slow
-def test_separate_scheduler_and_a_killed_worker(env: dict[str, Any]) -> None:
-    if "local" not in env:
+def _kill_a_worker_mid_run(address: str, study: Path, stop: threading.Event) -> str | None:
+    """SIGKILL the worker process running a replay that has saved some but not all of its
+    dialogues; return that task's key (None if ``stop`` came first)."""
+    from distributed import Client
+
+    from nicosim.replay.state import ParticipantState
+
+    with Client(address, timeout="30s") as client:
+        while not stop.is_set():
+            for worker, keys in client.processing().items():
+                for key in keys:
+                    folder = study / "runs" / str(key).removeprefix("run-")
+                    if ParticipantState.of(folder, "").done() == 1:  # mid-run: 1 of 3 saved
+                        os.kill(client.run(os.getpid, workers=[worker])[worker], signal.SIGKILL)
+                        return str(key)
+            time.sleep(0.05)
+    return None
+
+
+@pytest.fixture
+def dask_cluster(tiny: dict[str, Any]) -> Iterator[str]:
+    """``dask scheduler --host 127.0.0.1`` and two ``dask worker`` processes, started apart."""
+    if "local" not in tiny:
         pytest.skip("needs test_study_equals_replays_and_reruns_nothing's results")
     bindir = Path(sys.executable).parent
     port = _free_port()
-    envv = os.environ | {"PYTHONPATH": str(Path(__file__).parents[1])}
-    log = env["root"] / "scheduler.log"
+    env = os.environ | {"PYTHONPATH": str(Path(__file__).parents[1])}
+    log = tiny["root"] / "scheduler.log"
     scheduler = [str(bindir / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
                  "--dashboard-address", "127.0.0.1:0"]  # fmt: skip
-    procs = [subprocess.Popen(scheduler, env=envv, stdout=subprocess.DEVNULL, stderr=log.open("w"))]
+    procs = [subprocess.Popen(scheduler, env=env, stdout=subprocess.DEVNULL, stderr=log.open("w"))]
     address = f"tcp://127.0.0.1:{port}"
     try:
         for _ in range(2):
             procs.append(subprocess.Popen(
                 [str(bindir / "dask"), "worker", address, "--host", "127.0.0.1",
                  "--nthreads", "1", "--no-dashboard"],
-                env=envv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))  # fmt: skip
-        study = env["root"] / "cluster"
-        cmd = [sys.executable, "-m", "nicosim.cli", "study", "--out", str(study),
-               "--scheduler", address, *env["design"], *env["common"]]  # fmt: skip
-        run = subprocess.Popen(cmd, env=envv, stderr=subprocess.PIPE, text=True)
-        # Once a run has saved a dialogue, SIGKILL the worker process that is running it.
-        from distributed import Client
-
-        with Client(address, timeout="30s") as client:
-            deadline = time.monotonic() + 240
-            while time.monotonic() < deadline:
-                if any(study.glob("runs/*/*/*/state/progress.json")):
-                    break
-                time.sleep(0.2)
-            pids = client.run(os.getpid)
-            processing = client.processing()
-            busy = [w for w, tasks in processing.items() if tasks]
-            victim = pids[busy[0] if busy else next(iter(pids))]
-        os.kill(victim, signal.SIGKILL)
-        _, err = run.communicate(timeout=400)
-        assert run.returncode == 0, err[-2000:]
-        assert _results(study) == env["local"]  # bit-identical, the timings aside
-        assert _numbers(study) == env["local_numbers"]
+                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))  # fmt: skip
+        yield address
     finally:
+        with contextlib.suppress(OSError, TimeoutError):
+            from distributed import Client
+
+            with Client(address, timeout="10s") as client:
+                client.shutdown()  # the scheduler closes its workers, then itself
         for p in reversed(procs):
             p.terminate()
         for p in procs:
@@ -204,4 +213,35 @@ def test_separate_scheduler_and_a_killed_worker(env: dict[str, Any]) -> None:
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 p.kill()
-    assert re.search(rf"Scheduler at:\s+tcp://127\.0\.0\.1:{port}", log.read_text())
+
+
+@pytest.mark.slow
+def test_separate_scheduler_and_a_killed_worker(tiny: dict[str, Any], dask_cluster: str) -> None:
+    from distributed import Client
+
+    study = tiny["root"] / "cluster"
+    stop, killed = threading.Event(), []
+    killer = threading.Thread(
+        target=lambda: killed.append(_kill_a_worker_mid_run(dask_cluster, study, stop))
+    )
+    killer.start()
+    try:
+        assert (
+            main(["study", "--out", str(study), "--scheduler", dask_cluster, *tiny["common"]]) == 0
+        )
+    finally:
+        stop.set()
+        killer.join()
+    key = killed[0]
+    assert key is not None, "no run was seen mid-way to kill its worker"
+    # The scheduler gave the killed worker's task to a worker again, and it completed.
+    with Client(dask_cluster, timeout="30s") as client:
+        story = [e for e in client.story(key) if e[0] == "scheduler"]
+    moves = [e[2:4] for e in story]
+    lost = moves.index(("processing", "released"))
+    assert str(story[lost][5]).startswith("handle-worker-cleanup"), story  # the worker died
+    assert ("processing", "memory") in moves[lost:], story  # and the task ran again to its end
+    assert _results(study) == tiny["local"]  # bit-identical, the timings aside
+    assert _numbers(study) == tiny["local_numbers"]
+    log = (tiny["root"] / "scheduler.log").read_text()
+    assert re.search(rf"Scheduler at:\s+{re.escape(dask_cluster)}", log)  # bound to loopback

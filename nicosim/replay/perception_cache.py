@@ -20,6 +20,7 @@ import fcntl
 import hashlib
 import os
 from pathlib import Path
+from typing import Final
 
 import numpy as np
 
@@ -27,9 +28,9 @@ from affect.io import SaveFileError, load_npz, save_npz
 from affect.perception.clip import ClipInputs
 from affect.perception.encoder import Encoding, Perception
 
-__all__ = ["PerceptionCache"]
+__all__ = ["FORMAT", "PerceptionCache"]
 
-_FORMAT = "nicosim.perception-cache"
+FORMAT: Final = "nicosim.perception_cache"
 _VERSION = 1
 
 
@@ -101,7 +102,7 @@ class PerceptionCache:
         counts = [ci.n_frames, ci.frames_without_face, ci.windows_dropped]
         save_npz(
             entry,
-            _FORMAT,
+            FORMAT,
             _VERSION,
             {
                 "features": enc.features,
@@ -119,7 +120,7 @@ class PerceptionCache:
         if not entry.is_file():
             return None
         try:
-            d = load_npz(entry, _FORMAT, _VERSION)
+            d = load_npz(entry, FORMAT, _VERSION)
             n_frames, no_face, dropped = (int(v) for v in d["counts"])
             ci = ClipInputs(d["faces"], d["mels"], d["input_times"], n_frames, no_face, dropped)
             return Encoding(d["features"], d["probabilities"], d["times"], ci)

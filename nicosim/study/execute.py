@@ -106,8 +106,12 @@ def _stories(study: StudyConfig) -> tuple[Story, Story]:
 def plan_study(
     out: Path, study: StudyConfig, models: Models, cache: Path, *, share_perception: bool = True
 ) -> list[RunSpec]:
-    """Every run of the study, in the order they are submitted (seed, participant, condition:
-    the first run of a recording perceives it, the others under other conditions reuse it)."""
+    """Every run of the study, in the order they are submitted: by seed, condition, participant.
+
+    Runs that a study's workers run side by side are then of different participants, who need
+    different recordings; the runs of the next conditions find those recordings rendered and
+    perceived (rather than waiting on the lock of a clip another worker is perceiving).
+    """
     stories = _stories(study)
     oracle = AppropriatenessOracle()
     mcfg = study.models
@@ -116,6 +120,7 @@ def plan_study(
     )
     shared = out / PERCEPTION_DIR if share_perception else None
     specs: dict[tuple[int, str, str], RunSpec] = {}
+    order: dict[str, int] = {c: i for i, c in enumerate(study.conditions)}
     for seed in study.seeds:
         users = draw_participants(study.population, study.participants, seed)
         for condition in study.conditions:
@@ -135,7 +140,7 @@ def plan_study(
                     perception_cache=shared,
                 )  # fmt: skip
                 specs[(seed, user.pid, condition)] = RunSpec(condition, seed, job)
-    return [specs[k] for k in sorted(specs, key=lambda k: (k[0], int(k[1][1:]), k[2]))]
+    return [specs[k] for k in sorted(specs, key=lambda k: (k[0], order[k[2]], int(k[1][1:])))]
 
 
 def run_spec(spec: RunSpec) -> str:
