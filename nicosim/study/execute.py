@@ -90,7 +90,8 @@ class StudyResult:
     ran: int
     """Runs done now (the others were finished before)."""
     seconds: dict[str, float]
-    """Wall time of the models' preparation and of the runs."""
+    """Wall time of the models' preparation (``models``), of the cluster's start (``cluster``)
+    and of the runs, from the first submission to the last result (``runs``)."""
     models: Models
 
 
@@ -214,9 +215,10 @@ def run_study(
     models = ensure_models(cache, study.models)
     specs = plan_study(out, study, models, cache, share_perception=share_perception)
     todo = [s for s in specs if not s.finished()]
-    t1 = time.perf_counter()
+    t1 = t2 = t3 = time.perf_counter()
     if todo:
         with study_cluster(scheduler, workers) as client:
+            t2 = time.perf_counter()
             # pure=False: a run is a side effect on disk; keys name it for the dashboard.
             futures = [
                 client.submit(run_spec, s, key=f"run-{s.name}", pure=False, retries=2) for s in todo
@@ -227,6 +229,7 @@ def run_study(
                 for fut in as_completed(futures):
                     fut.result()  # a run's error stops the study here, with its traceback
                     bar.update(1)
+                t3 = time.perf_counter()
             finally:
                 bar.close()
     rows = {(s.condition, s.seed, s.job.user.pid): read_log(s.folder / LOG_JSONL) for s in specs}
@@ -237,6 +240,10 @@ def run_study(
         rows,
         users,
         len(todo),
-        {"models": round(t1 - t0, 1), "runs": round(time.perf_counter() - t1, 1)},
+        {
+            "models": round(t1 - t0, 2),
+            "cluster": round(t2 - t1, 2),
+            "runs": round(t3 - t2, 2),
+        },
         models,
     )

@@ -1,0 +1,206 @@
+"""Population-study benchmark: Dask's scaling and overhead, and what the shared perception saves.
+
+Prints ONE JSON line. A small but real study (the real networks and renderer, models trained
+briefly; by default 3 conditions x 4 participants x 1 seed = 12 runs of a 4 + 2 dialogue story
+taken from the built-in stories) is run, after a one-condition warm-up study that renders the
+participants' recordings into the models cache (so no timed study renders a clip):
+
+* ``serial``: the same 12 replays one after another in one fresh Python process (the library's
+  ``run_spec``, no Dask), with the shared perception and the environment Dask gives its worker
+  processes (``distributed.nanny.pre-spawn-environ``: one BLAS/OpenMP thread): the baseline;
+* ``workers_1`` / ``workers_2``: :func:`nicosim.study.execute.run_study` on a local cluster of
+  1 and of 2 worker processes, with the shared perception; each into a fresh folder;
+* ``no_shared_perception``: as ``workers_2``, every run perceiving its own clips.
+
+Figures: ``runs_per_minute`` (1 and 2 workers; study wall time, cluster start included);
+``scaling_efficiency`` = (time with 1 worker / time with 2) / 2;
+``scheduler_overhead_per_task_s`` = (1-worker study - serial) / runs, and its share of a serial
+run's time, ``scheduler_overhead_fraction`` (with the cluster's start; ``..._after_start``
+without it); ``shared_perception_saving`` = 1 - (time with sharing / time without), with 2
+workers. Each measurement also gives its CPU seconds (this process and its children, the
+worker processes included), so ``scheduler_cpu_overhead_fraction`` = (1-worker study's CPU -
+serial CPU) / serial CPU says what Dask costs whatever else the machine runs. The 1-minute load
+average before and after each measurement, and the CPU count, say how busy the machine was (on
+a machine shared with other jobs, 2 workers cannot reach 2x).
+
+    MUJOCO_GL=egl .venv/bin/python benchmarks/bench_study.py [--cache DIR] [--participants 4]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from nicosim.replay.models import ensure_models
+from nicosim.replay.story import builtin_story
+from nicosim.study.config import StudyConfig, load_study
+from nicosim.study.execute import plan_study, run_spec, run_study
+
+TINY_MODELS = {"actors": 2, "statements": 1, "epochs_vision": 1, "epochs_audio": 1,
+               "epochs_joint": 1, "gwr_epochs": 3, "expression_episodes": 40}  # fmt: skip
+"""Real networks, briefly trained: a run costs what it costs with the default models."""
+
+
+def _short_story(kind: str, n: int, path: Path) -> Path:
+    """The first ``n`` dialogues of a built-in story, as a story file."""
+    story = builtin_story(kind)
+    text = f'format = 1\ntitle = "{story.title} (first {n})"\n'
+    for d in story.dialogues[:n]:
+        text += (
+            f"\n[[dialogue]]\ntext = {json.dumps(d.text)}\nemotion = {json.dumps(d.emotion)}\n"
+            f"duration = {d.duration_s}\n"
+        )
+    path.write_text(text)
+    return path
+
+
+def _load() -> float:
+    return round(os.getloadavg()[0], 2)
+
+
+def _cpu() -> float:
+    """CPU seconds of this process and of its children that have ended (with theirs)."""
+    own, kids = (
+        resource.getrusage(resource.RUSAGE_SELF),
+        resource.getrusage(resource.RUSAGE_CHILDREN),
+    )
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def _timed_study(out: Path, study: StudyConfig, cache: Path, **kw: Any) -> dict[str, Any]:
+    before, cpu = _load(), _cpu()
+    t = time.perf_counter()
+    result = run_study(out, study, cache=cache, progress=False, **kw)
+    wall = time.perf_counter() - t
+    assert result.ran == len(result.rows), "a timed study found runs already done"
+    return {"wall_s": round(wall, 2), "cpu_s": round(_cpu() - cpu, 2), **result.seconds,
+            "load_before": before, "load_after": _load()}  # fmt: skip
+
+
+def _serial(out: Path, config: Path, cache: Path) -> dict[str, Any]:
+    """The study's runs one after another in a fresh process with a Dask worker's environment."""
+    import dask
+    import distributed  # noqa: F401  (its configuration defaults)
+
+    env = os.environ | {
+        k: str(v) for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
+    }
+    cmd = [sys.executable, __file__, "--serial-into", str(out), "--study", str(config),
+           "--cache", str(cache)]  # fmt: skip
+    before, cpu = _load(), _cpu()
+    t = time.perf_counter()
+    subprocess.run(cmd, check=True, env=env)
+    wall = time.perf_counter() - t
+    return {"wall_s": round(wall, 2), "cpu_s": round(_cpu() - cpu, 2),
+            "load_before": before, "load_after": _load()}  # fmt: skip
+
+
+def _run_serially(out: Path, study: StudyConfig, cache: Path) -> None:
+    models = ensure_models(cache, study.models, progress=False)
+    for spec in plan_study(out, study, models, cache):
+        run_spec(spec)
+
+
+def _write_study(root: Path, args: argparse.Namespace) -> Path:
+    """The benchmark's study file (the documented TOML format)."""
+    _short_story("training", args.training_dialogues, root / "training.toml")
+    _short_story("evaluation", args.evaluation_dialogues, root / "evaluation.toml")
+    conditions = json.dumps(args.conditions.split(","))
+    models = "".join(f"{k} = {v}\n" for k, v in TINY_MODELS.items())
+    path = root / "study.toml"
+    path.write_text(
+        f"format = 1\nconditions = {conditions}\nparticipants = {args.participants}\n"
+        'seeds = [0]\ntraining_story = "training.toml"\nevaluation_story = "evaluation.toml"\n'
+        f"\n[models]\n{models}"
+    )
+    return path
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cache", type=Path, help="models cache (default: a fresh one)")
+    parser.add_argument("--participants", type=int, default=4)
+    parser.add_argument("--conditions", default="full,no-memory,pretrained")
+    parser.add_argument("--training-dialogues", type=int, default=4)
+    parser.add_argument("--evaluation-dialogues", type=int, default=2)
+    # Used by the serial baseline's own process:
+    parser.add_argument("--serial-into", type=Path, help=argparse.SUPPRESS)
+    parser.add_argument("--study", type=Path, help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    if args.serial_into is not None:
+        _run_serially(args.serial_into, load_study(args.study), args.cache)
+        return
+    with tempfile.TemporaryDirectory(prefix="bench_study_") as tmp:
+        root = Path(tmp)
+        cache = args.cache or root / "cache"
+        config = _write_study(root, args)
+        study = load_study(config)
+        t = time.perf_counter()
+        ensure_models(cache, study.models, progress=False)
+        models_s = time.perf_counter() - t
+        # The recordings do not depend on the condition: one condition renders them all.
+        warm_study = dataclasses.replace(study, conditions=study.conditions[-1:])
+        warm = _timed_study(root / "warm-up", warm_study, cache, workers=2)
+        serial = _serial(root / "serial", config, cache)
+        one = _timed_study(root / "w1", study, cache, workers=1)
+        two = _timed_study(root / "w2", study, cache, workers=2)
+        unshared = _timed_study(root / "w2-unshared", study, cache, workers=2,
+                                share_perception=False)  # fmt: skip
+    runs = len(study.conditions) * study.participants * len(study.seeds)
+    per_run = serial["wall_s"] / runs
+    cpu_overhead = (one["cpu_s"] - serial["cpu_s"]) / serial["cpu_s"]
+    overhead = (one["wall_s"] - serial["wall_s"]) / runs
+    after_start = (one["wall_s"] - one["cluster"] - serial["wall_s"]) / runs
+    print(
+        json.dumps(
+            {
+                "runs": runs,
+                "dialogues_per_run": args.training_dialogues + args.evaluation_dialogues,
+                "design": {
+                    "conditions": list(study.conditions),
+                    "participants": study.participants,
+                    "seeds": list(study.seeds),
+                    "models": dataclasses.asdict(study.models),
+                },
+                "runs_per_minute": {
+                    "serial": round(60 * runs / serial["wall_s"], 2),
+                    "workers_1": round(60 * runs / one["wall_s"], 2),
+                    "workers_2": round(60 * runs / two["wall_s"], 2),
+                },
+                "scaling_efficiency": round(one["wall_s"] / two["wall_s"] / 2, 3),
+                "serial_run_s": round(per_run, 2),
+                "scheduler_overhead_per_task_s": round(overhead, 2),
+                "scheduler_overhead_fraction": round(overhead / per_run, 3),
+                "scheduler_overhead_per_task_after_start_s": round(after_start, 2),
+                "scheduler_overhead_fraction_after_start": round(after_start / per_run, 3),
+                "scheduler_cpu_overhead_fraction": round(cpu_overhead, 3),
+                "shared_perception_saving": round(1 - two["wall_s"] / unshared["wall_s"], 3),
+                "shared_perception_cpu_saving": round(1 - two["cpu_s"] / unshared["cpu_s"], 3),
+                "seconds": {
+                    "models": round(models_s, 1),
+                    "warm_up": warm,
+                    "serial": serial,
+                    "workers_1": one,
+                    "workers_2": two,
+                    "workers_2_unshared": unshared,
+                },
+                "cpus": os.cpu_count(),
+                "machine": platform.machine(),
+            }
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
