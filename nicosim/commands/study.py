@@ -73,14 +73,14 @@ def study_command(args: argparse.Namespace) -> int:
     """Run ``nicosim study``."""
     import dataclasses
 
+    from nicosim.cluster import check_scheduler
     from nicosim.study.config import StudyConfig, StudyError, load_study, study_from_options
     from nicosim.study.execute import run_study
     from nicosim.study.report import write_study_report
 
     if args.workers < 1:
         raise InvalidInput("--workers must be >= 1")
-    if args.scheduler is not None and not args.scheduler.startswith(("tcp://", "tls://")):
-        raise InvalidInput(f"--scheduler {args.scheduler!r}: expected tcp://HOST:PORT")
+    check_scheduler(args.scheduler)
     top = {
         "conditions": args.conditions,
         "participants": args.participants,

@@ -24,14 +24,12 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
 
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.io import write_json
+from nicosim.cluster import dask_client
 from nicosim.replay.log import LOG_JSONL, MOOD_PNG, DialogueRow, read_log
 from nicosim.replay.models import Models, default_cache, ensure_models
 from nicosim.replay.rating import Learner
@@ -42,7 +40,7 @@ from nicosim.replay.users import SyntheticUser
 from nicosim.study.config import StudyConfig, StudyError
 from nicosim.study.population import draw_participants
 
-__all__ = ["RunSpec", "StudyResult", "plan_study", "run_study", "study_cluster"]
+__all__ = ["RunSpec", "StudyResult", "plan_study", "run_study"]
 
 STUDY_JSON = "study.json"
 RUNS_DIR = "runs"
@@ -150,29 +148,6 @@ def run_spec(spec: RunSpec) -> str:
     return spec.name
 
 
-@contextmanager
-def study_cluster(scheduler: str | None, workers: int) -> Iterator[Any]:
-    """A Dask client: of ``scheduler``'s cluster, or of a local one bound to 127.0.0.1."""
-    from distributed import Client, LocalCluster
-
-    if scheduler is not None:
-        with Client(scheduler, timeout="30s") as client:
-            yield client
-        return
-    with (
-        LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-            silence_logs=40,
-        ) as cluster,
-        Client(cluster) as client,
-    ):
-        yield client
-
-
 def _check_design(out: Path, study: StudyConfig) -> None:
     import json
 
@@ -217,7 +192,7 @@ def run_study(
     todo = [s for s in specs if not s.finished()]
     t1 = t2 = t3 = time.perf_counter()
     if todo:
-        with study_cluster(scheduler, workers) as client:
+        with dask_client(scheduler, workers) as client:
             t2 = time.perf_counter()
             # pure=False: a run is a side effect on disk; keys name it for the dashboard.
             futures = [

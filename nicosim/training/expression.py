@@ -35,7 +35,13 @@ from affect.io import SaveFileError, load_npz, save_npz
 from nicosim.errors import InvalidInput, NicosimError
 from nicosim.training.expression_outputs import plot_reward_curve, render_gallery
 
-__all__ = ["ExpressionResult", "ExpressionTraining", "pretrain", "train_expression"]
+__all__ = [
+    "ExpressionResult",
+    "ExpressionTraining",
+    "held_out_score",
+    "pretrain",
+    "train_expression",
+]
 
 PROGRESS_FORMAT: Final = "nicosim.expression_progress"
 PROGRESS_VERSION: Final = 1
@@ -182,7 +188,7 @@ class _Run:
         return agent, buffer, [float(r) for r in p["rewards"]]
 
 
-def _held_out_score(seed: int) -> Callable[[DDPG], float]:
+def held_out_score(seed: int) -> Callable[[DDPG], float]:
     """Mean scripted reward of the noise-free actor on 200 held-out moods (as the benchmark)."""
     from affect.expression.moods import plausible_moods, softmax_noise_moods
     from affect.expression.rewards import SymmetryReward
@@ -259,7 +265,7 @@ def train_expression(cfg: ExpressionTraining) -> ExpressionResult:
             progress=cfg.progress,
             on_checkpoint=lambda: run.save(agent, buffer, rewards, env),
             checkpoint_every=1 if human else cfg.checkpoint_every,
-            evaluate=None if human else _held_out_score(cfg.seed),
+            evaluate=None if human else held_out_score(cfg.seed),
             evals=run.evals,
         )
     except RatingStopped:

@@ -1,0 +1,125 @@
+"""``nicosim tune expression|perception``: a hyper-parameter search (see :mod:`nicosim.tune`)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+__all__ = ["register", "tune_command"]
+
+_EPILOG = """\
+examples:
+  nicosim tune expression --out tune/expr                      50 trials of 1000 episodes
+  nicosim tune expression --out tune/expr --trials 80          continue the same study to 80
+  nicosim tune expression --out tune/expr --storage sqlite:///tune.db --scheduler tcp://HOST:8786
+  nicosim tune perception --out tune/perc --trials 20
+  nicosim tune perception --out tune/perc --data ~/RAVDESS --dataset ravdess
+rerun the same command to continue: the study is kept in OUT/tune.journal (or --storage).
+"""
+
+
+def _seeds(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(t) for t in text.split(",") if t.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected integers, e.g. 0,1") from None
+
+
+def register(subparsers: Any) -> None:
+    """Add ``nicosim tune``."""
+    from nicosim.tune.run import TuneConfig
+
+    d = TuneConfig()
+    parser = subparsers.add_parser(
+        "tune",
+        help="hyper-parameter search with Optuna's TPE, trials on Dask (expression, perception)",
+        description="Search the expression generator's or the perception's hyper-parameters\n"
+        "with Optuna's TPE sampler (Hyperopt's algorithm, as the paper), every trial a Dask\n"
+        "task; the study is stored in OUT/tune.journal (or --storage URL) and resumes.\n"
+        "Writes OUT/best.json, OUT/trials.csv and OUT/trials.png.",
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = parser.add_subparsers(dest="what", metavar="WHAT", required=True)
+    for kind, help_text, trials in (
+        ("expression", "the DDPG: learning rates, noise, updates, network widths", 50),
+        ("perception", "the MCCNN: learning rates, weight decay, batch, dropout, widths", 20),
+    ):
+        p = sub.add_parser(kind, help=help_text, description=f"nicosim tune {kind}: {help_text}.")
+        p.add_argument("--out", type=Path, required=True, help="the tuning's folder")
+        p.add_argument("--trials", type=int, default=trials,
+                       help=f"finished trials to reach (default {trials})")  # fmt: skip
+        p.add_argument("--seeds", type=_seeds, default=d.seeds,
+                       help="training seeds, a trial's value their mean (default 0)")  # fmt: skip
+        p.add_argument("--sampler-seed", type=int, default=d.sampler_seed,
+                       help="seed of the TPE sampler (default 0)")  # fmt: skip
+        p.add_argument("--storage", help="database URL (default: OUT/tune.journal)")
+        p.add_argument("--study-name", help=f"name of the study in the storage (default {kind})")
+        p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
+        p.add_argument("--scheduler", help="tcp://HOST:PORT of a running Dask scheduler")
+        p.add_argument("--quiet", action="store_true", help="no progress bar")
+        if kind == "expression":
+            p.add_argument("--episodes", type=int, default=d.episodes,
+                           help=f"episodes per trial (default {d.episodes})")  # fmt: skip
+        else:
+            p.add_argument("--data", type=Path, help="a data set folder (default: synthetic)")
+            p.add_argument("--dataset", choices=("ravdess", "savee"), default="ravdess",
+                           help="layout of --data (default ravdess)")  # fmt: skip
+            p.add_argument("--actors", type=int, default=d.actors,
+                           help=f"synthetic actors (default {d.actors})")  # fmt: skip
+            p.add_argument("--statements", type=int, default=d.statements,
+                           help=f"per synthetic actor (default {d.statements})")  # fmt: skip
+            p.add_argument("--detector", choices=("dlib", "haar", "none"), default=d.detector)
+            for stage, default in (("vision", d.epochs_vision), ("audio", d.epochs_audio),
+                                   ("joint", d.epochs_joint)):  # fmt: skip
+                p.add_argument(f"--epochs-{stage}", type=int, default=default,
+                               help=f"epochs of the {stage} stage (default {default})")  # fmt: skip
+        p.set_defaults(func=tune_command, kind=kind)
+
+
+def tune_command(args: argparse.Namespace) -> int:
+    """Run ``nicosim tune``."""
+    from nicosim.cluster import check_scheduler
+    from nicosim.errors import InvalidInput
+    from nicosim.tune.report import trials_table, write_tune_report
+    from nicosim.tune.run import TuneConfig, TuneError, run_tuning
+
+    if args.workers < 1:
+        raise InvalidInput("--workers must be >= 1")
+    check_scheduler(args.scheduler)
+    options: dict[str, Any] = {"kind": args.kind, "trials": args.trials, "seeds": args.seeds,
+                               "sampler_seed": args.sampler_seed}  # fmt: skip
+    if args.kind == "expression":
+        options["episodes"] = args.episodes
+    else:
+        options |= {
+            "dataset": "synthetic" if args.data is None else args.dataset,
+            "data": None if args.data is None else str(args.data.expanduser().resolve()),
+            "actors": args.actors,
+            "statements": args.statements,
+            "detector": args.detector,
+            "epochs_vision": args.epochs_vision,
+            "epochs_audio": args.epochs_audio,
+            "epochs_joint": args.epochs_joint,
+        }
+    try:
+        cfg = TuneConfig(**options)
+    except ValueError as exc:
+        raise TuneError(str(exc)) from None
+    result = run_tuning(
+        args.out,
+        cfg,
+        storage=args.storage,
+        study_name=args.study_name,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        progress=not args.quiet,
+    )
+    best = write_tune_report(args.out, cfg, result)
+    print(trials_table(result.study, cfg))
+    t = result.study.best_trial
+    print(f"best: trial {t.number}, value {t.value:.4f}; {result.ran} trials run now, "
+          f"{len(result.study.trials)} in {result.storage}")  # fmt: skip
+    print(f"open {best} and {args.out / 'trials.png'}")
+    return 0
