@@ -52,9 +52,13 @@ def test_bad_options_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert main(["tune", "expression", "--out", out, "--storage", "tune.db"]) == 2
     assert main(["tune", "expression", "--out", out, "--scheduler", "10.0.0.1:8786"]) == 2
     assert main(["tune", "perception", "--out", out, "--actors", "1"]) == 2
+    assert main(["tune", "perception", "--out", out, "--statements", "3"]) == 2
+    assert main(["tune", "perception", "--out", out, "--data", str(tmp_path / "none")]) == 2
     err = capsys.readouterr().err
     assert "--trials must be >= 1" in err and "expected a database URL" in err
-    assert "--actors must be in 2..99" in err
+    assert "--actors must be in 2..99" in err and "--statements must be 1 or 2" in err
+    assert f"--data {tmp_path / 'none'}" in err
+    assert not (tmp_path / "t" / "tune.journal").exists()  # no study left by bad input
 
 
 @pytest.mark.slow

@@ -97,6 +97,10 @@ class TuneConfig:
         if self.kind == "perception":
             if self.dataset == "synthetic" and not 2 <= self.actors <= 99:
                 raise ValueError(f"--actors must be in 2..99, got {self.actors}")
+            if self.statements not in (1, 2):
+                raise ValueError(f"--statements must be 1 or 2, got {self.statements}")
+            if not (math.isfinite(self.difficulty) and self.difficulty >= 0):
+                raise ValueError(f"--difficulty must be a number >= 0, got {self.difficulty}")
             if self.dataset != "synthetic" and self.data is None:
                 raise ValueError(f"--data is required for --dataset {self.dataset}")
             if min(self.epochs_vision, self.epochs_audio, self.epochs_joint) < 0:
@@ -245,17 +249,19 @@ def run_tuning(
         raise TuneError(f"--out {out} is a file, not a folder")
     out.mkdir(parents=True, exist_ok=True)
     with _lock(out):
+        settings = cfg.settings(out)
+        trial_fn = objectives.expression_trial
+        if cfg.kind == "perception":
+            trial_fn = objectives.perception_trial
+            try:  # the data first: a bad --data leaves no study behind (cached: quick)
+                objectives.prepare_perception(settings, progress=progress)
+            except (FileNotFoundError, ValueError) as exc:
+                raise TuneError(f"--data {settings['data']}: {exc}") from None
         study = open_study(out, cfg, storage, study_name)
         where = str(out / JOURNAL) if storage is None else storage
         _recover(study)
         todo = max(0, cfg.trials - len(finished(study)))
-        settings = cfg.settings(out)
         space = SPACES[cfg.kind]
-        trial_fn = objectives.expression_trial
-        if cfg.kind == "perception":
-            trial_fn = objectives.perception_trial
-            if todo:
-                objectives.prepare_perception(settings, progress=progress)
         if todo:
             with dask_client(scheduler, workers) as client:
                 slots = workers if scheduler is None else len(client.scheduler_info()["workers"])
