@@ -60,7 +60,7 @@ def _fig9(stats: dict[str, Any], path: Path) -> None:
 def _differences(stats: dict[str, Any], path: Path) -> None:
     plt = _pyplot()
     others = [c for c in stats["conditions"] if c != "full"]
-    fig, ax = plt.subplots(figsize=(6, 0.6 * max(1, len(others)) * 2 + 1.2))
+    fig, ax = plt.subplots(figsize=(8, 0.6 * max(1, len(others)) * 2 + 1.2))
     y = 0
     ticks, labels = [], []
     for c in others:
@@ -77,7 +77,7 @@ def _differences(stats: dict[str, Any], path: Path) -> None:
     ax.axvline(0, color="grey", lw=1)
     ax.set_yticks(ticks, labels, fontsize=8)
     ax.set_xlabel("difference from full (appropriate fraction), 95 % CI")
-    ax.set_title("Each condition against the paper's model")
+    ax.set_title("Each condition minus full (the paper's model)", fontsize=10)
     fig.tight_layout()
     _save(fig, path)
 
