@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -37,9 +38,10 @@ def _story(path: Path, title: str, items: list[tuple[str, str]]) -> Path:
 
 
 @pytest.fixture(scope="module")
-def setup(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+def setup(tmp_path_factory: pytest.TempPathFactory, tiny_models: Path) -> dict[str, Any]:
     """Tiny models in a shared cache, two short stories and the common arguments."""
     root = tmp_path_factory.mktemp("replay")
+    shutil.copytree(tiny_models, root / "cache")
     args = [
         "--cache",
         str(root / "cache"),

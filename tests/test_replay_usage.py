@@ -35,8 +35,9 @@ def _story(path: Path, title: str, items: list[tuple[str, str]]) -> Path:
 
 
 @pytest.fixture(scope="module")
-def setup(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+def setup(tmp_path_factory: pytest.TempPathFactory, tiny_models: Path) -> dict[str, Any]:
     root = tmp_path_factory.mktemp("usage")
+    shutil.copytree(tiny_models, root / "cache")
     args = ["--cache", str(root / "cache"), "--participants", "1", "--workers", "1",
             "--training-story", str(_story(root / "train.toml", "Train", TRAIN)),
             "--evaluation-story", str(_story(root / "eval.toml", "Eval", EVAL)),
