@@ -9,6 +9,7 @@ from gymnasium.utils.env_checker import check_env
 
 import nicosim.gym  # noqa: F401  (registers nicosim/Express-v0)
 from affect.expression.layout import preset
+from affect.expression.rewards import SymmetryReward, optimal_code
 
 
 def test_spaces_and_one_step_episodes() -> None:
@@ -18,9 +19,13 @@ def test_spaces_and_one_step_episodes() -> None:
     obs, info = env.reset(seed=3)
     assert env.observation_space.contains(obs) and obs.sum() == pytest.approx(1.0, abs=1e-5)
     obs2, reward, terminated, truncated, info = env.step(preset("happiness"))
-    assert terminated and not truncated and 0.0 <= float(reward) <= 1.0
+    assert terminated and not truncated
+    # The symmetry reward of the face for the observed mood; 1 for the mood's best face.
+    assert reward == pytest.approx(SymmetryReward()(obs, preset("happiness")), abs=1e-6)
     np.testing.assert_array_equal(obs2, obs)
     np.testing.assert_allclose(info["expression"], preset("happiness"))
+    obs, _ = env.reset()
+    assert env.step(optimal_code(obs))[1] == pytest.approx(1.0, abs=1e-6)
 
 
 def test_seeding_is_reproducible() -> None:

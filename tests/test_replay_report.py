@@ -194,7 +194,9 @@ def _hand_made() -> dict[str, list[dict[str, Any]]]:
         return row
 
     p1 = [_row("P1", s, "training", reward=r) for s, r in enumerate((1.0, 0.0, 1.0))]
-    p1 += [ev("P1", 3, True, 0.8, False, 0.1), ev("P1", 4, False, 0.3, False, 0.2)]
+    # Exactly 5 of 10 annotators say appropriate: a tie is the mean annotator's yes.
+    p1 += [ev("P1", 3, True, 0.5, False, 0.1), ev("P1", 4, False, 0.3, False, 0.2)]
+    p1[3]["annotator_ratings"] = [True] * 5 + [False] * 5
     p2 = [_row("P2", s, "training", reward=0.5) for s in range(3)]
     p2 += [ev("P2", 3, True, 0.6, True, 0.9), ev("P2", 4, True, 0.4, False, 0.5)]
     return {"P1": p1, "P2": p2}
@@ -202,12 +204,14 @@ def _hand_made() -> dict[str, list[dict[str, Any]]]:
 
 def test_summary_numbers() -> None:
     rows = _hand_made()
+    assert mean_annotator_votes(rows["P1"][3:]) == [True, False]  # 5 of 10 is a yes
     assert mean_annotator_votes(rows["P2"][3:]) == [True, False]
+    assert mean_annotator_votes(rows["P2"][:3] + [{"annotator_mean": None}]) == [True] * 3
     s = evaluation_summary(rows)
     json.dumps(s)  # plain JSON types
     p1, p2, o = s["participants"]["P1"], s["participants"]["P2"], s["overall"]
     assert p1["appropriateness"] == 0.5 and p2["appropriateness"] == 1.0
-    assert p1["annotator_appropriateness"] == pytest.approx(0.55)
+    assert p1["annotator_appropriateness"] == pytest.approx(0.4)
     assert p1["baseline_appropriateness"] == 0.0 and p2["baseline_appropriateness"] == 0.5
     assert p2["baseline_annotator_appropriateness"] == pytest.approx(0.7)
     assert p1["training_mean_reward"] == pytest.approx(2 / 3)

@@ -61,6 +61,37 @@ def test_each_preset_is_best_for_its_own_emotion() -> None:
         assert max(v for k, v in scores.items() if k != emotion) <= 0.76
 
 
+def _reference_reward(mood: np.ndarray, code: np.ndarray, config: RewardConfig) -> float:
+    """The module docstring's reward written out wavelet by wavelet, from the table itself."""
+    scores = []
+    for w in WAVELETS:
+        ys, yo, xs, xo = (float(v) for v in code[wavelet_slice(w)])
+        target = np.zeros(3)
+        for e, emotion in enumerate(EMOTIONS):
+            target += mood[e] * np.asarray(EXPRESSION_TABLE[emotion][w])
+        st, ot = config.stretch_tolerance, config.offset_tolerance
+        d2 = ((ys - target[0]) / st) ** 2 + ((yo - target[1]) / ot) ** 2
+        d2 += ((abs(xs) - target[2]) / st) ** 2 + (xo / ot) ** 2
+        scores.append(1.0 / (1.0 + d2))
+    return sum(scores) / len(scores)  # the mean of the four wavelets, not the worst or best
+
+
+@pytest.mark.parametrize("config", [RewardConfig(), RewardConfig(0.3, 0.8)])
+def test_reward_matches_a_reference_written_from_the_docstring(config: RewardConfig) -> None:
+    reward = SymmetryReward(config)
+    moods = _moods(40, seed=4)
+    codes = np.random.default_rng(5).uniform(-1, 1, (len(moods), 16)).astype(np.float32)
+    expected = [_reference_reward(m, c, config) for m, c in zip(moods, codes, strict=True)]
+    np.testing.assert_allclose(reward.batch(moods, codes), expected, rtol=1e-5)
+    np.testing.assert_allclose(
+        [reward(m, c) for m, c in zip(moods, codes, strict=True)], expected, rtol=1e-5
+    )
+    for m, c in zip(moods[:5], codes[:5], strict=True):
+        per = reward.per_wavelet(m, c)
+        assert list(per) == list(WAVELETS)
+        assert np.mean(list(per.values())) == pytest.approx(reward(m, c), rel=1e-6)
+
+
 def test_reward_discriminates_random_codes() -> None:
     moods = _moods(2000)
     rng = np.random.default_rng(1)
@@ -68,8 +99,9 @@ def test_reward_discriminates_random_codes() -> None:
     best = REWARD.batch(moods, np.stack([optimal_code(m) for m in moods]))
     assert np.all((random_reward >= 0) & (random_reward <= 1))
     np.testing.assert_allclose(best, 1.0, atol=1e-6)
-    assert random_reward.mean() < 0.2
-    assert np.quantile(random_reward, 0.99) < 0.5
+    # The docstring's figure, from both sides (the worst wavelet would give 0.09, the best 0.28).
+    assert 0.15 < random_reward.mean() < 0.18
+    assert 0.3 < np.quantile(random_reward, 0.99) < 0.5
 
 
 def test_optimal_code_is_a_local_maximum_and_blends_mixed_moods() -> None:
@@ -97,6 +129,8 @@ def test_x_stretch_sign_is_free_and_x_offset_is_penalised() -> None:
     per = REWARD.per_wavelet(one_hot(1), shifted)
     assert per["left_brow"] == pytest.approx(0.5, abs=1e-6)
     assert all(per[w] == pytest.approx(1.0) for w in WAVELETS if w != "left_brow")
+    # One wavelet at 1/2 and three at 1: the reward is their mean.
+    assert REWARD(one_hot(1), shifted) == pytest.approx(0.875, abs=1e-6)
 
 
 def test_mood_validation_messages() -> None:

@@ -11,7 +11,12 @@ import pytest
 from dm_control.rl import control
 
 from affect.expression.layout import preset
-from affect.expression.rewards import RatingStopped, RewardSourceError
+from affect.expression.rewards import (
+    RatingStopped,
+    RewardSourceError,
+    SymmetryReward,
+    optimal_code,
+)
 from nicosim import tasks
 from nicosim.errors import InvalidInput
 
@@ -131,6 +136,18 @@ def test_express_episode_is_one_terminal_step() -> None:
     np.testing.assert_array_equal(env.physics.expression(), code)
     np.testing.assert_array_equal(ts.observation["mood"], mood)
     assert env.physics.leds().any()
+    # The reward is the symmetry reward of this face for this episode's mood: 1 for the mood's
+    # best face, less for others, and not the same for every face.
+    assert ts.reward == pytest.approx(SymmetryReward()(mood, code), abs=1e-6)
+    rewards = []
+    for face in (optimal_code(mood), preset("anger"), preset("happiness")):
+        mood = env.reset().observation["mood"]
+        ts = env.step(face)
+        assert ts.reward == pytest.approx(SymmetryReward()(mood, face), abs=1e-6)
+        rewards.append(ts.reward)
+    assert len(set(rewards)) == 3
+    env.reset()
+    assert env.step(optimal_code(env.physics.mood())).reward == pytest.approx(1.0, abs=1e-6)
 
 
 def test_express_bad_actions_and_reward_sources() -> None:

@@ -14,6 +14,7 @@ import torch
 from affect.expression.ddpg import DDPG
 from affect.expression.moods import save_moods
 from affect.expression.replay_buffer import ReplayBuffer
+from affect.expression.rewards import SymmetryReward
 from affect.io import load_npz
 from nicosim.cli import main
 
@@ -36,7 +37,13 @@ def test_resume_continues_exactly(tmp_path: Path) -> None:
     a, b = DDPG.load(whole / "agent.pt"), DDPG.load(parts / "agent.pt")
     for pa, pb in zip(a.actor.parameters(), b.actor.parameters(), strict=True):
         assert torch.equal(pa, pb)
-    assert len(ReplayBuffer.load(parts / "replay_buffer.npz")) == 70
+    buffer = ReplayBuffer.load(parts / "replay_buffer.npz")
+    assert len(buffer) == 70
+    # What was learnt from is the symmetry reward of each face for its episode's mood.
+    n = len(buffer)
+    expected = SymmetryReward().batch(buffer.moods[:n], buffer.actions[:n])
+    np.testing.assert_allclose(buffer.rewards[:n], expected, atol=1e-6)
+    assert np.ptp(expected) > 0.1
     assert (whole / "reward_curve.png").stat().st_size > 1000
 
 
