@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 import av
@@ -12,7 +14,9 @@ import cv2
 import numpy as np
 import pytest
 
+from affect.expression.layout import preset
 from nicosim.cli import main
+from nicosim.head import NicoHead
 
 pytestmark = pytest.mark.render
 
@@ -21,6 +25,19 @@ def run(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, 
     code = main(args)
     out, err = capsys.readouterr()
     return code, out, err
+
+
+def _library_render(
+    code: Sequence[float | str] | np.ndarray,
+    camera: str = "front",
+    neck: tuple[float, float] = (0.0, 0.0),
+    size: tuple[int, int] = (320, 240),
+) -> np.ndarray:
+    """What the library renders for these settings (neck in radians), as RGB."""
+    with NicoHead() as head:
+        head.set_expression(np.asarray(code, dtype=np.float32))
+        head.set_neck(*neck)
+        return head.render(camera, *size)
 
 
 def test_help_explains_the_face(capsys: pytest.CaptureFixture[str]) -> None:
@@ -40,6 +57,10 @@ def test_render_emotion_to_png(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert code == 0 and "wrote" in stdout
     img = cv2.imread(str(out))
     assert img.shape == (240, 320, 3)
+    # The picture is the happiness preset on the default view, not some other face.
+    happy, neutral = _library_render(preset("happiness")), _library_render(preset("neutral"))
+    np.testing.assert_array_equal(img[:, :, ::-1], happy)
+    assert not np.array_equal(happy, neutral)
 
 
 def test_render_code_camera_and_neck(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -62,7 +83,20 @@ def test_render_code_camera_and_neck(tmp_path: Path, capsys: pytest.CaptureFixtu
         ],
         capsys,
     )
-    assert code == 0 and cv2.imread(str(out)).shape == (120, 160, 3)
+    img = cv2.imread(str(out))
+    assert code == 0 and img.shape == (120, 160, 3)
+    # Each option is the one the library was given: the code, the camera, pan and tilt in
+    # degrees, in that order. Dropping any one of them gives another picture.
+    pose = (math.radians(20), math.radians(-10))
+    want = _library_render(code16, "three_quarter", pose, (160, 120))
+    np.testing.assert_array_equal(img[:, :, ::-1], want)
+    for other in (
+        _library_render(preset("neutral"), "three_quarter", pose, (160, 120)),
+        _library_render(code16, "front", pose, (160, 120)),
+        _library_render(code16, "three_quarter", (0.0, 0.0), (160, 120)),
+        _library_render(code16, "three_quarter", pose[::-1], (160, 120)),
+    ):
+        assert not np.array_equal(other, want)
 
 
 @pytest.mark.parametrize(

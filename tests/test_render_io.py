@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
+import resource
+import signal
+from collections.abc import Iterator
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 
@@ -79,6 +84,19 @@ def test_sequence_rejects_bad_keys() -> None:
         video.expression_sequence([preset("anger")], -1.0, 25)
 
 
+@contextlib.contextmanager
+def _disk_full_after(limit: int) -> Iterator[None]:
+    """Writes past ``limit`` bytes of any file fail with EFBIG, as on a full disk."""
+    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    handler = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # the error, not the signal
+    resource.setrlimit(resource.RLIMIT_FSIZE, (limit, hard))
+    try:
+        yield
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+        signal.signal(signal.SIGXFSZ, handler)
+
+
 def test_write_png_is_atomic_and_validated(tmp_path: Path) -> None:
     out = tmp_path / "x.png"
     with pytest.raises(ValueError, match="uint8"):
@@ -87,6 +105,18 @@ def test_write_png_is_atomic_and_validated(tmp_path: Path) -> None:
     render.write_png(out, np.zeros((4, 6, 3), np.uint8))
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert [p.name for p in tmp_path.iterdir()] == ["x.png"]
+    # A write that fails halfway (the disk fills up) leaves the older picture whole.
+    older = out.read_bytes()
+    noise = np.random.default_rng(0).integers(0, 256, (64, 64, 3), dtype=np.uint8)
+    with _disk_full_after(len(older) + 100), pytest.raises(OSError):
+        render.write_png(out, noise)
+    assert out.read_bytes() == older
+    assert [p.name for p in tmp_path.iterdir()] == ["x.png"]
+    # Someone reading the older picture while a new one is written reads the older one whole.
+    with out.open("rb") as reader:
+        render.write_png(out, noise)
+        assert reader.read() == older
+    np.testing.assert_array_equal(cv2.imread(str(out))[:, :, ::-1], noise)
 
 
 def test_failed_video_leaves_the_old_file(tmp_path: Path) -> None:
