@@ -12,7 +12,9 @@ from pathlib import Path
 from typing import Any
 
 import av
+import numpy as np
 import pytest
+from sklearn.metrics import cohen_kappa_score
 
 from nicosim.cli import main
 
@@ -92,6 +94,45 @@ def uninterrupted(setup: dict[str, Any]) -> Path:
     return out
 
 
+def _kappa(a: list[bool], b: list[bool]) -> float | None:
+    """scikit-learn's Cohen's kappa; None where it is undefined (one answer from both)."""
+    if not a or len(set(a) | set(b)) == 1:
+        return None
+    return float(cohen_kappa_score(a, b))
+
+
+def _check_summary_from_logs(summary: dict[str, Any], logs: dict[str, list[dict]]) -> None:
+    """``summary.json``'s appropriateness and kappa, recomputed from the ``log.jsonl`` files."""
+    pooled_p: list[bool] = []
+    pooled_v: list[bool] = []
+    per: dict[str, tuple[float, float]] = {}
+    for pid, rows in logs.items():
+        ev = [r for r in rows if r["phase"] == "evaluation"]
+        said = [bool(r["participant_rating"]) for r in ev]
+        # The mean annotator says yes when at least half the annotators do (ties are a yes).
+        votes = [2 * sum(r["annotator_ratings"]) >= len(r["annotator_ratings"]) for r in ev]
+        for r in ev:
+            assert r["annotator_mean"] == pytest.approx(np.mean(r["annotator_ratings"]))
+        got = summary["participants"][pid]
+        appropriateness = sum(said) / len(ev)
+        baseline = np.mean([bool(r["baseline"]["participant_rating"]) for r in ev])
+        assert got["appropriateness"] == pytest.approx(appropriateness)
+        assert got["baseline_appropriateness"] == pytest.approx(baseline)
+        assert got["annotator_appropriateness"] == pytest.approx(
+            np.mean([np.mean(r["annotator_ratings"]) for r in ev])
+        )
+        assert got["kappa"] == pytest.approx(_kappa(said, votes))
+        per[pid] = (appropriateness, float(baseline))
+        pooled_p += said
+        pooled_v += votes
+    overall = summary["overall"]
+    assert overall["appropriateness"] == pytest.approx(np.mean([a for a, _ in per.values()]))
+    assert overall["improvement"] == pytest.approx(
+        np.mean([a for a, _ in per.values()]) - np.mean([b for _, b in per.values()])
+    )
+    assert overall["kappa"] == pytest.approx(_kappa(pooled_p, pooled_v))
+
+
 def test_replay_writes_what_a_researcher_needs(uninterrupted: Path) -> None:
     out = uninterrupted
     for pid in ("P1", "P2"):
@@ -113,19 +154,35 @@ def test_replay_writes_what_a_researcher_needs(uninterrupted: Path) -> None:
             assert video.streams.audio[0].codec_context.name == "aac"  # the voices
         assert (out / pid / "mood.png").stat().st_size > 1000
     summary = json.loads((out / "summary.json").read_text())
+    _check_summary_from_logs(summary["evaluation"], {p: _rows(out, p) for p in ("P1", "P2")})
     assert summary["timing"]["dialogues"] == 12
     assert summary["timing"]["realtime_factor"] > 0
     page = (out / "index.md").read_text()
     assert "appropriateness.png" in page and "moods.png" in page
 
 
-def test_same_seed_same_result_with_any_number_of_workers(
+def _model_files(cache: Path) -> dict[str, bytes]:
+    """The trained models in a cache (MCCNN, Perception GWR, pre-trained actor), by name."""
+    files = [*cache.glob("perception-*/mccnn.pt"), *cache.glob("perception-*/perception_gwr-*.npz")]
+    files += cache.glob("expression-*/agent.pt")
+    return {str(p.relative_to(cache)): p.read_bytes() for p in files}
+
+
+def test_same_seed_same_result_with_any_number_of_workers_and_a_rebuilt_cache(
     setup: dict[str, Any], uninterrupted: Path
 ) -> None:
-    out = setup["root"] / "serial"
-    assert main(["replay", "--out", str(out), "--workers", "1", "--no-video", *setup["args"]]) == 0
+    out, rebuilt = setup["root"] / "serial", setup["root"] / "rebuilt-cache"
+    args = list(setup["args"])
+    args[args.index("--cache") + 1] = str(rebuilt)  # an empty cache: everything is built
+    assert main(["replay", "--out", str(out), "--workers", "1", "--no-video", *args]) == 0
+    # Every model is built again in the empty cache, byte for byte the first build's.
+    first_cache = setup["root"] / "cache"
+    first = _model_files(first_cache)
+    assert len(first) == 3 and _model_files(rebuilt) == first
     for pid in ("P1", "P2"):
-        assert _stable(_rows(out, pid)) == _stable(_rows(uninterrupted, pid))
+        # The participants' clips are cached beside the models, in the other cache.
+        rows = json.dumps(_stable(_rows(out, pid))).replace(str(rebuilt), str(first_cache))
+        assert json.loads(rows) == _stable(_rows(uninterrupted, pid))
 
 
 def test_a_replay_in_the_folder_is_not_overwritten_silently(
@@ -192,14 +249,29 @@ def test_human_ratings_from_stdin_are_learnt_and_never_lost(setup: dict[str, Any
     journal = json.loads((out / "P1" / "ratings.json").read_text())
     assert [v["answer"] for v in journal.values()] == ["yes", "no"]
     # Resume: the two given ratings are not asked again; two more answers finish the training
-    # story, and four the evaluation story (each dialogue: NICO's face and the pre-trained
-    # actor's, blind, in a keyed order).
-    answers = "s\ny\n" + "y\nn\n" + "n\ny\n"
+    # story, and one more rates the first face of the first evaluation dialogue (each
+    # evaluation dialogue: NICO's face and the pre-trained actor's, blind, in a keyed order);
+    # then the input ends between the two faces of that dialogue.
+    asked = "Was NICO's expression appropriate?"
     second = subprocess.run(
-        [*cmd, "--resume"], input=answers, capture_output=True, text=True, timeout=600
+        [*cmd, "--resume"], input="s\ny\ny\n", capture_output=True, text=True, timeout=600
     )
     assert second.returncode == 0, second.stderr
-    assert second.stdout.count("face 1 of 2") == 2 and "pretrained" not in second.stdout
+    assert second.stdout.count(asked) == 4  # the fourth one met the end of the input
+    assert "evaluation story, dialogue 1, face 2 of 2" in second.stdout
+    journal = json.loads((out / "P1" / "ratings.json").read_text())
+    assert [v["answer"] for v in journal.values()] == ["yes", "no", "skip", "yes", "yes"]
+    face1 = next(k for k in journal if k.startswith("4"))
+    # Resume again: the face rated before the input ended is not asked again and its answer
+    # is kept; four answers finish the evaluation story.
+    third = subprocess.run(
+        [*cmd, "--resume"], input="n\nn\ny\n", capture_output=True, text=True, timeout=600
+    )
+    assert third.returncode == 0, third.stderr
+    assert third.stdout.count(asked) == 3 and "pretrained" not in third.stdout
+    assert "dialogue 1, face 1 of 2" not in third.stdout
+    assert "dialogue 1, face 2 of 2" in third.stdout and "dialogue 2, face 1 of 2" in third.stdout
+    assert json.loads((out / "P1" / "ratings.json").read_text())[face1]["answer"] == "yes"
     rows = _rows(out, "P1")
     assert [r["participant_answer"] for r in rows[:4]] == ["yes", "no", "skip", "yes"]
     assert [r["reward"] for r in rows[:4]] == [1.0, 0.0, None, 1.0]

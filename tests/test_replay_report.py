@@ -206,7 +206,7 @@ def test_summary_numbers() -> None:
     rows = _hand_made()
     assert mean_annotator_votes(rows["P1"][3:]) == [True, False]  # 5 of 10 is a yes
     assert mean_annotator_votes(rows["P2"][3:]) == [True, False]
-    assert mean_annotator_votes(rows["P2"][:3] + [{"annotator_mean": None}]) == [True] * 3
+    assert mean_annotator_votes([*rows["P2"][:3], {"annotator_mean": None}]) == [True] * 3
     s = evaluation_summary(rows)
     json.dumps(s)  # plain JSON types
     p1, p2, o = s["participants"]["P1"], s["participants"]["P2"], s["overall"]

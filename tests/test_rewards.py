@@ -29,6 +29,7 @@ from affect.expression.rewards import (
     ScriptedReward,
     SymmetryReward,
     optimal_code,
+    target_table,
 )
 from affect.io import SaveFileError, save_npz
 
@@ -38,6 +39,17 @@ REWARD = SymmetryReward()
 def _moods(n: int, seed: int = 0) -> np.ndarray:
     rng = np.random.default_rng(seed)
     return np.concatenate([plausible_moods(n // 2, rng), softmax_noise_moods(n - n // 2, rng)])
+
+
+def test_target_table_is_the_expression_table() -> None:
+    table = target_table()
+    assert table.shape == (5, 16) and table.dtype == np.float32
+    for e, emotion in enumerate(EMOTIONS):
+        for w in WAVELETS:
+            ys, yo, xs = EXPRESSION_TABLE[emotion][w]
+            np.testing.assert_array_equal(table[e, wavelet_slice(w)], np.float32([ys, yo, xs, 0]))
+    np.testing.assert_array_equal(optimal_code(one_hot(2)), table[2])
+    assert optimal_code(one_hot(2)).dtype == np.float32
 
 
 def test_table_is_anchored_on_the_presets() -> None:
@@ -82,7 +94,9 @@ def test_reward_matches_a_reference_written_from_the_docstring(config: RewardCon
     moods = _moods(40, seed=4)
     codes = np.random.default_rng(5).uniform(-1, 1, (len(moods), 16)).astype(np.float32)
     expected = [_reference_reward(m, c, config) for m, c in zip(moods, codes, strict=True)]
-    np.testing.assert_allclose(reward.batch(moods, codes), expected, rtol=1e-5)
+    got = reward.batch(moods, codes)
+    assert got.dtype == np.float32 and reward.wavelet_scores(moods, codes).dtype == np.float32
+    np.testing.assert_allclose(got, expected, rtol=1e-5)
     np.testing.assert_allclose(
         [reward(m, c) for m, c in zip(moods, codes, strict=True)], expected, rtol=1e-5
     )
@@ -144,6 +158,16 @@ def test_mood_validation_messages() -> None:
         validate_mood([0.5, 0.5, 0.5, 0, 0])
     with pytest.raises(ValueError, match="outside"):
         REWARD(one_hot(0), np.full(16, 1.5))
+    # The batch form checks the codes itself: shape, NaN, range (1 is inside, 1.5 is not).
+    moods = np.stack([one_hot(0), one_hot(1)])
+    with pytest.raises(ValueError, match=r"^codes must have shape \(2, 16\), got \(2, 15\)$"):
+        REWARD.batch(moods, np.zeros((2, 15)))
+    for bad in (np.nan, 1.5, -1.5):
+        codes = np.zeros((2, 16))
+        codes[1, 3] = bad
+        with pytest.raises(ValueError, match=r"^codes must be finite and within \[-1, 1\]$"):
+            REWARD.batch(moods, codes)
+    assert REWARD.batch(moods, np.ones((2, 16))).shape == (2,)
     assert describe_mood([0.1, 0.7, 0, 0, 0.2]) == "happiness 0.70, neutral 0.20, anger 0.10"
     with pytest.raises(ValueError, match="positive"):
         RewardConfig(stretch_tolerance=0.0)
@@ -179,13 +203,26 @@ def test_reward_sources() -> None:
     assert ScriptedReward().rate(mood, code) == pytest.approx(1.0)
     assert CallbackReward(lambda m, c: 0.25).rate(mood, code) == 0.25
     assert CallbackReward(lambda m, c: None).rate(mood, code) is None
+    # The bounds are rewards too (a person's "no" is 0, "yes" 1), and the callback is given
+    # the mood and the code.
+    assert CallbackReward(lambda m, c: 0.0).rate(mood, code) == 0.0
+    assert CallbackReward(lambda m, c: 1).rate(mood, code) == 1.0
+    other = optimal_code(one_hot(0))
+    scripted = CallbackReward(SymmetryReward())
+    assert scripted.rate(mood, code) == pytest.approx(1.0)
+    assert scripted.rate(one_hot(0), code) == pytest.approx(REWARD(one_hot(0), code))
+    assert scripted.rate(mood, other) == pytest.approx(REWARD(mood, other))
 
     def broken(m: np.ndarray, c: np.ndarray) -> float:
         raise KeyError("sensor unplugged")
 
     with pytest.raises(RewardSourceError, match="'teacher' failed: KeyError"):
         CallbackReward(broken, name="teacher").rate(mood, code)
-    with pytest.raises(RewardSourceError, match=r"returned 2\.0; rewards must be in \[0, 1\]"):
+    assert CallbackReward(lambda m, c: 0.5).name == "callback"
+    with pytest.raises(
+        RewardSourceError,
+        match=r"^reward source 'callback' returned 2\.0; rewards must be in \[0, 1\]",
+    ):
         CallbackReward(lambda m, c: 2.0).rate(mood, code)
     with pytest.raises(RewardSourceError, match="expected a number"):
         CallbackReward(lambda m, c: "good").rate(mood, code)  # type: ignore[arg-type,return-value]
