@@ -12,7 +12,7 @@ import pytest
 from affect.emotions import EMOTIONS
 from affect.expression.appropriateness import AppropriatenessOracle, read_face
 from affect.expression.layout import preset
-from affect.expression.rewards import RatingStopped
+from affect.expression.rewards import RatingStopped, SymmetryReward
 from nicosim.replay.raters import AnnotatorPanel, HumanParticipant, ScriptedParticipant
 from nicosim.replay.story import Dialogue
 from nicosim.replay.users import ExpressivityProfile, SyntheticUser, default_participants
@@ -45,12 +45,90 @@ def test_oracle_is_empathic_not_mimicking() -> None:
     assert scores[-1] > scores[0] and max(scores) == scores[-1]
 
 
+def _reference_reading(code: np.ndarray, temperature: float) -> tuple[np.ndarray, np.ndarray]:
+    """The module docstring's reading: symmetry scores against each pure face, their softmax."""
+    scores = np.array([SymmetryReward()(np.eye(5)[e], code) for e in range(5)])
+    z = np.exp((scores - scores.max()) / temperature)
+    return scores, z / z.sum()
+
+
+@pytest.mark.parametrize("temperature", [0.1, 0.4, 1e-3])
+def test_face_reading_and_judgement_match_a_reference(temperature: float) -> None:
+    oracle = AppropriatenessOracle(temperature=temperature)
+    rng = np.random.default_rng(0)
+    blends = [(1 - t) * preset("anger") + t * preset("sadness") for t in np.linspace(0, 1, 5)]
+    for code in [*blends, *rng.uniform(-1, 1, (5, 16)).astype(np.float32)]:
+        scores, shares = _reference_reading(code, temperature)
+        reading = read_face(code, temperature)
+        assert reading.scores.dtype == np.float32
+        np.testing.assert_allclose(reading.scores, scores, rtol=1e-5)
+        # A sharp reading (low temperature) is still finite: nearly all on the best emotion.
+        np.testing.assert_allclose(reading.shares, shares, rtol=1e-4, atol=1e-12)
+        for portrayed in EMOTIONS:
+            ok, score, shown = oracle.judge(portrayed, code)
+            row = oracle.matrix[EMOTIONS.index(portrayed)]
+            assert shown == EMOTIONS[int(np.argmax(scores))]
+            assert score == pytest.approx(float(row @ shares), rel=1e-4)
+            assert ok == (row[EMOTIONS.index(shown)] >= 0.5)
+
+
+def test_oracle_thresholds_and_bad_configurations() -> None:
+    oracle = AppropriatenessOracle()
+    # Entries equal to the threshold count: 0.5 is appropriate at the default threshold.
+    assert oracle.appropriate("surprise", "happiness") and oracle.appropriate(
+        "neutral", "happiness"
+    )
+    assert not oracle.appropriate("neutral", "surprise")  # 0.25
+    assert AppropriatenessOracle(threshold=1.0).appropriate("anger", "sadness")  # 1 >= 1
+    assert not AppropriatenessOracle(threshold=1.0).appropriate("anger", "neutral")
+    for bad in (0.0, 1.5):
+        with pytest.raises(ValueError, match=rf"^threshold = {bad}: expected \(0, 1\]$"):
+            AppropriatenessOracle(threshold=bad)
+    with pytest.raises(ValueError, match=r"^temperature = 0\.0: expected > 0$"):
+        AppropriatenessOracle(temperature=0.0)
+    where = "appropriateness table"
+    for table, message in (
+        ([1.0], f"{where}: expected an object of rows keyed by emotion"),
+        ({"rage": {}}, f"{where}: unknown portrayed emotion 'rage'"),
+        ({"anger": 1.0}, f"{where}: row 'anger' must map robot expressions to numbers"),
+        ({"anger": {"sadness": "1"}}, f"{where}: [anger][sadness] = '1': expected a number"),
+        ({"anger": {"sadness": True}}, f"{where}: [anger][sadness] = True: expected a number"),
+        ({"anger": {"sadness": -0.1}}, f"{where}: [anger][sadness] = -0.1: expected 0..1"),
+    ):
+        with pytest.raises(ValueError) as exc:
+            AppropriatenessOracle(table)  # type: ignore[arg-type]
+        assert str(exc.value) == message
+    zero: dict[str, dict[str, float]] = {e: {e: 1.0} for e in EMOTIONS}
+    zero["happiness"]["anger"] = 0  # 0 is an appropriateness too
+    assert AppropriatenessOracle(zero).matrix[1, 0] == 0.0
+
+
 def test_oracle_table_from_json_and_its_errors(tmp_path: Path) -> None:
     path = tmp_path / "t.json"
     table = {e: {e: 1.0} for e in EMOTIONS}  # a mimicry table, for the sake of the test
     path.write_text(json.dumps({"table": table, "threshold": 0.7}))
     oracle = AppropriatenessOracle.from_json(path)
     assert oracle.appropriate("anger", "anger") and oracle.threshold == 0.7
+    assert oracle.temperature == 0.1  # the default
+    # A saved configuration reads back as the same oracle; a bare table takes the defaults.
+    saved = AppropriatenessOracle(threshold=0.6, temperature=0.3)
+    path.write_text(json.dumps(saved.to_json()))
+    assert AppropriatenessOracle.from_json(path) == saved
+    path.write_text(json.dumps({"table": table}))
+    assert AppropriatenessOracle.from_json(path).to_json() == {
+        "table": table,
+        "threshold": 0.5,
+        "temperature": 0.1,
+    }
+    path.write_text(json.dumps({"table": table, "size": 1, "colour": 2}))
+    with pytest.raises(ValueError, match=r"^\S*t\.json: unknown field\(s\) colour, size$"):
+        AppropriatenessOracle.from_json(path)
+    path.write_text(json.dumps({"table": {"anger": {"rage": 1.0}}}))
+    with pytest.raises(ValueError) as exc:
+        AppropriatenessOracle.from_json(path)
+    assert str(exc.value) == (
+        f"{path}: appropriateness table: row 'anger': unknown expression 'rage'"
+    )
     path.write_text(json.dumps({"anger": {"rage": 1.0}}))
     with pytest.raises(ValueError, match=r"t.json: .*row 'anger': unknown expression 'rage'"):
         AppropriatenessOracle.from_json(path)
