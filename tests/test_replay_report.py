@@ -20,7 +20,13 @@ from affect.media import read_audio, write_mp4
 from nicosim.replay.figures import plot_appropriateness, plot_mood_evolution, plot_mood_grid
 from nicosim.replay.log import APPROPRIATENESS_PNG, MOOD_GRID_PNG, MOOD_PNG, VIDEO_MP4
 from nicosim.replay.report import write_summary_page
-from nicosim.replay.summary import cohen_kappa, evaluation_summary, mean_annotator_votes
+from nicosim.replay.summary import (
+    STAGES,
+    cohen_kappa,
+    evaluation_summary,
+    mean_annotator_votes,
+    timing_summary,
+)
 from nicosim.replay.video import SKIPPED_S, SOUND_RATE, write_participant_video
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -183,6 +189,7 @@ def test_kappa_undefined() -> None:
     assert cohen_kappa([False] * 3, [False] * 3) is None
     assert cohen_kappa([], []) is None
     assert cohen_kappa([True] * 3, [False] * 3) == 0.0  # defined: p_e = 0
+    assert cohen_kappa([True], [False]) == 0.0  # one item, one disagreement: defined too
     with pytest.raises(ValueError, match="equal-length"):
         cohen_kappa([True], [True, False])
 
@@ -223,6 +230,66 @@ def test_summary_numbers() -> None:
     # Pooled: [T, F, T, T] vs [T, F, T, F]: p_o = 3/4, p_e = (3*2 + 1*2) / 16 = 1/2.
     assert o["kappa"] == pytest.approx(0.5)
     assert o["participants"] == 2 and o["evaluation_dialogues"] == 4
+
+
+def test_summary_of_skips_and_of_nothing_rated() -> None:
+    rows = _hand_made()
+    # P1's second evaluation dialogue was skipped by the participant (a person's "skip"): the
+    # annotators still rated it, but it is left out of the participant's measures and kappa.
+    rows["P1"][4].update(participant_rating=None)
+    rows["P2"][1].update(status="skipped", error="corrupt clip")
+    s = evaluation_summary(rows)
+    p1, o = s["participants"]["P1"], s["overall"]
+    assert p1["appropriateness"] == 1.0 and p1["annotator_appropriateness"] == pytest.approx(0.4)
+    assert p1["kappa"] is None  # one item left, both said yes
+    # Pooled: [T, T, T] vs [T, T, F]: p_o = 2/3, p_e = (3*2 + 0*1) / 9, kappa = 0.
+    assert o["kappa"] == pytest.approx(0.0)
+    assert (p1["skipped"], s["participants"]["P2"]["skipped"], o["skipped"]) == (0, 1, 1)
+    # A participant with nothing rated after training has no measures, and nothing fails.
+    only_training = {"P1": rows["P1"][:3]}
+    o = evaluation_summary(only_training)["overall"]
+    assert o["appropriateness"] is None and o["kappa"] is None and o["improvement"] is None
+    assert o["training_mean_reward"] == pytest.approx(2 / 3) and o["participants"] == 1
+    for r in rows["P2"][3:]:
+        r["baseline"].update(participant_rating=None)
+    o = evaluation_summary({"P2": rows["P2"]})["overall"]
+    assert o["appropriateness"] == 1.0 and o["improvement"] is None
+    empty = evaluation_summary({})
+    assert empty["participants"] == {}
+    assert empty["overall"] == {
+        "evaluation_dialogues": 0,
+        "skipped": 0,
+        "kappa": None,
+        "participants": 0,
+        "improvement": None,
+    }
+
+
+def test_timing_summary_numbers() -> None:
+    assert timing_summary({"P1": [_row("P1", 0, "training", status="skipped")]}) == {"dialogues": 0}
+    fast = _row("P1", 0, "training", duration_s=4.0, face_latency_s=0.1)
+    fast["seconds"] = {"perception": 1.0, "affect": 0.5, "render": 0.5}
+    slow = _row("P2", 3, "evaluation", duration_s=6.0, face_latency_s=0.3)
+    slow["seconds"] = dict.fromkeys(STAGES, 1.0)
+    skipped = _row("P2", 4, "evaluation", status="skipped", duration_s=100.0)
+    t = timing_summary({"P1": [fast], "P2": [slow, skipped]})
+    assert t["dialogues"] == 2 and t["dialogue_seconds"] == 10.0
+    assert t["processing_seconds"] == 8.0  # 2 + 6 stages of 1 s
+    per = t["seconds_per_dialogue_second"]
+    assert per == {
+        "perception": 0.2,
+        "affect": 0.15,
+        "actor": 0.1,
+        "render": 0.15,
+        "reward": 0.1,
+        "learn": 0.1,
+        "total": 0.8,
+    }
+    assert t["realtime_factor"] == 1.25  # 10 s of dialogue in 8 s
+    assert t["face_latency_s"] == {"mean": 0.2, "p95": 0.29, "max": 0.3}
+    idle = _row("P1", 1, "training")
+    idle["seconds"] = {}
+    assert timing_summary({"P1": [idle]})["realtime_factor"] is None
 
 
 def test_summary_page(tmp_path: Path) -> None:
