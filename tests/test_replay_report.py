@@ -287,6 +287,19 @@ def test_timing_summary_numbers() -> None:
     }
     assert t["realtime_factor"] == 1.25  # 10 s of dialogue in 8 s
     assert t["face_latency_s"] == {"mean": 0.2, "p95": 0.29, "max": 0.3}
+    # Figures are rounded: seconds to 0.1 (dialogue) and 0.01 (processing), rates to 1e-4,
+    # the realtime factor to 0.01, latencies to 0.1 ms.
+    odd = _row("P1", 0, "training", duration_s=3.14159, face_latency_s=0.123456)
+    odd["seconds"] = {"perception": 1 / 3, "affect": 1 / 7}
+    t = timing_summary({"P1": [odd]})
+    assert (t["dialogue_seconds"], t["processing_seconds"], t["realtime_factor"]) == (
+        3.1,
+        0.48,
+        6.6,
+    )
+    per = t["seconds_per_dialogue_second"]
+    assert (per["perception"], per["affect"], per["total"]) == (0.1061, 0.0455, 0.1516)
+    assert t["face_latency_s"] == {"mean": 0.1235, "p95": 0.1235, "max": 0.1235}
     idle = _row("P1", 1, "training")
     idle["seconds"] = {}
     assert timing_summary({"P1": [idle]})["realtime_factor"] is None
