@@ -17,7 +17,8 @@
 #
 # What mutmut does not mutate: module-level constants (tables such as EXPRESSION_TABLE) and
 # decorated functions, so not the numba-compiled GWR step in affect/gwr/kernels.py; its
-# undecorated kernel_params is mutated (module `kernels`). "no tests" mutants are in code
+# undecorated kernel_params is mutated (module `kernels`), and the compiled functions by
+# scripts/mutation_numba.py (module `kernels-jit`: ast mutations, tests run with the JIT off). "no tests" mutants are in code
 # only run at import time (e.g. a table computed when the module loads) or not reached by the
 # selected tests; they count as not killed.
 set -euo pipefail
@@ -35,6 +36,8 @@ MODULES=(
     "io|affect/io.py|tests/test_atomic_write.py tests/test_affect_errors.py tests/test_render_io.py"
     "gwr|affect/gwr/network.py|tests/test_gwr.py tests/test_gwr_reference.py tests/test_gwr_errors.py"
     "kernels|affect/gwr/kernels.py|tests/test_gwr_reference.py tests/test_gwr.py"
+    # The numba-compiled GWR step itself, by scripts/mutation_numba.py (JIT off, plain Python).
+    "kernels-jit|affect/gwr/kernels.py|tests/test_gwr_reference.py tests/test_gwr_errors.py tests/test_gwr.py::test_queries_of_a_small_network_match_brute_force tests/test_gwr.py::test_nodes_without_labels_are_minus_one_and_the_vector_keeps_every_label tests/test_gwr.py::test_no_edge_outlives_max_age tests/test_gwr.py::test_stamp_rebase_keeps_edge_ages tests/test_gwr.py::test_step_clock_rebase_keeps_edge_ages tests/test_gwr.py::test_training_rebases_win_counters_without_changing_anything tests/test_gwr.py::test_node_count_never_exceeds_the_bound"
 )
 
 selected=("$@")
@@ -61,6 +64,11 @@ for entry in "${MODULES[@]}"; do
         tar xf - -C "$dest"
     existing=()
     for t in $tests; do [[ -e "$dest/${t%%::*}" ]] && existing+=("$t"); done
+    if [[ "$name" == kernels-jit ]]; then
+        echo "== $name: $module (numba functions) against ${existing[*]}" >&2
+        "$py" "$root/scripts/mutation_numba.py" "$dest" "$module" -m "not slow" "${existing[@]}"
+        continue
+    fi
     "$py" - "$dest/pyproject.toml" "$module" "${existing[@]}" <<'EOF'
 import json
 import sys

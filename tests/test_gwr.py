@@ -105,6 +105,80 @@ def test_best_matching_units_agree_with_brute_force(
     assert one.shape == (1, 1) and one[0, 0] == idx[0, 0]
 
 
+def _small(seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """200 six-dimensional samples in five labelled clusters (a network of tens of nodes)."""
+    rng = np.random.default_rng(seed)
+    labels = rng.integers(0, 5, 200)
+    return rng.standard_normal((5, 6))[labels] + 0.3 * rng.standard_normal((200, 6)), labels
+
+
+def test_queries_of_a_small_network_match_brute_force() -> None:
+    x, labels = _small()
+    net = GWR(6, seed=0).fit(x, labels, epochs=3)
+    n = net.num_nodes
+    assert n > 8
+    q = np.random.default_rng(1).standard_normal((40, 6))
+    xq = net.preprocess(q).astype(np.float64)
+    full = np.linalg.norm(xq[:, None, :] - net.weights[None].astype(np.float64), axis=2)
+    for k in (1, 2, 3, n // 2, n - 1, n):  # every path: partition or a full sort
+        idx, dist = net.best_matching_units(q, k=k)
+        assert idx.shape == dist.shape == (40, k) and dist.dtype == np.float64
+        np.testing.assert_array_equal(idx, np.argsort(full, axis=1)[:, :k])
+        np.testing.assert_allclose(dist, np.sort(full, axis=1)[:, :k], atol=1e-9)
+    assert net.best_matching_units(q)[0].shape == (40, 2)  # k defaults to 2
+    assert net.quantization_error(q) == pytest.approx(full.min(axis=1).mean(), abs=1e-9)
+    np.testing.assert_array_equal(net.predict(q), net.node_labels()[full.argmin(axis=1)])
+    for bad in (True, 2.0, n + 1):
+        with pytest.raises(ValueError, match="best_matching_units k = "):
+            net.best_matching_units(q, k=bad)  # type: ignore[arg-type]
+
+
+def test_training_defaults_and_epochs_of_a_small_network() -> None:
+    x, labels = _small()
+    # The defaults are seed 0 and the paper's 50 epochs.
+    _assert_same_state(GWR(6).fit(x, labels), GWR(6, seed=0).fit(x, labels, epochs=50))
+    # fit(epochs=3) is three epochs, as three partial fits of one epoch are.
+    parts = GWR(6, seed=2)
+    for _ in range(3):
+        parts.partial_fit(x, labels)
+    _assert_same_state(GWR(6, seed=2).fit(x, labels, epochs=3), parts)
+    with pytest.raises(ValueError, match="epochs = True"):
+        GWR(6).partial_fit(x, labels, epochs=True)  # type: ignore[arg-type]
+    # The two first nodes are samples, and they take those samples' labels.
+    start = GWR(6, seed=3).partial_fit(x, labels, epochs=0)
+    first = [int(np.flatnonzero((start.preprocess(x) == w).all(axis=1))[0]) for w in start.weights]
+    np.testing.assert_array_equal(start.node_labels(), labels[first])
+    assert start.preprocess(x).dtype == np.float32 == start.weights.dtype
+
+
+def test_nodes_without_labels_are_minus_one_and_the_vector_keeps_every_label() -> None:
+    x, labels = _small()
+    net = GWR(6, seed=0).fit(x, epochs=2)  # unlabelled nodes first
+    keep = labels < 2
+    net.partial_fit(x[keep][:10], labels[keep][:10])  # then a few labels 0 and 1
+    hist = net.label_histograms
+    expected = np.where(hist.max(axis=1) > 0, hist.argmax(axis=1), -1)
+    node_labels = net.node_labels()
+    np.testing.assert_array_equal(node_labels, expected)
+    assert (node_labels == -1).any() and (node_labels >= 0).any()
+    vector = net.affect_vector()
+    assert vector.shape == (5,) and vector[2:].sum() == 0 and vector.sum() == pytest.approx(1)
+
+
+def test_kernel_constants_are_rounded_to_the_weights_dtype() -> None:
+    from affect.gwr.kernels import kernel_params
+
+    cfg = GWRConfig(epsilon_n=0.0123, tau_n=0.0317)
+    p32, p64 = (
+        kernel_params(cfg),
+        kernel_params(GWRConfig(epsilon_n=0.0123, tau_n=0.0317, dtype="float64")),
+    )
+    assert p32.dtype == np.float64
+    for i in (5, 6, 7):  # the neighbours' rate and habituation constants
+        assert p32[i] == np.float32(p64[i]) and p32[i] != p64[i]
+    np.testing.assert_array_equal(np.delete(p32, [5, 6, 7]), np.delete(p64, [5, 6, 7]))
+
+
 def test_affect_vector_is_the_fraction_of_nodes_per_label(trained: GWR) -> None:
     vector = trained.affect_vector()
     expected = np.bincount(trained.node_labels(), minlength=10) / trained.num_nodes
