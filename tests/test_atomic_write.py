@@ -112,11 +112,12 @@ def test_npz_round_trip_and_every_bad_file(tmp_path: Path) -> None:
     assert error(no_version) == f"{no_version}: test.fmt version -1, this code reads version 3"
     truncated = tmp_path / "truncated.npz"
     truncated.write_bytes(path.read_bytes()[:100])
-    assert error(truncated).startswith(f"{truncated}: not a readable test.fmt file (")
+    assert error(truncated).startswith(f"{truncated}: corrupt, or not a test.fmt file (")
     # Loading never unpickles: an archive holding a pickled object is refused, not run.
     pickled = tmp_path / "pickled.npz"
     np.savez(pickled, __format__="test.fmt", __version__=3, x=np.array([{"a": 1}], dtype=object))
-    assert "Object arrays cannot be loaded when allow_pickle=False" in error(pickled)
+    assert "it holds pickled objects); nicosim never unpickles" in error(pickled)
+    assert "allow_pickle" not in error(pickled)
     folder = tmp_path / "folder.npz"
     folder.mkdir()
     assert error(folder) == f"{folder}: no such file"

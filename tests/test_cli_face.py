@@ -202,7 +202,7 @@ def test_demo_writes_gallery_video_and_index(
 
 def test_golden_check_passes_and_fails(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     code, stdout, _ = run(["golden"], capsys)
-    assert code == 0 and stdout.count(" ok") == 6
+    assert code == 0 and stdout.count(" ok") == 7  # the gallery and the eye view
     refs = tmp_path / "refs"
     assert run(["golden", "--update", "--folder", str(refs)], capsys)[0] == 0
     img = cv2.imread(str(refs / "anger.png"))
