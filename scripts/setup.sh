@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # Installs everything nicosim needs on a fresh Debian machine; a second run takes a second.
-#  - Debian packages for off-screen OpenGL (EGL on Mesa, OSMesa as the fallback)
+#  - Debian packages for off-screen OpenGL (EGL on Mesa, OSMesa as the fallback), and
+#    Chromium for the browser tests (Playwright drives it; no browser is downloaded)
 #  - .venv in the repository root: the CPU build of torch first, then the project (editable)
 #  - librosa's numba kernels compiled once, so no test or job pays for it
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 
-apt_packages=(libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libosmesa6)
+apt_packages=(libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libosmesa6 chromium)
 python_bin="${PYTHON:-$(command -v python3.11 || command -v python3)}"
 
 missing=()

@@ -1,0 +1,23 @@
+"""Real people rate NICO in a browser: the annotators' study of a finished replay.
+
+``nicosim annotate OUT`` serves the evaluation interactions of the replay in ``OUT`` to
+independent annotators (the paper's ten annotators, section III-B), from a study folder
+``OUT/study/``:
+
+- :mod:`nicosim.study.stimuli` cuts one short MP4 per evaluation interaction and actor (the
+  participant's clip, then NICO's response), blind to participant and actor.
+- :mod:`nicosim.study.tokens` makes the personal links and each annotator's trial order.
+- :mod:`nicosim.study.store` keeps trials, annotators and ratings in SQLite (WAL), with one
+  writer thread that commits in groups and acknowledges a rating only once it is on disk.
+- :mod:`nicosim.study.study` is the study folder: made once from the replay, then opened.
+- :mod:`nicosim.study.results` turns the stored ratings into the paper's measures.
+- :mod:`nicosim.study.app` is the web application (Starlette, plain HTML and JS pages),
+  :mod:`nicosim.study.files` the only way it serves files, :mod:`nicosim.study.serve` runs it
+  on uvicorn.
+
+Nothing here imports MuJoCo except the stimulus cutter, and only when it runs.
+"""
+
+from __future__ import annotations
+
+__all__: list[str] = []
