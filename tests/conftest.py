@@ -6,4 +6,41 @@ the caller set, else EGL, else OSMesa).
 
 from __future__ import annotations
 
+import shutil
+from pathlib import Path
+
+import pytest
+
 import nicosim  # noqa: F401
+
+
+@pytest.fixture(scope="session")
+def tiny_replay(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A finished tiny replay (``tests/tiny_replay.py``), without videos; read-only."""
+    from nicosim.cli import main
+    from tests.tiny_replay import tiny_args
+
+    root = tmp_path_factory.mktemp("tiny_replay")
+    out = root / "out"
+    args = tiny_args(root, root / "cache")
+    assert main(["replay", "--out", str(out), "--workers", "1", "--no-video", *args]) == 0
+    return out
+
+
+@pytest.fixture(scope="session")
+def tiny_study_source(tiny_replay: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A copy of the tiny replay with its annotators' study made; read-only (copy it)."""
+    from nicosim.study.study import Study
+
+    out = tmp_path_factory.mktemp("tiny_study") / "out"
+    shutil.copytree(tiny_replay, out)
+    Study.create(out, progress=False).close()
+    return out
+
+
+@pytest.fixture
+def tiny_study(tiny_study_source: Path, tmp_path: Path) -> Path:
+    """A fresh copy of the tiny replay and its study, for one test to change."""
+    out = tmp_path / "out"
+    shutil.copytree(tiny_study_source, out)
+    return out

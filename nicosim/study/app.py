@@ -236,6 +236,10 @@ def _admin_page(study: Study) -> str:
     )
 
 
+async def _no_icon(request: Request) -> Response:
+    return Response(status_code=204)
+
+
 def annotation_app(out: str | Path, host: str = "127.0.0.1") -> Any:
     """The ASGI application serving the study of the replay in ``out``.
 
@@ -256,6 +260,7 @@ def annotation_app(out: str | Path, host: str = "127.0.0.1") -> Any:
 
     routes = [
         Route("/", guarded(server.home_route)),
+        Route("/favicon.ico", _no_icon),
         Route("/a/{token}", guarded(server.page_route)),
         Route("/a/{token}/state", guarded(server.state_route)),
         Route("/a/{token}/media/{position:int}", guarded(server.media_route)),

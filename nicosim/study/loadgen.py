@@ -56,7 +56,7 @@ async def _rater(
     base: str,
     pool: list[str],
     result: LoadResult,
-    rng: random.Random,
+    seed: int,
     pace_s: float | None,
     deadline: float,
     start: float,
@@ -77,13 +77,15 @@ async def _rater(
                 await asyncio.sleep(max(0.0, start + sent * pace_s - time.monotonic()))
             if time.monotonic() >= deadline:
                 return
-            response = rng.choice(("appropriate", "inappropriate"))
-            emotion = rng.choice(EMOTIONS)
+            # The answers depend on (seed, link, trial) only: a rating sent again is the same.
+            answer = random.Random(f"{seed}/{token}/{position}")
+            response = answer.choice(("appropriate", "inappropriate"))
+            emotion = answer.choice(EMOTIONS)
             body = {
                 "position": position,
                 "response": response,
                 "emotion": emotion,
-                "rt_ms": rng.randrange(300, 4000),
+                "rt_ms": answer.randrange(300, 4000),
             }
             t = time.perf_counter()
             try:
@@ -121,8 +123,7 @@ async def _run(
         async def one(k: int) -> None:
             offset = (k / raters) * pace_s if pace_s else 0.0
             await asyncio.sleep(offset)
-            rng = random.Random(seed * 100003 + k)
-            await _rater(clients[k], base, pool, result, rng, pace_s, deadline, start + offset)
+            await _rater(clients[k], base, pool, result, seed, pace_s, deadline, start + offset)
 
         await asyncio.gather(*(one(k) for k in range(raters)))
     finally:

@@ -367,11 +367,11 @@ def _commit(conn: sqlite3.Connection, group: Sequence[Submission]) -> list[Outco
                 outcomes.append("stored")
                 continue
             old = conn.execute(
-                "SELECT trial, response, emotion FROM ratings WHERE annotator = ? "
+                "SELECT position, trial, response, emotion FROM ratings WHERE annotator = ? "
                 "AND (position = ? OR trial = ?)",
                 (s.annotator, s.position, s.trial),
             ).fetchall()
-            same = old == [(s.trial, s.response, s.emotion)]
+            same = old == [(s.position, s.trial, s.response, s.emotion)]
             outcomes.append("duplicate" if same else "conflict")
         conn.execute("COMMIT")
     except sqlite3.Error:

@@ -1,0 +1,38 @@
+"""The smallest real replay: tiny models, two participants, a 4-dialogue training story and a
+2-dialogue evaluation story (the settings of test_replay.py's fixture)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+TRAIN = [
+    ("happiness", "I won the garden prize!"),
+    ("anger", "They cut down my tree!"),
+    ("sadness", "My old dog is very ill."),
+    ("anger", "Nobody listens to us!"),
+]
+EVAL = [("sadness", "I miss my grandmother."), ("happiness", "We are going on holiday!")]
+MODEL_ARGS = [
+    "--actors", "2", "--statements", "1", "--epochs-vision", "1", "--epochs-audio", "1",
+    "--epochs-joint", "1", "--gwr-epochs", "3", "--expression-episodes", "40",
+]  # fmt: skip
+
+
+def write_story(path: Path, title: str, items: list[tuple[str, str]]) -> Path:
+    """A story file of (emotion, text) dialogues of 5 s."""
+    text = f'format = 1\ntitle = "{title}"\n'
+    for emotion, line in items:
+        text += f'\n[[dialogue]]\ntext = "{line}"\nemotion = "{emotion}"\nduration = 5.0\n'
+    path.write_text(text)
+    return path
+
+
+def tiny_args(root: Path, cache: Path) -> list[str]:
+    """``nicosim replay`` options for the tiny replay (stories written into ``root``)."""
+    return [
+        "--cache", str(cache),
+        "--training-story", str(write_story(root / "train.toml", "Train", TRAIN)),
+        "--evaluation-story", str(write_story(root / "eval.toml", "Eval", EVAL)),
+        "--participants", "2", *MODEL_ARGS,
+        "--updates-per-dialogue", "10", "--annotators", "4", "--quiet",
+    ]  # fmt: skip
