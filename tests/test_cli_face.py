@@ -139,7 +139,7 @@ def test_video_user_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     for args, message in [
         (["--emotions", "anger,rage"], "unknown emotion 'rage'"),
         (["--emotions", ","], "at least one"),
-        (["--size", "161x120"], "even width and height"),
+        (["--size", "161x120"], "needs even frame sizes"),
         (["--seconds-per", "0"], "must be positive"),
     ]:
         code, _, err = run(["video", *args, "--out", str(out)], capsys)

@@ -7,9 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from affect import media
 from affect.expression.layout import preset
 from nicosim import render, video
-from nicosim.errors import UserError
+from nicosim.errors import InvalidInput
 
 
 def test_backend_respects_mujoco_gl(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -74,7 +75,7 @@ def test_sequence_holds_then_eases_between_keys() -> None:
 def test_sequence_rejects_bad_keys() -> None:
     with pytest.raises(ValueError, match="key expression #1"):
         video.expression_sequence([preset("anger"), np.full(16, 2.0)], 1.0, 25)
-    with pytest.raises(UserError, match="positive"):
+    with pytest.raises(InvalidInput, match="positive"):
         video.expression_sequence([preset("anger")], -1.0, 25)
 
 
@@ -97,6 +98,6 @@ def test_failed_video_leaves_the_old_file(tmp_path: Path) -> None:
         raise RuntimeError("renderer died")
 
     with pytest.raises(RuntimeError, match="renderer died"):
-        video.write_mp4(out, frames(), fps=25, progress=False)
+        media.write_mp4(out, frames(), fps=25)
     assert out.read_bytes() == b"an older video"
     assert [p.name for p in tmp_path.iterdir()] == ["v.mp4"]

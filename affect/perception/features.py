@@ -20,18 +20,19 @@ import numpy as np
 import numpy.typing as npt
 
 from affect.data.base import ClipItem, DatasetIndex
+from affect.errors import InvalidInput
 from affect.io import SaveFileError, load_npz, save_npz
+from affect.media import MediaError
 from affect.perception.audio import AudioConfig, prepare
 from affect.perception.clip import clip_inputs
 from affect.perception.faces import FaceConfig, FaceDetector, NoFaceError
-from affect.perception.media import MediaError
 
 __all__ = ["FeatureSet", "NoUsableDataError", "extract_dataset"]
 
-_FORMAT, _VERSION = "nicosim-clip-inputs", 1
+_FORMAT, _VERSION = "nicosim.clip_inputs", 1
 
 
-class NoUsableDataError(ValueError):
+class NoUsableDataError(InvalidInput):
     """No clip of a data set could be used."""
 
 
