@@ -249,7 +249,7 @@ def test_a_server_killed_mid_load_keeps_every_acknowledged_rating(tiny_study: Pa
 def test_results_from_real_ratings_follow_the_exclusion_rule(tiny_study: Path) -> None:
     import asyncio
 
-    from nicosim.replay_report import cohen_kappa
+    from nicosim.replay.summary import cohen_kappa
     from nicosim.study.results import fleiss_kappa, real_ratings
     from nicosim.study.store import RatingWriter, Submission
 

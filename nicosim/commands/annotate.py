@@ -12,8 +12,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from affect.errors import NicosimError
-from nicosim.errors import UserError
+from nicosim.errors import InvalidInput
 
 __all__ = ["annotate_command", "register"]
 
@@ -60,18 +59,11 @@ def register(subparsers: Any) -> None:
 
 def annotate_command(args: argparse.Namespace) -> int:
     """Run ``nicosim annotate``."""
-    try:
-        return _annotate(args)
-    except NicosimError as exc:
-        raise UserError(str(exc)) from None
-
-
-def _annotate(args: argparse.Namespace) -> int:
     from nicosim.study.serve import bind, run
     from nicosim.study.study import Study, StudyConfig
 
     if args.invite < 0:
-        raise UserError(f"--invite: expected a number of annotators >= 0, got {args.invite}")
+        raise InvalidInput(f"--invite: expected a number of annotators >= 0, got {args.invite}")
     config = StudyConfig(args.seed, args.attention_checks, args.max_failed_checks)
     bound = None if args.no_serve or args.export else bind(args.host, args.port)
     study, made = Study.open_or_create(args.out, config, progress=not args.quiet)

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from nicosim.replay_report import cohen_kappa
+from nicosim.replay.summary import cohen_kappa
 from nicosim.study.stimuli import ACTORS, evaluation_interactions, stimulus_name
 from nicosim.study.store import StoredRating
 from nicosim.study.study import Study, check_passed

@@ -26,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from affect.errors import InvalidInput
+from nicosim.replay.log import LOG_JSONL, SUMMARY_JSON, read_log
 
 __all__ = [
     "ACTORS",
@@ -81,7 +82,7 @@ def replay_participants(out: Path) -> list[str]:
     Raises:
         InvalidInput: no finished replay there.
     """
-    summary = out / "summary.json"
+    summary = out / SUMMARY_JSON
     try:
         doc = json.loads(summary.read_text())
         pids = list(doc["evaluation"]["participants"])
@@ -97,13 +98,6 @@ def replay_participants(out: Path) -> list[str]:
     return pids
 
 
-def _rows(log: Path) -> list[dict[str, Any]]:
-    try:
-        return [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
-    except (OSError, ValueError) as exc:
-        raise InvalidInput(f"{log}: unreadable replay log ({exc})") from None
-
-
 def evaluation_interactions(out: Path) -> list[Interaction]:
     """Every evaluation dialogue that was played (not skipped), by participant and index.
 
@@ -112,12 +106,13 @@ def evaluation_interactions(out: Path) -> list[Interaction]:
     """
     found: list[Interaction] = []
     for pid in replay_participants(out):
-        log = out / pid / "log.jsonl"
-        for n, r in enumerate(_rows(log), 1):
+        log = out / pid / LOG_JSONL
+        for n, r in enumerate(read_log(log), 1):
             if r.get("phase") != "evaluation" or r.get("status") != "ok":
                 continue
             try:
                 base = r["baseline"]
+                assert base is not None, "baseline"
                 found.append(
                     Interaction(
                         participant=pid,
@@ -134,7 +129,7 @@ def evaluation_interactions(out: Path) -> list[Interaction]:
                         },
                     )
                 )
-            except (KeyError, TypeError, ValueError) as exc:
+            except (KeyError, TypeError, ValueError, AssertionError) as exc:
                 raise InvalidInput(f"{log}: line {n}: evaluation row lacks {exc}") from None
     if not found:
         raise InvalidInput(f"{out}: the replay has no played evaluation dialogue to rate")
@@ -149,7 +144,7 @@ def _letterbox(w: int, h: int, pw: int, ph: int) -> tuple[int, int]:
 def _clip(path: str, panel: npt.NDArray[np.uint8]) -> Iterator[None]:
     """Write the clip's frames into ``panel`` (letterboxed), one yield per output frame at
     :data:`FPS` (resampled by time, so a 29.97 fps clip lasts as long)."""
-    from affect.perception.media import MediaError, frame_rate_fraction, iter_frames, probe
+    from affect.media import MediaError, frame_rate_fraction, iter_frames, probe
 
     info = probe(path)
     ph, pw = panel.shape[:2]
@@ -182,8 +177,7 @@ def write_stimulus(
         InvalidInput: the clip cannot be read (the message names it).
     """
     from affect.expression.layout import preset
-    from affect.perception.media import MediaError, read_audio
-    from nicosim.video import write_mp4
+    from affect.media import MediaError, read_audio, write_mp4
 
     pw, ph = PANEL
     canvas = np.zeros((ph, 2 * pw, 3), np.uint8)
@@ -221,7 +215,7 @@ def write_stimulus(
         return np.pad(voice, (0, total - len(voice)))
 
     try:
-        return write_mp4(path, frames(), FPS, progress=False, crf=28, audio=sound)
+        return write_mp4(path, frames(), FPS, sound, SOUND_RATE, crf=28, preset="ultrafast")
     except MediaError as exc:
         raise InvalidInput(f"{interaction.participant}, evaluation dialogue "
                            f"{interaction.index + 1}: {exc}") from None  # fmt: skip

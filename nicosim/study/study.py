@@ -123,8 +123,9 @@ def _locked(out: Path) -> Iterator[None]:
 
 
 def _write_private(path: Path, text: str) -> None:
-    """Write a file only its owner can read (``atomic_write``'s temporary file is 0600)."""
+    """Write a file only its owner can read (the tokens), atomically."""
     with atomic_write(path, "w") as fh:
+        os.fchmod(fh.fileno(), 0o600)  # before it is renamed into place
         fh.write(text)
 
 
