@@ -2,7 +2,9 @@
 
 The first run makes the study (``OUT/study/``: a video per evaluation interaction and actor,
 attention checks, the database); ``--invite N`` prints N personal links; then the server runs
-until Ctrl-C (on 127.0.0.1 unless ``--host`` says otherwise). See :mod:`nicosim.study`.
+until Ctrl-C (on 127.0.0.1 unless ``--host`` says otherwise). When it stops, and with
+``--report``, the replay's summary (``summary.json``, ``index.html``, Fig. 9) is rewritten with
+the real annotators' results. See :mod:`nicosim.study`.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ examples:
   nicosim annotate out                    serve it again (annotators resume where they were)
   nicosim annotate out --invite 2 --no-serve   two more links (a running server knows them)
   nicosim annotate out --export ratings.csv    the ratings, one row per trial (or .jsonl)
+  nicosim annotate out --report           the summary page with the real ratings so far
 """
 
 
@@ -44,6 +47,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--port", type=int, default=8765, help="port (default 8765; 0: any free one)")
     p.add_argument("--no-serve", action="store_true", help="make the study and links, then stop")
     p.add_argument("--export", type=Path, metavar="FILE", help="write the ratings (.csv/.jsonl)")
+    p.add_argument(
+        "--report", action="store_true", help="rewrite the summary with the real ratings, stop"
+    )
     g = p.add_argument_group("a new study (fixed once it is made)")
     g.add_argument("--attention-checks", type=int, default=2, help="at least 2 (default 2)")
     g.add_argument(
@@ -65,7 +71,7 @@ def annotate_command(args: argparse.Namespace) -> int:
     if args.invite < 0:
         raise InvalidInput(f"--invite: expected a number of annotators >= 0, got {args.invite}")
     config = StudyConfig(args.seed, args.attention_checks, args.max_failed_checks)
-    bound = None if args.no_serve or args.export else bind(args.host, args.port)
+    bound = None if args.no_serve or args.export or args.report else bind(args.host, args.port)
     study, made = Study.open_or_create(args.out, config, progress=not args.quiet)
     try:
         if made:
@@ -73,7 +79,8 @@ def annotate_command(args: argparse.Namespace) -> int:
                   f"in {study.folder}", file=sys.stderr)  # fmt: skip
         if args.export:
             print(f"wrote {study.write_export(args.export)}", file=sys.stderr)
-            return 0
+        if args.export or args.report:
+            return _report(args.out) if args.report else 0
         base = bound.url if bound is not None else f"http://{args.host}:{args.port}"
         for annotator, token in study.invite(args.invite) if args.invite else []:
             print(f"{annotator.label} {base}/a/{token}")
@@ -89,4 +96,16 @@ def annotate_command(args: argparse.Namespace) -> int:
     print(f"admin (progress, export, the summary page): {admin}", flush=True)
     print(f"serving the study of {args.out} on {bound.url} (Ctrl-C stops)", flush=True)
     run(annotation_app(args.out, bound.host), bound)
+    return _report(args.out)
+
+
+def _report(out: Path) -> int:
+    """Rewrite the replay's summary with the real ratings (if there are any)."""
+    from nicosim.replay.report import refresh_outputs
+    from nicosim.study.results import results_of
+
+    if results_of(out) is None:
+        print(f"no real ratings yet: the summary of {out} is unchanged", file=sys.stderr)
+        return 0
+    print(f"the summary with the real ratings: {refresh_outputs(out)}", file=sys.stderr)
     return 0

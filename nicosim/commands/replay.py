@@ -9,7 +9,9 @@ with ``--resume``, to exactly the results of an uninterrupted run.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -23,6 +25,7 @@ examples:
   nicosim replay --out out                    six synthetic participants, scripted reward
   nicosim replay --out out --resume           continue an interrupted replay (same results)
   nicosim replay --out runs/me --participants 1 --reward human   you rate NICO's faces
+  nicosim replay --out runs/me --participants 1 --reward web     ... in your browser
   nicosim replay --out runs/ravdess --data ~/RAVDESS            real actors (RAVDESS layout)
   nicosim replay --training-story my.toml --evaluation-story my_eval.toml --out runs/mine
 """
@@ -47,7 +50,15 @@ def register(subparsers: Any) -> None:
     p.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
     p.add_argument("--participants", type=int, default=6, help="participants (default 6)")
     p.add_argument("--seed", type=int, default=0, help="seeds everything (default 0)")
-    p.add_argument("--reward", choices=("scripted", "human"), default="scripted")
+    p.add_argument(
+        "--reward",
+        choices=("scripted", "human", "web"),
+        default="scripted",
+        help="who rates: the scripted oracle, you at the terminal, or you in the browser "
+        "(web: one participant; the page's link is printed)",
+    )
+    p.add_argument("--host", default="127.0.0.1", help="web: address (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=8766, help="web: port (default 8766; 0: any)")
     p.add_argument(
         "--data",
         type=Path,
@@ -96,11 +107,9 @@ def replay_command(args: argparse.Namespace) -> int:
     """Run ``nicosim replay``."""
     from affect.data import read_dataset
     from affect.expression.appropriateness import AppropriatenessOracle
-    from affect.expression.rewards import RatingStopped
-    from nicosim.replay.models import ModelsConfig, default_cache, ensure_models
+    from nicosim.replay.models import ModelsConfig
     from nicosim.replay.rating import Learner
-    from nicosim.replay.report import write_outputs
-    from nicosim.replay.run import ReplayConfig, run_replay, synthetic_recordings
+    from nicosim.replay.run import ReplayConfig
     from nicosim.replay.users import DatasetRecordings, default_participants
 
     t0 = time.perf_counter()
@@ -109,6 +118,11 @@ def replay_command(args: argparse.Namespace) -> int:
         raise InvalidInput("--resume and --overwrite contradict each other: choose one")
     if args.workers < 1 or args.updates_per_dialogue < 0 or args.batch_size < 1:
         raise InvalidInput("--workers and --batch-size must be >= 1, --updates-per-dialogue >= 0")
+    if args.reward == "web" and args.participants != 1:
+        raise InvalidInput(
+            f"--reward web: one participant rates in the browser; use --participants 1, "
+            f"not {args.participants}"
+        )
     try:
         oracle = (
             AppropriatenessOracle.from_json(args.appropriateness)
@@ -156,6 +170,35 @@ def replay_command(args: argparse.Namespace) -> int:
         )
     except (FileNotFoundError, ValueError) as exc:
         raise InvalidInput(str(exc)) from None
+    with contextlib.ExitStack() as stack:
+        page = None
+        if args.reward == "web":  # served at once: the page says NICO is getting ready
+            from nicosim.study.participant import serve_participant
+
+            page = stack.enter_context(
+                serve_participant(args.out, users[0].pid, stories, args.host, args.port)
+            )
+            print(f"the participant's page: {page.url} (open it in a browser)", flush=True)
+        return _run(args, stories, users, mcfg, cfg, oracle, recordings, t0, page)
+
+
+def _run(
+    args: argparse.Namespace,
+    stories: Any,
+    users: Any,
+    mcfg: Any,
+    cfg: Any,
+    oracle: Any,
+    recordings: Any,
+    t0: float,
+    page: Any,
+) -> int:
+    """Build or load the models, replay, write the outputs (and keep serving a web page)."""
+    from affect.expression.rewards import RatingStopped
+    from nicosim.replay.models import default_cache, ensure_models
+    from nicosim.replay.report import write_outputs
+    from nicosim.replay.run import run_replay, synthetic_recordings
+
     cache: Path = args.cache or default_cache()
     models = ensure_models(cache, mcfg)
     if args.data is None:
@@ -176,6 +219,7 @@ def replay_command(args: argparse.Namespace) -> int:
             overwrite=args.overwrite,
             workers=args.workers,
             progress=not args.quiet,
+            rater=page.rater if page is not None else None,
         )
     except KeyboardInterrupt:
         print(
@@ -195,6 +239,11 @@ def replay_command(args: argparse.Namespace) -> int:
         "replay": round(time.perf_counter() - t1, 1),
         **{f"build_{k}": v for k, v in models.seconds.items()},
     }
-    page = write_outputs(args.out, rows, users, stories, models, cfg, oracle, seconds)
-    print(f"open {page}")
+    index = write_outputs(args.out, rows, users, stories, models, cfg, oracle, seconds)
+    print(f"open {index}")
+    if page is not None:
+        page.finish(summary=True)
+        print(f"the summary is served at {page.url}/out/index.html; Ctrl-C stops", flush=True)
+        with contextlib.suppress(KeyboardInterrupt):
+            threading.Event().wait()
     return 0

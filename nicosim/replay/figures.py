@@ -154,18 +154,24 @@ def plot_appropriateness(
     rows_by_participant: Mapping[str, Sequence[DialogueRow]],
     path: str | os.PathLike[str],
     kappa: float | None,
+    real: Mapping[str, float | None] | None = None,
+    real_label: str = "mean real annotator",
 ) -> None:
     """Appropriateness of the robot's faces on the evaluation story (Fig. 9), as a PNG.
 
     Left: per participant, the fraction of evaluation dialogues the participant rated
-    appropriate beside the mean annotator's. Right: the participant's ratings of the
-    pre-trained actor (baseline) against the online-trained one. The last group of each
-    panel is the mean over participants.
+    appropriate beside the mean annotator's (the simulated annotators', or the real ones'
+    when ``real`` is given). Right: the participant's ratings of the pre-trained actor
+    (baseline) against the online-trained one. The last group of each panel is the mean over
+    participants.
 
     Args:
         rows_by_participant: each participant's log rows.
         path: the PNG to write.
         kappa: Cohen's kappa of participant and mean annotator, or None when undefined.
+        real: per participant, the real annotators' appropriateness of the online-trained
+            faces (:mod:`nicosim.study.results`); None: the simulated annotators are drawn.
+        real_label: the legend of the real annotators' bars.
     """
     plt = _pyplot()
     labels, part, annot, base = [], [], [], []
@@ -173,7 +179,11 @@ def plot_appropriateness(
         ev = [r for r in rows if r["phase"] == "evaluation"]
         labels.append(pid)
         part.append(_fraction([r["participant_rating"] for r in ev]))
-        annot.append(_mean([r["annotator_mean"] for r in ev]))
+        if real is None:
+            annot.append(_mean([r["annotator_mean"] for r in ev]))
+        else:
+            value = real.get(pid)
+            annot.append(math.nan if value is None else float(value))
         baselines = [r.get("baseline") for r in ev]
         base.append(_fraction([b.get("participant_rating") if b else None for b in baselines]))
     labels.append("mean")
@@ -181,9 +191,10 @@ def plot_appropriateness(
         finite = [v for v in values if not math.isnan(v)]
         values.append(float(np.mean(finite)) if finite else math.nan)
     fig, (ax_l, ax_r) = plt.subplots(1, 2, figsize=(12, 4))
-    _grouped_bars(ax_l, labels, {"participant": part, "mean annotator": annot})
+    who = "mean annotator" if real is None else real_label
+    _grouped_bars(ax_l, labels, {"participant": part, who: annot})
     k = "undefined" if kappa is None else f"{kappa:.2f}"
-    ax_l.set_title(f"Participant and mean annotator evaluations (kappa = {k})")
+    ax_l.set_title(f"Participant and {who} evaluations (kappa = {k})")
     _grouped_bars(ax_r, labels, {"pre-trained actor": base, "online-trained actor": part})
     ax_r.set_title("Participant ratings: pre-trained vs online-trained actor")
     fig.tight_layout()

@@ -27,6 +27,7 @@ __all__ = [
     "APPROPRIATENESS_PNG",
     "BLIND_DIR",
     "FACES_DIR",
+    "INDEX_HTML",
     "INDEX_MD",
     "LOG_JSONL",
     "MOOD_GRID_PNG",
@@ -53,6 +54,8 @@ PHASES: Final[tuple[Phase, Phase]] = ("training", "evaluation")
 
 # Across participants, in OUT/.
 INDEX_MD: Final = "index.md"
+INDEX_HTML: Final = "index.html"
+"""The summary page a researcher opens first (``index.md`` is the same in Markdown)."""
 SUMMARY_JSON: Final = "summary.json"
 APPROPRIATENESS_PNG: Final = "appropriateness.png"
 MOOD_GRID_PNG: Final = "moods.png"

@@ -25,7 +25,11 @@ from affect.expression.appropriateness import AppropriatenessOracle
 from affect.expression.human import ask_answer
 from affect.expression.moods import describe_mood
 
-__all__ = ["AnnotatorPanel", "HumanParticipant", "Rating", "ScriptedParticipant"]
+__all__ = ["PERSONS", "AnnotatorPanel", "HumanParticipant", "Rating", "ScriptedParticipant"]
+
+PERSONS = ("human", "web")
+"""Names of the raters that are people (at the terminal, in the browser): their answers are
+journaled, and they rate the two evaluation faces blind."""
 
 
 @dataclass(frozen=True)

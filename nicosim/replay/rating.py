@@ -8,7 +8,9 @@ A person rates the two evaluation faces blind: as face 1 and face 2 of the dialo
 copies under ``blind/`` whose names do not say which actor made them, in an order drawn per
 dialogue (keyed by seed, participant and step, so a resumed session asks in the same order).
 Every answer is journaled the moment it is given (``ratings.json``; key ``"<step>"`` for NICO's
-face, ``"<step>-baseline"`` for the baseline's) and never asked again.
+face, ``"<step>-baseline"`` for the baseline's) and never asked again; a rater with a
+``kept()`` method (the browser's page) is told then, so the person hears that their answer was
+received only once it is on disk.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from affect.expression.appropriateness import AppropriatenessOracle
 from affect.expression.ddpg import DDPG
 from affect.expression.replay_buffer import ReplayBuffer
 from nicosim.replay.log import BLIND_DIR, DialogueRow, code_of
-from nicosim.replay.raters import AnnotatorPanel, Rating
+from nicosim.replay.raters import PERSONS, AnnotatorPanel, Rating
 from nicosim.replay.state import ParticipantState
 from nicosim.replay.users import SyntheticUser
 
@@ -72,9 +74,13 @@ def _ask(
     if key in journal:  # a person's answer given before an interruption
         return Rating(**journal[key])
     context = {"mood": row["mood"], "text": row["text"], "face": face, "header": header}
+    context |= {"step": row["step"], "phase": row["phase"], "index": row["index"]}
     rating = s.participant.rate(row["portrayed"], code, **context)
-    if s.participant.name == "human":
+    if s.participant.name in PERSONS:
         s.state.journal(key, rating.__dict__)
+        kept = getattr(s.participant, "kept", None)
+        if kept is not None:
+            kept()
     return rating
 
 
@@ -93,7 +99,7 @@ def _participant_ratings(
         (str(step), code, s.folder / row["face"]),
         (f"{step}-baseline", base, s.folder / baseline["face"]),
     ]
-    blind = s.participant.name == "human"
+    blind = s.participant.name in PERSONS
     order = np.random.default_rng([s.user.seed, zlib.crc32(s.user.pid.encode()), step])
     if blind and order.random() < 0.5:
         faces.reverse()

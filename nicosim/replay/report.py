@@ -1,9 +1,15 @@
 """What a finished replay writes across participants: the figures, ``summary.json`` and the
-page a researcher reads first, ``index.md``.
+page a researcher reads first, ``index.html`` (:mod:`nicosim.replay.page`; ``index.md`` the same
+in Markdown).
 
 :func:`write_outputs` does it all; :func:`write_summary_page` writes ``OUT/index.md`` with the
 run's provenance, the numbers of :mod:`nicosim.replay.summary` and the figures of
 :mod:`nicosim.replay.figures`. Every file name is one of :mod:`nicosim.replay.log`'s.
+
+When real annotators have rated the replay (``nicosim annotate``, :mod:`nicosim.study`), their
+measures go beside the simulated annotators' (``summary.json``'s ``real_annotators``, both
+pages) and Fig. 9 is drawn from them; :func:`refresh_outputs` rewrites the summary of a finished
+replay from its logs when new ratings come in.
 """
 
 from __future__ import annotations
@@ -16,11 +22,13 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from affect.errors import InvalidInput
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.io import atomic_write, write_json
 from nicosim.replay.figures import plot_appropriateness, plot_mood_grid
 from nicosim.replay.log import (
     APPROPRIATENESS_PNG,
+    INDEX_HTML,
     INDEX_MD,
     LOG_JSONL,
     MOOD_GRID_PNG,
@@ -36,7 +44,7 @@ from nicosim.replay.story import Story
 from nicosim.replay.summary import evaluation_summary, timing_summary
 from nicosim.replay.users import SyntheticUser
 
-__all__ = ["write_outputs", "write_summary_page"]
+__all__ = ["refresh_outputs", "write_outputs", "write_summary_page"]
 
 
 def _fmt(value: Any) -> str:
@@ -113,6 +121,7 @@ def write_summary_page(
     rows_by_participant: Mapping[str, Sequence[DialogueRow]],
     summary: Mapping[str, Any],
     extra: Mapping[str, Any],
+    real: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write ``out_dir/index.md`` (atomically): provenance, headline numbers, figures, and a
     section per participant. Links and images are relative and name only files that exist.
@@ -123,12 +132,14 @@ def write_summary_page(
         summary: :func:`evaluation_summary` of those rows.
         extra: what was run (config, seed, timings, model provenance), shown as a table;
             nested mappings are flattened to dotted keys.
+        real: the real annotators' measures (:func:`nicosim.study.results.results_of`).
 
     Returns:
         The page's path.
     """
     out = Path(out_dir)
     o = summary["overall"]
+    ro = real["overall"] if real is not None and "overall" in real else {}
     lines = ["# NICO story replay", ""]
     lines += [
         f"{o['participants']} synthetic participants told NICO a training story (the robot "
@@ -147,11 +158,19 @@ def write_summary_page(
                 o["baseline_annotator_appropriateness"],
                 o["annotator_appropriateness"],
             ),
+            *(
+                [("mean real annotator", ro["baseline_appropriateness"], ro["appropriateness"])]
+                if ro
+                else []
+            ),
         ],
     )
     lines += ["", f"Change after online training (participant): {_fmt(o['improvement'])}; "]
     lines[-1] += f"Cohen's kappa, participant vs mean annotator: {_fmt(o['kappa'])}; "
     lines[-1] += f"skipped dialogues: {o['skipped']}."
+    if ro:
+        lines[-1] += f" Real annotators: kappa {_fmt(ro['kappa'])}, Fleiss' kappa "
+        lines[-1] += f"{_fmt(ro['fleiss_kappa'])} (details in {INDEX_HTML})."
     lines += ["", _link(out, APPROPRIATENESS_PNG, "appropriateness", image=True), ""]
     lines += [_link(out, MOOD_GRID_PNG, "mood of every participant", image=True), ""]
     for pid, rows in rows_by_participant.items():
@@ -172,11 +191,11 @@ def write_outputs(
     oracle: AppropriatenessOracle,
     seconds: dict[str, float],
 ) -> Path:
-    """Write the figures, ``summary.json`` and ``index.md``; print the headline; return the page."""
+    """Write the figures, ``summary.json``, ``index.md`` and ``index.html``; print the headline;
+    return the HTML page."""
     summary = evaluation_summary(rows_by)
     timing = timing_summary(rows_by)
     kappa = summary.get("overall", {}).get("kappa")
-    plot_appropriateness(rows_by, out / APPROPRIATENESS_PNG, kappa)
     plot_mood_grid(rows_by, out / MOOD_GRID_PNG)
     extra = {
         "participants": {u.pid: f"actor {u.actor}: {u.profile.description}" for u in users},
@@ -194,18 +213,16 @@ def write_outputs(
         "seconds": seconds,
         "timing": timing,
     }
-    write_json(
-        out / SUMMARY_JSON,
-        {
-            "evaluation": summary,
-            "timing": timing,
-            "seconds": seconds,
-            "oracle": oracle.to_json(),
-            "config": asdict(cfg),
-            "models": {k: str(v) for k, v in asdict(models).items()},
-        },
-    )
-    page = write_summary_page(out, rows_by, summary, extra)
+    doc = {
+        "evaluation": summary,
+        "timing": timing,
+        "seconds": seconds,
+        "oracle": oracle.to_json(),
+        "config": asdict(cfg),
+        "models": {k: str(v) for k, v in asdict(models).items()},
+        "run": extra,
+    }
+    page = _write_pages(out, rows_by, doc)
     overall = summary.get("overall", {})
     print(
         "evaluation appropriateness (participants): pre-trained "
@@ -215,3 +232,50 @@ def write_outputs(
         file=sys.stderr,
     )
     return page
+
+
+def _write_pages(
+    out: Path, rows_by: Mapping[str, Sequence[DialogueRow]], doc: dict[str, Any]
+) -> Path:
+    """Fig. 9, ``summary.json`` and both pages, with the real annotators' measures if any."""
+    from nicosim.replay.page import write_html_page
+    from nicosim.study.results import results_of
+
+    summary, extra = doc["evaluation"], doc.get("run", {})
+    real = results_of(out)
+    doc.pop("real_annotators", None)
+    if real is not None:
+        doc["real_annotators"] = real
+    ro = real.get("overall") if real is not None else None
+    if ro is not None and real is not None:
+        label = f"mean real annotator (n={len(real['annotators']['included'])})"
+        per = {p: v["appropriateness"] for p, v in real["participants"].items()}
+        plot_appropriateness(rows_by, out / APPROPRIATENESS_PNG, ro["kappa"], per, label)
+    else:
+        plot_appropriateness(rows_by, out / APPROPRIATENESS_PNG, summary["overall"]["kappa"])
+    write_json(out / SUMMARY_JSON, doc)
+    write_summary_page(out, rows_by, summary, extra, real)
+    return write_html_page(out, rows_by, summary, extra, real)
+
+
+def refresh_outputs(out: str | os.PathLike[str]) -> Path:
+    """Rewrite the summary of the finished replay in ``out`` from its logs (after new real
+    ratings, say): Fig. 9, ``summary.json``, ``index.md`` and ``index.html``.
+
+    Raises:
+        InvalidInput: no finished replay there.
+    """
+    from affect.io import read_json
+    from nicosim.replay.log import read_log
+
+    root = Path(out)
+    path = root / SUMMARY_JSON
+    if not path.is_file():
+        raise InvalidInput(f"{root}: no finished replay here ({SUMMARY_JSON} is missing)")
+    doc = read_json(path)
+    if not isinstance(doc, dict) or "evaluation" not in doc:
+        raise InvalidInput(f"{path}: not a replay summary")
+    pids = list(doc["evaluation"]["participants"])
+    rows_by = {p: read_log(root / p / LOG_JSONL) for p in pids}
+    doc["evaluation"] = evaluation_summary(rows_by)
+    return _write_pages(root, rows_by, doc)

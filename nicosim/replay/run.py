@@ -49,7 +49,8 @@ class ReplayConfig:
     seed: int = 0
     """Seeds participants, annotators and their memories."""
     reward: str = "scripted"
-    """``scripted`` (the participant's appropriateness oracle) or ``human`` (the terminal)."""
+    """``scripted`` (the participant's appropriateness oracle), ``human`` (a person at the
+    terminal) or ``web`` (a person in the browser: :mod:`nicosim.study.participant`)."""
     learner: Learner = field(default_factory=Learner)
     """Online learning settings."""
     annotators: int = 10
@@ -78,6 +79,8 @@ class Job:
     """Where each completed dialogue's row is put (progress), or None."""
     input_fn: Callable[[str], str] | None = None
     """For ``human``: how answers are read (default :func:`input`)."""
+    rater: Any = None
+    """For ``web``: the person's rater (made by the caller, who serves their page)."""
 
 
 def run_key(
@@ -115,6 +118,10 @@ def run_job(job: Job) -> list[DialogueRow]:
     participant: Any = ScriptedParticipant(job.oracle)
     if job.config.reward == "human":
         participant = HumanParticipant(job.input_fn or input)
+    elif job.config.reward == "web":
+        if job.rater is None:
+            raise InvalidInput("reward 'web' needs the page's rater (run_replay's rater=)")
+        participant = job.rater
     session = Session(
         user=job.user,
         stories=job.stories,
@@ -181,8 +188,12 @@ def run_replay(
     workers: int = 2,
     progress: bool = True,
     input_fn: Callable[[str], str] | None = None,
+    rater: Any = None,
 ) -> dict[str, list[DialogueRow]]:
-    """Replay the stories for every participant; return their log rows by participant id."""
+    """Replay the stories for every participant; return their log rows by participant id.
+
+    ``rater`` is the person's rater for ``cfg.reward == "web"`` (one participant).
+    """
     from tqdm import tqdm
 
     _prepare(out, users, resume, overwrite)
@@ -190,13 +201,15 @@ def run_replay(
     if resume:
         _check_resumable(out, users, key)
     total = len(users) * sum(len(s) for s in stories)
-    human = cfg.reward == "human"
+    human = cfg.reward in ("human", "web")
+    if cfg.reward == "web" and len(users) != 1:
+        raise InvalidInput(f"--reward web: one participant rates in the browser, not {len(users)}")
     workers = 1 if human else max(1, min(workers, len(users)))
     done = sum(ParticipantState.of(out / u.pid, key).done() for u in users) if resume else 0
     bar = tqdm(total=total, initial=done, desc="replay", unit="dialogue",
-               disable=not progress or human)  # fmt: skip
+               disable=not progress or cfg.reward == "human")  # fmt: skip
     jobs = [
-        Job(u, stories, models, cfg, oracle, out, recordings, key, resume, input_fn=input_fn)
+        Job(u, stories, models, cfg, oracle, out, recordings, key, resume, None, input_fn, rater)
         for u in users
     ]
     try:

@@ -43,13 +43,14 @@ from nicosim.study.store import RESPONSES, Annotator, RatingWriter, Submission
 from nicosim.study.study import DB, Study, instruction
 from nicosim.study.tokens import TOKEN_RE, same_token, token_hash
 
-__all__ = ["MAX_RT_MS", "annotation_app", "static_file"]
+__all__ = ["MAX_RT_MS", "annotation_app", "plain_routes", "static_file"]
 
 MAX_RT_MS: Final = 3_600_000
 """Longest response time accepted (an hour)."""
 _STATIC: Final = {
     "annotate.js": "text/javascript; charset=utf-8",
     "study.css": "text/css; charset=utf-8",
+    "participant.js": "text/javascript; charset=utf-8",
 }
 _FIELDS: Final = {"position", "response", "emotion", "rt_ms"}
 
@@ -59,8 +60,9 @@ def static_file(name: str) -> bytes:
     return resources.files("nicosim.study").joinpath("static", name).read_bytes()
 
 
-def static_route() -> Route:
-    """``GET /static/NAME`` for the package's scripts and style sheet (a fixed list)."""
+def plain_routes(home: str) -> list[Route]:
+    """What every server has: ``/`` (a line of text), ``/favicon.ico`` (none) and
+    ``/static/NAME`` (the package's scripts and style sheet, a fixed list)."""
     cache = {name: static_file(name) for name in _STATIC}
 
     async def static(request: Request) -> Response:
@@ -69,7 +71,17 @@ def static_route() -> Route:
             return error(404, "not found")
         return Response(cache[name], media_type=_STATIC[name])
 
-    return Route("/static/{name}", static)
+    async def home_route(request: Request) -> Response:
+        return PlainTextResponse(home + "\n")
+
+    async def no_icon(request: Request) -> Response:
+        return Response(status_code=204)
+
+    return [
+        Route("/", home_route),
+        Route("/favicon.ico", no_icon),
+        Route("/static/{name}", static),
+    ]
 
 
 class _Server:
@@ -187,9 +199,6 @@ class _Server:
             return error(exc.status, str(exc))
         return FileResponse(path, media_type=media_type(path))
 
-    async def home_route(self, request: Request) -> Response:
-        return PlainTextResponse("nicosim annotation study: open your personal link.\n")
-
 
 def _validate(data: dict[str, Any], a: Annotator, order: list[Any]) -> Submission:
     """The submission, or :class:`BadRequest` (422) naming the field and what was expected."""
@@ -236,10 +245,6 @@ def _admin_page(study: Study) -> str:
     )
 
 
-async def _no_icon(request: Request) -> Response:
-    return Response(status_code=204)
-
-
 def annotation_app(out: str | Path, host: str = "127.0.0.1") -> Any:
     """The ASGI application serving the study of the replay in ``out``.
 
@@ -259,8 +264,7 @@ def annotation_app(out: str | Path, host: str = "127.0.0.1") -> Any:
         return endpoint
 
     routes = [
-        Route("/", guarded(server.home_route)),
-        Route("/favicon.ico", _no_icon),
+        *plain_routes("nicosim annotation study: open your personal link."),
         Route("/a/{token}", guarded(server.page_route)),
         Route("/a/{token}/state", guarded(server.state_route)),
         Route("/a/{token}/media/{position:int}", guarded(server.media_route)),
@@ -268,6 +272,5 @@ def annotation_app(out: str | Path, host: str = "127.0.0.1") -> Any:
         Route("/admin/{token}/", guarded(server.admin_route)),
         Route("/admin/{token}/export.{kind}", guarded(server.export_route)),
         Route("/admin/{token}/out/{path:path}", guarded(server.out_route)),
-        static_route(),
     ]
     return secure(Starlette(routes=routes, lifespan=server.lifespan), host)

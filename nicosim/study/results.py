@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from nicosim.replay.summary import cohen_kappa
@@ -22,7 +23,7 @@ from nicosim.study.stimuli import ACTORS, evaluation_interactions, stimulus_name
 from nicosim.study.store import StoredRating
 from nicosim.study.study import Study, check_passed
 
-__all__ = ["AnnotatorStatus", "annotator_status", "fleiss_kappa", "real_ratings"]
+__all__ = ["AnnotatorStatus", "annotator_status", "fleiss_kappa", "real_ratings", "results_of"]
 
 EXCLUSION_RULE = (
     "an annotator counts when they rated every trial and answered at most {max_failed} of "
@@ -172,3 +173,26 @@ def real_ratings(study: Study) -> dict[str, Any]:
 
 def _included(status: Sequence[AnnotatorStatus], label: str) -> bool:
     return any(s.label == label and s.exclusion is None for s in status)
+
+
+def results_of(out: Path) -> dict[str, Any] | None:
+    """The real annotators' measures of the replay in ``out``, or None without ratings.
+
+    A study made from another replay of ``out`` (resumed or redone since) gives only a note,
+    since its ratings are of other faces.
+    """
+    from nicosim.study.store import StoreError
+    from nicosim.study.study import DB, STUDY_DIR, StudyError
+
+    if not (out / STUDY_DIR / DB).is_file():
+        return None
+    try:
+        study = Study.open(out)
+    except (StudyError, StoreError) as exc:
+        return {"note": f"real ratings left out: {exc}"}
+    try:
+        if not study.store.ratings():
+            return None
+        return real_ratings(study)
+    finally:
+        study.close()

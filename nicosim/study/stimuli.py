@@ -31,10 +31,12 @@ from nicosim.replay.log import LOG_JSONL, SUMMARY_JSON, read_log
 __all__ = [
     "ACTORS",
     "Interaction",
+    "easing",
     "evaluation_interactions",
     "replay_participants",
     "stimuli_plan",
     "stimulus_name",
+    "write_response_video",
     "write_stimulus",
 ]
 
@@ -162,6 +164,43 @@ def _clip(path: str, panel: npt.NDArray[np.uint8]) -> Iterator[None]:
         raise MediaError(f"{path}: the video stream has no decodable frame")
 
 
+def easing(code: npt.ArrayLike, frames: int) -> list[npt.NDArray[np.float32]]:
+    """The face's codes from neutral to ``code`` over ``frames`` frames (smoothstep: the face
+    starts and stops gently), ``code`` last."""
+    from affect.expression.layout import preset
+
+    neutral, end = preset("neutral"), np.asarray(code, np.float32)
+    out = []
+    for i in range(frames):
+        u = (i + 1) / frames
+        w = u * u * (3.0 - 2.0 * u)
+        out.append(((1 - w) * neutral + w * end).astype(np.float32))
+    return out
+
+
+def write_response_video(
+    code: npt.ArrayLike,
+    path: str | os.PathLike[str],
+    head: Any,
+    size: tuple[int, int] = (320, 240),
+    hold_s: float = 1.0,
+) -> Path:
+    """NICO's face alone, easing from neutral into ``code``, then held (an MP4, atomically)."""
+    from affect.media import write_mp4
+
+    w, h = size
+
+    def frames() -> Iterator[npt.NDArray[np.uint8]]:
+        for c in easing(code, round(EASE_S * FPS)):
+            head.set_expression(c, clip=True)
+            image = np.asarray(head.render("front", w, h), np.uint8)
+            yield image
+        for _ in range(round(hold_s * FPS)):
+            yield image
+
+    return write_mp4(path, frames(), FPS, crf=26, preset="ultrafast")
+
+
 def write_stimulus(
     interaction: Interaction, actor: str, path: str | os.PathLike[str], head: Any
 ) -> Path:
@@ -196,13 +235,10 @@ def write_stimulus(
         for _ in _clip(interaction.clip, clip_panel):
             played[0] += 1
             yield canvas
-        n_ease, n_hold = round(EASE_S * FPS), round(HOLD_S * FPS)
-        for i in range(n_ease):
-            u = (i + 1) / n_ease
-            w = u * u * (3.0 - 2.0 * u)  # smoothstep: the face starts and stops gently
-            face_panel[:] = face((1 - w) * neutral + w * code)
+        for c in easing(code, round(EASE_S * FPS)):
+            face_panel[:] = face(c)
             yield canvas
-        for _ in range(n_hold):
+        for _ in range(round(HOLD_S * FPS)):
             yield canvas
 
     def sound() -> npt.NDArray[np.float32]:

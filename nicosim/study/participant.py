@@ -1,0 +1,344 @@
+"""The participant's page: a person rates NICO's responses in the browser (``--reward web``).
+
+The replay runs in the main thread and asks :class:`WebParticipant` for each rating, as it
+asks the terminal's :class:`~nicosim.replay.raters.HumanParticipant`; the page, served from a
+background thread by :func:`serve_participant`, shows the person the dialogue to tell, then
+NICO's response (the rendered face, and its transition from neutral as a short video), and
+asks: appropriate, not appropriate, or skip. The two threads meet at a :class:`Desk`: the
+replay puts a question there and waits; the page's answer is handed to the replay, which
+journals it (:mod:`nicosim.replay.rating`) and only then calls :meth:`WebParticipant.kept`,
+which releases the page's request with ``stored``. So the page never hears "received" for an
+answer that a kill could still lose, and a resumed replay never asks a journaled question
+again. Closing the browser loses nothing: the question waits for the next visit.
+
+The evaluation story's two faces come as "face 1 of 2" and "face 2 of 2" in the journal's
+keyed order, from the blind copies (:mod:`nicosim.replay.rating`); a question's id is the
+shown image's name, which does not say which actor made it.
+
+Routes (``T`` the page's token, kept in ``OUT/page-token.txt``, readable by its owner only):
+``GET /p/T`` the page, ``GET /p/T/state``, ``GET /p/T/face/ID`` and ``/p/T/video/ID`` (the
+current question's face and transition), ``POST /p/T/answer`` ``{"question": ID, "answer":
+"yes" | "no" | "skip"}``, and once the replay is finished ``GET /p/T/out/PATH`` (the summary
+page and what it links to).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import os
+import threading
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+
+from affect.io import atomic_write
+from nicosim.replay.log import BLIND_DIR, PHASES
+from nicosim.replay.raters import Rating
+from nicosim.replay.state import ParticipantState
+from nicosim.replay.story import Story
+from nicosim.study.tokens import TOKEN_RE, new_token, same_token, token_hash
+
+__all__ = ["ANSWERS", "Desk", "ParticipantPage", "Question", "WebParticipant", "serve_participant"]
+
+ANSWERS: Final = {"yes": 1.0, "no": 0.0, "skip": None}
+"""The page's answers and their rewards (skip: not learnt from)."""
+RESPONSES_DIR: Final = "responses"
+"""Per participant: the transition videos the page shows."""
+TOKEN_FILE: Final = "page-token.txt"
+ANSWER_WAIT_S: Final = 60.0
+"""How long a request waits for its answer to be journaled before it says "send again"."""
+
+
+@dataclass(frozen=True)
+class Question:
+    """One face to rate, as the page shows it."""
+
+    id: str
+    """The shown image's name (blind for the evaluation faces)."""
+    header: str
+    text: str
+    emotion: str
+    """The emotion the dialogue portrays."""
+    face: Path
+    video: Path
+
+
+class Desk:
+    """Where the replay's thread and the server's thread meet (see the module docstring)."""
+
+    def __init__(self, plan: list[tuple[str, int, str, str]], total: int) -> None:
+        self.plan = plan
+        """(phase, index, text, emotion) of every dialogue, in order."""
+        self.total = total
+        self.done = 0
+        self.next_step: int | None = None
+        self.question: Question | None = None
+        self.finished = False
+        self.summary = False
+        self._cond = threading.Condition()
+        self._given: str | None = None
+        self._kept: dict[str, str] = {}
+
+    # -- the replay's side -----------------------------------------------------------------
+    def ask(self, question: Question, done: int) -> str:
+        """Show ``question`` and wait for the person's answer (Ctrl-C still interrupts)."""
+        with self._cond:
+            self.question, self._given, self.done = question, None, done
+            self._cond.notify_all()
+            while self._given is None:
+                self._cond.wait(0.25)
+            return self._given
+
+    def kept(self, next_step: int | None) -> None:
+        """The current answer is journaled: release the page's request."""
+        with self._cond:
+            if self.question is not None and self._given is not None:
+                self._kept[self.question.id] = self._given
+                self.done += 1
+            self.question, self.next_step = None, next_step
+            self._cond.notify_all()
+
+    def finish(self, summary: bool) -> None:
+        """The replay is over (``summary``: the summary page is written)."""
+        with self._cond:
+            self.question, self.finished, self.summary = None, True, summary
+            self._cond.notify_all()
+
+    # -- the server's side -----------------------------------------------------------------
+    def snapshot(self) -> dict[str, Any]:
+        """What the page shows now."""
+        with self._cond:
+            base = {"done": self.done, "total": self.total}
+            if self.finished:
+                return base | {"status": "done", "summary": self.summary}
+            q = self.question
+            if q is not None and self._given is None:
+                shown = {"id": q.id, "header": q.header, "text": q.text, "emotion": q.emotion}
+                return base | {"status": "question", "question": shown}
+            upcoming = None
+            if self.next_step is not None and self.next_step < len(self.plan):
+                phase, index, text, emotion = self.plan[self.next_step]
+                upcoming = {"phase": phase, "dialogue": index + 1, "text": text, "emotion": emotion}
+            return base | {"status": "waiting", "next": upcoming}
+
+    def current(self, qid: str) -> Question | None:
+        """The open question if its id is ``qid``."""
+        with self._cond:
+            q = self.question
+            return q if q is not None and q.id == qid and self._given is None else None
+
+    def answer(self, qid: str, answer: str, timeout: float = ANSWER_WAIT_S) -> str:
+        """Give the answer to question ``qid`` and wait until it is journaled.
+
+        Returns:
+            ``stored``, ``duplicate`` (that answer was kept before), ``conflict`` (another
+            answer was kept, or ``qid`` is not the open question), ``timeout``.
+        """
+        with self._cond:
+            if qid in self._kept:
+                return "duplicate" if self._kept[qid] == answer else "conflict"
+            q = self.question
+            if q is None or q.id != qid or self._given is not None:
+                return "conflict"
+            self._given = answer
+            self._cond.notify_all()
+            ok = self._cond.wait_for(lambda: qid in self._kept, timeout)
+            return "stored" if ok else "timeout"
+
+
+class WebParticipant:
+    """The person in the browser, as the replay's participant rater (name ``web``).
+
+    Args:
+        folder: the participant's output folder (``OUT/<pid>``).
+        desk: where questions and answers meet the page.
+    """
+
+    name = "web"
+
+    def __init__(self, folder: Path, desk: Desk) -> None:
+        self.folder = folder
+        self.desk = desk
+        self._head: Any = None
+        self._pending_step: int | None = None
+
+    def rate(self, intended: str, code: np.ndarray, **context: Any) -> Rating:
+        """Show the dialogue and NICO's face on the page; wait for the person's answer."""
+        from nicosim.study.stimuli import write_response_video
+
+        face = Path(context["face"])
+        qid = face.stem
+        video = self.folder / RESPONSES_DIR / f"{qid}.mp4"
+        if not video.is_file():
+            if self._head is None:
+                import nicosim  # noqa: F401  (chooses the GL back-end before MuJoCo loads)
+                from nicosim.head import NicoHead
+
+                self._head = NicoHead()
+            video.parent.mkdir(parents=True, exist_ok=True)
+            write_response_video(code, video, self._head)
+        step = int(context["step"])
+        # The evaluation's first blind face is followed by the second of the same dialogue.
+        first_of_two = face.parent.name == BLIND_DIR and qid.endswith("face1")
+        self._pending_step = step if first_of_two else step + 1
+        done = len(ParticipantState.of(self.folder, "").ratings())
+        question = Question(
+            qid, str(context["header"]), str(context["text"]), intended, face, video
+        )
+        answer = self.desk.ask(question, done)
+        reward = ANSWERS[answer]
+        return Rating(None if reward is None else reward == 1.0, reward, answer)
+
+    def kept(self) -> None:
+        """Called by the replay once the answer is journaled."""
+        self.desk.kept(self._pending_step)
+
+    def close(self) -> None:
+        """Release the renderer."""
+        if self._head is not None:
+            self._head.close()
+            self._head = None
+
+
+def plan_of(stories: tuple[Story, Story]) -> list[tuple[str, int, str, str]]:
+    """(phase, index, text, emotion) of every dialogue of the two stories, in order."""
+    pairs = zip(PHASES, stories, strict=True)
+    return [(p, i, d.text, d.emotion) for p, s in pairs for i, d in enumerate(s.dialogues)]
+
+
+def _token(out: Path) -> str:
+    """The page's token, kept across a kill and ``--resume`` (the same link keeps working)."""
+    path = out / TOKEN_FILE
+    with contextlib.suppress(OSError):
+        token = path.read_text().strip()
+        if TOKEN_RE.fullmatch(token):
+            return token
+    token = new_token()
+    out.mkdir(parents=True, exist_ok=True)
+    with atomic_write(path, "w") as fh:
+        os.fchmod(fh.fileno(), 0o600)
+        fh.write(token + "\n")
+    return token
+
+
+@dataclass
+class ParticipantPage:
+    """A served participant's page: the rater to give the replay, the link, and a stop."""
+
+    rater: WebParticipant
+    url: str
+    stop: Any
+
+    def finish(self, summary: bool) -> None:
+        """Tell the page the replay is over."""
+        self.rater.desk.finish(summary)
+
+
+@contextlib.contextmanager
+def serve_participant(
+    out: Path, pid: str, stories: tuple[Story, Story], host: str, port: int
+) -> Iterator[ParticipantPage]:
+    """Serve the page of participant ``pid`` of the replay into ``out`` while the block runs.
+
+    Raises:
+        InvalidInput: the address cannot be used.
+    """
+    from nicosim.study.serve import bind, start_in_thread
+
+    bound = bind(host, port)
+    token = _token(out)
+    total = len(stories[0]) + 2 * len(stories[1])
+    desk = Desk(plan_of(stories), total)
+    rater = WebParticipant(out / pid, desk)
+    stop = start_in_thread(participant_app(out, desk, token_hash(token), host), bound)
+    try:
+        yield ParticipantPage(rater, f"{bound.url}/p/{token}", stop)
+    finally:
+        stop()
+        rater.close()
+
+
+def participant_app(out: Path, desk: Desk, token_digest: str, host: str) -> Any:
+    """The ASGI application of the participant's page."""
+    from starlette.applications import Starlette
+    from starlette.requests import Request
+    from starlette.responses import FileResponse, HTMLResponse, JSONResponse, Response
+    from starlette.routing import Route
+
+    from nicosim.study.app import plain_routes, static_file
+    from nicosim.study.files import Refused, media_type, safe_file
+    from nicosim.study.guard import BadRequest, error, read_json_object, secure
+
+    page = static_file("participant.html")
+    no_store = {"Cache-Control": "no-store"}
+
+    def check(request: Request) -> None:
+        if not same_token(request.path_params["token"], token_digest):
+            raise BadRequest(404, "not found")
+
+    async def page_route(request: Request) -> Response:
+        check(request)
+        return HTMLResponse(page, headers=no_store)
+
+    async def state_route(request: Request) -> Response:
+        check(request)
+        return JSONResponse(desk.snapshot(), headers=no_store)
+
+    def media(kind: str) -> Any:
+        async def media_route(request: Request) -> Response:
+            check(request)
+            q = desk.current(request.path_params["qid"])
+            if q is None:
+                return error(404, "not found")
+            path = q.face if kind == "face" else q.video
+            return FileResponse(path, media_type=media_type(path), headers=no_store)
+
+        return media_route
+
+    async def answer_route(request: Request) -> Response:
+        check(request)
+        data = await read_json_object(request, limit=512)
+        if set(data) != {"question", "answer"} or not isinstance(data["question"], str):
+            raise BadRequest(422, 'expected {"question": id, "answer": "yes" | "no" | "skip"}')
+        if data["answer"] not in ANSWERS:
+            raise BadRequest(422, "answer: expected yes, no or skip")
+        outcome = await asyncio.to_thread(desk.answer, data["question"], data["answer"])
+        if outcome == "conflict":
+            return JSONResponse({"error": "not the open question", **desk.snapshot()}, 409)
+        if outcome == "timeout":
+            return error(503, "the answer is not stored yet; please send it again")
+        return JSONResponse({"outcome": outcome, **desk.snapshot()}, headers=no_store)
+
+    async def out_route(request: Request) -> Response:
+        check(request)
+        if not desk.finished:  # the replay's files would unblind the faces
+            return error(404, "not found")
+        try:
+            path = safe_file(out, request.path_params["path"], request.scope.get("raw_path", b""))
+        except Refused as exc:
+            return error(exc.status, str(exc))
+        return FileResponse(path, media_type=media_type(path))
+
+    def guarded(handler: Any) -> Any:
+        async def endpoint(request: Request) -> Response:
+            try:
+                return await handler(request)
+            except BadRequest as exc:
+                return error(exc.status, str(exc))
+
+        return endpoint
+
+    routes = [
+        *plain_routes("nicosim: the participant's page; open the link the replay printed."),
+        Route("/p/{token}", guarded(page_route)),
+        Route("/p/{token}/state", guarded(state_route)),
+        Route("/p/{token}/face/{qid}", guarded(media("face"))),
+        Route("/p/{token}/video/{qid}", guarded(media("video"))),
+        Route("/p/{token}/answer", guarded(answer_route), methods=["POST"]),
+        Route("/p/{token}/out/{path:path}", guarded(out_route)),
+    ]
+    return secure(Starlette(routes=routes), host)
