@@ -9,6 +9,7 @@ writer never leaves a half-written clip that a later reader would trip on.
 from __future__ import annotations
 
 import os
+import tempfile
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from fractions import Fraction
@@ -216,6 +217,7 @@ def write_mp4(
     fast_yuv: bool = False,
     total: int | None = None,
     progress: bool = False,
+    faststart: bool = False,
 ) -> Path:
     """Atomically encode RGB frames (and an optional mono sound track) as an H.264/AAC mp4.
 
@@ -244,6 +246,9 @@ def write_mp4(
             OpenCV, each as it always was.
         total: number of frames, for the progress bar only.
         progress: show a progress bar on stderr (off when stderr is not a terminal).
+        faststart: put the index (``moov``) before the frames, so that a browser shows the
+            first frame without first fetching the end of the file (for videos served to
+            web pages).
 
     Returns:
         The path written.
@@ -307,7 +312,34 @@ def write_mp4(
                 aframe.sample_rate = sample_rate
                 out.mux(sound.encode(aframe))
             out.mux(sound.encode(None))
+    if faststart:
+        _index_first(target)
     return target
+
+
+def _index_first(path: Path) -> None:
+    """Remux ``path`` with its index before the frames (FFmpeg's faststart), atomically."""
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".mp4", dir=path.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        # Moving the index reads the new file back: FFmpeg writes it by name, not through
+        # a Python file object.
+        options = {"movflags": "+faststart"}
+        with av.open(str(path)) as src, av.open(name, "w", format="mp4", options=options) as dst:
+            streams = {s.index: dst.add_stream_from_template(s) for s in src.streams}
+            for packet in src.demux():
+                if packet.dts is None:  # the demuxer's flush packets
+                    continue
+                packet.stream = streams[packet.stream.index]
+                dst.mux(packet)
+        tmp.chmod(path.stat().st_mode & 0o777)
+        with tmp.open("rb") as fh:
+            os.fsync(fh.fileno())
+        tmp.replace(path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def write_wav(

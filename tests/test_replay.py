@@ -37,12 +37,12 @@ def _story(path: Path, title: str, items: list[tuple[str, str]]) -> Path:
 
 
 @pytest.fixture(scope="module")
-def setup(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    """Tiny models in a shared cache, two short stories and the common arguments."""
+def setup(tmp_path_factory: pytest.TempPathFactory, tiny_cache: Path) -> dict[str, Any]:
+    """Tiny models in the session's shared cache, two short stories and the common arguments."""
     root = tmp_path_factory.mktemp("replay")
     args = [
         "--cache",
-        str(root / "cache"),
+        str(tiny_cache),
         "--training-story",
         str(_story(root / "train.toml", "Train", TRAIN)),
         "--evaluation-story",
@@ -117,6 +117,19 @@ def test_replay_writes_what_a_researcher_needs(uninterrupted: Path) -> None:
     assert summary["timing"]["realtime_factor"] > 0
     page = (out / "index.md").read_text()
     assert "appropriateness.png" in page and "moods.png" in page
+    # index.html: readable on its own from the file system, every link to a file that exists.
+    import re
+
+    html = (out / "index.html").read_text()
+    links = set(re.findall(r'(?:href|src)="([^"#]+)"', html))
+    assert {"appropriateness.png", "moods.png", "P1/story.mp4", "P2/mood.png"} <= links
+    faces = {f"{pid}/{r['face']}" for pid in ("P1", "P2") for r in _rows(out, pid)}
+    faces |= {f"{pid}/{r['baseline']['face']}" for pid in ("P1", "P2") for r in _rows(out, pid)[4:]}
+    assert faces <= links  # every face, training and evaluation, both actors
+    assert all((out / link).is_file() for link in links)
+    assert "//" not in "".join(links)  # nothing from outside
+    assert '<video controls preload="metadata" src="P1/story.mp4">' in html
+    assert summary["run"]["annotators"] == 4 and "real_annotators" not in summary
 
 
 def test_same_seed_same_result_with_any_number_of_workers(

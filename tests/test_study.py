@@ -144,3 +144,21 @@ def test_fleiss_kappa_matches_the_textbook_example() -> None:
     assert fleiss_kappa([[1, 0]]) is None  # one rater
     with pytest.raises(ValueError, match="same number of raters"):
         fleiss_kappa([[2, 1], [1, 1]])
+
+
+def test_videos_for_web_pages_have_their_index_first(tmp_path: Path) -> None:
+    import numpy as np
+
+    from affect.media import read_audio, read_frames, write_mp4
+
+    frames = [np.full((48, 64, 3), 20 * k, np.uint8) for k in range(10)]
+    sound = np.sin(np.arange(8000) / 10.0).astype(np.float32) * 0.5
+    plain = write_mp4(tmp_path / "plain.mp4", frames, 25, sound, 16000)
+    fast = write_mp4(tmp_path / "fast.mp4", frames, 25, sound, 16000, faststart=True)
+    head = fast.read_bytes()
+    assert head.index(b"moov") < head.index(b"mdat")  # a browser needs no second request
+    assert plain.read_bytes().index(b"moov") > plain.read_bytes().index(b"mdat")
+    for a, b in zip(read_frames(plain)[0], read_frames(fast)[0], strict=True):
+        np.testing.assert_array_equal(a, b)  # the same stream, only moved
+    np.testing.assert_array_equal(read_audio(plain), read_audio(fast))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fast.mp4", "plain.mp4"]

@@ -129,12 +129,11 @@ def _answer(page: Any, answers: list[str], done: int) -> int:
 
 
 def test_a_participant_rates_a_tiny_replay_in_the_browser(
-    tiny_replay: Path, tmp_path: Path
+    tiny_replay: Path, tiny_cache: Path, tmp_path: Path
 ) -> None:
-    root = tiny_replay.parent  # its cache holds the tiny models
-    out = tmp_path / "web"
+    out = tmp_path / "web"  # the tiny models are in the cache already
     cmd = [sys.executable, "-m", "nicosim.cli", "replay", "--out", str(out), "--reward", "web"]
-    cmd += ["--port", "0", "--no-video", *tiny_args(root, root / "cache"), "--participants", "1"]
+    cmd += ["--port", "0", "--no-video", *tiny_args(tmp_path, tiny_cache), "--participants", "1"]
     given = ["yes", "no", "skip", "yes", "no", "yes", "yes", "no"]  # 4 training, 2 x 2 blind
     with chromium() as browser:
         proc, url = _start(cmd)

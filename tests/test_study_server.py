@@ -168,6 +168,11 @@ def test_annotate_refuses_what_it_cannot_do(
     assert main(["annotate", str(empty), "--no-serve"]) == 2
     assert "no finished replay here (summary.json is missing)" in capsys.readouterr().err
     assert not (empty / "study").exists()
+    assert main(["annotate", str(tiny_study), "--report"]) == 0
+    assert "no real ratings yet" in capsys.readouterr().err
+    web = ["replay", "--out", str(tmp_path / "web"), "--reward", "web", "--participants", "2"]
+    assert main(web) == 2
+    assert "--reward web: one participant rates in the browser" in capsys.readouterr().err
     assert main(["annotate", str(tiny_study), "--invite", "-1", "--no-serve"]) == 2
     assert main(["annotate", str(tiny_study), "--export", str(tmp_path / "r.txt")]) == 2
     assert "expected a .csv or .jsonl file name" in capsys.readouterr().err
@@ -201,6 +206,9 @@ def test_fifty_concurrent_annotators_each_rating_is_stored_exactly_once(
         assert again.statuses == {"200 duplicate": 500}, again.statuses
     assert _count(tiny_study) == 500
     _check_acked(tiny_study, first.acked)
+    # The server, stopped, rewrote the replay's summary with the real ratings.
+    summary = json.loads((tiny_study / "summary.json").read_text())
+    assert summary["real_annotators"]["annotators"]["invited"] == 50
 
 
 def _check_acked(out: Path, acked: list) -> None:
@@ -302,3 +310,12 @@ def test_results_from_real_ratings_follow_the_exclusion_rule(tiny_study: Path) -
     assert o["kappa"] == cohen_kappa(own, [True] * len(own))  # the mean annotator: all yes
     assert real["trials"]["P1-e01-pretrained"] == {"appropriate": 0.5, "votes": 2}
     study.close()
+    # The replay's summary, its pages and Fig. 9 take the real ratings in.
+    figure = (tiny_study / "appropriateness.png").read_bytes()
+    assert main(["annotate", str(tiny_study), "--report"]) == 0
+    summary = json.loads((tiny_study / "summary.json").read_text())
+    assert summary["real_annotators"] == json.loads(json.dumps(real))
+    html = (tiny_study / "index.html").read_text()
+    assert "Real annotators" in html and "failed 1 of 2 attention checks" in html
+    assert "mean real annotator" in (tiny_study / "index.md").read_text()
+    assert (tiny_study / "appropriateness.png").read_bytes() != figure

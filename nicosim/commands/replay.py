@@ -129,7 +129,7 @@ def replay_command(args: argparse.Namespace) -> int:
             if args.appropriateness
             else AppropriatenessOracle()
         )
-        recordings: Any
+        recordings: Any = None  # synthetic: made once the models are there
         held_out: tuple[str, ...] = ()
         if args.data is not None:
             index = read_dataset(args.dataset, args.data)

@@ -198,7 +198,7 @@ def write_response_video(
         for _ in range(round(hold_s * FPS)):
             yield image
 
-    return write_mp4(path, frames(), FPS, crf=26, preset="ultrafast")
+    return write_mp4(path, frames(), FPS, crf=26, preset="ultrafast", faststart=True)
 
 
 def write_stimulus(
@@ -251,7 +251,9 @@ def write_stimulus(
         return np.pad(voice, (0, total - len(voice)))
 
     try:
-        return write_mp4(path, frames(), FPS, sound, SOUND_RATE, crf=28, preset="ultrafast")
+        return write_mp4(
+            path, frames(), FPS, sound, SOUND_RATE, crf=28, preset="ultrafast", faststart=True
+        )
     except MediaError as exc:
         raise InvalidInput(f"{interaction.participant}, evaluation dialogue "
                            f"{interaction.index + 1}: {exc}") from None  # fmt: skip
