@@ -247,7 +247,8 @@ def _write_pages(
     if real is not None:
         doc["real_annotators"] = real
     ro = real.get("overall") if real is not None else None
-    if ro is not None and real is not None:
+    if ro is not None and real is not None and real["annotators"]["included"]:
+        # Fig. 9 from the real annotators once one of them counts.
         label = f"mean real annotator (n={len(real['annotators']['included'])})"
         per = {p: v["appropriateness"] for p, v in real["participants"].items()}
         plot_appropriateness(rows_by, out / APPROPRIATENESS_PNG, ro["kappa"], per, label)

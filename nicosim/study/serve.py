@@ -7,6 +7,7 @@ address than loopback says on stderr who can then reach it.
 
 from __future__ import annotations
 
+import signal
 import socket
 import sys
 import threading
@@ -88,11 +89,25 @@ def _server(app: Any, bound: Bound) -> Any:
 
 
 def run(app: Any, bound: Bound) -> None:
-    """Serve ``app`` on ``bound`` until Ctrl-C or SIGTERM (uvicorn's signal handling)."""
+    """Serve ``app`` on ``bound`` until Ctrl-C or SIGTERM, then return (from the main thread).
+
+    uvicorn shuts down gracefully on either signal and then raises it again for the handler
+    that was there before; that handler is a no-op here, so the caller can finish its work
+    (``nicosim annotate`` rewrites the replay's summary) and exit normally.
+    """
     warning = exposure_warning(bound.host)
     if warning:
         print(warning, file=sys.stderr)
-    _server(app, bound).run(sockets=[bound.sock])
+    before = {sig: signal.signal(sig, _ignore) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        _server(app, bound).run(sockets=[bound.sock])
+    finally:
+        for sig, handler in before.items():
+            signal.signal(sig, handler)
+
+
+def _ignore(signum: int, frame: Any) -> None:
+    """The signal stopped the server already."""
 
 
 def start_in_thread(app: Any, bound: Bound) -> Callable[[], None]:
