@@ -37,6 +37,8 @@ examples:
   nicosim train perception --out runs/perception  the MCCNN on generated synthetic actors
   nicosim encode clip.mp4 --checkpoint runs/perception/mccnn.pt   300-d features per 0.5 s
   nicosim train expression --out runs/expression  DDPG pre-training of the face (1000 episodes)
+  nicosim face --port /dev/ttyACM0 --emotion happiness   the same face on the real robot
+  nicosim face --emulate                         NICO's face firmware on a pseudo-terminal
 
 `nicosim COMMAND --help` explains each command's options.
 """

@@ -211,7 +211,7 @@ def test_user_file_errors(features: Features, perception: PerceptionMemory, tmp_
     with pytest.raises(SaveFileError, match=r"cfg\.npz: not a valid nicosim\.intrinsic file"):
         IntrinsicEmotions.load(tmp_path / "cfg.npz", perception)
     path.write_bytes(path.read_bytes()[:500])
-    with pytest.raises(SaveFileError, match=r"user\.npz: not a readable nicosim\.intrinsic"):
+    with pytest.raises(SaveFileError, match=r"user\.npz: corrupt, or not a nicosim\.intrinsic"):
         IntrinsicEmotions.load(path, perception)
 
 

@@ -35,6 +35,7 @@ __all__ = [
     "PHASES",
     "PROGRESS_JSON",
     "RATINGS_JSON",
+    "SETTINGS_JSON",
     "STATE_DIR",
     "SUMMARY_JSON",
     "VIDEO_MP4",
@@ -57,6 +58,8 @@ INDEX_MD: Final = "index.md"
 INDEX_HTML: Final = "index.html"
 """The summary page a researcher opens first (``index.md`` is the same in Markdown)."""
 SUMMARY_JSON: Final = "summary.json"
+SETTINGS_JSON: Final = "settings.json"
+"""The options the replay was started with, which ``--resume`` continues with."""
 APPROPRIATENESS_PNG: Final = "appropriateness.png"
 MOOD_GRID_PNG: Final = "moods.png"
 # Per participant, in OUT/<pid>/.

@@ -107,16 +107,6 @@ def _face(out: Path, pid: str, face: str | None, shown: str | None) -> _Raw:
     return _Raw(f'<a href="{rel}"><img class="face" src="{rel}" alt="{label}"></a>{label}')
 
 
-def _flat(d: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
-    out: list[tuple[str, Any]] = []
-    for k, v in d.items():
-        if isinstance(v, Mapping):
-            out += _flat(v, f"{prefix}{k}.")
-        else:
-            out.append((f"{prefix}{k}", v))
-    return out
-
-
 def _votes(row: DialogueRow) -> str:
     votes = row.get("annotator_ratings")
     return "-" if votes is None else f"{sum(bool(v) for v in votes)}/{len(votes)}"
@@ -220,7 +210,7 @@ def write_html_page(
     out_dir: str | os.PathLike[str],
     rows_by_participant: Mapping[str, Sequence[DialogueRow]],
     summary: Mapping[str, Any],
-    extra: Mapping[str, Any],
+    settings: Sequence[tuple[str, Any]],
     real: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write ``out_dir/index.html`` (atomically).
@@ -229,7 +219,7 @@ def write_html_page(
         out_dir: the replay's output folder.
         rows_by_participant: each participant's log rows.
         summary: :func:`~nicosim.replay.summary.evaluation_summary` of those rows.
-        extra: what was run (shown as a table; nested mappings flattened to dotted keys).
+        settings: what was run, a (setting, value) row each.
         real: the real annotators' measures (:func:`nicosim.study.results.results_of`), or
             None when there are none.
 
@@ -277,7 +267,7 @@ def write_html_page(
     if real is not None:
         parts.append(_real_section(real))
     parts.append("<h2>What was run</h2><details><summary>settings, models, timings</summary>")
-    parts.append(_table(["setting", "value"], _flat(extra)) + "</details>")
+    parts.append(_table(["setting", "value"], settings) + "</details>")
     for pid, rows in rows_by_participant.items():
         parts.append(_participant(out, pid, rows, summary["participants"][pid], real))
     parts.append("</main></body></html>\n")

@@ -34,6 +34,7 @@ import numpy as np
 from affect.emotions import EMOTIONS
 from affect.errors import InvalidInput, NicosimError
 from affect.io import atomic_write
+from nicosim.replay.lock import hold_folder
 from nicosim.study.stimuli import (
     Interaction,
     evaluation_interactions,
@@ -179,7 +180,8 @@ class Study:
         with _locked(root):
             if (root / STUDY_DIR / DB).is_file():
                 return cls.open(root), False
-            return cls._create(root, config or StudyConfig(), progress), True
+            with hold_folder(root):  # not while a replay runs (resumed) in the folder
+                return cls._create(root, config or StudyConfig(), progress), True
 
     @classmethod
     def create(
@@ -196,7 +198,8 @@ class Study:
         with _locked(root):
             if (root / STUDY_DIR).exists():
                 raise StudyError(f"{root / STUDY_DIR} exists already")
-            return cls._create(root, config or StudyConfig(), progress)
+            with hold_folder(root):
+                return cls._create(root, config or StudyConfig(), progress)
 
     @classmethod
     def _create(cls, out: Path, config: StudyConfig, progress: bool) -> Study:
