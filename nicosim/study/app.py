@@ -38,7 +38,7 @@ from starlette.routing import Route
 
 from affect.emotions import EMOTIONS
 from nicosim.study.files import Refused, media_type, safe_file
-from nicosim.study.guard import BadRequest, error, read_json_object, secure
+from nicosim.study.guard import BadRequest, answering, error, read_json_object, secure
 from nicosim.study.store import RESPONSES, Annotator, RatingWriter, Submission
 from nicosim.study.study import DB, Study, instruction
 from nicosim.study.tokens import TOKEN_RE, same_token, token_hash
@@ -253,16 +253,7 @@ def annotation_app(out: str | Path, host: str = "127.0.0.1") -> Any:
         host: the address the server binds to (for the Host check).
     """
     server = _Server(Path(out))
-
-    def guarded(handler: Any) -> Any:
-        async def endpoint(request: Request) -> Response:
-            try:
-                return await handler(request)
-            except BadRequest as exc:
-                return error(exc.status, str(exc))
-
-        return endpoint
-
+    guarded = answering
     routes = [
         *plain_routes("nicosim annotation study: open your personal link."),
         Route("/a/{token}", guarded(server.page_route)),

@@ -19,11 +19,12 @@ from typing import Any, Final
 
 from starlette.middleware.trustedhost import TrustedHostMiddleware
 from starlette.requests import Request
-from starlette.responses import JSONResponse
+from starlette.responses import JSONResponse, Response
 
 __all__ = [
     "BadRequest",
     "allowed_hosts",
+    "answering",
     "error",
     "is_loopback",
     "read_json_object",
@@ -50,6 +51,18 @@ class BadRequest(Exception):
     def __init__(self, status: int, message: str) -> None:
         super().__init__(message)
         self.status = status
+
+
+def answering(handler: Callable[[Request], Awaitable[Response]]) -> Any:
+    """An endpoint that answers :class:`BadRequest` with its 4xx (``{"error": ...}``)."""
+
+    async def endpoint(request: Request) -> Response:
+        try:
+            return await handler(request)
+        except BadRequest as exc:
+            return error(exc.status, str(exc))
+
+    return endpoint
 
 
 def error(status: int, message: str) -> JSONResponse:

@@ -271,7 +271,7 @@ def participant_app(out: Path, desk: Desk, token_digest: str, host: str) -> Any:
 
     from nicosim.study.app import plain_routes, static_file
     from nicosim.study.files import Refused, media_type, safe_file
-    from nicosim.study.guard import BadRequest, error, read_json_object, secure
+    from nicosim.study.guard import BadRequest, answering, error, read_json_object, secure
 
     page = static_file("participant.html")
     no_store = {"Cache-Control": "no-store"}
@@ -323,15 +323,7 @@ def participant_app(out: Path, desk: Desk, token_digest: str, host: str) -> Any:
             return error(exc.status, str(exc))
         return FileResponse(path, media_type=media_type(path))
 
-    def guarded(handler: Any) -> Any:
-        async def endpoint(request: Request) -> Response:
-            try:
-                return await handler(request)
-            except BadRequest as exc:
-                return error(exc.status, str(exc))
-
-        return endpoint
-
+    guarded = answering
     routes = [
         *plain_routes("nicosim: the participant's page; open the link the replay printed."),
         Route("/p/{token}", guarded(page_route)),
