@@ -3,9 +3,9 @@
 MuJoCo reads MUJOCO_GL once, at import; importing nicosim first sets it (respecting a value
 the caller set, else EGL, else OSMesa).
 
-Session fixtures: ``tiny_cache`` (one models cache for every tiny replay of the session, so
-the tiny models are trained once), ``tiny_replay`` (a finished tiny replay) and the
-annotators' study made from it (``tiny_study_source``; ``tiny_study`` a copy per test).
+Session fixtures: ``tiny_models`` (the tiny models, built once), ``tiny_replay`` (a finished
+tiny replay on them, its cache beside it) and the annotators' study made from it
+(``tiny_study_source``; ``tiny_study`` a copy per test).
 """
 
 from __future__ import annotations
@@ -19,20 +19,45 @@ import nicosim  # noqa: F401
 
 
 @pytest.fixture(scope="session")
-def tiny_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The models cache of the session's tiny replays (filled by the first one)."""
-    return tmp_path_factory.mktemp("tiny_cache")
+def tiny_models(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A model cache of the tiny models the end-to-end tests replay with, built once per
+    session; a test copies it (``shutil.copytree``) before it adds to it or breaks it.
+
+    The settings are those of ``TINY_MODEL_OPTIONS`` (the replay's options that make them).
+    """
+    from nicosim.replay.models import ModelsConfig, ensure_models
+
+    cache = tmp_path_factory.mktemp("tiny-models") / "cache"
+    config = ModelsConfig(
+        actors=2,
+        statements=1,
+        epochs_vision=1,
+        epochs_audio=1,
+        epochs_joint=1,
+        gwr_epochs=3,
+        expression_episodes=40,
+    )
+    ensure_models(cache, config, progress=False)
+    return cache
+
+
+TINY_MODEL_OPTIONS = ["--actors", "2", "--statements", "1", "--epochs-vision", "1",
+                      "--epochs-audio", "1", "--epochs-joint", "1", "--gwr-epochs", "3",
+                      "--expression-episodes", "40"]  # fmt: skip
+"""``nicosim replay`` options whose models are :func:`tiny_models`'s."""
 
 
 @pytest.fixture(scope="session")
-def tiny_replay(tmp_path_factory: pytest.TempPathFactory, tiny_cache: Path) -> Path:
-    """A finished tiny replay (``tests/tiny_replay.py``), without videos; read-only."""
+def tiny_replay(tmp_path_factory: pytest.TempPathFactory, tiny_models: Path) -> Path:
+    """A finished tiny replay (``tests/tiny_replay.py``), without videos; read-only. Its cache
+    (a copy of :func:`tiny_models`, with the participants' recordings) is ``OUT/../cache``."""
     from nicosim.cli import main
     from tests.tiny_replay import tiny_args
 
     root = tmp_path_factory.mktemp("tiny_replay")
+    shutil.copytree(tiny_models, root / "cache")
     out = root / "out"
-    args = tiny_args(root, tiny_cache)
+    args = tiny_args(root, root / "cache")
     assert main(["replay", "--out", str(out), "--workers", "1", "--no-video", *args]) == 0
     return out
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from tests.conftest import TINY_MODEL_OPTIONS
+
 TRAIN = [
     ("happiness", "I won the garden prize!"),
     ("anger", "They cut down my tree!"),
@@ -12,10 +14,6 @@ TRAIN = [
     ("anger", "Nobody listens to us!"),
 ]
 EVAL = [("sadness", "I miss my grandmother."), ("happiness", "We are going on holiday!")]
-MODEL_ARGS = [
-    "--actors", "2", "--statements", "1", "--epochs-vision", "1", "--epochs-audio", "1",
-    "--epochs-joint", "1", "--gwr-epochs", "3", "--expression-episodes", "40",
-]  # fmt: skip
 
 
 def write_story(path: Path, title: str, items: list[tuple[str, str]]) -> Path:
@@ -33,6 +31,6 @@ def tiny_args(root: Path, cache: Path) -> list[str]:
         "--cache", str(cache),
         "--training-story", str(write_story(root / "train.toml", "Train", TRAIN)),
         "--evaluation-story", str(write_story(root / "eval.toml", "Eval", EVAL)),
-        "--participants", "2", *MODEL_ARGS,
+        "--participants", "2", *TINY_MODEL_OPTIONS,
         "--updates-per-dialogue", "10", "--annotators", "4", "--quiet",
     ]  # fmt: skip
