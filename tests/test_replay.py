@@ -161,6 +161,19 @@ def test_replay_writes_what_a_researcher_needs(uninterrupted: Path) -> None:
     assert summary["timing"]["realtime_factor"] > 0
     page = (out / "index.md").read_text()
     assert "appropriateness.png" in page and "moods.png" in page
+    # index.html: readable on its own from the file system, every link to a file that exists.
+    import re
+
+    html = (out / "index.html").read_text()
+    links = set(re.findall(r'(?:href|src)="([^"#]+)"', html))
+    assert {"appropriateness.png", "moods.png", "P1/story.mp4", "P2/mood.png"} <= links
+    faces = {f"{pid}/{r['face']}" for pid in ("P1", "P2") for r in _rows(out, pid)}
+    faces |= {f"{pid}/{r['baseline']['face']}" for pid in ("P1", "P2") for r in _rows(out, pid)[4:]}
+    assert faces <= links  # every face, training and evaluation, both actors
+    assert all((out / link).is_file() for link in links)
+    assert "//" not in "".join(links)  # nothing from outside
+    assert '<video controls preload="metadata" src="P1/story.mp4">' in html
+    assert "participants" in summary["run"] and "real_annotators" not in summary
 
 
 def _model_files(cache: Path) -> dict[str, bytes]:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -27,13 +28,17 @@ examples:
   nicosim replay --out out                    six synthetic participants, scripted reward
   nicosim replay --out out --resume           continue an interrupted replay (same results)
   nicosim replay --out runs/me --participants 1 --reward human   you rate NICO's faces
+  nicosim replay --out runs/me --participants 1 --reward web     ... in your browser
   nicosim replay --out runs/ravdess --data ~/RAVDESS            real actors (RAVDESS layout)
   nicosim replay --training-story my.toml --evaluation-story my_eval.toml --out runs/mine
   nicosim replay --out out --robot-face /dev/ttyACM0   every face on the robot as well
 """
 
 
-_RUN_ONLY = ("help", "out", "resume", "overwrite", "workers", "quiet", "robot_face", "robot_panels")
+_RUN_ONLY = (
+    "help", "out", "resume", "overwrite", "workers", "quiet", "robot_face", "robot_panels",
+    "host", "port",
+)  # fmt: skip
 """Options that do not change a replay's results: never saved, never a contradiction."""
 _OVERRIDABLE = ("cache",)
 """Saved (a resume finds the models where they were), but another given value is no conflict."""
@@ -68,10 +73,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--seed", type=int, default=0, help="seeds everything (default 0)")
     p.add_argument(
         "--reward",
-        choices=("scripted", "human"),
+        choices=("scripted", "human", "web"),
         default="scripted",
-        help="who rates the faces: the participant's script, or you at the terminal "
-        "(default scripted)",
+        help="who rates the faces: the participant's script, you at the terminal, or you in "
+        "the browser (web: one participant; the page's link is printed) (default scripted)",
     )
     p.add_argument(
         "--data",
@@ -107,6 +112,9 @@ def register(subparsers: Any) -> None:
                    "~/.cache/nicosim)")  # fmt: skip
     p.add_argument("--no-video", action="store_true", help="skip the story videos")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    g = p.add_argument_group("the participant's page (--reward web)")
+    g.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    g.add_argument("--port", type=int, default=8766, help="port (default 8766; 0: any free one)")
     g = p.add_argument_group("NICO's physical face")
     g.add_argument(
         "--robot-face",
@@ -291,6 +299,11 @@ def replay_command(args: argparse.Namespace) -> int:
         raise InvalidInput("--resume and --overwrite contradict each other: choose one")
     settings = _settings(args)
     _check_numbers(args)
+    if args.reward == "web" and args.participants != 1:
+        raise InvalidInput(
+            "--reward web: one participant rates in the browser; use --participants 1, "
+            f"not {args.participants}"
+        )
     stories = _stories(args)  # a bad story file stops here, before anything runs
     try:
         oracle = (
@@ -360,9 +373,12 @@ def _replay(
     oracle: Any,
     recordings: Any,
 ) -> int:
-    with _robot_face(args) as robot:  # a wrong port stops here, before the models
+    with (
+        _robot_face(args) as robot,  # a wrong port stops here, before the models
+        _participant_page(args, users, stories) as page,  # served at once: "getting ready"
+    ):
         return _replay_with(
-            args, t0, settings, users, stories, mcfg, cfg, oracle, recordings, robot
+            args, t0, settings, users, stories, mcfg, cfg, oracle, recordings, robot, page
         )
 
 
@@ -377,6 +393,7 @@ def _replay_with(
     oracle: Any,
     recordings: Any,
     robot: Any,
+    page: Any,
 ) -> int:
     from affect.expression.rewards import RatingStopped
     from nicosim.replay.models import ensure_models
@@ -405,6 +422,7 @@ def _replay_with(
             progress=not args.quiet,
             settings=settings,
             robot_face=robot,
+            rater=page.rater if page is not None else None,
         )
     except KeyboardInterrupt:
         print(
@@ -426,18 +444,38 @@ def _replay_with(
         "replay": round(time.perf_counter() - t1, 1),
         **{f"build_{k}": v for k, v in models.seconds.items()},
     }
-    page = write_outputs(
+    index = write_outputs(
         args.out, rows, users, stories, models, cfg, oracle, seconds, settings=described(settings)
     )
     skipped = [r for pid in rows for r in rows[pid] if r["status"] != "ok"]
     if skipped:
         print(
             f"skipped {len(skipped)} dialogue(s) whose clip could not be used: each is listed "
-            f"with its file and reason under 'Skipped dialogues' in {page}",
+            f"with its file and reason under 'Skipped dialogues' in {index}",
             file=sys.stderr,
         )
-    print(f"open {page}")
+    print(f"open {index}")
+    if page is not None:  # the same link serves the summary, until Ctrl-C
+        page.finish(summary=True)
+        print(f"the summary is served at {page.url}/out/index.html; Ctrl-C stops", flush=True)
+        with contextlib.suppress(KeyboardInterrupt):
+            threading.Event().wait()
     return 0
+
+
+def _participant_page(args: argparse.Namespace, users: Any, stories: Any) -> Any:
+    """The participant's page for ``--reward web`` (a context manager), else a null one."""
+    if args.reward != "web":
+        return contextlib.nullcontext(None)
+    from nicosim.study.participant import serve_participant
+
+    @contextlib.contextmanager
+    def served() -> Any:
+        with serve_participant(args.out, users[0].pid, stories, args.host, args.port) as page:
+            print(f"the participant's page: {page.url} (open it in a browser)", flush=True)
+            yield page
+
+    return served()
 
 
 def _robot_face(args: argparse.Namespace) -> Any:
