@@ -8,7 +8,7 @@ participants' recordings into the models cache (so no timed study renders a clip
 * ``serial``: the same 12 replays one after another in one fresh Python process (the library's
   ``run_spec``, no Dask), with the shared perception and the environment Dask gives its worker
   processes (``distributed.nanny.pre-spawn-environ``: one BLAS/OpenMP thread): the baseline;
-* ``workers_1`` / ``workers_2``: :func:`nicosim.study.execute.run_study` on a local cluster of
+* ``workers_1`` / ``workers_2``: :func:`nicosim.population.execute.run_study` on a local cluster of
   1 and of 2 worker processes, with the shared perception; each into a fresh folder;
 * ``no_shared_perception``: as ``workers_2``, every run perceiving its own clips.
 
@@ -43,8 +43,8 @@ from typing import Any
 
 from nicosim.replay.models import ensure_models
 from nicosim.replay.story import builtin_story
-from nicosim.study.config import StudyConfig, load_study
-from nicosim.study.execute import plan_study, run_spec, run_study
+from nicosim.population.config import StudyConfig, load_study
+from nicosim.population.execute import plan_study, run_spec, run_study
 
 TINY_MODELS = {"actors": 2, "statements": 1, "epochs_vision": 1, "epochs_audio": 1,
                "epochs_joint": 1, "gwr_epochs": 3, "expression_episodes": 40}  # fmt: skip

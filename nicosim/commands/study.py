@@ -1,4 +1,4 @@
-"""``nicosim study``: a population study on Dask (see :mod:`nicosim.study`)."""
+"""``nicosim study``: a population study on Dask (see :mod:`nicosim.population`)."""
 
 from __future__ import annotations
 
@@ -73,9 +73,9 @@ def study_command(args: argparse.Namespace) -> int:
     """Run ``nicosim study``."""
     import dataclasses
 
-    from nicosim.study.config import StudyConfig, StudyError, load_study, study_from_options
-    from nicosim.study.execute import run_study
-    from nicosim.study.report import write_study_report
+    from nicosim.population.config import StudyConfig, StudyError, load_study, study_from_options
+    from nicosim.population.execute import run_study
+    from nicosim.population.report import write_study_report
 
     if args.workers < 1:
         raise InvalidInput("--workers must be >= 1")

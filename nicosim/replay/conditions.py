@@ -1,7 +1,7 @@
 """The experimental conditions a replay (or a study) runs NICO under.
 
 ``full`` is the paper's model and the replay's default; the others each take one mechanism
-away, so a study can ask whether it matters (:mod:`nicosim.study`):
+away, so a study can ask whether it matters (:mod:`nicosim.population`):
 
 * ``full``: the mood modulated by the affective memory, the actor learning online from the
   participant's ratings (exploration noise in the training story);

@@ -1,6 +1,6 @@
 """The study's report: ``STUDY/summary.json``, its figures and ``STUDY/index.html``.
 
-* ``summary.json``: the design, and per condition (:func:`nicosim.study.stats.study_statistics`)
+* ``summary.json``: the design, and per condition (:func:`nicosim.population.stats.study_statistics`)
   each measure's mean with its 95 % bootstrap interval over participants, the paired difference
   against ``full`` with its interval and Wilcoxon p, kappa's distribution over runs and the
   learning curve over the training story;
@@ -21,9 +21,9 @@ import numpy as np
 
 from affect.io import atomic_write, write_json
 from nicosim.replay.figures import _pyplot, _save, plot_mood_grid
-from nicosim.study.config import StudyConfig
-from nicosim.study.execute import StudyResult
-from nicosim.study.stats import MEASURES, study_statistics
+from nicosim.population.config import StudyConfig
+from nicosim.population.execute import StudyResult
+from nicosim.population.stats import MEASURES, study_statistics
 
 __all__ = ["write_study_report"]
 

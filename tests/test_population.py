@@ -21,9 +21,9 @@ from typing import Any
 import pytest
 
 from nicosim.cli import main
-from nicosim.study.config import StudyError, load_study
-from nicosim.study.population import PopulationConfig, draw_participants
-from nicosim.study.stats import bootstrap_ci, paired_test
+from nicosim.population.config import StudyError, load_study
+from nicosim.population.population import PopulationConfig, draw_participants
+from nicosim.population.stats import bootstrap_ci, paired_test
 
 TRAIN = [("happiness", "I won the garden prize!"), ("anger", "They cut down my tree!")]
 EVAL = [("sadness", "I miss my grandmother.")]

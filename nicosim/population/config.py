@@ -13,7 +13,7 @@ A study file is TOML (every key optional; the defaults are those of :class:`Stud
     training_story = "my_training.toml"     # relative to the study file; default built-in
     evaluation_story = "my_evaluation.toml"
 
-    [population]            # see nicosim.study.population
+    [population]            # see nicosim.population.population
     kind = "drawn"          # or "paper": the replay's six profiles
     seed = 0
     fidelity_beta = [6.0, 1.5]
@@ -41,7 +41,7 @@ from typing import Any
 from nicosim.errors import InvalidInput
 from nicosim.replay.conditions import CONDITIONS, Condition, check_condition
 from nicosim.replay.models import ModelsConfig
-from nicosim.study.population import PopulationConfig
+from nicosim.population.population import PopulationConfig
 
 __all__ = ["StudyConfig", "StudyError", "load_study"]
 

@@ -39,8 +39,8 @@ from nicosim.replay.run import Job, ReplayConfig, run_job, run_key, synthetic_re
 from nicosim.replay.state import ParticipantState
 from nicosim.replay.story import Story, builtin_story, load_story
 from nicosim.replay.users import SyntheticUser
-from nicosim.study.config import StudyConfig, StudyError
-from nicosim.study.population import draw_participants
+from nicosim.population.config import StudyConfig, StudyError
+from nicosim.population.population import draw_participants
 
 __all__ = ["RunSpec", "StudyResult", "plan_study", "run_study", "study_cluster"]
 
