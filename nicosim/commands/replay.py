@@ -51,6 +51,7 @@ def register(subparsers: Any) -> None:
     """Add ``nicosim replay``."""
     import dataclasses
 
+    from nicosim.replay.conditions import CONDITIONS
     from nicosim.replay.models import ModelsConfig
     from nicosim.replay.rating import Learner
     from nicosim.training.perception import PerceptionTraining
@@ -71,6 +72,18 @@ def register(subparsers: Any) -> None:
     p.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
     p.add_argument("--participants", type=int, default=6, help="participants (default 6)")
     p.add_argument("--seed", type=int, default=0, help="seeds everything (default 0)")
+    p.add_argument(
+        "--model-seed",
+        type=int,
+        help="seeds the models and the recordings (default: --seed); a study's runs share one",
+    )
+    p.add_argument(
+        "--condition",
+        choices=CONDITIONS,
+        default="full",
+        help="what NICO runs with: full (the paper's model, default), no-memory, mimicry, "
+        "pretrained or random (see nicosim.replay.conditions)",
+    )
     p.add_argument(
         "--reward",
         choices=("scripted", "human", "web"),
@@ -244,6 +257,7 @@ def _check_numbers(args: argparse.Namespace) -> None:
         ("--batch-size", args.batch_size, 1),
         ("--updates-per-dialogue", args.updates_per_dialogue, 0),
         ("--seed", args.seed, 0),
+        ("--model-seed", args.model_seed, 0),
         ("--gwr-epochs", args.gwr_epochs, 1),
         ("--expression-episodes", args.expression_episodes, 1),
         *((f"--epochs-{s}", getattr(args, f"epochs_{s}"), 1) for s in ("vision", "audio", "joint")),
@@ -335,7 +349,7 @@ def replay_command(args: argparse.Namespace) -> int:
         else:
             users = default_participants(args.participants, args.seed)
         mcfg = ModelsConfig(
-            seed=args.seed,
+            seed=args.seed if args.model_seed is None else args.model_seed,
             dataset=args.dataset if args.data is not None else "synthetic",
             data=str(args.data.resolve()) if args.data is not None else None,
             held_out=held_out,
@@ -354,6 +368,7 @@ def replay_command(args: argparse.Namespace) -> int:
             learner=Learner(args.updates_per_dialogue, args.batch_size),
             annotators=args.annotators,
             video=not args.no_video,
+            condition=args.condition,
         )
     except (FileNotFoundError, ValueError) as exc:
         raise InvalidInput(str(exc)) from None
@@ -405,7 +420,7 @@ def _replay_with(
     if args.data is None:
         key = mcfg.key("seed", "difficulty")
         folder = cache / f"participants-v2-{key}"  # v2: encoded reproducibly (ultrafast)
-        recordings = synthetic_recordings(folder, args.seed, args.difficulty)
+        recordings = synthetic_recordings(folder, mcfg.seed, args.difficulty)
     t1 = time.perf_counter()
     try:
         rows = run_replay(
