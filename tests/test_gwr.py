@@ -11,7 +11,7 @@ from sklearn.datasets import load_digits
 from sklearn.model_selection import train_test_split
 
 from affect.gwr import GWR, GWRConfig
-from affect.gwr.kernels import REBASE_AT
+from affect.gwr.kernels import REBASE_AT, SELF_STAMP
 
 DIGITS = GWRConfig(num_labels=10)
 
@@ -228,6 +228,8 @@ def test_stamp_rebase_keeps_edge_ages(digits: tuple[np.ndarray, ...]) -> None:
     np.testing.assert_array_equal(before[0], after[0])
     np.testing.assert_array_equal(before[1], after[1])
     assert (net._c[: net.num_nodes] == 0).all()
+    n = net.num_nodes  # the self-loop markers keep their stamp (they must never age)
+    assert (np.diag(net._stamp[:n, :n]) == SELF_STAMP).all()
 
 
 def test_training_rebases_win_counters_without_changing_anything(
@@ -263,6 +265,7 @@ def test_step_clock_rebase_keeps_edge_ages(digits: tuple[np.ndarray, ...]) -> No
     net._t += shift
     net._prune_all()
     assert net._t == 0
+    assert (np.diag(net._stamp[:n, :n]) == SELF_STAMP).all()
     after = net.edges()
     np.testing.assert_array_equal(before[0], after[0])
     np.testing.assert_array_equal(before[1], after[1])

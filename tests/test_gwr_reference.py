@@ -127,7 +127,15 @@ def _assert_same(net: GWR, ref: ReferenceGWR, step: int, atol: float) -> None:
 
 @pytest.mark.parametrize(("dtype", "atol"), [("float64", 1e-9), ("float32", 1e-5)])
 def test_matches_reference_step_by_step(dtype: str, atol: float) -> None:
-    cfg = GWRConfig(max_age=6, max_nodes=40, shuffle=False, dtype=dtype, activity_threshold=0.6)
+    # Every threshold and rate differs from the others, so none can stand in for another.
+    cfg = GWRConfig(
+        max_age=6,
+        max_nodes=40,
+        shuffle=False,
+        dtype=dtype,
+        activity_threshold=0.6,
+        firing_threshold=0.15,
+    )
     x_raw, lab = _clustered(seed=3, m=1500, dim=12)
     net = GWR(12, cfg, seed=5).partial_fit(x_raw, lab, epochs=0)  # just the two initial nodes
     x = net.preprocess(x_raw).astype(np.float64)
