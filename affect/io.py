@@ -18,6 +18,7 @@ import contextlib
 import json
 import os
 import tempfile
+import threading
 import zipfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -67,6 +68,12 @@ LEGACY_FORMATS: Final[dict[str, str]] = {
     "nicosim.replay.progress": "nicosim.replay_progress",
 }
 """Format names as files written before version 0.2 spell them -> today's name."""
+
+
+# numpy parses each array's header with ``ast``; CPython 3.11's parser is not safe to run from
+# several threads at once ("SystemError: AST constructor recursion depth mismatch", seen in
+# the front-end's two reader threads), so archives are read one at a time.
+_NPY_HEADER_LOCK = threading.Lock()
 
 
 def same_format(found: object, expected: str) -> bool:
@@ -133,7 +140,7 @@ def load_npz(path: str | os.PathLike[str], fmt: str, version: int) -> dict[str, 
     if not p.is_file():
         raise SaveFileError(f"{p}: no such file")
     try:
-        with np.load(p, allow_pickle=False) as z:
+        with _NPY_HEADER_LOCK, np.load(p, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}
     except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
         # numpy's own text for object arrays advises allow_pickle=True, an unsafe cure for a
