@@ -346,7 +346,7 @@ def test_human_ratings_from_stdin_are_learnt_and_never_lost(setup: dict[str, Any
     second = subprocess.run(
         [*cmd, "--resume"], input="s\ny\ny\n", capture_output=True, text=True, timeout=600
     )
-    assert second.returncode == 0, second.stderr
+    assert second.returncode == 3, second.stderr  # unfinished again
     assert second.stdout.count(asked) == 4  # the fourth one met the end of the input
     assert "evaluation story, dialogue 1, face 2 of 2" in second.stdout
     journal = json.loads((out / "P1" / "ratings.json").read_text())

@@ -224,7 +224,7 @@ def test_a_skipped_clip_is_named_on_the_page_and_the_console(
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert run.returncode == 0, run.stderr
-    assert "skipped 1 dialogue(s)" in run.stderr and str(out / "index.md") in run.stderr
+    assert "skipped 1 dialogue(s)" in run.stderr and str(out / "index.html") in run.stderr
     page = (out / "index.md").read_text()
     assert "## Skipped dialogues" in page
     (line,) = [ln for ln in page.splitlines() if clip.name in ln and ln.startswith("| P1 |")]
