@@ -35,8 +35,9 @@ def _story(path: Path, title: str, items: list[tuple[str, str]]) -> Path:
 
 
 @pytest.fixture(scope="module")
-def setup(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+def setup(tmp_path_factory: pytest.TempPathFactory, tiny_models: Path) -> dict[str, Any]:
     root = tmp_path_factory.mktemp("usage")
+    shutil.copytree(tiny_models, root / "cache")
     args = ["--cache", str(root / "cache"), "--participants", "1", "--workers", "1",
             "--training-story", str(_story(root / "train.toml", "Train", TRAIN)),
             "--evaluation-story", str(_story(root / "eval.toml", "Eval", EVAL)),
@@ -223,7 +224,7 @@ def test_a_skipped_clip_is_named_on_the_page_and_the_console(
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert run.returncode == 0, run.stderr
-    assert "skipped 1 dialogue(s)" in run.stderr and str(out / "index.md") in run.stderr
+    assert "skipped 1 dialogue(s)" in run.stderr and str(out / "index.html") in run.stderr
     page = (out / "index.md").read_text()
     assert "## Skipped dialogues" in page
     (line,) = [ln for ln in page.splitlines() if clip.name in ln and ln.startswith("| P1 |")]

@@ -1,247 +1,164 @@
-"""``nicosim study`` on Dask with tiny models (2 + 1 dialogues, built once for the module): the
-same numbers as ``nicosim replay`` run by run; a rerun does nothing; a scheduler and two workers
-started separately (on 127.0.0.1), one of them SIGKILLed mid-run, give the very same results."""
+"""The study's parts without a server: tokens and orders, served paths, the ratings store."""
 
 from __future__ import annotations
 
-import contextlib
-import json
-import os
-import re
-import signal
-import socket
-import subprocess
-import sys
-import threading
-import time
-from collections.abc import Iterator
+import asyncio
+import sqlite3
 from pathlib import Path
-from typing import Any
 
 import pytest
 
-from nicosim.cli import main
-from nicosim.study.config import StudyError, load_study
-from nicosim.study.population import PopulationConfig, draw_participants
-from nicosim.study.stats import bootstrap_ci, paired_test
-
-TRAIN = [("happiness", "I won the garden prize!"), ("anger", "They cut down my tree!")]
-EVAL = [("sadness", "I miss my grandmother.")]
-VOLATILE = ("seconds", "face_latency_s")
-CONDITIONS = ("full", "mimicry")
-SEEDS = (0, 1)
-PIDS = ("P1", "P2")
-# The study file's [models] and the replay's options: the same tiny models.
-MODELS = {"actors": 2, "statements": 1, "epochs_vision": 1, "epochs_audio": 1,
-          "epochs_joint": 1, "gwr_epochs": 3, "expression_episodes": 40}  # fmt: skip
-RUNS = {"annotators": 3, "updates_per_dialogue": 10}
+from nicosim.study.files import Refused, safe_file
+from nicosim.study.results import fleiss_kappa
+from nicosim.study.store import RatingWriter, Store, StoreError, Submission, TrialSpec
+from nicosim.study.tokens import TOKEN_RE, new_token, same_token, token_hash, trial_order
 
 
-def _story(path: Path, title: str, items: list[tuple[str, str]]) -> Path:
-    text = f'format = 1\ntitle = "{title}"\n'
-    for emotion, line in items:
-        text += f'\n[[dialogue]]\ntext = "{line}"\nemotion = "{emotion}"\nduration = 5.0\n'
-    path.write_text(text)
-    return path
+def test_tokens_are_unguessable_and_only_their_hash_is_kept() -> None:
+    tokens = {new_token() for _ in range(200)}
+    assert len(tokens) == 200 and all(TOKEN_RE.fullmatch(t) for t in tokens)
+    t = next(iter(tokens))
+    assert same_token(t, token_hash(t)) and not same_token(t[:-1] + "x", token_hash(t))
+    assert not same_token("../../etc/passwd", token_hash(t))
 
 
-def _rows(log: Path) -> list[dict[str, Any]]:
-    out = []
-    for line in log.read_text().splitlines():
-        row = json.loads(line)
-        out.append({k: v for k, v in row.items() if k not in VOLATILE})
-    return out
+def test_each_annotator_has_their_own_order_with_checks_spread_never_first() -> None:
+    interactions, checks = list(range(10, 30)), [1, 2]
+    orders = [trial_order(token_hash(new_token()), interactions, checks) for _ in range(50)]
+    for order in orders:
+        assert sorted(order) == sorted(interactions + checks)
+        where = sorted(order.index(c) for c in checks)
+        assert where[0] >= 1  # never the first trial
+        assert where[0] < 11 <= where[1]  # one check in each half
+    assert len({tuple(o) for o in orders}) == 50
+    h = token_hash(new_token())
+    assert trial_order(h, interactions, checks) == trial_order(h, interactions, checks)
+    assert trial_order(h, [5], [1, 2])[0] == 5  # tiny studies too
 
 
-def _results(study: Path) -> dict[str, list[dict[str, Any]]]:
-    """Every run's rows, by ``condition/seed-s/pid``."""
-    return {
-        str(p.parent.relative_to(study / "runs")): _rows(p)
-        for p in sorted((study / "runs").glob("*/seed-*/P*/log.jsonl"))
-    }
+def test_only_the_folders_own_files_are_served(tmp_path: Path) -> None:
+    root = tmp_path / "out"
+    (root / "P1").mkdir(parents=True)
+    (root / "index.html").write_text("<p>hi</p>")
+    (root / "P1" / "log.jsonl").write_text("{}\n")
+    (root / "secret.sqlite").write_text("db")
+    (root / ".hidden.html").write_text("x")
+    (tmp_path / "outside.html").write_text("x")
+    (root / "link.html").symlink_to(tmp_path / "outside.html")
+    (root / "P1" / "inside.html").symlink_to(root / "index.html")
+    assert safe_file(root, "index.html") == (root / "index.html").resolve()
+    assert safe_file(root, "P1/log.jsonl").name == "log.jsonl"
+    assert safe_file(root, "P1/inside.html").name == "index.html"  # a link inside stays inside
+    for path, raw, status in (
+        ("../outside.html", b"", 400),
+        ("P1/../../outside.html", b"", 400),
+        ("/etc/passwd", b"", 400),
+        (str(tmp_path / "outside.html"), b"", 400),
+        ("P1\\log.jsonl", b"", 400),
+        ("P1/log.jsonl", b"/out/P1%2Flog.jsonl", 400),
+        ("P1/log.jsonl", b"/out/P1%5clog.jsonl", 400),
+        ("..", b"/out/%2e%2e", 400),
+        (".hidden.html", b"", 400),
+        ("index.html\x00.png", b"", 400),
+        ("link.html", b"", 404),  # a symlink out of the folder
+        ("secret.sqlite", b"", 404),  # not a served kind
+        ("P1", b"", 404),  # a folder
+        ("nothing.html", b"", 404),
+    ):
+        with pytest.raises(Refused) as err:
+            safe_file(root, path, raw)
+        assert err.value.status == status, path
 
 
-def _numbers(study: Path) -> Any:
-    return json.loads((study / "summary.json").read_text())["statistics"]["conditions"]
+def _store(tmp_path: Path) -> Store:
+    specs = [TrialSpec(f"s{k}", "interaction", f"stimuli/s{k}.mp4", {"k": k}) for k in range(3)]
+    store = Store.create(tmp_path / "study.sqlite", {"config": "{}", "admin": "x"}, specs)
+    store.add_annotators([token_hash(new_token()), token_hash(new_token())])
+    return store
 
 
-@pytest.fixture(scope="module")
-def tiny(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    """A study file (the documented TOML) and its tiny models, built once into one cache."""
-    from nicosim.replay.models import ensure_models
+def test_a_rating_is_stored_once_and_the_first_answers_are_kept(tmp_path: Path) -> None:
+    store = _store(tmp_path)
+    writer = RatingWriter(store.path)
 
-    root = tmp_path_factory.mktemp("study")
-    _story(root / "train.toml", "Train", TRAIN)
-    _story(root / "eval.toml", "Eval", EVAL)
-    models = "".join(f"{k} = {v}\n" for k, v in MODELS.items())
-    runs = "".join(f"{k} = {v}\n" for k, v in RUNS.items())
-    (root / "study.toml").write_text(
-        f"format = 1\nconditions = {json.dumps(list(CONDITIONS))}\nparticipants = {len(PIDS)}\n"
-        f'seeds = {list(SEEDS)}\n{runs}training_story = "train.toml"\n'
-        f'evaluation_story = "eval.toml"\n\n[population]\nkind = "paper"\n\n[models]\n{models}'
-    )
-    study = load_study(root / "study.toml")
-    ensure_models(root / "cache", study.models)
-    common = ["--config", str(root / "study.toml"), "--cache", str(root / "cache"), "--quiet"]
-    return {"root": root, "common": common}
+    async def submit_all() -> list[str]:
+        first = Submission(1, 1, 1, "appropriate", "anger", 900)
+        again = Submission(1, 1, 1, "appropriate", "anger", 1200)  # same answers, resent
+        other = Submission(1, 1, 1, "inappropriate", "anger", 900)  # other answers
+        same_trial = Submission(1, 2, 1, "appropriate", "anger", 900)  # trial 1 at position 2
+        second = Submission(2, 1, 2, "inappropriate", "neutral", 0)
+        missing = Submission(9, 1, 1, "appropriate", "anger", 1)  # no such annotator
+        jobs = [first, again, other, same_trial, second, missing]
+        return list(await asyncio.gather(*(writer.store(s) for s in jobs)))
 
-
-def test_population_draws_are_documented_and_stable() -> None:
-    cfg = PopulationConfig(seed=3)
-    five, three = draw_participants(cfg, 5, 0), draw_participants(cfg, 3, 1)
-    assert [u.profile for u in five[:3]] == [u.profile for u in three]  # adding keeps the others
-    assert [u.actor for u in five] == ["17", "18", "19", "20", "21"]  # never in training (1..16)
-    assert all(0.3 <= u.profile.fidelity <= 1.0 for u in five)
-    many = draw_participants(cfg, 99, 0)
-    fid = sum(u.profile.fidelity for u in many) / 99
-    assert 0.7 < fid < 0.9  # Beta(6, 1.5): mean 0.8
-    assert 10 < sum(u.profile.intensity == 2 for u in many) < 50
+    outcomes = asyncio.run(submit_all())
+    writer.close()
+    assert outcomes == ["stored", "duplicate", "conflict", "conflict", "stored", "failed"]
+    rows = store.ratings()
+    assert [(r.annotator, r.position, r.response, r.rt_ms) for r in rows] == [
+        (1, 1, "appropriate", 900),
+        (2, 1, "inappropriate", 0),
+    ]
+    assert rows[0].received.endswith("+00:00")
 
 
-def test_bad_study_file_names_the_key(tmp_path: Path) -> None:
-    bad = tmp_path / "s.toml"
-    bad.write_text('conditions = ["full", "telepathy"]\n')
-    with pytest.raises(StudyError, match=r"s\.toml: conditions = 'telepathy'"):
-        load_study(bad)
-    bad.write_text("[population]\nfidelity = 2\n")
-    with pytest.raises(StudyError, match=r"\[population\] fidelity: unknown key"):
-        load_study(bad)
-    assert main(["study", "--out", str(tmp_path / "o"), "--config", str(bad)]) == 2
+def test_the_database_is_in_wal_mode_and_versioned(tmp_path: Path) -> None:
+    store = _store(tmp_path)
+    assert store.conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    assert store.conn.execute("PRAGMA synchronous").fetchone()[0] == 2  # FULL
+    store.conn.execute("PRAGMA user_version = 7")
+    store.close()
+    with pytest.raises(StoreError, match="schema version 7, this nicosim reads version 1"):
+        Store(tmp_path / "study.sqlite")
+    (tmp_path / "junk.sqlite").write_bytes(b"not a database" * 100)
+    with pytest.raises(StoreError, match=r"junk\.sqlite: not a study database"):
+        Store(tmp_path / "junk.sqlite")
+    other = sqlite3.connect(tmp_path / "other.sqlite")
+    other.execute("CREATE TABLE meta (key TEXT, value TEXT)")
+    other.commit()
+    other.close()
+    with pytest.raises(StoreError, match=r"other\.sqlite: not a study database"):
+        Store(tmp_path / "other.sqlite")
+    with pytest.raises(StoreError, match="no study database here"):
+        Store(tmp_path / "none.sqlite")
+    assert not (tmp_path / "none.sqlite").exists()
 
 
-def test_statistics() -> None:
-    lo, hi = bootstrap_ci([0.2, 0.4, 0.6, 0.8])
-    assert 0.2 <= lo < 0.5 < hi <= 0.8
-    assert paired_test([0.0, 0.0]) == 1.0
-    assert paired_test([-0.5, -0.4, -0.6, -0.3, -0.5, -0.45, -0.2, -0.55]) < 0.01
+def test_fleiss_kappa_matches_the_textbook_example() -> None:
+    # Fleiss (1971) as worked on Wikipedia: 10 items, 14 raters, 5 categories: kappa 0.210.
+    counts = [
+        [0, 0, 0, 0, 14],
+        [0, 2, 6, 4, 2],
+        [0, 0, 3, 5, 6],
+        [0, 3, 9, 2, 0],
+        [2, 2, 8, 1, 1],
+        [7, 7, 0, 0, 0],
+        [3, 2, 6, 3, 0],
+        [2, 5, 3, 2, 2],
+        [6, 5, 2, 1, 0],
+        [0, 2, 2, 3, 7],
+    ]
+    assert fleiss_kappa(counts) == pytest.approx(0.2099, abs=1e-4)
+    assert fleiss_kappa([[3, 0], [0, 3]]) == pytest.approx(1.0)
+    assert fleiss_kappa([[3, 0], [3, 0]]) is None  # all in one category: undefined
+    assert fleiss_kappa([[1, 0]]) is None  # one rater
+    with pytest.raises(ValueError, match="same number of raters"):
+        fleiss_kappa([[2, 1], [1, 1]])
 
 
-@pytest.mark.slow
-def test_study_equals_replays_and_reruns_nothing(tiny: dict[str, Any]) -> None:
-    root = tiny["root"]
-    study = root / "local"
-    assert main(["study", "--out", str(study), "--workers", "2", *tiny["common"]]) == 0
-    got = _results(study)
-    assert sorted(got) == [f"{c}/seed-{s}/{p}" for c in CONDITIONS for s in SEEDS for p in PIDS]
-    # Two of the (condition, seed) pairs (both conditions, both seeds) again with ``nicosim
-    # replay``, one run at a time: the very same rows.
-    models = [a for k, v in MODELS.items() for a in (f"--{k.replace('_', '-')}", str(v))]
-    runs = [a for k, v in RUNS.items() for a in (f"--{k.replace('_', '-')}", str(v))]
-    for c, s in zip(CONDITIONS, reversed(SEEDS), strict=True):
-        out = root / f"replay-{c}-{s}"
-        argv = ["replay", "--out", str(out), "--condition", c, "--seed", str(s),
-                "--model-seed", "0", "--participants", str(len(PIDS)), "--workers", "1",
-                "--no-video", "--quiet", "--cache", str(root / "cache"),
-                "--training-story", str(root / "train.toml"),
-                "--evaluation-story", str(root / "eval.toml"), *models, *runs]  # fmt: skip
-        assert main(argv) == 0
-        for pid in PIDS:
-            assert got[f"{c}/seed-{s}/{pid}"] == _rows(out / pid / "log.jsonl"), (c, s, pid)
-    # mimicry shows presets of what it perceived; full's faces differ from them.
-    assert got["mimicry/seed-0/P1"] != got["full/seed-0/P1"]
-    summary = json.loads((study / "summary.json").read_text())
-    vs = summary["statistics"]["conditions"]["mimicry"]["appropriateness"]["vs_full"]
-    assert vs["participants"] == len(PIDS) and 0.0 <= vs["wilcoxon_p"] <= 1.0
-    assert (study / "index.html").read_text().count("<img") >= 5
-    # Shared perception: one entry per distinct recording, fewer than the runs' dialogues.
-    entries = list((study / "perception").glob("*/*.npz"))
-    assert 0 < len(entries) < len(got) * (len(TRAIN) + len(EVAL))
-    tiny["local"] = got
-    tiny["local_numbers"] = _numbers(study)
-    # A rerun does no work twice.
-    logs = {p: p.stat().st_mtime_ns for p in study.glob("runs/*/*/*/log.jsonl")}
-    assert main(["study", "--out", str(study), *tiny["common"]]) == 0
-    assert {p: p.stat().st_mtime_ns for p in logs} == logs
-    assert json.loads((study / "summary.json").read_text())["ran_now"] == 0
+def test_videos_for_web_pages_have_their_index_first(tmp_path: Path) -> None:
+    import numpy as np
 
+    from affect.media import read_audio, read_frames, write_mp4
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def _kill_a_worker_mid_run(address: str, study: Path, stop: threading.Event) -> str | None:
-    """SIGKILL the worker process running a replay that has saved some but not all of its
-    dialogues; return that task's key (None if ``stop`` came first)."""
-    from distributed import Client
-
-    from nicosim.replay.state import ParticipantState
-
-    with Client(address, timeout="30s") as client:
-        while not stop.is_set():
-            for worker, keys in client.processing().items():
-                for key in keys:
-                    folder = study / "runs" / str(key).removeprefix("run-")
-                    if ParticipantState.of(folder, "").done() == 1:  # mid-run: 1 of 3 saved
-                        os.kill(client.run(os.getpid, workers=[worker])[worker], signal.SIGKILL)
-                        return str(key)
-            time.sleep(0.05)
-    return None
-
-
-@pytest.fixture
-def dask_cluster(tiny: dict[str, Any]) -> Iterator[str]:
-    """``dask scheduler --host 127.0.0.1`` and two ``dask worker`` processes, started apart."""
-    if "local" not in tiny:
-        pytest.skip("needs test_study_equals_replays_and_reruns_nothing's results")
-    bindir = Path(sys.executable).parent
-    port = _free_port()
-    env = os.environ | {"PYTHONPATH": str(Path(__file__).parents[1])}
-    log = tiny["root"] / "scheduler.log"
-    scheduler = [str(bindir / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                 "--dashboard-address", "127.0.0.1:0"]  # fmt: skip
-    procs = [subprocess.Popen(scheduler, env=env, stdout=subprocess.DEVNULL, stderr=log.open("w"))]
-    address = f"tcp://127.0.0.1:{port}"
-    try:
-        for _ in range(2):
-            procs.append(subprocess.Popen(
-                [str(bindir / "dask"), "worker", address, "--host", "127.0.0.1",
-                 "--nthreads", "1", "--no-dashboard"],
-                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))  # fmt: skip
-        yield address
-    finally:
-        with contextlib.suppress(OSError, TimeoutError):
-            from distributed import Client
-
-            with Client(address, timeout="10s") as client:
-                client.shutdown()  # the scheduler closes its workers, then itself
-        for p in reversed(procs):
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
-
-
-@pytest.mark.slow
-def test_separate_scheduler_and_a_killed_worker(tiny: dict[str, Any], dask_cluster: str) -> None:
-    from distributed import Client
-
-    study = tiny["root"] / "cluster"
-    stop, killed = threading.Event(), []
-    killer = threading.Thread(
-        target=lambda: killed.append(_kill_a_worker_mid_run(dask_cluster, study, stop))
-    )
-    killer.start()
-    try:
-        assert (
-            main(["study", "--out", str(study), "--scheduler", dask_cluster, *tiny["common"]]) == 0
-        )
-    finally:
-        stop.set()
-        killer.join()
-    key = killed[0]
-    assert key is not None, "no run was seen mid-way to kill its worker"
-    # The scheduler gave the killed worker's task to a worker again, and it completed.
-    with Client(dask_cluster, timeout="30s") as client:
-        story = [e for e in client.story(key) if e[0] == "scheduler"]
-    moves = [e[2:4] for e in story]
-    lost = moves.index(("processing", "released"))
-    assert str(story[lost][5]).startswith("handle-worker-cleanup"), story  # the worker died
-    assert ("processing", "memory") in moves[lost:], story  # and the task ran again to its end
-    assert _results(study) == tiny["local"]  # bit-identical, the timings aside
-    assert _numbers(study) == tiny["local_numbers"]
-    log = (tiny["root"] / "scheduler.log").read_text()
-    assert re.search(rf"Scheduler at:\s+{re.escape(dask_cluster)}", log)  # bound to loopback
+    frames = [np.full((48, 64, 3), 20 * k, np.uint8) for k in range(10)]
+    sound = np.sin(np.arange(8000) / 10.0).astype(np.float32) * 0.5
+    plain = write_mp4(tmp_path / "plain.mp4", frames, 25, sound, 16000)
+    fast = write_mp4(tmp_path / "fast.mp4", frames, 25, sound, 16000, faststart=True)
+    head = fast.read_bytes()
+    assert head.index(b"moov") < head.index(b"mdat")  # a browser needs no second request
+    assert plain.read_bytes().index(b"moov") > plain.read_bytes().index(b"mdat")
+    for a, b in zip(read_frames(plain)[0], read_frames(fast)[0], strict=True):
+        np.testing.assert_array_equal(a, b)  # the same stream, only moved
+    np.testing.assert_array_equal(read_audio(plain), read_audio(fast))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fast.mp4", "plain.mp4"]

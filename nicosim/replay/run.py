@@ -60,7 +60,8 @@ class ReplayConfig:
     seed: int = 0
     """Seeds participants, annotators and their memories."""
     reward: str = "scripted"
-    """``scripted`` (the participant's appropriateness oracle) or ``human`` (the terminal)."""
+    """``scripted`` (the participant's appropriateness oracle), ``human`` (a person at the
+    terminal) or ``web`` (a person in the browser: :mod:`nicosim.study.participant`)."""
     learner: Learner = field(default_factory=Learner)
     """Online learning settings."""
     annotators: int = 10
@@ -97,6 +98,8 @@ class Job:
     """A :class:`~nicosim.replay.mirror.Mirror` to NICO's physical face (in-process only)."""
     input_fn: Callable[[str], str] | None = None
     """For ``human``: how answers are read (default :func:`input`)."""
+    rater: Any = None
+    """For ``web``: the person's rater (made by the caller, who serves their page)."""
     perception_cache: Path | None = None
     """A :class:`~nicosim.replay.perception_cache.PerceptionCache` folder shared by runs."""
 
@@ -144,6 +147,10 @@ def run_job(job: Job) -> list[DialogueRow]:
     participant: Any = ScriptedParticipant(job.oracle)
     if job.config.reward == "human":
         participant = HumanParticipant(job.input_fn or input)
+    elif job.config.reward == "web":
+        if job.rater is None:
+            raise InvalidInput("reward 'web' needs the page's rater (run_replay's rater=)")
+        participant = job.rater
     session = Session(
         user=job.user,
         stories=job.stories,
@@ -242,8 +249,12 @@ def run_replay(
     input_fn: Callable[[str], str] | None = None,
     settings: Mapping[str, Any] | None = None,
     robot_face: ExpressionDisplay | None = None,
+    rater: Any = None,
 ) -> dict[str, list[DialogueRow]]:
     """Replay the stories for every participant; return their log rows by participant id.
+
+    ``rater`` is the person's rater for ``cfg.reward == "web"`` (one participant): a
+    :class:`~nicosim.study.participant.WebParticipant` whose page the caller serves.
 
     ``out`` is locked for the call (:func:`nicosim.replay.lock.hold_folder`; a caller may
     hold it already). ``settings`` (the command's options) are saved in ``OUT/settings.json``
@@ -258,7 +269,7 @@ def run_replay(
     with hold_folder(out):
         return _run_replay(out, users, stories, models, cfg, oracle, recordings, resume,
                            overwrite, workers, progress, input_fn, settings,
-                           robot_face)  # fmt: skip
+                           robot_face, rater)  # fmt: skip
 
 
 def _run_replay(
@@ -276,6 +287,7 @@ def _run_replay(
     input_fn: Callable[[str], str] | None,
     settings: Mapping[str, Any] | None,
     robot_face: ExpressionDisplay | None,
+    rater: Any,
 ) -> dict[str, list[DialogueRow]]:
     from tqdm import tqdm
 
@@ -289,14 +301,28 @@ def _run_replay(
     if resume:
         _check_resumable(out, users, key)
     total = len(users) * sum(len(s) for s in stories)
-    human = cfg.reward == "human"
+    human = cfg.reward in ("human", "web")  # a person: one participant at a time
+    if cfg.reward == "web" and len(users) != 1:
+        raise InvalidInput(f"--reward web: one participant rates in the browser, not {len(users)}")
     one_display = robot_face is not None  # one robot: the participants take turns
     workers = 1 if human or one_display else max(1, min(workers, len(users)))
     done = sum(ParticipantState.of(out / u.pid, key).done() for u in users) if resume else 0
     bar = tqdm(total=total, initial=done, desc="replay", unit="dialogue",
-               disable=not progress or human)  # fmt: skip
+               disable=not progress or cfg.reward == "human")  # fmt: skip
     jobs = [
-        Job(u, stories, models, cfg, oracle, out, recordings, key, resume, input_fn=input_fn)
+        Job(
+            u,
+            stories,
+            models,
+            cfg,
+            oracle,
+            out,
+            recordings,
+            key,
+            resume,
+            input_fn=input_fn,
+            rater=rater,
+        )
         for u in users
     ]
     try:

@@ -1,9 +1,10 @@
 """The study's report: ``STUDY/summary.json``, its figures and ``STUDY/index.html``.
 
-* ``summary.json``: the design, and per condition (:func:`nicosim.study.stats.study_statistics`)
-  each measure's mean with its 95 % bootstrap interval over participants, the paired difference
-  against ``full`` with its interval and Wilcoxon p, kappa's distribution over runs and the
-  learning curve over the training story;
+* ``summary.json``: the design, and per condition
+  (:func:`nicosim.population.stats.study_statistics`) each measure's mean with its 95 %
+  bootstrap interval over participants, the paired difference against ``full`` with its
+  interval and Wilcoxon p, kappa's distribution over runs and the learning curve over the
+  training story;
 * ``appropriateness.png``: the paper's Fig. 9 per condition, with the intervals as error bars;
 * ``differences.png``: each condition minus ``full``, with intervals (a forest plot);
 * ``kappa.png``: kappa's distribution per condition; ``learning.png``: the learning curves;
@@ -20,10 +21,10 @@ from typing import Any
 import numpy as np
 
 from affect.io import atomic_write, write_json
+from nicosim.population.config import StudyConfig
+from nicosim.population.execute import StudyResult
+from nicosim.population.stats import MEASURES, study_statistics
 from nicosim.replay.figures import _pyplot, _save, plot_mood_grid
-from nicosim.study.config import StudyConfig
-from nicosim.study.execute import StudyResult
-from nicosim.study.stats import MEASURES, study_statistics
 
 __all__ = ["write_study_report"]
 

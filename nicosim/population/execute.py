@@ -30,6 +30,8 @@ from pathlib import Path
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.io import write_json
 from nicosim.cluster import dask_client
+from nicosim.population.config import StudyConfig, StudyError
+from nicosim.population.population import draw_participants
 from nicosim.replay.log import LOG_JSONL, MOOD_PNG, DialogueRow, read_log
 from nicosim.replay.models import Models, default_cache, ensure_models
 from nicosim.replay.rating import Learner
@@ -37,8 +39,6 @@ from nicosim.replay.run import Job, ReplayConfig, run_job, run_key, synthetic_re
 from nicosim.replay.state import ParticipantState
 from nicosim.replay.story import Story, builtin_story, load_story
 from nicosim.replay.users import SyntheticUser
-from nicosim.study.config import StudyConfig, StudyError
-from nicosim.study.population import draw_participants
 
 __all__ = ["RunSpec", "StudyResult", "plan_study", "run_study"]
 
