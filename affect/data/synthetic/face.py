@@ -2,7 +2,7 @@
 lips, drawn with OpenCV so that dlib's real HOG face detector finds it.
 
 What is drawn (identity, expression, pose) is described in
-:mod:`affect.data.synthetic_face_params`, whose names are re-exported here.
+:mod:`affect.data.synthetic.face_params`, whose names are re-exported here.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from affect.data.synthetic_face_params import (
+from affect.data.synthetic.face_params import (
     EMOTION_EXPRESSIONS,
     Expression,
     FaceIdentity,

@@ -1,7 +1,7 @@
 """Synthetic audio-visual actors, written as a RAVDESS-layout data set of real mp4 files.
 
-Each actor has a face (:mod:`affect.data.synthetic_face`) and a voice
-(:mod:`affect.data.synthetic_voice`) of their own and acts the five emotions in RAVDESS's
+Each actor has a face (:mod:`affect.data.synthetic.face`) and a voice
+(:mod:`affect.data.synthetic.voice`) of their own and acts the five emotions in RAVDESS's
 design: two statements, normal and strong intensity (neutral only normal), written as
 ``Actor_XX/01-01-EE-II-SS-RR-XX.mp4`` (H.264 video at 25 fps, AAC audio at 48 kHz), so the
 RAVDESS reader and the whole front-end (dlib included) run on them as on the real corpus.
@@ -23,7 +23,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from affect.data.synthetic_face import (
+from affect.data.synthetic.face import (
     EMOTION_EXPRESSIONS,
     Expression,
     Pose,
@@ -32,7 +32,7 @@ from affect.data.synthetic_face import (
     random_identity,
     render_head,
 )
-from affect.data.synthetic_voice import PROSODY, random_voice, synthesize
+from affect.data.synthetic.voice import PROSODY, random_voice, synthesize
 from affect.emotions import EMOTIONS
 from affect.io import read_json, write_json
 from affect.media import write_mp4

@@ -1,5 +1,5 @@
 """What a synthetic actor's face is: identity, expression and pose (drawn by
-:mod:`affect.data.synthetic_face`).
+:mod:`affect.data.synthetic.face`).
 
 An identity fixes face shape, skin and hair colour and where the features sit; an
 :class:`Expression` moves brows, lids, lip corners and jaw (the action units that carry the
