@@ -247,12 +247,11 @@ def _shown(value: Any) -> str:
 
 def _check_numbers(args: argparse.Namespace) -> None:
     """Refuse values no replay can run with, before anything is built or written."""
-    import math
+    from nicosim.training.perception import check_synthetic
 
     bounds = (
         ("--participants", args.participants, 1),
         ("--annotators", args.annotators, 1),
-        ("--actors", args.actors, 2),
         ("--workers", args.workers, 1),
         ("--batch-size", args.batch_size, 1),
         ("--updates-per-dialogue", args.updates_per_dialogue, 0),
@@ -264,14 +263,8 @@ def _check_numbers(args: argparse.Namespace) -> None:
     )
     for option, value, least in bounds:
         if value is not None and value < least:
-            why = " (the perception trains on one and validates on another)" if least == 2 else ""
-            raise InvalidInput(f"{option} must be >= {least}{why}, got {value}")
-    if args.actors > 99:
-        raise InvalidInput(f"--actors must be at most 99, got {args.actors}")
-    if args.statements not in (1, 2):
-        raise InvalidInput(f"--statements must be 1 or 2, got {args.statements}")
-    if not (math.isfinite(args.difficulty) and args.difficulty >= 0):
-        raise InvalidInput(f"--difficulty must be a number >= 0, got {args.difficulty}")
+            raise InvalidInput(f"{option} must be >= {least}, got {value}")
+    check_synthetic(args.actors, args.statements, args.difficulty)
     if args.annotators > 1000:
         raise InvalidInput(f"--annotators must be at most 1000, got {args.annotators}")
 

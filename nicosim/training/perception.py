@@ -10,6 +10,7 @@ perception`` is its command line; the story replay's model cache calls it direct
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -21,7 +22,7 @@ from affect.perception.faces import DetectorName
 from affect.perception.training import TrainConfig
 from nicosim.errors import InvalidInput
 
-__all__ = ["DATASETS", "DETECTORS", "PerceptionTraining", "train_perception"]
+__all__ = ["DATASETS", "DETECTORS", "PerceptionTraining", "check_synthetic", "train_perception"]
 
 DATASETS = ("synthetic", "ravdess", "savee")
 DETECTORS = ("dlib", "haar", "none")
@@ -69,10 +70,24 @@ class PerceptionTraining:
     """Show progress bars."""
 
 
+def check_synthetic(actors: int, statements: int, difficulty: float) -> None:
+    """Refuse a synthetic training set no perception can learn from (the replay's model
+    options are checked with it too, before anything is built).
+
+    Raises:
+        InvalidInput: fewer than 2 or more than 99 actors, statements other than 1 or 2, a
+            difficulty that is not a number >= 0.
+    """
+    if not 2 <= actors <= 99:
+        raise InvalidInput(f"--actors must be in 2..99 (one trains, one validates), got {actors}")
+    if statements not in (1, 2):
+        raise InvalidInput(f"--statements must be 1 or 2, got {statements}")
+    if not (math.isfinite(difficulty) and difficulty >= 0):
+        raise InvalidInput(f"--difficulty must be a number >= 0, got {difficulty}")
+
+
 def _check(cfg: PerceptionTraining) -> None:
     """Refuse settings no training can run with, before any clip is generated."""
-    import math
-
     for option, value, least in (
         ("--epochs-vision", cfg.epochs_vision, 0),
         ("--epochs-audio", cfg.epochs_audio, 0),
@@ -84,13 +99,7 @@ def _check(cfg: PerceptionTraining) -> None:
         if value < least:
             raise InvalidInput(f"{option} must be >= {least}, got {value}")
     if cfg.dataset == "synthetic":
-        if not 2 <= cfg.actors <= 99:
-            raise InvalidInput(f"--actors must be in 2..99 (one trains, one validates), got "
-                               f"{cfg.actors}")  # fmt: skip
-        if cfg.statements not in (1, 2):
-            raise InvalidInput(f"--statements must be 1 or 2, got {cfg.statements}")
-        if not (math.isfinite(cfg.difficulty) and cfg.difficulty >= 0):
-            raise InvalidInput(f"--difficulty must be a number >= 0, got {cfg.difficulty}")
+        check_synthetic(cfg.actors, cfg.statements, cfg.difficulty)
     elif cfg.data is None:
         raise InvalidInput(f"--data is required for --dataset {cfg.dataset}")
     elif not Path(cfg.data).is_dir():
