@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import shutil
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -25,19 +26,10 @@ def tiny_models(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
     The settings are those of ``TINY_MODEL_OPTIONS`` (the replay's options that make them).
     """
-    from nicosim.replay.models import ModelsConfig, ensure_models
+    from nicosim.replay.models import ensure_models
 
     cache = tmp_path_factory.mktemp("tiny-models") / "cache"
-    config = ModelsConfig(
-        actors=2,
-        statements=1,
-        epochs_vision=1,
-        epochs_audio=1,
-        epochs_joint=1,
-        gwr_epochs=3,
-        expression_episodes=40,
-    )
-    ensure_models(cache, config, progress=False)
+    ensure_models(cache, tiny_models_config(), progress=False)
     return cache
 
 
@@ -79,3 +71,18 @@ def tiny_study(tiny_study_source: Path, tmp_path: Path) -> Path:
     out = tmp_path / "out"
     shutil.copytree(tiny_study_source, out)
     return out
+
+
+def tiny_models_config() -> Any:
+    """The :class:`~nicosim.replay.models.ModelsConfig` of :func:`tiny_models`."""
+    from nicosim.replay.models import ModelsConfig
+
+    return ModelsConfig(
+        actors=2,
+        statements=1,
+        epochs_vision=1,
+        epochs_audio=1,
+        epochs_joint=1,
+        gwr_epochs=3,
+        expression_episodes=40,
+    )

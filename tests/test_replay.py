@@ -18,6 +18,7 @@ import pytest
 from sklearn.metrics import cohen_kappa_score
 
 from nicosim.cli import main
+from tests.conftest import tiny_models_config
 
 pytestmark = pytest.mark.slow
 
@@ -391,7 +392,7 @@ def test_missing_and_corrupt_clips_are_reported_and_the_story_goes_on(
     from affect.expression.appropriateness import AppropriatenessOracle
     from affect.media import read_audio, read_frames, write_mp4, write_wav
     from nicosim.commands.replay import _stories
-    from nicosim.replay.models import ModelsConfig, ensure_models
+    from nicosim.replay.models import ensure_models
     from nicosim.replay.run import ReplayConfig, run_replay
     from nicosim.replay.users import DatasetRecordings, default_participants
 
@@ -414,16 +415,7 @@ def test_missing_and_corrupt_clips_are_reported_and_the_story_goes_on(
     ns.training_story = Path(setup["args"][setup["args"].index("--training-story") + 1])
     ns.evaluation_story = Path(setup["args"][setup["args"].index("--evaluation-story") + 1])
     a = setup["args"]
-    mcfg = ModelsConfig(
-        actors=2,
-        statements=1,
-        epochs_vision=1,
-        epochs_audio=1,
-        epochs_joint=1,
-        gwr_epochs=3,
-        expression_episodes=40,
-    )
-    models = ensure_models(Path(a[a.index("--cache") + 1]), mcfg)
+    models = ensure_models(Path(a[a.index("--cache") + 1]), tiny_models_config())
     assert all(v == 0.0 for v in models.seconds.values())  # the fixture's models, cached
     out = setup["root"] / "data_run"
     rows = run_replay(
@@ -502,12 +494,10 @@ def test_empathy_chain_answers_a_clip_without_the_simulator(
     from affect.expression.ddpg import DDPG
     from affect.intrinsic import PerceptionMemory
     from affect.perception.encoder import Perception
-    from nicosim.replay.models import ModelsConfig, ensure_models
+    from nicosim.replay.models import ensure_models
 
     a = setup["args"]
-    mcfg = ModelsConfig(actors=2, statements=1, epochs_vision=1, epochs_audio=1, epochs_joint=1,
-                        gwr_epochs=3, expression_episodes=40)  # fmt: skip
-    models = ensure_models(Path(a[a.index("--cache") + 1]), mcfg)
+    models = ensure_models(Path(a[a.index("--cache") + 1]), tiny_models_config())
     chain = EmpathyChain(
         Perception.load(models.perception),
         PerceptionMemory.load(models.perception_gwr),
