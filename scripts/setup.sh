@@ -23,9 +23,14 @@ if [ ${#missing[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq "${missing[@]}" >/dev/null
 fi
 
+# The FER2013 network's weights (affect.perception.fer2013): fetched once, checked by sha256.
+fer_sha="59534287fdfb125e30a94400296c25ea9f5d706fca93dd8adbbbed916799ea0e"
+fer_file="${NICOSIM_WEIGHTS:-${XDG_CACHE_HOME:-$HOME/.cache}/nicosim/weights}/fer2013_mini_xception.hdf5"
+fer_ok() { [ -f "$fer_file" ] && [ "$(sha256sum "$fer_file" | cut -d' ' -f1)" = "$fer_sha" ]; }
+
 stamp=".venv/.setup-stamp"
 want="$(cat pyproject.toml scripts/setup.sh | sha256sum | cut -d' ' -f1)"
-if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ] && [ -x .venv/bin/nicosim ]; then
+if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ] && [ -x .venv/bin/nicosim ] && fer_ok; then
   exit 0
 fi
 
@@ -48,5 +53,6 @@ for dtype in ("float32", "float64"):
     x = np.random.default_rng(0).normal(size=(40, 8)).astype(dtype)
     GWR(8, GWRConfig(num_labels=2, dtype=dtype), seed=0).fit(x, np.arange(40) % 2, epochs=2)
 PY
+fer_ok || .venv/bin/python scripts/fetch_fer2013.py "$fer_file"
 echo "$want" > "$stamp"
 echo "[setup] done"
