@@ -328,11 +328,12 @@ def load_fer2013(path: Path | None = None, *, check_sha256: bool = True) -> FER2
                     order = ("depthwise_kernel:0", "pointwise_kernel:0", "kernel:0", "bias:0")
                     module.load([arrays[n] for n in order if n in arrays])
                 elif isinstance(module, nn.BatchNorm2d):
+                    keras_names = {"weight": "gamma:0", "bias": "beta:0",
+                                   "running_mean": "moving_mean:0",
+                                   "running_var": "moving_variance:0"}  # fmt: skip
                     with torch.no_grad():
-                        module.weight.copy_(torch.from_numpy(arrays["gamma:0"]))
-                        module.bias.copy_(torch.from_numpy(arrays["beta:0"]))
-                        module.running_mean.copy_(torch.from_numpy(arrays["moving_mean:0"]))
-                        module.running_var.copy_(torch.from_numpy(arrays["moving_variance:0"]))
+                        for attr, key in keras_names.items():
+                            getattr(module, attr).copy_(torch.from_numpy(arrays[key]))
     except (OSError, KeyError, ValueError, TypeError, AttributeError, StopIteration) as exc:
         if isinstance(exc, InvalidInput):
             raise
