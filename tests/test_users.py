@@ -64,3 +64,17 @@ def test_synthetic_recordings_are_rendered_once_and_cached(tmp_path: Path) -> No
     assert take.video.stat().st_mtime_ns == first  # not written again
     assert not list(take.video.parent.glob(".*"))  # nothing half-written beside it
     assert recordings.source == str((tmp_path / "rec").resolve())
+
+
+def test_a_dialogue_of_another_length_gets_its_own_clip(tmp_path: Path) -> None:
+    """A story file with the built-in story's emotions but other durations must not be told
+    with the built-in story's cached clips (their length and sound would be wrong)."""
+    from affect.media import probe
+
+    recordings = SyntheticRecordings(tmp_path / "rec", SyntheticConfig(seed=3))
+    (user,) = default_participants(1)
+    short = recordings.clip(user, "training", 0, Dialogue(LINE.text, "happiness", 1.0), "happiness")
+    long = recordings.clip(user, "training", 0, Dialogue(LINE.text, "happiness", 2.0), "happiness")
+    assert short.video != long.video
+    assert probe(short.video).duration_s == pytest.approx(1.0, abs=0.1)
+    assert probe(long.video).duration_s == pytest.approx(2.0, abs=0.1)

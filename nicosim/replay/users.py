@@ -163,16 +163,22 @@ class SyntheticRecordings:
         """The cache folder of the recordings."""
         return str(self.folder.resolve())
 
-    def path(self, user: SyntheticUser, phase: str, index: int, expressed: str) -> Path:
-        """Where a clip is kept."""
-        name = f"{phase}-{index + 1:02d}-{expressed}-i{user.profile.intensity}.mp4"
+    def path(
+        self, user: SyntheticUser, phase: str, index: int, expressed: str, duration_s: float
+    ) -> Path:
+        """Where a clip is kept: its name holds everything the clip depends on, the dialogue's
+        length included (a story of other lengths must not reuse it)."""
+        name = (
+            f"{phase}-{index + 1:02d}-{expressed}-i{user.profile.intensity}"
+            f"-{duration_s:g}s.mp4"
+        )
         return self.folder / user.pid / name
 
     def clip(
         self, user: SyntheticUser, phase: str, index: int, dialogue: Dialogue, expressed: str
     ) -> Recording:
         """The cached clip, rendered and written (atomically) on first use."""
-        target = self.path(user, phase, index, expressed)
+        target = self.path(user, phase, index, expressed, dialogue.duration_s)
         if target.is_file():
             return Recording(target)
         import soxr
