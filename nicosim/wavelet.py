@@ -195,12 +195,10 @@ def rasterize_batch(codes: npt.ArrayLike, *, clip: bool = False) -> tuple[BoolAr
     if not np.isfinite(arr).all():
         row = int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])
         validate_code(arr[row], what=f"expression code #{row}")
-    if clip:
-        arr = np.clip(arr, -1.0, 1.0)
-    elif (np.abs(arr) > 1.0 + 1e-6).any():
+    if not clip and (np.abs(arr) > 1.0 + 1e-6).any():
         row = int(np.flatnonzero((np.abs(arr) > 1.0 + 1e-6).any(axis=1))[0])
         validate_code(arr[row], what=f"expression code #{row}")
-    # The codes the head shows are float32 (validate_code): draw exactly those numbers.
+    # Clipped (asked for, or within the tolerance) to the float32 numbers the head shows.
     left, right, mouth = _faces(_params(np.clip(arr, -1.0, 1.0).astype(np.float32)))
     return (np.ascontiguousarray(left), np.ascontiguousarray(right), np.ascontiguousarray(mouth))
 

@@ -33,6 +33,7 @@ MODULES=(
     "rewards|affect/expression/rewards.py|tests/test_rewards.py"
     "appropriateness|affect/expression/appropriateness.py|tests/test_raters.py"
     "summary|nicosim/replay/summary.py|tests/test_replay_report.py"
+    "wavelet|nicosim/wavelet.py|tests/test_wavelet.py tests/test_rewards.py"
     "io|affect/io.py|tests/test_atomic_write.py tests/test_affect_errors.py tests/test_render_io.py"
     "gwr|affect/gwr/network.py|tests/test_gwr.py tests/test_gwr_reference.py tests/test_gwr_errors.py"
     "kernels|affect/gwr/kernels.py|tests/test_gwr_reference.py tests/test_gwr.py"

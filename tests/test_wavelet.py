@@ -176,6 +176,45 @@ def test_draw_wavelets_is_pils_line() -> None:
             np.testing.assert_array_equal(got, np.asarray(image) > 0)
 
 
+def test_steep_wavelets_beyond_the_code_range_are_pils_line_too() -> None:
+    """Stretches and offsets beyond [-1, 1] make segments of up to 11 rows between adjacent
+    columns (the codes' own range stays within 2), half of each drawn in either column."""
+    from PIL import Image
+
+    rng = np.random.default_rng(11)
+    n = 400
+    params = np.column_stack([rng.uniform(-6, 6, n), rng.uniform(-1, 1, n),
+                              rng.uniform(-3, 3, n), rng.uniform(-3, 3, n)])  # fmt: skip
+    for width in (8, 16):
+        for p, got in zip(params, draw_wavelets(params, width), strict=True):
+            image = Image.new("L", (width, 8))
+            nico_reference.draw_wavelet(image, *(float(v) for v in p))
+            np.testing.assert_array_equal(got, np.asarray(image) > 0, err_msg=str(p.tolist()))
+
+
+def test_wavelets_are_drawn_in_float64_as_nicos_python_does() -> None:
+    """A float32 yOffset just below 0.25: in float64 (y + 1) / 2 * 8 is 4.99999994, row 4; in
+    float32 arithmetic 1 + y would round to 1.25, row 5."""
+    yo = np.nextafter(np.float32(0.25), np.float32(0.0))
+    flat = np.array([[0.0, yo, 0.0, 0.0]], dtype=np.float32)  # a flat line at yOffset
+    assert np.flatnonzero(draw_wavelets(flat, 8)[0].any(axis=1)).tolist() == [4]
+    assert ricker(np.array([0.3], np.float32)).dtype == np.float64
+
+
+def test_draw_wavelets_shapes_and_bounds() -> None:
+    one = draw_wavelets([0.5, 0.0, 1.0, 0.0], 8)
+    assert one.shape == (8, 8)
+    assert draw_wavelets(np.zeros((2, 3, 4)), 16, 5).shape == (2, 3, 5, 16)
+    assert draw_wavelets(np.zeros((1, 4)), 2, 1).shape == (1, 1, 2)  # the smallest image
+    for params, width, height in (
+        (np.zeros((2, 3)), 8, 8),
+        (np.zeros(4), 1, 8),
+        (np.zeros(4), 8, 0),
+    ):
+        with pytest.raises(ValueError, match=r"shape \(\.\.\., 4\) and width >= 2"):
+            draw_wavelets(params, width, height)
+
+
 def test_ricker_curve() -> None:
     assert ricker(0.0) == pytest.approx(1.0)
     t = np.linspace(-3, 3, 601)
@@ -264,3 +303,37 @@ def test_clip_is_explicit() -> None:
     assert rasterize(code, clip=True) == rasterize(np.r_[1.0, np.zeros(15)])
     with pytest.raises(ValueError, match=r"expression code #1"):
         rasterize_batch(np.stack([np.zeros(16), code]))
+    # The batch clips too when asked: as the one-code path, -3 as -1 and 3 as 1.
+    codes = _random_codes(20, seed=4) * 3.0
+    got = rasterize_batch(codes, clip=True)
+    want = rasterize_batch(np.clip(codes, -1.0, 1.0))
+    assert all(np.array_equal(a, b) for a, b in zip(got, want, strict=True))
+    for i, code in enumerate(codes):
+        assert rasterize(code, clip=True) == LedFace(got[0][i], got[1][i], got[2][i])
+
+
+def test_batch_errors_name_the_first_bad_code() -> None:
+    ok = _random_codes(4, seed=1)
+    ok[0, 5] = 1.0  # on the bound: valid
+    ok[1, 6] = 1.0 + 1e-6  # within the tolerance: valid, drawn as 1
+    assert rasterize_batch(ok)[2].shape == (4, 8, 16)
+    outside = ok.astype(np.float64)
+    outside[2, 7] = 1.5
+    outside[3, 0] = 1.5
+    with pytest.raises(ValueError, match=r"expression code #2.*right_brow\.x_offset = 1\.5"):
+        rasterize_batch(outside)
+    nan = ok.astype(np.float64)
+    nan[3, 9] = np.nan
+    nan[2, 1] = np.inf
+    with pytest.raises(ValueError, match=r"expression code #2.*non-finite values at left_brow"):
+        rasterize_batch(nan)
+    for shape in ((16,), (3, 15), (2, 16, 1)):
+        with pytest.raises(ValueError, match=r"must have shape \(N, 16\), got"):
+            rasterize_batch(np.zeros(shape))
+
+
+def test_equal_faces_hash_equal() -> None:
+    faces = [rasterize(preset(e)) for e in ("anger", "happiness", "anger")]
+    assert hash(faces[0]) == hash(faces[2]) and faces[0] == faces[2]
+    assert hash(faces[0]) != hash(faces[1]) and faces[0] != faces[1]
+    assert len(set(faces)) == 2
