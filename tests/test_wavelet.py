@@ -313,10 +313,14 @@ def test_clip_is_explicit() -> None:
 
 
 def test_batch_errors_name_the_first_bad_code() -> None:
-    ok = _random_codes(4, seed=1)
+    ok = _random_codes(4, seed=1).astype(np.float64)
     ok[0, 5] = 1.0  # on the bound: valid
-    ok[1, 6] = 1.0 + 1e-6  # within the tolerance: valid, drawn as 1
+    ok[1, 6] = 1.0 + 1e-6  # on the tolerance's bound: valid, drawn as 1
     assert rasterize_batch(ok)[2].shape == (4, 8, 16)
+    only_nan = ok.copy()
+    only_nan[2, 3] = np.nan  # NaN is never "> 1": the finite check alone must catch it
+    with pytest.raises(ValueError, match=r"expression code #2.*non-finite values at left_brow"):
+        rasterize_batch(only_nan)
     outside = ok.astype(np.float64)
     outside[2, 7] = 1.5
     outside[3, 0] = 1.5
@@ -330,6 +334,18 @@ def test_batch_errors_name_the_first_bad_code() -> None:
     for shape in ((16,), (3, 15), (2, 16, 1)):
         with pytest.raises(ValueError, match=r"must have shape \(N, 16\), got"):
             rasterize_batch(np.zeros(shape))
+
+
+def test_the_batch_draws_the_float32_numbers_the_head_shows() -> None:
+    """A float64 yOffset a hair below 0.25 is 0.25 as float32 (the head's code): row 5 of the
+    drawn mouth, not row 4, in the batch as in the one-code path."""
+    code = preset("neutral").astype(np.float64)
+    code[wavelet_slice("upper_lip")] = [0.0, 0.25 - 1e-9, 0.0, 0.0]
+    code[wavelet_slice("lower_lip")] = [0.0, 0.25 - 1e-9, 0.0, 0.0]
+    single = rasterize(code)
+    _, _, mouth = rasterize_batch(code[None])
+    assert np.array_equal(mouth[0], single.mouth)
+    assert np.flatnonzero(single.mouth.any(axis=1)).tolist() == [8 - 1 - 5]  # half turned
 
 
 def test_equal_faces_hash_equal() -> None:
