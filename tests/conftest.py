@@ -5,18 +5,43 @@ the caller set, else EGL, else OSMesa).
 
 Session fixtures: ``tiny_models`` (the tiny models, built once), ``tiny_replay`` (a finished
 tiny replay on them, its cache beside it) and the annotators' study made from it
-(``tiny_study_source``; ``tiny_study`` a copy per test).
+(``tiny_study_source``; ``tiny_study`` a copy per test). Under pytest-xdist (``scripts/test.sh``
+runs two worker processes) each is built once for all workers: the first worker to need it
+builds it under a lock, in the run's shared temporary folder, and the others wait and reuse it.
 """
 
 from __future__ import annotations
 
+import fcntl
+import os
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import pytest
 
 import nicosim  # noqa: F401
+
+
+def _shared(factory: pytest.TempPathFactory, name: str, build: Callable[[Path], None]) -> Path:
+    """``ROOT/name``, built by ``build(folder)`` once per test run, whichever worker asks first.
+
+    Without xdist ROOT is this session's temporary folder; with it, the folder all workers of
+    the run share (the parent of each worker's own). A ``.done`` mark, written last, says the
+    folder is complete; the lock makes the other workers wait for it.
+    """
+    base = factory.getbasetemp()
+    root = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    folder = root / f"shared-{name}"
+    with (root / f".shared-{name}.lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (folder / ".done").is_file():
+            shutil.rmtree(folder, ignore_errors=True)  # a worker that died half-way
+            folder.mkdir()
+            build(folder)
+            (folder / ".done").touch()
+    return folder
 
 
 @pytest.fixture(scope="session")
@@ -28,9 +53,10 @@ def tiny_models(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """
     from nicosim.replay.models import ensure_models
 
-    cache = tmp_path_factory.mktemp("tiny-models") / "cache"
-    ensure_models(cache, tiny_models_config(), progress=False)
-    return cache
+    def build(folder: Path) -> None:
+        ensure_models(folder / "cache", tiny_models_config(), progress=False)
+
+    return _shared(tmp_path_factory, "tiny-models", build) / "cache"
 
 
 TINY_MODEL_OPTIONS = ["--actors", "2", "--statements", "1", "--epochs-vision", "1",
@@ -46,12 +72,13 @@ def tiny_replay(tmp_path_factory: pytest.TempPathFactory, tiny_models: Path) -> 
     from nicosim.cli import main
     from tests.tiny_replay import tiny_args
 
-    root = tmp_path_factory.mktemp("tiny_replay")
-    shutil.copytree(tiny_models, root / "cache")
-    out = root / "out"
-    args = tiny_args(root, root / "cache")
-    assert main(["replay", "--out", str(out), "--workers", "1", "--no-video", *args]) == 0
-    return out
+    def build(root: Path) -> None:
+        shutil.copytree(tiny_models, root / "cache")
+        args = tiny_args(root, root / "cache")
+        out = str(root / "out")
+        assert main(["replay", "--out", out, "--workers", "1", "--no-video", *args]) == 0
+
+    return _shared(tmp_path_factory, "tiny-replay", build) / "out"
 
 
 @pytest.fixture(scope="session")
@@ -59,10 +86,11 @@ def tiny_study_source(tiny_replay: Path, tmp_path_factory: pytest.TempPathFactor
     """A copy of the tiny replay with its annotators' study made; read-only (copy it)."""
     from nicosim.study.study import Study
 
-    out = tmp_path_factory.mktemp("tiny_study") / "out"
-    shutil.copytree(tiny_replay, out)
-    Study.create(out, progress=False).close()
-    return out
+    def build(root: Path) -> None:
+        shutil.copytree(tiny_replay, root / "out")
+        Study.create(root / "out", progress=False).close()
+
+    return _shared(tmp_path_factory, "tiny-study", build) / "out"
 
 
 @pytest.fixture

@@ -168,10 +168,7 @@ class SyntheticRecordings:
     ) -> Path:
         """Where a clip is kept: its name holds everything the clip depends on, the dialogue's
         length included (a story of other lengths must not reuse it)."""
-        name = (
-            f"{phase}-{index + 1:02d}-{expressed}-i{user.profile.intensity}"
-            f"-{duration_s:g}s.mp4"
-        )
+        name = f"{phase}-{index + 1:02d}-{expressed}-i{user.profile.intensity}-{duration_s:g}s.mp4"
         return self.folder / user.pid / name
 
     def clip(
