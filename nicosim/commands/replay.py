@@ -29,6 +29,7 @@ examples:
   nicosim replay --out out --resume           continue an interrupted replay (same results)
   nicosim replay --out runs/me --participants 1 --reward human   you rate NICO's faces
   nicosim replay --out runs/me --participants 1 --reward web     ... in your browser
+  nicosim replay --out runs/me --live      you tell the stories to your camera; NICO sees you
   nicosim replay --out runs/ravdess --data ~/RAVDESS            real actors (RAVDESS layout)
   nicosim replay --training-story my.toml --evaluation-story my_eval.toml --out runs/mine
   nicosim replay --out out --robot-face /dev/ttyACM0   every face on the robot as well
@@ -128,6 +129,12 @@ def register(subparsers: Any) -> None:
     g = p.add_argument_group("the participant's page (--reward web)")
     g.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     g.add_argument("--port", type=int, default=8766, help="port (default 8766; 0: any free one)")
+    g.add_argument(
+        "--live",
+        action="store_true",
+        help="you tell each dialogue to your camera and microphone on the page, and NICO "
+        "perceives your recordings (implies --reward web and one participant; no story video)",
+    )
     g = p.add_argument_group("NICO's physical face")
     g.add_argument(
         "--robot-face",
@@ -274,6 +281,20 @@ def described(settings: dict[str, Any]) -> list[tuple[str, str, Any]]:
     return [(_SETTINGS[d][0], _SETTINGS[d][2].split(" (")[0], v) for d, v in settings.items()]
 
 
+def _live_settings(args: argparse.Namespace, settings: dict[str, Any], given: set[str]) -> None:
+    """``--live`` is one person rating in the browser: refuse an option that says otherwise."""
+    for dest, value in (("reward", "web"), ("participants", 1)):
+        if dest in given and getattr(args, dest) != value:
+            option = _SETTINGS[dest][0]
+            raise InvalidInput(
+                f"--live: one person tells the stories in the browser; leave {option} out "
+                f"(it is {value} with --live), not {option} {getattr(args, dest)}"
+            )
+        setattr(args, dest, value)
+        settings[dest] = value
+    args.no_video = settings["no_video"] = True  # the story video needs constant-rate clips
+
+
 def _cache(args: argparse.Namespace) -> Path:
     from nicosim.replay.models import default_cache
 
@@ -304,7 +325,10 @@ def replay_command(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     if args.resume and args.overwrite:
         raise InvalidInput("--resume and --overwrite contradict each other: choose one")
+    given = {d for d in ("reward", "participants") if hasattr(args, d)}
     settings = _settings(args)
+    if args.live:
+        _live_settings(args, settings, given)
     _check_numbers(args)
     if args.reward == "web" and args.participants != 1:
         raise InvalidInput(
@@ -410,7 +434,11 @@ def _replay_with(
 
     cache = _cache(args)
     models = ensure_models(cache, mcfg, progress=not args.quiet)
-    if args.data is None:
+    if args.live:
+        from affect.perception.encoder import Perception
+
+        recordings = page.recordings(Perception.load(models.perception))
+    elif args.data is None:
         key = mcfg.key("seed", "difficulty")
         folder = cache / f"participants-v2-{key}"  # v2: encoded reproducibly (ultrafast)
         recordings = synthetic_recordings(folder, mcfg.seed, args.difficulty)
@@ -479,7 +507,8 @@ def _participant_page(args: argparse.Namespace, users: Any, stories: Any) -> Any
 
     @contextlib.contextmanager
     def served() -> Any:
-        with serve_participant(args.out, users[0].pid, stories, args.host, args.port) as page:
+        where = (args.out, users[0].pid, stories, args.host, args.port)
+        with serve_participant(*where, live=args.live) as page:
             print(f"the participant's page: {page.url} (open it in a browser)", flush=True)
             yield page
 

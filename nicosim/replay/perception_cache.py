@@ -20,7 +20,7 @@ import fcntl
 import hashlib
 import os
 from pathlib import Path
-from typing import Final
+from typing import Final, Protocol
 
 import numpy as np
 
@@ -28,10 +28,20 @@ from affect.io import SaveFileError, load_npz, save_npz
 from affect.perception.clip import ClipInputs
 from affect.perception.encoder import Encoding, Perception
 
-__all__ = ["FORMAT", "PerceptionCache"]
+__all__ = ["FORMAT", "ClipEncoder", "PerceptionCache"]
 
 FORMAT: Final = "nicosim.perception_cache"
 _VERSION = 1
+
+
+class ClipEncoder(Protocol):
+    """What gives a session its clips' encodings instead of its own perception: this cache,
+    or a live participant's recordings (:class:`nicosim.study.live.LiveRecordings`, perceived
+    as they were uploaded)."""
+
+    def encode(self, video: Path, audio: Path | None = None) -> Encoding:
+        """The clip's encoding (raises as :meth:`Perception.encode`)."""
+        ...
 
 
 def _file_digest(path: Path, h: hashlib._Hash) -> None:

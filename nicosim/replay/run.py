@@ -141,9 +141,11 @@ def run_job(job: Job) -> list[DialogueRow]:
     torch.set_num_threads(1)  # tiny networks; the same result with any number of workers
     folder = job.out / job.user.pid
     perception = Perception.load(job.models.perception)
-    cache = None
+    cache: Any = None
     if job.perception_cache is not None:
         cache = PerceptionCache(job.perception_cache, perception, job.models.perception)
+    elif callable(getattr(job.recordings, "encode", None)):  # a live participant's uploads
+        cache = job.recordings
     participant: Any = ScriptedParticipant(job.oracle)
     if job.config.reward == "human":
         participant = HumanParticipant(job.input_fn or input)

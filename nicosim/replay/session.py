@@ -51,7 +51,7 @@ from nicosim.replay.log import (
     write_log,
 )
 from nicosim.replay.mirror import Mirror
-from nicosim.replay.perception_cache import PerceptionCache
+from nicosim.replay.perception_cache import ClipEncoder
 from nicosim.replay.raters import AnnotatorPanel
 from nicosim.replay.rating import Learner, rate_and_learn
 from nicosim.replay.state import ParticipantState
@@ -82,8 +82,9 @@ class Session:
     on_dialogue: Callable[[DialogueRow], None] | None = None
     condition: Condition = "full"
     """What NICO runs with (:mod:`nicosim.replay.conditions`)."""
-    perception_cache: PerceptionCache | None = None
-    """Where clips already perceived (in another run of a study) are found, or None."""
+    perception_cache: ClipEncoder | None = None
+    """Where clips already perceived (in another run of a study, or on a live participant's
+    upload) are found, or None."""
     mirror: Mirror = field(default_factory=lambda: Mirror(None))
     """Shows each face on NICO's physical face too (see :mod:`nicosim.replay.mirror`)."""
     rows: list[DialogueRow] = field(default_factory=list)

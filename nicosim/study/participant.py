@@ -156,13 +156,16 @@ class WebParticipant:
     Args:
         folder: the participant's output folder (``OUT/<pid>``).
         desk: where questions and answers meet the page.
+        videos: show each response's transition video before the face can be rated (a live
+            participant sees the face at once: the video would make them wait).
     """
 
     name = "web"
 
-    def __init__(self, folder: Path, desk: Desk) -> None:
+    def __init__(self, folder: Path, desk: Desk, videos: bool = True) -> None:
         self.folder = folder
         self.desk = desk
+        self.videos = videos
         self._head: Any = None
         self._pending_step: int | None = None
 
@@ -172,7 +175,7 @@ class WebParticipant:
 
         face = Path(context["face"])
         qid = face.stem
-        video = self.folder / RESPONSES_DIR / f"{qid}.mp4"
+        video = self.folder / RESPONSES_DIR / f"{qid}.mp4" if self.videos else face
         if not video.is_file():
             if self._head is None:
                 import nicosim  # noqa: F401  (chooses the GL back-end before MuJoCo loads)
@@ -232,17 +235,28 @@ class ParticipantPage:
     rater: WebParticipant
     url: str
     stop: Any
+    live: Any = None
+    """For a live participant: the :class:`~nicosim.study.live.LiveRecordings`, once made by
+    :meth:`recordings` (the page refuses uploads until then)."""
 
     def finish(self, summary: bool) -> None:
         """Tell the page the replay is over."""
         self.rater.desk.finish(summary)
 
+    def recordings(self, perception: Any) -> Any:
+        """The live participant's recordings, perceived by ``perception`` (the replay's)."""
+        from nicosim.study.live import LiveRecordings
+
+        self.live = LiveRecordings(self.rater.folder, self.rater.desk, perception)  # type: ignore[arg-type]
+        return self.live
+
 
 @contextlib.contextmanager
 def serve_participant(
-    out: Path, pid: str, stories: tuple[Story, Story], host: str, port: int
+    out: Path, pid: str, stories: tuple[Story, Story], host: str, port: int, live: bool = False
 ) -> Iterator[ParticipantPage]:
-    """Serve the page of participant ``pid`` of the replay into ``out`` while the block runs.
+    """Serve the page of participant ``pid`` of the replay into ``out`` while the block runs
+    (``live``: the person records each dialogue first, :mod:`nicosim.study.live`).
 
     Raises:
         InvalidInput: the address cannot be used.
@@ -252,18 +266,30 @@ def serve_participant(
     bound = bind(host, port)
     token = _token(out)
     total = len(stories[0]) + 2 * len(stories[1])
-    desk = Desk(plan_of(stories), total)
-    rater = WebParticipant(out / pid, desk)
-    stop = start_in_thread(participant_app(out, desk, token_hash(token), host), bound)
+    if live:
+        from nicosim.study.live import LiveDesk
+
+        desk: Desk = LiveDesk(plan_of(stories), total)
+    else:
+        desk = Desk(plan_of(stories), total)
+    rater = WebParticipant(out / pid, desk, videos=not live)
+    holder: list[ParticipantPage] = []
+    recordings = (lambda: holder[0].live) if live else None
+    app = participant_app(out, desk, token_hash(token), host, recordings)
+    stop = start_in_thread(app, bound)
+    holder.append(ParticipantPage(rater, f"{bound.url}/p/{token}", stop))
     try:
-        yield ParticipantPage(rater, f"{bound.url}/p/{token}", stop)
+        yield holder[0]
     finally:
         stop()
         rater.close()
 
 
-def participant_app(out: Path, desk: Desk, token_digest: str, host: str) -> Any:
-    """The ASGI application of the participant's page."""
+def participant_app(
+    out: Path, desk: Desk, token_digest: str, host: str, recordings: Any = None
+) -> Any:
+    """The ASGI application of the participant's page (``recordings``: a live participant's,
+    see :func:`nicosim.study.live.upload_route`)."""
     from starlette.applications import Starlette
     from starlette.requests import Request
     from starlette.responses import FileResponse, HTMLResponse, JSONResponse, Response
@@ -273,7 +299,7 @@ def participant_app(out: Path, desk: Desk, token_digest: str, host: str) -> Any:
     from nicosim.study.files import Refused, media_type, safe_file
     from nicosim.study.guard import BadRequest, answering, error, read_json_object, secure
 
-    page = static_file("participant.html")
+    page = static_file("live.html" if recordings is not None else "participant.html")
     no_store = {"Cache-Control": "no-store"}
 
     def check(request: Request) -> None:
@@ -333,4 +359,10 @@ def participant_app(out: Path, desk: Desk, token_digest: str, host: str) -> Any:
         Route("/p/{token}/answer", guarded(answer_route), methods=["POST"]),
         Route("/p/{token}/out/{path:path}", guarded(out_route)),
     ]
+    if recordings is not None:
+        from nicosim.study.live import LiveDesk, upload_route
+
+        assert isinstance(desk, LiveDesk)
+        upload = upload_route(desk, check, recordings)
+        routes.append(Route("/p/{token}/recording/{step}", guarded(upload), methods=["POST"]))
     return secure(Starlette(routes=routes), host)
