@@ -45,6 +45,7 @@ import numpy as np
 import numpy.typing as npt
 
 from affect.errors import InvalidInput
+from affect.io import atomic_write
 from affect.media import MediaError, read_audio
 from affect.perception.audio import audio_mels, prepare
 from affect.perception.clip import ClipInputs
@@ -93,8 +94,9 @@ class Decoded:
     """Frames the camera delivered."""
 
 
-def decode_recording(path: Path, sample_rate: int = 16000) -> Decoded:
-    """Decode a recording (any container PyAV reads; the browser's WebM) at :data:`FPS`.
+def decode_recording(path: Path, sample_rate: int = 16000, label: str = "") -> Decoded:
+    """Decode a recording (any container PyAV reads; the browser's WebM) at :data:`FPS`;
+    ``label`` names it in messages (default: the file's name).
 
     Raises:
         RecordingRefused: not decodable, no picture or no sound, or shorter than
@@ -102,10 +104,11 @@ def decode_recording(path: Path, sample_rate: int = 16000) -> Decoded:
     """
     import av
 
+    label = label or path.name
     try:
         with av.open(str(path)) as c:
             if not c.streams.video:
-                raise RecordingRefused(f"{path.name}: the recording has no picture (no camera?)")
+                raise RecordingRefused(f"{label}: the recording has no picture (no camera?)")
             stream = c.streams.video[0]
             stream.thread_type = "AUTO"
             timed: list[tuple[float, npt.NDArray[np.uint8]]] = []
@@ -114,9 +117,9 @@ def decode_recording(path: Path, sample_rate: int = 16000) -> Decoded:
                     continue
                 timed.append((float(frame.pts * frame.time_base), frame.to_ndarray(format="rgb24")))
     except av.FFmpegError as exc:
-        raise RecordingRefused(f"{path.name}: not a recording NICO can read ({exc})") from None
+        raise RecordingRefused(f"{label}: not a recording NICO can read ({exc})") from None
     if not timed:
-        raise RecordingRefused(f"{path.name}: the recording holds no picture")
+        raise RecordingRefused(f"{label}: the recording holds no picture")
     timed.sort(key=lambda tf: tf[0])
     start = timed[0][0]
     times = np.array([t - start for t, _ in timed])
@@ -124,7 +127,7 @@ def decode_recording(path: Path, sample_rate: int = 16000) -> Decoded:
     seconds = float(times[-1]) + step
     if seconds < MIN_SECONDS:
         raise RecordingRefused(
-            f"{path.name}: the recording is {seconds:.1f} s long; tell the whole dialogue "
+            f"{label}: the recording is {seconds:.1f} s long; tell the whole dialogue "
             f"(at least {MIN_SECONDS:g} s)"
         )
     ticks = np.arange(int(np.floor(seconds * FPS))) * step
@@ -134,27 +137,30 @@ def decode_recording(path: Path, sample_rate: int = 16000) -> Decoded:
     try:
         audio = read_audio(path, sample_rate)
     except MediaError as exc:
+        why = str(exc).removeprefix(f"{path}: ")  # the scratch file's name means nothing to them
         raise RecordingRefused(
-            f"{path.name}: the recording has no usable sound (no microphone?): {exc}"
+            f"{label}: the recording has no usable sound, no microphone? ({why})"
         ) from None
     return Decoded(frames, audio, seconds, len(timed))
 
 
 def perceive_recording(
-    perception: Perception, path: Path, detector: FaceDetector | None = None
+    perception: Perception, path: Path, detector: FaceDetector | None = None, label: str = ""
 ) -> Encoding:
-    """The perception's encoding of a recording, windows aligned as for a clip file.
+    """The perception's encoding of a recording, windows aligned as for a clip file
+    (``label``: its name in messages).
 
     Raises:
         RecordingRefused: see :func:`decode_recording`; also no face in it.
     """
     fcfg, acfg = perception.face_config, perception.checkpoint.audio_config
-    d = decode_recording(path, acfg.sample_rate)
+    label = label or path.name
+    d = decode_recording(path, acfg.sample_rate, label)
     n = fcfg.frames_per_mean
     prepare(acfg)
     try:
-        fw = face_windows(d.frames, fcfg, path.name, detector or FaceDetector(fcfg))
-        mels = audio_mels(d.audio, path.name, acfg, FPS, n, fw.n_frames // n)
+        fw = face_windows(d.frames, fcfg, label, detector or FaceDetector(fcfg))
+        mels = audio_mels(d.audio, label, acfg, FPS, n, fw.n_frames // n)
     except (NoFaceError, MediaError) as exc:
         raise RecordingRefused(
             f"NICO could not see your face in the recording ({exc}): sit facing the camera, "
@@ -162,7 +168,7 @@ def perceive_recording(
         ) from None
     keep = fw.window_index < len(mels)
     if not np.any(keep):
-        raise RecordingRefused(f"{path.name}: the sound ends before the first face window")
+        raise RecordingRefused(f"{label}: the sound ends before the first face window")
     idx = fw.window_index[keep]
     ci = ClipInputs(
         faces=fw.means[keep],
@@ -254,6 +260,8 @@ class LiveRecordings:
         self._detector = FaceDetector(perception.face_config)
         self._encodings: dict[Path, Encoding] = {}
         self._lock = threading.Lock()  # one upload perceived at a time
+        for stale in (self.folder / RECORDINGS_DIR).glob(".*.webm.part"):  # a kill mid-check
+            stale.unlink(missing_ok=True)
         self._warm_up()
 
     @property
@@ -296,14 +304,12 @@ class LiveRecordings:
         phase, index, _, _ = self.desk.plan[step]
         target = self.path(phase, index)
         target.parent.mkdir(parents=True, exist_ok=True)
-        with self._lock, _scratch(target) as scratch:
+        with self._lock, _scratch(target) as scratch:  # perceived before it is kept
             scratch.write_bytes(body)
-            encoding = perceive_recording(self.perception, scratch, self._detector)
-            with scratch.open("rb+") as fh:
-                os.fsync(fh.fileno())
-            os.chmod(scratch, 0o666 & ~_umask())
-            os.replace(scratch, target)  # whole, or not there at all
-            _fsync_dir(target.parent)
+            encoding = perceive_recording(self.perception, scratch, self._detector, target.name)
+        with atomic_write(target, "wb") as fh:  # whole, or not there at all
+            fh.write(body)
+        with self._lock:
             self._encodings[target] = encoding
         self.desk.deliver(step, target, digest)
         return target
@@ -334,20 +340,6 @@ def _scratch(target: Path) -> Iterator[Path]:
     finally:
         with contextlib.suppress(FileNotFoundError):
             path.unlink()
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _fsync_dir(folder: Path) -> None:
-    fd = os.open(folder, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
 
 
 def upload_route(desk: LiveDesk, check: Any, recordings: Any) -> Any:
@@ -404,6 +396,8 @@ def upload_route(desk: LiveDesk, check: Any, recordings: Any) -> Any:
                 raise BadRequest(422, str(exc)) from None
             outcome = "stored"
         await asyncio.to_thread(desk.wait_for_face, step)
-        return JSONResponse({"outcome": outcome, **desk.snapshot()}, headers={"Cache-Control": "no-store"})
+        return JSONResponse(
+            {"outcome": outcome, **desk.snapshot()}, headers={"Cache-Control": "no-store"}
+        )
 
     return route
