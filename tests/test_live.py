@@ -185,7 +185,12 @@ def test_a_person_tells_nico_the_story_through_the_camera(
     assert [r["status"] for r in rows] == ["ok"] * 3
     assert [r["participant_answer"] for r in rows[:2]] == ["yes", "no"]
     assert [r["reward"] for r in rows[:2]] == [1.0, 0.0]
-    assert sorted(json.loads((folder / "ratings.json").read_text())) == ["0", "1", "2", "2-baseline"]
+    assert sorted(json.loads((folder / "ratings.json").read_text())) == [
+        "0",
+        "1",
+        "2",
+        "2-baseline",
+    ]
     import av
 
     for r in rows:  # each recording kept as the browser made it, and perceived

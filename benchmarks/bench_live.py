@@ -1,0 +1,198 @@
+"""Live participant benchmark: from the end of an upload to NICO's new face, on the real server.
+
+The server is the real command (``nicosim replay --live --port 0``, its own process, on
+127.0.0.1). The recording is a 5 s WebM (VP8 video at 25 fps, 640x480, Opus audio), as a
+browser's MediaRecorder writes it: the astronaut's face moving on a webcam frame
+(scikit-image's public-domain NASA portrait) telling a sentence spoken by espeak-ng. For each
+training dialogue this process uploads it (a plain HTTP client, as the page's ``fetch``), and
+times from the moment the last byte of the body is sent until NICO's face (the PNG the page
+shows) has arrived: the answer to the upload comes once the recording is decoded, perceived
+(MCCNN), fed to the Perception GWR, the memory and the mood, and the actor's face is rendered
+by MuJoCo; then one more request fetches the image, as the page does. Then it rates the face
+(appropriate) and NICO learns before asking for the next dialogue.
+
+Prints ONE JSON line: ``median_s``, ``p90_s``, ``first_s``, ``max_s`` over ``--uploads``
+dialogues (default 8), the recording's length, the models (``--cache`` and the options that
+built them: by default the tiny test models, which have the default networks' architecture
+and size but are trained on 2 actors for one epoch, so their Perception GWR has few nodes),
+the machine's load average and cpus.
+
+    PYTHONPATH=$PWD .venv/bin/python benchmarks/bench_live.py [--cache DIR] [--uploads N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import http.client
+import json
+import os
+import queue
+import re
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests.live_media's makers
+
+import numpy as np
+
+from tests.live_media import speech, write_webm
+
+TINY = [
+    "--actors", "2", "--statements", "1", "--epochs-vision", "1", "--epochs-audio", "1",
+    "--epochs-joint", "1", "--gwr-epochs", "3", "--expression-episodes", "40",
+]  # fmt: skip
+SECONDS = 5.0
+
+
+def _story(path: Path, title: str, n: int) -> Path:
+    text = f'format = 1\ntitle = "{title}"\n'
+    for k in range(n):
+        emotion = ("happiness", "sadness", "anger", "surprise")[k % 4]
+        text += (
+            f'\n[[dialogue]]\ntext = "Dialogue {k + 1}."\nemotion = "{emotion}"\nduration = 5.0\n'
+        )
+    path.write_text(text)
+    return path
+
+
+def _start(cmd: list[str]) -> tuple[subprocess.Popen[str], str]:
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines: queue.Queue[str] = queue.Queue()
+
+    def read() -> None:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            lines.put(line)
+
+    threading.Thread(target=read, daemon=True).start()
+    deadline = time.monotonic() + 1800  # the models may be built first
+    while time.monotonic() < deadline:
+        try:
+            line = lines.get(timeout=0.5)
+        except queue.Empty:
+            if proc.poll() is not None:
+                raise SystemExit(
+                    f"the live replay stopped: {proc.stderr.read() if proc.stderr else ''}"
+                )
+            continue
+        if m := re.match(r"the participant's page: (\S+)", line):
+            return proc, m[1]
+    proc.kill()
+    raise SystemExit("the live replay printed no link")
+
+
+class Client:
+    """One keep-alive connection to the page's server, as a browser holds."""
+
+    def __init__(self, url: str) -> None:
+        base, token = url.split("/p/", 1)
+        host, port = base.removeprefix("http://").rsplit(":", 1)
+        self.conn = http.client.HTTPConnection(host, int(port), timeout=600)
+        self.prefix = f"/p/{token}"
+
+    def get(self, path: str) -> bytes:
+        self.conn.request("GET", self.prefix + path)
+        r = self.conn.getresponse()
+        body = r.read()
+        if r.status != 200:
+            raise SystemExit(f"GET {path}: {r.status} {body[:200]!r}")
+        return body
+
+    def state(self) -> dict[str, Any]:
+        return dict(json.loads(self.get("/state")))
+
+    def upload(self, step: int, body: bytes) -> tuple[float, dict[str, Any]]:
+        """Send the recording; the time its last byte left, and the answer."""
+        self.conn.putrequest("POST", f"{self.prefix}/recording/{step}")
+        self.conn.putheader("Content-Type", "video/webm")
+        self.conn.putheader("Content-Length", str(len(body)))
+        self.conn.endheaders()
+        self.conn.send(body)
+        sent = time.perf_counter()
+        r = self.conn.getresponse()
+        answer = json.loads(r.read())
+        if r.status != 200:
+            raise SystemExit(f"upload {step}: {r.status} {answer}")
+        return sent, dict(answer)
+
+    def answer(self, qid: str, given: str) -> None:
+        payload = json.dumps({"question": qid, "answer": given})
+        self.conn.request(
+            "POST", self.prefix + "/answer", payload, {"Content-Type": "application/json"}
+        )
+        r = self.conn.getresponse()
+        r.read()
+        if r.status != 200:
+            raise SystemExit(f"answer: {r.status}")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("--cache", type=Path, help="models cache (default $NICOSIM_CACHE)")
+    p.add_argument("--uploads", type=int, default=8, help="timed dialogues (default 8)")
+    p.add_argument(
+        "--default-models", action="store_true", help="the default models, not the tiny ones"
+    )
+    args = p.parse_args()
+    cache = args.cache or Path(os.environ.get("NICOSIM_CACHE", ""))
+    if not str(cache):
+        raise SystemExit("give --cache or set NICOSIM_CACHE")
+    with tempfile.TemporaryDirectory(prefix="bench-live-") as tmp:
+        root = Path(tmp)
+        voice = speech(root / "speech.wav")
+        body = write_webm(root / "take.webm", SECONDS, sound=voice).read_bytes()
+        models = [] if args.default_models else TINY
+        cmd = [sys.executable, "-m", "nicosim.cli", "replay", "--live", "--out", str(root / "out"),
+               "--port", "0", "--cache", str(cache), "--quiet", *models,
+               "--training-story", str(_story(root / "t.toml", "Bench", args.uploads)),
+               "--evaluation-story", str(_story(root / "e.toml", "Bench eval", 1))]  # fmt: skip
+        proc, url = _start(cmd)
+        try:
+            client = Client(url)
+            latencies: list[float] = []
+            for step in range(args.uploads):
+                while (state := client.state())["status"] != "record":
+                    time.sleep(0.05)
+                assert state["record"]["step"] == step
+                sent, answer = client.upload(step, body)
+                question = answer["question"]["id"]
+                face = client.get(f"/face/{question}")
+                latencies.append(time.perf_counter() - sent)
+                assert face.startswith(b"\x89PNG")
+                client.answer(question, "yes")
+            rows = [
+                json.loads(x) for x in (root / "out" / "P1" / "log.jsonl").read_text().splitlines()
+            ]
+        finally:
+            proc.send_signal(signal.SIGKILL)
+            proc.wait(30)
+    windows = [r["windows"] for r in rows]
+    result = {
+        "benchmark": "live",
+        "recording_s": SECONDS,
+        "recording_bytes": len(body),
+        "uploads": len(latencies),
+        "median_s": round(statistics.median(latencies), 3),
+        "p90_s": round(float(np.percentile(latencies, 90)), 3),
+        "first_s": round(latencies[0], 3),
+        "max_s": round(max(latencies), 3),
+        "windows_per_recording": windows,
+        "models": "default" if args.default_models else "tiny (" + " ".join(TINY) + ")",
+        "cache": str(cache),
+        "load_average": [round(x, 2) for x in os.getloadavg()],
+        "cpus": os.cpu_count(),
+    }
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
