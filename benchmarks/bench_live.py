@@ -78,9 +78,8 @@ def _start(cmd: list[str]) -> tuple[subprocess.Popen[str], str]:
             line = lines.get(timeout=0.5)
         except queue.Empty:
             if proc.poll() is not None:
-                raise SystemExit(
-                    f"the live replay stopped: {proc.stderr.read() if proc.stderr else ''}"
-                )
+                err = proc.stderr.read() if proc.stderr else ""
+                raise SystemExit(f"the live replay stopped: {err}") from None
             continue
         if m := re.match(r"the participant's page: (\S+)", line):
             return proc, m[1]

@@ -61,6 +61,8 @@ TABLE: list[tuple[list[str], str, tuple[str, ...]]] = [
     (["replay", "--out", "r"], "--gwr-epochs", ("0", "x")),
     (["replay", "--out", "r"], "--expression-episodes", ("0", "x")),
     (["replay", "--out", "r"], "--reward", ("nope",)),
+    (["replay", "--out", "r", "--live"], "--reward", ("human", "scripted")),
+    (["replay", "--out", "r", "--live"], "--participants", ("2",)),
     (["replay", "--out", "r"], "--dataset", ("nope",)),
     (["replay", "--out", "r"], "--data", ("no/such", "empty")),
     (["replay", "--out", "r"], "--training-story", ("no_such.toml", "bad.toml")),

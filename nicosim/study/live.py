@@ -115,7 +115,8 @@ def decode_recording(path: Path, sample_rate: int = 16000, label: str = "") -> D
             for frame in c.decode(stream):
                 if frame.pts is None or frame.time_base is None:
                     continue
-                timed.append((float(frame.pts * frame.time_base), frame.to_ndarray(format="rgb24")))
+                rgb = np.asarray(frame.to_ndarray(format="rgb24"), np.uint8)
+                timed.append((float(frame.pts * frame.time_base), rgb))
     except av.FFmpegError as exc:
         raise RecordingRefused(f"{label}: not a recording NICO can read ({exc})") from None
     if not timed:
