@@ -118,7 +118,7 @@ def _fake_media(media: dict[str, Path]) -> list[str]:
     ]
 
 
-def _record(page: Any, seconds: float = 1.8) -> None:
+def _record(page: Any, seconds: float = 2.5) -> None:
     """Tell the dialogue to the camera: Record, speak, Stop; wait for NICO's face."""
     page.wait_for_selector("body[data-ready=record]", timeout=120000)
     page.click("#start")

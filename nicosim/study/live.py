@@ -122,10 +122,18 @@ def decode_recording(path: Path, sample_rate: int = 16000, label: str = "") -> D
     if not timed:
         raise RecordingRefused(f"{label}: the recording holds no picture")
     timed.sort(key=lambda tf: tf[0])
+    try:
+        audio = read_audio(path, sample_rate)
+    except MediaError as exc:
+        why = str(exc).removeprefix(f"{path}: ")  # the scratch file's name means nothing to them
+        raise RecordingRefused(
+            f"{label}: the recording has no usable sound, no microphone? ({why})"
+        ) from None
     start = timed[0][0]
     times = np.array([t - start for t, _ in timed])
     step = 1.0 / FPS
-    seconds = float(times[-1]) + step
+    # A camera that stalls (a busy machine) still showed its last frame until the end.
+    seconds = max(float(times[-1]) + step, len(audio) / sample_rate)
     if seconds < MIN_SECONDS:
         raise RecordingRefused(
             f"{label}: the recording is {seconds:.1f} s long; tell the whole dialogue "
@@ -135,13 +143,6 @@ def decode_recording(path: Path, sample_rate: int = 16000, label: str = "") -> D
     # The frame on screen at each tick: the latest one shown at or before it.
     index = np.searchsorted(times, ticks + 1e-6, side="right") - 1
     frames = [timed[max(0, int(i))][1] for i in index]
-    try:
-        audio = read_audio(path, sample_rate)
-    except MediaError as exc:
-        why = str(exc).removeprefix(f"{path}: ")  # the scratch file's name means nothing to them
-        raise RecordingRefused(
-            f"{label}: the recording has no usable sound, no microphone? ({why})"
-        ) from None
     return Decoded(frames, audio, seconds, len(timed))
 
 
