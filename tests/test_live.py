@@ -201,6 +201,8 @@ def test_a_person_tells_nico_the_story_through_the_camera(
             assert codecs == {"video": "vp8", "audio": "opus"}
         assert r["windows"] >= 2 and len(r["perceived"]) == r["windows"]
     assert not list((folder / "recordings").glob(".*"))  # no scratch left behind
+    assert "a person at the camera" in (out / "summary.json").read_text()
+    assert (out / "index.html").is_file()
 
 
 @pytest.fixture(scope="module")

@@ -365,6 +365,13 @@ def replay_command(args: argparse.Namespace) -> int:
             recordings = DatasetRecordings(index)
         else:
             users = default_participants(args.participants, args.seed)
+        if args.live:  # a person: they show what each dialogue asks (the annotators' premise)
+            from dataclasses import replace
+
+            from nicosim.replay.users import ExpressivityProfile
+
+            person = ExpressivityProfile(1.0, description="a person at the camera (--live)")
+            users = [replace(users[0], actor="camera", profile=person)]
         mcfg = ModelsConfig(
             seed=args.seed if args.model_seed is None else args.model_seed,
             dataset=args.dataset if args.data is not None else "synthetic",

@@ -44,7 +44,6 @@ from typing import Any, Final
 import numpy as np
 import numpy.typing as npt
 
-from affect.errors import InvalidInput
 from affect.io import atomic_write
 from affect.media import MediaError, read_audio
 from affect.perception.audio import audio_mels, prepare
@@ -78,8 +77,9 @@ UPLOAD_WAIT_S: Final = 60.0
 """How long an upload's request waits for NICO's face before it says "look again"."""
 
 
-class RecordingRefused(InvalidInput):
-    """An upload that is not kept; the message is shown to the person on the page."""
+class RecordingRefused(MediaError):
+    """An upload that is not kept; the message is shown to the person on the page (a
+    :class:`~affect.media.MediaError`, so a session meeting one skips the dialogue)."""
 
 
 @dataclass(frozen=True)
