@@ -12,7 +12,10 @@ by MuJoCo; then one more request fetches the image, as the page does. Then it ra
 (appropriate) and NICO learns before asking for the next dialogue.
 
 Prints ONE JSON line: ``median_s``, ``p90_s``, ``first_s``, ``max_s`` over ``--uploads``
-dialogues (default 8), the recording's length, the models (``--cache`` and the options that
+dialogues (default 8); ``server_median_s``, the median of each stage the server reports in
+its ``Server-Timing`` header (``decode``, ``faces``: detection and crops, ``network``: the
+MCCNN, ``nico``: memory, mood, actor, MuJoCo's render until the face is ready); the
+recording's length, the models (``--cache`` and the options that
 built them: by default the tiny test models, which have the default networks' architecture
 and size but are trained on 2 actors for one epoch, so their Perception GWR has few nodes),
 the machine's load average and cpus.
@@ -107,8 +110,9 @@ class Client:
     def state(self) -> dict[str, Any]:
         return dict(json.loads(self.get("/state")))
 
-    def upload(self, step: int, body: bytes) -> tuple[float, dict[str, Any]]:
-        """Send the recording; the time its last byte left, and the answer."""
+    def upload(self, step: int, body: bytes) -> tuple[float, dict[str, Any], dict[str, float]]:
+        """Send the recording; the time its last byte left, the answer, and the server's
+        ``Server-Timing`` (seconds by stage)."""
         self.conn.putrequest("POST", f"{self.prefix}/recording/{step}")
         self.conn.putheader("Content-Type", "video/webm")
         self.conn.putheader("Content-Length", str(len(body)))
@@ -119,7 +123,12 @@ class Client:
         answer = json.loads(r.read())
         if r.status != 200:
             raise SystemExit(f"upload {step}: {r.status} {answer}")
-        return sent, dict(answer)
+        stages = {}
+        for part in (r.getheader("Server-Timing") or "").split(","):
+            name, _, dur = part.strip().partition(";dur=")
+            if dur:
+                stages[name] = float(dur) / 1000
+        return sent, dict(answer), stages
 
     def answer(self, qid: str, given: str) -> None:
         payload = json.dumps({"question": qid, "answer": given})
@@ -158,11 +167,14 @@ def main() -> None:
         try:
             client = Client(url)
             latencies: list[float] = []
+            stages: dict[str, list[float]] = {}
             for step in range(args.uploads):
                 while (state := client.state())["status"] != "record":
                     time.sleep(0.05)
                 assert state["record"]["step"] == step
-                sent, answer = client.upload(step, body)
+                sent, answer, timing = client.upload(step, body)
+                for name, value in timing.items():
+                    stages.setdefault(name, []).append(value)
                 question = answer["question"]["id"]
                 face = client.get(f"/face/{question}")
                 latencies.append(time.perf_counter() - sent)
@@ -185,6 +197,7 @@ def main() -> None:
         "first_s": round(latencies[0], 3),
         "max_s": round(max(latencies), 3),
         "windows_per_recording": windows,
+        "server_median_s": {k: round(statistics.median(v), 3) for k, v in stages.items()},
         "models": "default" if args.default_models else "tiny (" + " ".join(TINY) + ")",
         "cache": str(cache),
         "load_average": [round(x, 2) for x in os.getloadavg()],

@@ -36,6 +36,7 @@ import hashlib
 import os
 import tempfile
 import threading
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -147,21 +148,29 @@ def decode_recording(path: Path, sample_rate: int = 16000, label: str = "") -> D
 
 
 def perceive_recording(
-    perception: Perception, path: Path, detector: FaceDetector | None = None, label: str = ""
+    perception: Perception,
+    path: Path,
+    detector: FaceDetector | None = None,
+    label: str = "",
+    seconds: dict[str, float] | None = None,
 ) -> Encoding:
     """The perception's encoding of a recording, windows aligned as for a clip file
-    (``label``: its name in messages).
+    (``label``: its name in messages; ``seconds``, if given, receives the time of each stage:
+    ``decode``, ``faces``, ``network``).
 
     Raises:
         RecordingRefused: see :func:`decode_recording`; also no face in it.
     """
     fcfg, acfg = perception.face_config, perception.checkpoint.audio_config
     label = label or path.name
+    clock = {"start": time.perf_counter()}
     d = decode_recording(path, acfg.sample_rate, label)
+    clock["decode"] = time.perf_counter()
     n = fcfg.frames_per_mean
     prepare(acfg)
     try:
         fw = face_windows(d.frames, fcfg, label, detector or FaceDetector(fcfg))
+        clock["faces"] = time.perf_counter()
         mels = audio_mels(d.audio, label, acfg, FPS, n, fw.n_frames // n)
     except (NoFaceError, MediaError) as exc:
         raise RecordingRefused(
@@ -180,7 +189,12 @@ def perceive_recording(
         frames_without_face=fw.frames_without_face,
         windows_dropped=fw.windows_dropped + int(np.sum(~keep)),
     )
-    return perception.encode_inputs(ci)
+    encoding = perception.encode_inputs(ci)
+    clock["network"] = time.perf_counter()
+    if seconds is not None:
+        stages = list(clock.items())
+        seconds |= {k: t - stages[i][1] for i, (k, t) in enumerate(stages[1:])}
+    return encoding
 
 
 class LiveDesk(Desk):
@@ -297,8 +311,11 @@ class LiveRecordings:
                 return kept
             return perceive_recording(self.perception, Path(video), self._detector)
 
-    def accept(self, step: int, body: bytes, digest: str) -> Path:
-        """Check an upload for ``step``; keep it and hand it to the session.
+    def accept(
+        self, step: int, body: bytes, digest: str, seconds: dict[str, float] | None = None
+    ) -> Path:
+        """Check an upload for ``step``; keep it and hand it to the session (``seconds``:
+        see :func:`perceive_recording`).
 
         Raises:
             RecordingRefused: the recording cannot be used (nothing is kept or advanced).
@@ -308,7 +325,9 @@ class LiveRecordings:
         target.parent.mkdir(parents=True, exist_ok=True)
         with self._lock, _scratch(target) as scratch:  # perceived before it is kept
             scratch.write_bytes(body)
-            encoding = perceive_recording(self.perception, scratch, self._detector, target.name)
+            encoding = perceive_recording(
+                self.perception, scratch, self._detector, target.name, seconds
+            )
         with atomic_write(target, "wb") as fh:  # whole, or not there at all
             fh.write(body)
         with self._lock:
@@ -371,6 +390,7 @@ def upload_route(desk: LiveDesk, check: Any, recordings: Any) -> Any:
         if declared > MAX_BYTES:
             raise BadRequest(413, f"the recording is larger than {MAX_BYTES // 2**20} MB")
         sent_digest = request.headers.get("x-recording-sha256", "").strip().lower()
+        seconds: dict[str, float] = {}
         body = bytearray()
         try:
             async for chunk in request.stream():
@@ -393,13 +413,16 @@ def upload_route(desk: LiveDesk, check: Any, recordings: Any) -> Any:
             return JSONResponse({"error": "not the dialogue NICO asks for", **desk.snapshot()}, 409)
         else:
             try:
-                await asyncio.to_thread(live.accept, step, bytes(body), digest)
+                await asyncio.to_thread(live.accept, step, bytes(body), digest, seconds)
             except RecordingRefused as exc:
                 raise BadRequest(422, str(exc)) from None
             outcome = "stored"
+        t = time.perf_counter()
         await asyncio.to_thread(desk.wait_for_face, step)
-        return JSONResponse(
-            {"outcome": outcome, **desk.snapshot()}, headers={"Cache-Control": "no-store"}
-        )
+        seconds["nico"] = time.perf_counter() - t
+        # Where the time went, as a browser's developer tools show it (and the benchmark reads).
+        timing = ", ".join(f"{k};dur={1000 * v:.1f}" for k, v in seconds.items())
+        headers = {"Cache-Control": "no-store", "Server-Timing": timing}
+        return JSONResponse({"outcome": outcome, **desk.snapshot()}, headers=headers)
 
     return route
