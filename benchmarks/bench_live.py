@@ -113,6 +113,7 @@ class Client:
     def upload(self, step: int, body: bytes) -> tuple[float, dict[str, Any], dict[str, float]]:
         """Send the recording; the time its last byte left, the answer, and the server's
         ``Server-Timing`` (seconds by stage)."""
+        self.conn.close()  # idle while the person spoke: the server closed it (keep-alive 5 s)
         self.conn.putrequest("POST", f"{self.prefix}/recording/{step}")
         self.conn.putheader("Content-Type", "video/webm")
         self.conn.putheader("Content-Length", str(len(body)))
@@ -130,6 +131,16 @@ class Client:
                 stages[name] = float(dur) / 1000
         return sent, dict(answer), stages
 
+    def preview(self, step: int, body: bytes) -> None:
+        """Send the recording so far, as the page does while the person speaks."""
+        self.conn.request(
+            "POST", f"{self.prefix}/recording/{step}/preview", body, {"Content-Type": "video/webm"}
+        )
+        r = self.conn.getresponse()
+        r.read()
+        if r.status != 204:
+            raise SystemExit(f"preview {step}: {r.status}")
+
     def answer(self, qid: str, given: str) -> None:
         payload = json.dumps({"question": qid, "answer": given})
         self.conn.request(
@@ -141,6 +152,27 @@ class Client:
             raise SystemExit(f"answer: {r.status}")
 
 
+def _speak(side: Client, step: int, body: bytes) -> None:
+    """The recording's 5 s, with the page's previews: every 0.5 s the recording so far is
+    sent on another connection, unless the previous preview is still being answered."""
+    ticks = int(SECONDS / 0.5)
+    busy = threading.Event()
+
+    def send(prefix: bytes) -> None:
+        try:
+            side.preview(step, prefix)
+        finally:
+            busy.clear()
+
+    started = time.perf_counter()
+    for k in range(1, ticks):
+        time.sleep(max(0.0, started + 0.5 * k - time.perf_counter()))
+        if not busy.is_set():
+            busy.set()
+            threading.Thread(target=send, args=(body[: len(body) * k // ticks],)).start()
+    time.sleep(max(0.0, started + SECONDS - time.perf_counter()))
+
+
 def main() -> None:
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -149,6 +181,9 @@ def main() -> None:
     p.add_argument("--uploads", type=int, default=8, help="timed dialogues (default 8)")
     p.add_argument(
         "--default-models", action="store_true", help="the default models, not the tiny ones"
+    )
+    p.add_argument(
+        "--no-previews", action="store_true", help="upload only at the end (no page previews)"
     )
     args = p.parse_args()
     cache = args.cache or Path(os.environ.get("NICOSIM_CACHE", ""))
@@ -165,13 +200,15 @@ def main() -> None:
                "--evaluation-story", str(_story(root / "e.toml", "Bench eval", 1))]  # fmt: skip
         proc, url = _start(cmd)
         try:
-            client = Client(url)
+            client, side = Client(url), Client(url)
             latencies: list[float] = []
             stages: dict[str, list[float]] = {}
             for step in range(args.uploads):
                 while (state := client.state())["status"] != "record":
                     time.sleep(0.05)
                 assert state["record"]["step"] == step
+                if not args.no_previews:
+                    _speak(side, step, body)
                 sent, answer, timing = client.upload(step, body)
                 for name, value in timing.items():
                     stages.setdefault(name, []).append(value)
@@ -192,6 +229,7 @@ def main() -> None:
         "recording_s": SECONDS,
         "recording_bytes": len(body),
         "uploads": len(latencies),
+        "previews": not args.no_previews,
         "median_s": round(statistics.median(latencies), 3),
         "p90_s": round(float(np.percentile(latencies, 90)), 3),
         "first_s": round(latencies[0], 3),

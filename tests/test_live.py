@@ -302,3 +302,32 @@ def test_bad_uploads_are_refused_and_lose_nothing(
     assert (got, again["outcome"], again["question"]) == (200, "duplicate", answer["question"])
     assert (folder / "recordings" / "training-01.webm").read_bytes() == good
     assert [p.name for p in (folder / "recordings").iterdir()] == ["training-01.webm"]
+
+
+def test_previews_leave_the_perception_exactly_as_without(
+    media: dict[str, Path], tiny_models: Path, tmp_path: Path
+) -> None:
+    """The faces found in the page's previews (the recording so far, cut anywhere) are reused
+    by the upload's perception, which then gives exactly what it gives from scratch."""
+    import numpy as np
+
+    from affect.perception.encoder import Perception
+    from nicosim.study.live import LiveDesk, LiveRecordings, perceive_recording
+
+    (checkpoint,) = tiny_models.glob("perception-*/mccnn.pt")
+    perception = Perception.load(checkpoint)
+    body = media["good"].read_bytes()
+    desk = LiveDesk([("training", 0, "I won!", "happiness")], 1)
+    live = LiveRecordings(tmp_path / "P1", desk, perception)
+    cold = perceive_recording(perception, media["good"])
+    for cut in (0.3, 0.55, 0.8):  # not on frame boundaries: the last frame is cut
+        live.preview(0, body[: int(len(body) * cut)])
+    assert live._known[0].known  # the previews found faces
+    desk.recording = 0
+    seconds: dict[str, float] = {}
+    kept = live.accept(0, body, "digest", seconds)
+    warm = live.encode(kept)
+    assert set(seconds) == {"decode", "faces", "network"}
+    assert np.array_equal(warm.inputs.faces, cold.inputs.faces)
+    assert np.array_equal(warm.features, cold.features)
+    assert list((tmp_path / "P1" / "recordings").iterdir()) == [kept]  # no preview kept

@@ -44,7 +44,7 @@ def test_frames_are_resampled_by_their_times(tmp_path: Path) -> None:
     assert d.source_frames == len(SHOWN)
     # The sound lasts longer than the last frame: the camera showed it until the end.
     assert len(d.frames) == int(d.seconds * FPS) and 1.6 <= d.seconds < 1.7
-    levels = [int(round(float(f.mean()))) for f in d.frames]
+    levels = [round(float(f.mean())) for f in d.frames]
     for k, level in enumerate(levels):
         shown = [g for ms, g in SHOWN if ms <= 1000 * k / FPS + 1e-3][-1]
         assert abs(level - shown) <= 3, (k, level, shown)

@@ -40,7 +40,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Final
+from typing import Any, Final, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -50,7 +50,7 @@ from affect.media import MediaError, read_audio
 from affect.perception.audio import audio_mels, prepare
 from affect.perception.clip import ClipInputs
 from affect.perception.encoder import Encoding, Perception
-from affect.perception.faces import FaceDetector, NoFaceError, face_windows
+from affect.perception.faces import Box, FaceDetector, NoFaceError, face_windows
 from nicosim.replay.users import Recording, SyntheticUser
 from nicosim.study.participant import Desk
 
@@ -90,14 +90,21 @@ class Decoded:
     frames: list[npt.NDArray[np.uint8]]
     audio: npt.NDArray[np.float32]
     seconds: float
-    """The video's duration (first to last frame, plus one frame)."""
+    """The recording's duration (its last frame held until its sound ends)."""
     source_frames: int
     """Frames the camera delivered."""
+    shown: dict[int, float]
+    """``id`` of each frame array -> its time in the stream (which frame it is)."""
 
 
-def decode_recording(path: Path, sample_rate: int = 16000, label: str = "") -> Decoded:
+def decode_recording(
+    path: Path, sample_rate: int = 16000, label: str = "", partial: bool = False
+) -> Decoded:
     """Decode a recording (any container PyAV reads; the browser's WebM) at :data:`FPS`;
     ``label`` names it in messages (default: the file's name).
+
+    With ``partial`` the file is the beginning of a recording still being made (the page's
+    preview): its frames up to the last complete one, no sound, no length check.
 
     Raises:
         RecordingRefused: not decodable, no picture or no sound, or shorter than
@@ -106,36 +113,41 @@ def decode_recording(path: Path, sample_rate: int = 16000, label: str = "") -> D
     import av
 
     label = label or path.name
+    timed: list[tuple[float, npt.NDArray[np.uint8]]] = []
     try:
         with av.open(str(path)) as c:
             if not c.streams.video:
                 raise RecordingRefused(f"{label}: the recording has no picture (no camera?)")
             stream = c.streams.video[0]
             stream.thread_type = "AUTO"
-            timed: list[tuple[float, npt.NDArray[np.uint8]]] = []
             for frame in c.decode(stream):
                 if frame.pts is None or frame.time_base is None:
                     continue
                 rgb = np.asarray(frame.to_ndarray(format="rgb24"), np.uint8)
                 timed.append((float(frame.pts * frame.time_base), rgb))
     except av.FFmpegError as exc:
-        raise RecordingRefused(f"{label}: not a recording NICO can read ({exc})") from None
+        if not partial:
+            raise RecordingRefused(f"{label}: not a recording NICO can read ({exc})") from None
+    if partial:
+        timed = timed[:-1]  # the last frame may be cut: only whole ones are certain
     if not timed:
         raise RecordingRefused(f"{label}: the recording holds no picture")
     timed.sort(key=lambda tf: tf[0])
-    try:
-        audio = read_audio(path, sample_rate)
-    except MediaError as exc:
-        why = str(exc).removeprefix(f"{path}: ")  # the scratch file's name means nothing to them
-        raise RecordingRefused(
-            f"{label}: the recording has no usable sound, no microphone? ({why})"
-        ) from None
+    audio = np.zeros(0, np.float32)
+    if not partial:
+        try:
+            audio = read_audio(path, sample_rate)
+        except MediaError as exc:
+            why = str(exc).removeprefix(f"{path}: ")  # a scratch file's name means nothing
+            raise RecordingRefused(
+                f"{label}: the recording has no usable sound, no microphone? ({why})"
+            ) from None
     start = timed[0][0]
     times = np.array([t - start for t, _ in timed])
     step = 1.0 / FPS
     # A camera that stalls (a busy machine) still showed its last frame until the end.
     seconds = max(float(times[-1]) + step, len(audio) / sample_rate)
-    if seconds < MIN_SECONDS:
+    if seconds < MIN_SECONDS and not partial:
         raise RecordingRefused(
             f"{label}: the recording is {seconds:.1f} s long; tell the whole dialogue "
             f"(at least {MIN_SECONDS:g} s)"
@@ -144,13 +156,39 @@ def decode_recording(path: Path, sample_rate: int = 16000, label: str = "") -> D
     # The frame on screen at each tick: the latest one shown at or before it.
     index = np.searchsorted(times, ticks + 1e-6, side="right") - 1
     frames = [timed[max(0, int(i))][1] for i in index]
-    return Decoded(frames, audio, seconds, len(timed))
+    shown = {id(rgb): t for t, rgb in timed}
+    return Decoded(frames, audio, seconds, len(timed), shown)
+
+
+class _KnownFaces:
+    """The perception's face detector, remembering each answer by (frame, previous box).
+
+    A detection is a pure function of the frame and of the box it tracks from, and a frame is
+    known by its time in the stream: so the page's previews (the recording so far, sent while
+    the person speaks) let the detector do most of its work before the upload ends, and the
+    upload's perception gives exactly what it would have computed from scratch.
+    """
+
+    def __init__(self, detector: FaceDetector) -> None:
+        self.detector = detector
+        self.known: dict[tuple[float, Box | None], Box | None] = {}
+        self.shown: dict[int, float] = {}
+
+    def detect(self, frame: npt.NDArray[np.uint8], previous: Box | None = None) -> Box | None:
+        """As :meth:`FaceDetector.detect`."""
+        at = self.shown.get(id(frame))
+        if at is None:
+            return self.detector.detect(frame, previous)
+        key = (at, previous)
+        if key not in self.known:
+            self.known[key] = self.detector.detect(frame, previous)
+        return self.known[key]
 
 
 def perceive_recording(
     perception: Perception,
     path: Path,
-    detector: FaceDetector | None = None,
+    detector: FaceDetector | _KnownFaces | None = None,
     label: str = "",
     seconds: dict[str, float] | None = None,
 ) -> Encoding:
@@ -166,10 +204,13 @@ def perceive_recording(
     clock = {"start": time.perf_counter()}
     d = decode_recording(path, acfg.sample_rate, label)
     clock["decode"] = time.perf_counter()
+    det: Any = detector or FaceDetector(fcfg)
+    if isinstance(det, _KnownFaces):
+        det.shown = d.shown
     n = fcfg.frames_per_mean
     prepare(acfg)
     try:
-        fw = face_windows(d.frames, fcfg, label, detector or FaceDetector(fcfg))
+        fw = face_windows(d.frames, fcfg, label, det)
         clock["faces"] = time.perf_counter()
         mels = audio_mels(d.audio, label, acfg, FPS, n, fw.n_frames // n)
     except (NoFaceError, MediaError) as exc:
@@ -274,6 +315,8 @@ class LiveRecordings:
         self.desk = desk
         self.perception = perception
         self._detector = FaceDetector(perception.face_config)
+        self._known: dict[int, _KnownFaces] = {}
+        """Per step: the detections the page's previews made."""
         self._encodings: dict[Path, Encoding] = {}
         self._lock = threading.Lock()  # one upload perceived at a time
         for stale in (self.folder / RECORDINGS_DIR).glob(".*.webm.part"):  # a kill mid-check
@@ -325,15 +368,31 @@ class LiveRecordings:
         target.parent.mkdir(parents=True, exist_ok=True)
         with self._lock, _scratch(target) as scratch:  # perceived before it is kept
             scratch.write_bytes(body)
-            encoding = perceive_recording(
-                self.perception, scratch, self._detector, target.name, seconds
-            )
+            known = self._known.setdefault(step, _KnownFaces(self._detector))
+            encoding = perceive_recording(self.perception, scratch, known, target.name, seconds)
+            self._known.pop(step, None)
         with atomic_write(target, "wb") as fh:  # whole, or not there at all
             fh.write(body)
         with self._lock:
             self._encodings[target] = encoding
         self.desk.deliver(step, target, digest)
         return target
+
+    def preview(self, step: int, body: bytes) -> None:
+        """Detect the faces of the recording so far (the page sends it while the person
+        speaks), so the upload's perception finds them done; nothing is kept or advanced."""
+        phase, index, _, _ = self.desk.plan[step]
+        target = self.path(phase, index)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with self._lock, _scratch(target) as scratch:
+            scratch.write_bytes(body)
+            known = self._known.setdefault(step, _KnownFaces(self._detector))
+            with contextlib.suppress(RecordingRefused):
+                d = decode_recording(scratch, label=target.name, partial=True)
+                known.shown = d.shown
+                with contextlib.suppress(NoFaceError):
+                    fcfg = self.perception.face_config
+                    face_windows(d.frames, fcfg, target.name, cast(FaceDetector, known))
 
     def _warm_up(self) -> None:
         """Pay the one-off costs (audio filters, the detector's first pass, the network's first
@@ -424,5 +483,39 @@ def upload_route(desk: LiveDesk, check: Any, recordings: Any) -> Any:
         timing = ", ".join(f"{k};dur={1000 * v:.1f}" for k, v in seconds.items())
         headers = {"Cache-Control": "no-store", "Server-Timing": timing}
         return JSONResponse({"outcome": outcome, **desk.snapshot()}, headers=headers)
+
+    return route
+
+
+def preview_route(desk: LiveDesk, check: Any, recordings: Any) -> Any:
+    """The endpoint ``POST /p/T/recording/STEP/preview`` (body: the recording so far): a head
+    start for the perception, never kept; 204, or 409 when NICO asks for another dialogue."""
+    from starlette.requests import ClientDisconnect, Request
+    from starlette.responses import Response
+
+    from nicosim.study.guard import BadRequest, error
+
+    async def route(request: Request) -> Response:
+        check(request)
+        raw = request.path_params["step"]
+        if not raw.isdigit():
+            raise BadRequest(404, "not found")
+        step = int(raw)
+        body = bytearray()
+        try:
+            async for chunk in request.stream():
+                body += chunk
+                if len(body) > MAX_BYTES:
+                    raise BadRequest(413, f"the recording is larger than {MAX_BYTES // 2**20} MB")
+        except ClientDisconnect:
+            return Response(status_code=400)
+        live = recordings()
+        if live is None:
+            return error(503, "NICO is getting ready")
+        if desk.open_step() != step:
+            return error(409, "not the dialogue NICO asks for")
+        if body:
+            await asyncio.to_thread(live.preview, step, bytes(body))
+        return Response(status_code=204)
 
     return route

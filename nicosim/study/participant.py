@@ -360,9 +360,13 @@ def participant_app(
         Route("/p/{token}/out/{path:path}", guarded(out_route)),
     ]
     if recordings is not None:
-        from nicosim.study.live import LiveDesk, upload_route
+        from nicosim.study.live import LiveDesk, preview_route, upload_route
 
         assert isinstance(desk, LiveDesk)
         upload = upload_route(desk, check, recordings)
+        preview = preview_route(desk, check, recordings)
         routes.append(Route("/p/{token}/recording/{step}", guarded(upload), methods=["POST"]))
+        routes.append(
+            Route("/p/{token}/recording/{step}/preview", guarded(preview), methods=["POST"])
+        )
     return secure(Starlette(routes=routes), host)

@@ -1,6 +1,10 @@
 // The live participant's page: the dialogue to tell, recorded with the camera and microphone,
 // uploaded; then NICO's face, and the rating.
 //
+// While the person speaks, the recording so far is sent every half second as a preview (a
+// head start for the face detection; the server keeps none of it); the whole recording is
+// sent once it is stopped.
+//
 // The page polls its server (the same origin, nothing else) for what NICO wants: a recording
 // of a dialogue ("record"), a rating of its face ("question"), nothing yet ("waiting"), or
 // nothing more ("done"). A recording is kept in the page until the server says it is stored:
@@ -137,14 +141,27 @@
     const chunks = [];
     const step = wanted;
     recorder = new MediaRecorder(stream, { mimeType: type });
-    recorder.ondataavailable = (e) => { if (e.data && e.data.size) chunks.push(e.data); };
+    let previewing = false; // one preview at a time; a later one covers what it missed
+    recorder.ondataavailable = (e) => {
+      if (!e.data || !e.data.size) return;
+      chunks.push(e.data);
+      if (previewing || !recorder) return;
+      previewing = true;
+      // The recording so far: NICO starts looking for the face while the person speaks.
+      fetch(`${base}/recording/${step}/preview`, {
+        method: "POST",
+        headers: { "Content-Type": "video/webm" },
+        body: new Blob(chunks, { type }),
+        cache: "no-store",
+      }).catch(() => {}).finally(() => { previewing = false; });
+    };
     recorder.onstop = () => {
       recorder = null;
       clearInterval(clock);
       upload(step, new Blob(chunks, { type }));
     };
     busy = true;
-    recorder.start(250);
+    recorder.start(500);
     const t0 = Date.now();
     $("clock").textContent = "Recording… 0 s";
     clock = setInterval(() => {
