@@ -312,7 +312,7 @@ def test_previews_leave_the_perception_exactly_as_without(
     import numpy as np
 
     from affect.perception.encoder import Perception
-    from nicosim.study.live import LiveDesk, LiveRecordings, perceive_recording
+    from nicosim.study.live import LiveDesk, LiveRecordings, RecordingRefused, perceive_recording
 
     (checkpoint,) = tiny_models.glob("perception-*/mccnn.pt")
     perception = Perception.load(checkpoint)
@@ -320,10 +320,15 @@ def test_previews_leave_the_perception_exactly_as_without(
     desk = LiveDesk([("training", 0, "I won!", "happiness")], 1)
     live = LiveRecordings(tmp_path / "P1", desk, perception)
     cold = perceive_recording(perception, media["good"])
+    desk.recording = 0
+    faceless = media["faceless"].read_bytes()  # a first take, refused: its frames have the
+    live.preview(0, faceless[: len(faceless) // 2])  # same times as the next take's
+    with pytest.raises(RecordingRefused):
+        live.accept(0, faceless, "digest")
+    live.preview(0, faceless[: len(faceless) // 2])  # and a preview of another take
     for cut in (0.3, 0.55, 0.8):  # not on frame boundaries: the last frame is cut
         live.preview(0, body[: int(len(body) * cut)])
-    assert live._known[0].known  # the previews found faces
-    desk.recording = 0
+    assert any(box is not None for box in live._known[0].known.values())  # faces found
     seconds: dict[str, float] = {}
     kept = live.accept(0, body, "digest", seconds)
     warm = live.encode(kept)

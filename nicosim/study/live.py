@@ -163,16 +163,24 @@ def decode_recording(
 class _KnownFaces:
     """The perception's face detector, remembering each answer by (frame, previous box).
 
-    A detection is a pure function of the frame and of the box it tracks from, and a frame is
-    known by its time in the stream: so the page's previews (the recording so far, sent while
-    the person speaks) let the detector do most of its work before the upload ends, and the
-    upload's perception gives exactly what it would have computed from scratch.
+    A detection is a pure function of the frame and of the box it tracks from; within one
+    take a frame is known by its time in the stream, and a take by its bytes: a preview (the
+    recording so far, which the page sends while the person speaks) is the beginning of the
+    recording that follows, byte for byte, or another take. So the previews let the detector
+    do most of its work before the upload ends, and the upload's perception gives exactly
+    what it would have computed from scratch.
     """
 
     def __init__(self, detector: FaceDetector) -> None:
         self.detector = detector
         self.known: dict[tuple[float, Box | None], Box | None] = {}
         self.shown: dict[int, float] = {}
+        self.prefix = b""
+        """The bytes the remembered detections were made from."""
+
+    def same_take(self, body: bytes) -> bool:
+        """Whether ``body`` continues the bytes the detections were made from."""
+        return body.startswith(self.prefix)
 
     def detect(self, frame: npt.NDArray[np.uint8], previous: Box | None = None) -> Box | None:
         """As :meth:`FaceDetector.detect`."""
@@ -368,9 +376,10 @@ class LiveRecordings:
         target.parent.mkdir(parents=True, exist_ok=True)
         with self._lock, _scratch(target) as scratch:  # perceived before it is kept
             scratch.write_bytes(body)
-            known = self._known.setdefault(step, _KnownFaces(self._detector))
+            known = self._known.pop(step, None)  # used once, whatever the outcome
+            if known is None or not known.same_take(body):
+                known = _KnownFaces(self._detector)
             encoding = perceive_recording(self.perception, scratch, known, target.name, seconds)
-            self._known.pop(step, None)
         with atomic_write(target, "wb") as fh:  # whole, or not there at all
             fh.write(body)
         with self._lock:
@@ -386,7 +395,10 @@ class LiveRecordings:
         target.parent.mkdir(parents=True, exist_ok=True)
         with self._lock, _scratch(target) as scratch:
             scratch.write_bytes(body)
-            known = self._known.setdefault(step, _KnownFaces(self._detector))
+            known = self._known.get(step)
+            if known is None or not known.same_take(body):  # a new take
+                known = self._known[step] = _KnownFaces(self._detector)
+            known.prefix = body
             with contextlib.suppress(RecordingRefused):
                 d = decode_recording(scratch, label=target.name, partial=True)
                 known.shown = d.shown

@@ -145,7 +145,7 @@
     recorder.ondataavailable = (e) => {
       if (!e.data || !e.data.size) return;
       chunks.push(e.data);
-      if (previewing || !recorder) return;
+      if (previewing || !recorder || recorder.state !== "recording") return; // not the last
       previewing = true;
       // The recording so far: NICO starts looking for the face while the person speaks.
       fetch(`${base}/recording/${step}/preview`, {
