@@ -20,12 +20,18 @@ instead of perceiving the file once more. Only then is the recording kept, atomi
 to the session. A recording whose dialogue a kill interrupted is found there by ``--resume``
 and not asked for again.
 
-A camera delivers frames at whatever times it manages (Chromium's recordings say 1000 fps in
-their headers and carry 6 to 30 frames a second), while the perception's windows are 12 frames
-at 25 fps with the audio aligned to them. So the video is resampled here by the frames' own
-timestamps to :data:`FPS` (the latest frame at each tick), and the front-end's own pieces
-(:func:`affect.perception.faces.face_windows`, :func:`affect.perception.audio.audio_mels`) are
-applied to it as :func:`affect.perception.clip.clip_inputs` applies them to a file.
+A camera delivers frames at whatever times it manages (Chromium's recordings give no frame
+rate, only millisecond timestamps, and a busy machine's fake camera gave 6 frames a second),
+while the perception's windows are 12 frames at 25 fps with the audio aligned to them. So the
+video is resampled here by the frames' own timestamps to :data:`FPS` (the latest frame at
+each tick), and the front-end's own pieces (:func:`affect.perception.faces.face_windows`,
+:func:`affect.perception.audio.audio_mels`) are applied to it as
+:func:`affect.perception.clip.clip_inputs` applies them to a file.
+
+While the person speaks, the page sends the recording so far every 0.5 s
+(``POST /p/T/recording/STEP/preview``); nothing of it is kept, but its face detections are
+remembered (:class:`_KnownFaces`), so most of the perception is done when the upload ends,
+with exactly the result it would have without them.
 """
 
 from __future__ import annotations
