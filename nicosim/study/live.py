@@ -104,13 +104,18 @@ class Decoded:
 
 
 def decode_recording(
-    path: Path, sample_rate: int = 16000, label: str = "", partial: bool = False
+    path: Path,
+    sample_rate: int = 16000,
+    label: str = "",
+    partial: bool = False,
+    stop: threading.Event | None = None,
 ) -> Decoded:
     """Decode a recording (any container PyAV reads; the browser's WebM) at :data:`FPS`;
     ``label`` names it in messages (default: the file's name).
 
     With ``partial`` the file is the beginning of a recording still being made (the page's
-    preview): its frames up to the last complete one, no sound, no length check.
+    preview): its frames up to the last complete one, no sound, no length check; decoding
+    ends early once ``stop`` is set.
 
     Raises:
         RecordingRefused: not decodable, no picture or no sound, or shorter than
@@ -127,6 +132,8 @@ def decode_recording(
             stream = c.streams.video[0]
             stream.thread_type = "AUTO"
             for frame in c.decode(stream):
+                if stop is not None and stop.is_set():
+                    break
                 if frame.pts is None or frame.time_base is None:
                     continue
                 rgb = np.asarray(frame.to_ndarray(format="rgb24"), np.uint8)
@@ -333,6 +340,7 @@ class LiveRecordings:
         """Per step: the detections the page's previews made."""
         self._encodings: dict[Path, Encoding] = {}
         self._lock = threading.Lock()  # one upload perceived at a time
+        self._upload = threading.Event()  # set: an upload waits, a preview gives way
         for stale in (self.folder / RECORDINGS_DIR).glob(".*.webm.part"):  # a kill mid-check
             stale.unlink(missing_ok=True)
         self._warm_up()
@@ -380,7 +388,9 @@ class LiveRecordings:
         phase, index, _, _ = self.desk.plan[step]
         target = self.path(phase, index)
         target.parent.mkdir(parents=True, exist_ok=True)
+        self._upload.set()
         with self._lock, _scratch(target) as scratch:  # perceived before it is kept
+            self._upload.clear()
             scratch.write_bytes(body)
             known = self._known.pop(step, None)  # used once, whatever the outcome
             if known is None or not known.same_take(body):
@@ -400,17 +410,21 @@ class LiveRecordings:
         target = self.path(phase, index)
         target.parent.mkdir(parents=True, exist_ok=True)
         with self._lock, _scratch(target) as scratch:
+            if self._upload.is_set() or self.desk.open_step() != step:
+                return  # an upload waits, or this dialogue's was kept meanwhile
             scratch.write_bytes(body)
             known = self._known.get(step)
             if known is None or not known.same_take(body):  # a new take
                 known = self._known[step] = _KnownFaces(self._detector)
             known.prefix = body
             with contextlib.suppress(RecordingRefused):
-                d = decode_recording(scratch, label=target.name, partial=True)
+                d = decode_recording(scratch, label=target.name, partial=True, stop=self._upload)
                 known.shown = d.shown
+                # Frames until an upload arrives: it never waits for more than one frame.
+                frames = (f for f in d.frames if not self._upload.is_set())
                 with contextlib.suppress(NoFaceError):
                     fcfg = self.perception.face_config
-                    face_windows(d.frames, fcfg, target.name, cast(FaceDetector, known))
+                    face_windows(frames, fcfg, target.name, cast(FaceDetector, known))
 
     def _warm_up(self) -> None:
         """Pay the one-off costs (audio filters, the detector's first pass, the network's first
