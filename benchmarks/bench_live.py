@@ -234,6 +234,7 @@ def main() -> None:
         "p90_s": round(float(np.percentile(latencies, 90)), 3),
         "first_s": round(latencies[0], 3),
         "max_s": round(max(latencies), 3),
+        "latencies_s": [round(x, 3) for x in latencies],
         "windows_per_recording": windows,
         "server_median_s": {k: round(statistics.median(v), 3) for k, v in stages.items()},
         "models": "default" if args.default_models else "tiny (" + " ".join(TINY) + ")",
