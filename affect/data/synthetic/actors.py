@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -92,7 +92,7 @@ def render_clip(
     """Frames (RGB uint8) and 16 kHz audio of one clip (intensity 1 normal, 2 strong)."""
     d = cfg.difficulty
     arng = _clip_rng(cfg, actor)
-    face_id = random_identity(arng, spread=0.3 + 0.5 * d)
+    face_id = random_identity(arng, 0.3 + 0.5 * d, traits=_clip_rng(cfg, actor, 100))
     voice = random_voice(arng, spread=0.3 + 0.5 * d)
     expressivity = arng.uniform(1.0 - 0.3 * min(d, 2.0), 1.0)
     quirk = 0.12 * d * arng.standard_normal(6)  # the actor's resting face
@@ -131,12 +131,12 @@ def render_clip(
         t = f / cfg.fps
         x = np.clip((t - onset) / rise, 0.0, 1.0)
         ramp = x * x * (3 - 2 * x) * (1.0 - 0.15 * max(0.0, t - cfg.duration_s + 0.4))
-        e = rest.scaled_add(proto, k_face * ramp)
+        e = rest.scaled_add(proto, _activation(k_face * ramp))
         s = int(t * 16000)
         jaw = float(speech.envelope[s : s + 640].mean()) if s < len(speech.envelope) else 0.0
         e = e.scaled_add(Expression(mouth_open=1.0), 0.25 * jaw)
         if np.any(np.abs(blinks - t) < 0.06):
-            e = Expression(e.brow_raise, e.brow_tilt, 0.1, e.smile, e.mouth_open, e.mouth_width)
+            e = replace(e, eye_open=0.1)
         droop = 0.03 * half_h * k_face * ramp if emotion == "sadness" else 0.0
         pose = Pose(centre.cx, centre.cy, half_h, 2.0 * walk[f, 2])
         img = head.copy()
@@ -147,6 +147,12 @@ def render_clip(
         cv2.randn(noise, (0.0, 0.0, 0.0), (sigma, sigma, sigma))  # type: ignore[call-overload]
         frames.append(cv2.add(img, noise, dtype=cv2.CV_8U))
     return frames, audio
+
+
+def _activation(x: float) -> float:
+    """Action-unit strength of a drive ``x`` (1 at the strong apex): muscles saturate, so a
+    half-hearted expression already shows most of the apex's shape (0.5 -> 0.74)."""
+    return float(np.sign(x) * (1.0 - np.exp(-2.2 * abs(x))) / (1.0 - np.exp(-2.2)))
 
 
 def clip_name(emotion: str, intensity: int, statement: int, repetition: int, actor: int) -> str:
