@@ -28,6 +28,7 @@ from affect.data.synthetic.face import (
     Expression,
     Pose,
     draw_features,
+    exposure,
     finish,
     random_identity,
     render_head,
@@ -126,6 +127,7 @@ def render_clip(
     noise = np.empty((cfg.height, cfg.width, 3), np.int16)
     centre = Pose(cfg.width / 2, cfg.height / 2, half_h)
     head = render_head(face_id, centre, (cfg.width, cfg.height), light=light)
+    gain = exposure(face_id)
     cv2.setRNGSeed(int(rng.integers(2**31)))
     for f in range(n_frames):
         t = f / cfg.fps
@@ -141,7 +143,7 @@ def render_clip(
         pose = Pose(centre.cx, centre.cy, half_h, 2.0 * walk[f, 2])
         img = head.copy()
         draw_features(img, face_id, e, pose)
-        img = finish(img, pose, 4 * walk[f, 0], 3 * walk[f, 1] + droop)
+        img = finish(img, pose, 4 * walk[f, 0], 3 * walk[f, 1] + droop, gain)
         # OpenCV's generator: 4x faster than NumPy's; seeded per clip above.
         sigma = 2.0 + 3.0 * d
         cv2.randn(noise, (0.0, 0.0, 0.0), (sigma, sigma, sigma))  # type: ignore[call-overload]

@@ -37,6 +37,7 @@ __all__ = [
     "FaceIdentity",
     "Pose",
     "draw_features",
+    "exposure",
     "finish",
     "random_identity",
     "render_face",
@@ -72,7 +73,7 @@ def render_face(
     """
     img = render_head(ident, pose, size, light, background)
     draw_features(img, ident, expr, pose)
-    return finish(img, pose, 0.0, 0.0)
+    return finish(img, pose, 0.0, 0.0, exposure(ident))
 
 
 class _Canvas:
@@ -192,14 +193,16 @@ def render_head(
     d = u**2 + gy**2
     inside = d <= 1.0
     nz = np.sqrt(np.clip(1.0 - d, 0.0, 1.0))
-    shade = 0.5 + 0.42 * nz**0.55 + 0.22 * light * u  # headroom: a lit face is not white
+    # Skin reflects less than teeth and the whites of the eyes: a lit face stays well below
+    # white, so that teeth show against the fairest skin.
+    shade = 0.44 + 0.38 * nz**0.55 + 0.2 * light * u
     # Form shading (fractions of the skin's brightness), fixed relative to the face.
     e, b = ident.eye_y, ident.eye_y - ident.brow_gap
     for s in (-1, 1):
         x = s * ident.eye_dx
         shade -= 0.17 * _blob(gx, gy, x * 0.95, e - 0.01, 0.15, 0.085)  # eye socket
         shade += 0.05 * _blob(gx, gy, x, b - 0.07, 0.16, 0.05)  # brow ridge
-        shade += 0.08 * _blob(gx, gy, s * 0.36, 0.12, 0.13, 0.08)  # cheekbone
+        shade += 0.04 * _blob(gx, gy, s * 0.36, 0.12, 0.13, 0.08)  # cheekbone
         shade -= 0.07 * _blob(gx, gy, s * 0.52, 0.5, 0.1, 0.18)  # cheek hollow
         side = 0.11 * (1.0 + 0.6 * s * light)
         shade -= side * _blob(gx, gy, s * 0.075, (e + ident.nose_y) / 2 + 0.03, 0.03, 0.15)
@@ -215,7 +218,7 @@ def render_head(
     spec += 0.9 * _blob(gx, gy, 0.0, ident.nose_y - 0.07, 0.03, 0.025)
     spec += 0.5 * _blob(gx, gy, 0.0, 0.87, 0.1, 0.045)
     for s in (-1, 1):
-        spec += 0.45 * _blob(gx, gy, s * 0.36 - 0.08 * light, 0.08, 0.1, 0.05)
+        spec += 0.2 * _blob(gx, gy, s * 0.36 - 0.08 * light, 0.08, 0.1, 0.05)
     sheen = 30.0 * (1.0 + 0.3 * light * np.sign(gx)) * spec
     c.rgb[inside] = skin[None, :] * shade[inside][:, None] + sheen[inside][:, None]
     # The nose's lower edge: wings, creases around them, nostrils.
@@ -317,7 +320,7 @@ def draw_features(
     # The whites of the eyes and the teeth lie in shadow: a photograph shows them little
     # brighter than the skin around them, darker skin darker whites.
     sclera = tuple(np.minimum(0.5 * np.array([218.0, 212.0, 206.0]) + 0.45 * skin, skin * 1.25 + 12).tolist())
-    enamel = 0.7 * np.array([228.0, 224.0, 214.0]) + 0.3 * skin
+    enamel = np.array([232.0, 228.0, 216.0]) * (0.85 + 0.15 * skin / 255.0)
     for s in (-1, 1):
         ex = s * ident.eye_dx
         xs = ex + s * tt * ew
@@ -366,7 +369,8 @@ def draw_features(
     jaw = max(0.0, e.mouth_open)
     teeth = max(0.0, e.teeth)
     mw *= 1.0 - 0.12 * min(jaw, 1.0)  # a dropped jaw pulls the corners in: an oval
-    oval = (1 - q**2) ** 0.5
+    # Dropped alone the jaw opens an oval; over bared teeth the lips pull into a box.
+    oval = (1 - np.abs(q) ** (2.0 + 4.0 * min(teeth, 1.0))) ** 0.5
     gap_u = 0.034 * teeth * bulge + 0.05 * jaw * oval
     gap_l = 0.026 * teeth * bulge + 0.24 * jaw * oval
     yui, yli = line - gap_u, line + gap_l
@@ -384,7 +388,7 @@ def draw_features(
         x1, y1 = s * (ident.nose_w + 0.12 + 0.03 * grin), (ident.nose_y + my) / 2 + 0.02
         bx = (1 - k) ** 2 * x0 + 2 * k * (1 - k) * x1 + k**2 * x2
         by = (1 - k) ** 2 * y0 + 2 * k * (1 - k) * y1 + k**2 * y2
-        _line(fold, c, bx, by, 0.06 + 0.2 * grin + 0.1 * cheek + 0.2 * teeth, 0.02)
+        _line(fold, c, bx, by, 0.03 + 0.2 * grin + 0.1 * cheek + 0.2 * teeth, 0.02)
         soft -= 0.14 * cheek * _blob(gx, gy, s * 0.32, 0.12 - 0.05 * cheek, 0.11, 0.08)
         soft += 0.15 * _blob(gx, gy, s * mw * 1.02, my + corner_dy, 0.018, 0.014)
     soft += (0.1 + 0.15 * max(0.0, e.chin_raise)) * _blob(
@@ -406,7 +410,7 @@ def draw_features(
         tq = xs[inner]
         top = _fill(c, np.concatenate([tq, tq[::-1]]),
                     np.concatenate([yui[inner] - 0.01, (yui[inner] + 0.012 + 0.045 * min(teeth, 1.0))[::-1]]))
-        c.paint(np.minimum(top, opening), tuple(enamel.tolist()), min(1.0, 0.3 + teeth))
+        c.paint(np.minimum(top, opening), tuple(enamel.tolist()), min(1.0, teeth))
         if teeth > 0:
             bottom = _fill(c, np.concatenate([tq, tq[::-1]]),
                            np.concatenate([yli[inner] - 0.045 * min(teeth, 1.0), (yli[inner] + 0.01)[::-1]]))
@@ -422,8 +426,18 @@ def draw_features(
     c.write(img)
 
 
-def finish(img: npt.NDArray[np.uint8], pose: Pose, dx: float, dy: float) -> npt.NDArray[np.uint8]:
-    """Roll the head by ``pose.roll_deg`` about its centre, shift it by (dx, dy), blur."""
+def exposure(ident: FaceIdentity) -> float:
+    """The camera's gain for this face: it meters on the face, so a fair face is exposed a
+    little darker and a dark one brighter (skin tones keep their order)."""
+    lum = 0.299 * ident.skin[0] + 0.587 * ident.skin[1] + 0.114 * ident.skin[2]
+    return float(np.clip(np.sqrt(150.0 / (0.8 * lum)), 0.85, 1.35))
+
+
+def finish(
+    img: npt.NDArray[np.uint8], pose: Pose, dx: float, dy: float, gain: float = 1.0
+) -> npt.NDArray[np.uint8]:
+    """Roll the head by ``pose.roll_deg`` about its centre, shift it by (dx, dy), blur, and
+    scale by the camera's ``gain`` (:func:`exposure`)."""
     h, w = img.shape[:2]
     out = img
     if pose.roll_deg or dx or dy:
@@ -434,7 +448,8 @@ def finish(img: npt.NDArray[np.uint8], pose: Pose, dx: float, dy: float) -> npt.
             cv2.warpAffine(img, m, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT),
             np.uint8,
         )
-    return np.asarray(cv2.GaussianBlur(out, (0, 0), max(0.8, pose.half_height / 70.0)), np.uint8)
+    out = np.asarray(cv2.GaussianBlur(out, (0, 0), max(0.8, pose.half_height / 70.0)), np.uint8)
+    return out if gain == 1.0 else np.asarray(cv2.convertScaleAbs(out, alpha=gain), np.uint8)
 
 
 @functools.lru_cache(maxsize=4)

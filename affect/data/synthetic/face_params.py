@@ -212,7 +212,7 @@ def random_identity(
         hair=tuple(HAIR_COLOURS[rng.integers(len(HAIR_COLOURS))].tolist()),
         eye_dx=u(0.3, 0.03),
         eye_y=u(-0.1, 0.03),
-        eye_size=u(0.125, 0.015),
+        eye_size=u(0.14, 0.015),
         brow_gap=u(0.14, 0.025),
         brow_thick=u(0.05, 0.012),
         mouth_y=u(0.56, 0.04),
