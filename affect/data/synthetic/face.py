@@ -112,10 +112,20 @@ class _Canvas:
     def mask(self) -> npt.NDArray[np.uint8]:
         return np.zeros(self.shape, np.uint8)
 
+    def blob(self, x: float, y: float, sx: float, sy: float) -> npt.NDArray[np.float32]:
+        """A Gaussian bump of height 1 at face point (x, y), widths (sx, sy) in face units."""
+        gx = (np.arange(self.x0, self.x1, dtype=np.float32) - self.cx) / self.h
+        gy = (np.arange(self.y0, self.y1, dtype=np.float32) - self.cy) / self.h
+        return np.outer(np.exp(-0.5 * ((gy - y) / sy) ** 2), np.exp(-0.5 * ((gx - x) / sx) ** 2))
+
     def paint(self, mask: npt.NDArray[np.uint8], colour: Colour, alpha: float = 1.0) -> None:
         """Cover the mask's pixels with ``colour`` (the mask's grey level is the coverage)."""
-        a = mask.astype(np.float32) * (alpha / 255.0)
-        self.rgb += (np.asarray(colour, np.float32) - self.rgb) * a[..., None]
+        x, y, w, h = cv2.boundingRect(mask)  # only where the mask is: features are small
+        if w == 0 or h == 0:
+            return
+        a = mask[y : y + h, x : x + w].astype(np.float32) * (alpha / 255.0)
+        region = self.rgb[y : y + h, x : x + w]
+        region += (np.asarray(colour, np.float32) - region) * a[..., None]
 
     def shade(self, darkness: npt.NDArray[np.float32]) -> None:
         """Multiply the skin by ``1 - darkness`` (negative darkness lightens)."""
@@ -140,17 +150,6 @@ def _line(
     width: float,
 ) -> None:
     cv2.polylines(target, [c.pts(xs, ys)], False, value, c.px(width), cv2.LINE_AA, _SHIFT)
-
-
-def _blob(
-    gx: npt.NDArray[np.float32],
-    gy: npt.NDArray[np.float32],
-    x: float,
-    y: float,
-    sx: float,
-    sy: float,
-) -> npt.NDArray[np.float32]:
-    return np.exp(-0.5 * (((gx - x) / sx) ** 2 + ((gy - y) / sy) ** 2)).astype(np.float32)
 
 
 def render_head(
@@ -200,25 +199,25 @@ def render_head(
     e, b = ident.eye_y, ident.eye_y - ident.brow_gap
     for s in (-1, 1):
         x = s * ident.eye_dx
-        shade -= 0.17 * _blob(gx, gy, x * 0.95, e - 0.01, 0.15, 0.085)  # eye socket
-        shade += 0.05 * _blob(gx, gy, x, b - 0.07, 0.16, 0.05)  # brow ridge
-        shade += 0.04 * _blob(gx, gy, s * 0.36, 0.12, 0.13, 0.08)  # cheekbone
-        shade -= 0.07 * _blob(gx, gy, s * 0.52, 0.5, 0.1, 0.18)  # cheek hollow
+        shade -= 0.17 * c.blob(x * 0.95, e - 0.01, 0.15, 0.085)  # eye socket
+        shade += 0.05 * c.blob(x, b - 0.07, 0.16, 0.05)  # brow ridge
+        shade += 0.04 * c.blob(s * 0.36, 0.12, 0.13, 0.08)  # cheekbone
+        shade -= 0.07 * c.blob(s * 0.52, 0.5, 0.1, 0.18)  # cheek hollow
         side = 0.11 * (1.0 + 0.6 * s * light)
-        shade -= side * _blob(gx, gy, s * 0.075, (e + ident.nose_y) / 2 + 0.03, 0.03, 0.15)
-    shade += 0.08 * _blob(gx, gy, 0.0, (e + ident.nose_y) / 2 - 0.02, 0.03, 0.14)  # bridge
-    shade += 0.1 * _blob(gx, gy, 0.0, ident.nose_y - 0.07, 0.045, 0.035)  # tip
-    shade -= 0.14 * _blob(gx, gy, 0.0, ident.nose_y + 0.035, 0.09, 0.025)  # under the nose
-    shade += 0.05 * _blob(gx, gy, 0.0, 0.86, 0.14, 0.06)  # chin
-    shade += 0.04 * _blob(gx, gy, 0.0, -0.5, 0.3, 0.15)  # forehead
+        shade -= side * c.blob(s * 0.075, (e + ident.nose_y) / 2 + 0.03, 0.03, 0.15)
+    shade += 0.08 * c.blob(0.0, (e + ident.nose_y) / 2 - 0.02, 0.03, 0.14)  # bridge
+    shade += 0.1 * c.blob(0.0, ident.nose_y - 0.07, 0.045, 0.035)  # tip
+    shade -= 0.14 * c.blob(0.0, ident.nose_y + 0.035, 0.09, 0.025)  # under the nose
+    shade += 0.05 * c.blob(0.0, 0.86, 0.14, 0.06)  # chin
+    shade += 0.04 * c.blob(0.0, -0.5, 0.3, 0.15)  # forehead
     # Skin's sheen: a specular term, the same on every skin tone (so it matters most on dark
     # skin, as in photographs): forehead, nose bridge and tip, cheekbones, chin.
-    spec = 0.6 * _blob(gx, gy, 0.0, -0.5, 0.22, 0.1)
-    spec += 0.5 * _blob(gx, gy, 0.0, (e + ident.nose_y) / 2, 0.022, 0.12)
-    spec += 0.9 * _blob(gx, gy, 0.0, ident.nose_y - 0.07, 0.03, 0.025)
-    spec += 0.5 * _blob(gx, gy, 0.0, 0.87, 0.1, 0.045)
+    spec = 0.6 * c.blob(0.0, -0.5, 0.22, 0.1)
+    spec += 0.5 * c.blob(0.0, (e + ident.nose_y) / 2, 0.022, 0.12)
+    spec += 0.9 * c.blob(0.0, ident.nose_y - 0.07, 0.03, 0.025)
+    spec += 0.5 * c.blob(0.0, 0.87, 0.1, 0.045)
     for s in (-1, 1):
-        spec += 0.2 * _blob(gx, gy, s * 0.36 - 0.08 * light, 0.08, 0.1, 0.05)
+        spec += 0.2 * c.blob(s * 0.36 - 0.08 * light, 0.08, 0.1, 0.05)
     sheen = 30.0 * (1.0 + 0.3 * light * np.sign(gx)) * spec
     c.rgb[inside] = skin[None, :] * shade[inside][:, None] + sheen[inside][:, None]
     # The nose's lower edge: wings, creases around them, nostrils.
@@ -270,7 +269,6 @@ def draw_features(
     """Draw brows, eyes and mouth of ``expr`` and the creases they make on ``img`` (in place)."""
     c = _Canvas(img, pose, (-0.8, -0.85, 0.8, 1.0))
     skin = np.array(ident.skin, np.float32)
-    gx, gy = c.grid()
     fold = np.zeros(c.shape, np.float32)  # creases, blurred before they darken the skin
     soft = np.zeros(c.shape, np.float32)  # broad shading, already smooth
     e = expr
@@ -296,8 +294,7 @@ def draw_features(
                 brow_colour, 0.92)
         inner_y = float(y[0])
         # Under a lowered brow the socket deepens; a raised one lights the upper lid.
-        soft += (0.22 * down + 0.1 * knit - 0.05 * up) * _blob(
-            gx, gy, s * ident.eye_dx, ident.eye_y - 0.04, 0.14, 0.06
+        soft += (0.22 * down + 0.1 * knit - 0.05 * up) * c.blob(s * ident.eye_dx, ident.eye_y - 0.04, 0.14, 0.06
         )
     if knit > 0:  # vertical furrows between the brows, a fold across the nose's root
         for s in (-1, 1):
@@ -329,7 +326,7 @@ def draw_features(
         yl = corner + lo_h * (1 - tt**2) ** 0.9 * (1.0 + 0.1 * tt)
         crease = corner - (up_h + 0.032 - 0.01 * tight) * (1 - tt**2) ** 0.6
         _line(fold, c, xs[1:-1], crease[1:-1], 0.28, 0.014)
-        soft += 0.05 * cheek * _blob(gx, gy, ex, ident.eye_y + 0.06, 0.1, 0.03)  # bulging lid
+        soft += 0.05 * cheek * c.blob(ex, ident.eye_y + 0.06, 0.1, 0.03)  # bulging lid
         _line(fold, c, xs[2:-1], (yl + 0.03 + 0.01 * cheek)[2:-1], 0.05 + 0.25 * cheek + 0.15 * tight, 0.014)
         if cheek > 0:  # crow's feet
             for k in (-1, 0, 1):
@@ -389,20 +386,19 @@ def draw_features(
         bx = (1 - k) ** 2 * x0 + 2 * k * (1 - k) * x1 + k**2 * x2
         by = (1 - k) ** 2 * y0 + 2 * k * (1 - k) * y1 + k**2 * y2
         _line(fold, c, bx, by, 0.03 + 0.2 * grin + 0.1 * cheek + 0.2 * teeth, 0.02)
-        soft -= 0.14 * cheek * _blob(gx, gy, s * 0.32, 0.12 - 0.05 * cheek, 0.11, 0.08)
-        soft += 0.15 * _blob(gx, gy, s * mw * 1.02, my + corner_dy, 0.018, 0.014)
-    soft += (0.1 + 0.15 * max(0.0, e.chin_raise)) * _blob(
-        gx, gy, 0.0, float(ylo[12]) + 0.035 + 0.2 * jaw, 0.13, 0.025
+        soft -= 0.14 * cheek * c.blob(s * 0.32, 0.12 - 0.05 * cheek, 0.11, 0.08)
+        soft += 0.15 * c.blob(s * mw * 1.02, my + corner_dy, 0.018, 0.014)
+    soft += (0.1 + 0.15 * max(0.0, e.chin_raise)) * c.blob(0.0, float(ylo[12]) + 0.035 + 0.2 * jaw, 0.13, 0.025
     )
     if e.chin_raise > 0:  # a bunched chin
         for bx_, by_ in ((-0.06, 0.02), (0.05, 0.0), (0.0, 0.06)):
-            soft += 0.07 * e.chin_raise * _blob(gx, gy, bx_, my + 0.26 + by_ + 0.2 * jaw, 0.03, 0.025)
+            soft += 0.07 * e.chin_raise * c.blob(bx_, my + 0.26 + by_ + 0.2 * jaw, 0.03, 0.025)
     lip = np.array(ident.lip, np.float32)
     c.paint(_fill(c, np.concatenate([xs, xs[::-1]]), np.concatenate([yuo, yui[::-1]])),
             tuple((lip * 0.8).tolist()))
     c.paint(_fill(c, np.concatenate([xs, xs[::-1]]), np.concatenate([yli, ylo[::-1]])),
             tuple(lip.tolist()))
-    soft -= 0.1 * _blob(gx, gy, 0.0, float(yli[12] + 0.6 * ll), 0.08, 0.015)  # lower lip's sheen
+    soft -= 0.1 * c.blob(0.0, float(yli[12] + 0.6 * ll), 0.08, 0.015)  # lower lip's sheen
     if float(gap_u.max() + gap_l.max()) > 0.006:
         opening = _fill(c, np.concatenate([xs, xs[::-1]]), np.concatenate([yui, yli[::-1]]))
         c.paint(opening, (42.0, 22.0, 24.0))
