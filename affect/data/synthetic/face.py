@@ -311,7 +311,7 @@ def draw_features(
     # --- eyes (AU5 opens, AU6/AU7 narrow from below) ---
     lid = float(np.clip(e.eye_open, 0.0, 1.7))
     tight = max(0.0, e.lid_tighten)
-    up_h = 0.044 * lid * (1.0 - 0.25 * tight - 0.15 * cheek - 0.3 * max(0.0, e.gaze_down))
+    up_h = 0.044 * lid * (1.0 - 0.25 * tight - 0.15 * cheek)
     lo_h = 0.034 * max(0.1, 1.0 - 0.55 * cheek - 0.6 * tight) * min(1.0, 0.3 + 0.7 * lid)
     tt = np.linspace(-1.0, 1.0, 17)
     # The whites of the eyes and the teeth lie in shadow: a photograph shows them little
@@ -335,9 +335,9 @@ def draw_features(
         if up_h + lo_h > 0.008:
             opening = _fill(c, np.concatenate([xs, xs[::-1]]), np.concatenate([yu, yl[::-1]]))
             c.paint(opening, sclera)
-            ri = 0.43 * ew
+            ri = 0.5 * ew
             iris = c.mask()
-            iy = ident.eye_y + 0.002 + 0.035 * max(0.0, e.gaze_down)
+            iy = ident.eye_y + 0.002
             ctr = c.pts([ex], [iy])[0]
             cv2.circle(iris, tuple(ctr), c.px(ri) * _ONE, 255, -1, cv2.LINE_AA, _SHIFT)
             c.paint(np.minimum(iris, opening), ident.iris)
@@ -385,7 +385,7 @@ def draw_features(
         x1, y1 = s * (ident.nose_w + 0.12 + 0.03 * grin), (ident.nose_y + my) / 2 + 0.02
         bx = (1 - k) ** 2 * x0 + 2 * k * (1 - k) * x1 + k**2 * x2
         by = (1 - k) ** 2 * y0 + 2 * k * (1 - k) * y1 + k**2 * y2
-        _line(fold, c, bx, by, 0.03 + 0.2 * grin + 0.1 * cheek + 0.2 * teeth, 0.02)
+        _line(fold, c, bx, by, 0.2 * grin + 0.1 * cheek + 0.2 * teeth, 0.02)
         soft -= 0.14 * cheek * c.blob(s * 0.32, 0.12 - 0.05 * cheek, 0.11, 0.08)
         soft += 0.15 * c.blob(s * mw * 1.02, my + corner_dy, 0.018, 0.014)
     soft += (0.1 + 0.15 * max(0.0, e.chin_raise)) * c.blob(0.0, float(ylo[12]) + 0.035 + 0.2 * jaw, 0.13, 0.025

@@ -120,8 +120,6 @@ class Expression:
     """Lips apart over the teeth, the upper lip raised (AU25 with AU10)."""
     chin_raise: float = 0.0
     """Lower lip pushed up, chin bunched (AU17)."""
-    gaze_down: float = 0.0
-    """Eyes looking down, the upper lids following them (AU64)."""
 
     def scaled_add(self, other: Expression, k: float) -> Expression:
         """self + k * (other - neutral)."""
@@ -153,18 +151,16 @@ EMOTION_EXPRESSIONS: dict[str, Expression] = {
     "happiness": Expression(
         cheek_raise=1.0, smile=1.2, mouth_width=0.6, teeth=1.0, mouth_open=0.15, eye_open=0.85
     ),
-    # AU1 + AU4 + AU15 + AU17 + AU24 + AU64: inner brows up, lids low over a lowered gaze,
-    # lips pressed with the corners down and the chin raised.
+    # AU1 + AU4 + AU15 + AU17 + AU24: brows low with the inner ends up, heavy lids, lips
+    # pressed with the corners down, the chin raised.
     "sadness": Expression(
-        brow_raise=-0.3,
-        brow_tilt=1.2,
-        brow_knit=0.5,
+        brow_raise=-0.8,
+        brow_tilt=0.8,
+        brow_knit=0.3,
         eye_open=0.4,
-        gaze_down=1.0,
-        smile=-0.8,
-        chin_raise=0.6,
+        smile=-1.0,
+        chin_raise=0.4,
         lip_press=1.0,
-        mouth_width=-0.5,
     ),
     # AU1 + AU2 + AU5 + AU26: brows high and arched, eyes wide, jaw dropped.
     "surprise": Expression(
@@ -213,7 +209,7 @@ def random_identity(
         eye_dx=u(0.3, 0.03),
         eye_y=u(-0.1, 0.03),
         eye_size=u(0.14, 0.015),
-        brow_gap=u(0.14, 0.025),
+        brow_gap=u(0.11, 0.02),
         brow_thick=u(0.05, 0.012),
         mouth_y=u(0.56, 0.04),
         mouth_w=u(0.23, 0.035),
