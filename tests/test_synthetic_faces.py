@@ -43,7 +43,9 @@ def readings() -> dict[str, list[np.ndarray]]:
     out: dict[str, list[np.ndarray]] = {e: [] for e in EMOTIONS}
     for actor in (17, 18):
         for emotion in EMOTIONS:
-            frames, _ = render_clip(HELD_OUT, actor, emotion, 1 if emotion == "neutral" else 2, 1, 1)
+            frames, _ = render_clip(
+                HELD_OUT, actor, emotion, 1 if emotion == "neutral" else 2, 1, 1
+            )
             fw = face_windows(frames, FaceConfig(), f"actor {actor} {emotion}", det)
             assert fw.frames_without_face == 0, (actor, emotion)
             with torch.no_grad():
@@ -102,7 +104,9 @@ def test_action_units_move_the_face_where_they_should() -> None:
         assert change[name][0] > 1.0, (name, change[name])  # brows moved
     for name in ("anger", "happiness", "sadness", "surprise"):
         assert change[name][1] > 1.0, (name, change[name])  # mouth moved
-    assert Expression().scaled_add(EMOTION_EXPRESSIONS["anger"], 1.0) == EMOTION_EXPRESSIONS["anger"]
+    assert (
+        Expression().scaled_add(EMOTION_EXPRESSIONS["anger"], 1.0) == EMOTION_EXPRESSIONS["anger"]
+    )
 
 
 def test_the_camera_meters_on_the_face() -> None:
