@@ -80,7 +80,10 @@ class _Canvas:
     """
 
     def __init__(
-        self, img: npt.NDArray[np.uint8] | npt.NDArray[np.float32], pose: Pose, box: tuple
+        self,
+        img: npt.NDArray[np.uint8] | npt.NDArray[np.float32],
+        pose: Pose,
+        box: tuple[float, float, float, float],
     ) -> None:
         hgt, w = img.shape[:2]
         cx, cy, h = pose.cx, pose.cy, pose.half_height
@@ -107,6 +110,7 @@ class _Canvas:
         return max(1, round(length * self.h))
 
     def mask(self) -> npt.NDArray[np.uint8]:
+        """An empty coverage mask of the region."""
         return np.zeros(self.shape, np.uint8)
 
     def blob(self, x: float, y: float, sx: float, sy: float) -> npt.NDArray[np.float32]:
