@@ -3,11 +3,17 @@
 A checkpoint is a plain dict of tensors and primitives written atomically by ``torch.save``
 and read with ``weights_only=True`` (no arbitrary code is unpickled). It carries a format
 name and version, the network config, the face and audio front-end configs and the emotion
-order, so a network is never run on inputs it was not trained for.
+order, so a network is never run on inputs it was not trained for. A network on the FER2013
+vision channel also carries that network's Keras ``model_config`` (JSON text) and, in its
+weights, the FER2013 network's own (fine-tuned or not): it loads without the weights file.
+
+Version 2 added the vision channel; a version 1 file is the paper's vision channel and loads
+as such.
 """
 
 from __future__ import annotations
 
+import json
 import os
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -24,7 +30,8 @@ from affect.perception.mccnn import MCCNN, MCCNNConfig
 __all__ = ["FORMAT", "VERSION", "Checkpoint", "load_checkpoint", "save_checkpoint"]
 
 FORMAT = "nicosim.mccnn"
-VERSION = 1
+VERSION = 2
+_READS = (1, 2)
 
 
 @dataclass(frozen=True)
@@ -66,6 +73,19 @@ def _build(cls: type, data: Any, path: Path, what: str) -> Any:
         raise SaveFileError(f"{path}: bad {what} ({exc})") from exc
 
 
+def _fer_net(text: Any, path: Path) -> Any:
+    """The FER2013 network's architecture from the checkpoint (its weights come after)."""
+    from affect.errors import InvalidInput
+    from affect.perception.fer2013 import FER2013Net
+
+    if not isinstance(text, str) or not text:
+        raise SaveFileError(f"{path}: a fer2013 vision checkpoint without its vision_model")
+    try:
+        return FER2013Net(json.loads(text), source=f"{path}: vision_model")
+    except (InvalidInput, ValueError, KeyError, TypeError, IndexError) as exc:
+        raise SaveFileError(f"{path}: bad vision_model ({exc})") from exc
+
+
 def save_checkpoint(
     path: str | os.PathLike[str],
     model: MCCNN,
@@ -82,6 +102,7 @@ def save_checkpoint(
         "face_config": asdict(face_config),
         "audio_config": asdict(audio_config),
         "info": info or {},
+        "vision_model": json.dumps(model.fer.keras_config) if model.fer is not None else "",
         "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
     }
     with atomic_write(path) as fh:
@@ -114,21 +135,26 @@ def load_checkpoint(path: str | os.PathLike[str], expect: MCCNNConfig | None = N
             f"{p}: not an MCCNN checkpoint (format "
             f"{data.get('format') if isinstance(data, dict) else None!r})"
         )
-    if data.get("version") != VERSION:
+    if data.get("version") not in _READS:
         raise SaveFileError(
             f"{p}: MCCNN checkpoint version {data.get('version')}, this code "
-            f"reads version {VERSION}"
+            f"reads versions {', '.join(map(str, _READS))}"
         )
     if tuple(data.get("emotions", ())) != EMOTIONS:
         raise SaveFileError(
             f"{p}: label order {data.get('emotions')} differs from {list(EMOTIONS)}"
         )
-    config = _build(MCCNNConfig, data.get("config"), p, "network config")
+    raw = data.get("config")
+    if data.get("version") == 1 and isinstance(raw, dict):
+        raw = {**raw, "vision": "paper"}  # version 1 had only the paper's vision channel
+    config = _build(MCCNNConfig, raw, p, "network config")
     if expect is not None and config != expect:
         raise SaveFileError(
             f"{p}: trained with another network config ({config}); expected {expect}"
         )
-    model = MCCNN(config)
+    model = MCCNN(
+        config, fer=_fer_net(data.get("vision_model"), p) if config.vision == "fer2013" else None
+    )
     try:
         model.load_state_dict(data["state_dict"], strict=True)
     except (RuntimeError, KeyError) as exc:

@@ -185,6 +185,8 @@ class FER2013Net(nn.Module):
 
     def __init__(self, config: dict[str, Any], source: str = "model_config") -> None:
         super().__init__()
+        self.keras_config = config
+        """The Keras ``model_config`` it was built from (a checkpoint stores it)."""
         inner = config.get("config") if isinstance(config, dict) else None
         layers = inner.get("layers") if isinstance(inner, dict) else None
         if config.get("class_name") != "Model" or not isinstance(layers, list):

@@ -7,6 +7,12 @@ channels' 400-d layers, the 300-d layer and its head). By default the joint stag
 pre-trained convolutions fixed, which lets their outputs be computed once and makes it about
 four times cheaper on a CPU; ``joint_convs=True`` fine-tunes them too, as the paper does.
 
+With the FER2013 vision channel (``MCCNNConfig(vision="fer2013")``) the real-face network is
+frozen by default: its features of every face (and of every mirrored face, the augmentation
+that survives) are computed once, and the vision stage trains the dense layer and head on
+them. ``finetune_fer=True`` trains its weights too, at a tenth of the stage's learning rate
+(its batch normalisation keeps FER2013's statistics either way).
+
 Validation actors are never seen in training. The figures reported are those of the last
 epoch of each stage (no epoch is chosen on the validation set); the single-channel figures are
 the channels as they stand after their pre-training, on the same validation windows.
@@ -46,6 +52,12 @@ class TrainConfig:
     """Also fine-tune the convolutions in the joint stage (the paper's choice; about four
     times slower on a CPU). By default the joint stage trains both channels' dense layers,
     the 300-d fusion layer and its head on the pre-trained convolutions' outputs."""
+    finetune_fer: bool = False
+    """With the FER2013 vision channel: train its weights too (in the vision stage, and in the
+    joint stage with ``joint_convs``), at a tenth of the learning rate. By default it is
+    frozen, which keeps what it learnt from real faces and costs one forward pass per face."""
+    fer_lr_scale: float = 0.1
+    """Learning rate of the FER2013 network relative to the stage's, when fine-tuned."""
     batch_size: int = 32
     """Windows per step."""
     lr_vision: float = 2e-3
@@ -118,13 +130,36 @@ def _augment(faces: Tensor, mels: Tensor, gen: torch.Generator) -> tuple[Tensor,
     return faces, mels + gain
 
 
-def _trunks(model: MCCNN, faces: Tensor, mels: Tensor) -> tuple[Tensor, Tensor]:
+def _batched(fn: Callable[[Tensor], Tensor], x: Tensor, model: nn.Module) -> Tensor:
     model.eval()
     with torch.no_grad():
-        v = torch.cat([model.vision_trunk(faces[i : i + 128]) for i in range(0, len(faces), 128)])
-        a = torch.cat([model.audio_trunk(mels[i : i + 128]) for i in range(0, len(mels), 128)])
+        out = torch.cat([fn(x[i : i + 128]) for i in range(0, len(x), 128)])
     model.train()
-    return v, a
+    return out
+
+
+def _vision_trunks(model: MCCNN, faces: Tensor) -> Tensor:
+    return _batched(model.vision_trunk, faces, model)
+
+
+def _audio_trunks(model: MCCNN, mels: Tensor) -> Tensor:
+    return _batched(model.audio_trunk, mels, model)
+
+
+def _trunks(model: MCCNN, faces: Tensor, mels: Tensor) -> tuple[Tensor, Tensor]:
+    return _vision_trunks(model, faces), _audio_trunks(model, mels)
+
+
+def _augment_precomputed(
+    v: Tensor, mels: Tensor, flipped: Tensor | None, idx: Tensor, gen: torch.Generator
+) -> tuple[Tensor, Tensor]:
+    """The augmentation left for precomputed vision outputs: the mirrored face's, half the
+    time, and the log-mels' random gain."""
+    n = len(v)
+    if flipped is not None:
+        flip = torch.rand(n, generator=gen) < 0.5
+        v = torch.where(flip[:, None], flipped[idx], v)
+    return v, mels + torch.randn(n, 1, 1, generator=gen) * 0.3
 
 
 def _batches(n: int, size: int, gen: torch.Generator) -> list[Tensor]:
@@ -175,25 +210,40 @@ def train_mccnn(
         counts = torch.bincount(labels[tr], minlength=model.config.n_classes).float()
         weights = torch.where(counts > 0, counts.sum() / (len(counts) * counts.clamp_min(1)), 0.0)
 
-    def heads(stage: str) -> Callable[[Tensor, Tensor], Tensor]:
+    fer_frozen = model.fer is not None and not cfg.finetune_fer
+    if model.fer is not None:
+        model.fer.requires_grad_(not fer_frozen)
+    # A frozen FER2013 network's outputs are computed once, of each face and of its mirror.
+    vt = vt_flip = None
+    if fer_frozen:
+        vt = _vision_trunks(model, faces)
+        vt_flip = _vision_trunks(model, faces.flip(-1)) if cfg.augment else None
+
+    def heads(stage: str, precomputed: bool) -> Callable[[Tensor, Tensor], Tensor]:
         if stage == "vision":
+            if precomputed:
+                return lambda v, m: model.vision_logits_from_trunk(v)
             return lambda f, m: model.vision_logits(f)
         if stage == "audio":
             return lambda f, m: model.audio_logits(m)
         if cfg.joint_convs:
+            if precomputed:
+                return lambda v, m: model.from_trunks(v, model.audio_trunk(m))[1]
             return lambda f, m: model(f, m)[1]
         return lambda v, a: model.from_trunks(v, a)[1]  # inputs are the trunks' outputs
 
     dense = [*model.fusion.parameters(), *model.head.parameters()]
-    vis, aud = [*model.vision.parameters()], [*model.audio.parameters()]
+    vis, aud = model.vision_parameters(), [*model.audio.parameters()]
+    if fer_frozen:
+        vis = []
     vis_d, aud_d = [*model.vision_dense.parameters()], [*model.audio_dense.parameters()]
     params = {
-        "vision": [*vis, *vis_d, *model.vision_head.parameters()],
+        "vision": [*vis_d, *model.vision_head.parameters()],
         "audio": [*aud, *aud_d, *model.audio_head.parameters()],
-        "fused": [*vis, *aud, *vis_d, *aud_d, *dense]
-        if cfg.joint_convs
-        else [*vis_d, *aud_d, *dense],
+        "fused": [*aud, *vis_d, *aud_d, *dense] if cfg.joint_convs else [*vis_d, *aud_d, *dense],
     }
+    # The vision convolutions: the paper's train at the stage's rate, FER2013's at a fraction.
+    vis_scale = cfg.fer_lr_scale if model.fer is not None else 1.0
     stages = [
         ("vision", cfg.epochs_vision, cfg.lr_vision),
         ("audio", cfg.epochs_audio, cfg.lr_audio),
@@ -204,11 +254,18 @@ def train_mccnn(
     model.train()
     for stage, epochs, lr in stages:
         x1, x2, augment = faces, mels, cfg.augment
+        flipped = None
         if stage == "fused" and not cfg.joint_convs:
             # Frozen convolutions: their outputs are computed once (dropout acts after them).
-            (x1, x2), augment = _trunks(model, faces, mels), False
-        head = heads(stage)
-        opt = torch.optim.Adam(params[stage], lr=lr, weight_decay=cfg.weight_decay, foreach=True)
+            x1, x2 = _trunks(model, faces, mels) if vt is None else (vt, _audio_trunks(model, mels))
+            augment = False
+        elif stage != "audio" and vt is not None:
+            x1, flipped = vt, vt_flip  # a frozen FER2013 network: its outputs, computed once
+        head = heads(stage, x1 is not faces)
+        groups = [{"params": params[stage], "lr": lr}]
+        if vis and (stage == "vision" or (stage == "fused" and cfg.joint_convs)):
+            groups.append({"params": vis, "lr": lr * vis_scale})
+        opt = torch.optim.Adam(groups, lr=lr, weight_decay=cfg.weight_decay, foreach=True)
         # One cycle per stage: a warm-up (a full-rate first step can kill every ReLU of the
         # 400-unit layers), then a cosine decay, so the reported last epoch is a settled one.
         steps = max(1, epochs * math.ceil(len(tr) / cfg.batch_size))
@@ -216,7 +273,11 @@ def train_mccnn(
         # since OneCycleLR divides by zero when the warm-up ends on step 0.
         pct = 0.2 if steps >= 10 else 2.0 / max(steps, 4)
         sched = torch.optim.lr_scheduler.OneCycleLR(
-            opt, max_lr=lr, total_steps=max(steps, 4), pct_start=pct, cycle_momentum=False
+            opt,
+            max_lr=[g["lr"] for g in groups],
+            total_steps=max(steps, 4),
+            pct_start=pct,
+            cycle_momentum=False,
         )
         acc = float("nan")
         for epoch in range(1, epochs + 1):
@@ -224,8 +285,10 @@ def train_mccnn(
             for b in _batches(len(tr), cfg.batch_size, gen):
                 idx = tr[b]
                 f, m = x1[idx], x2[idx]
-                if augment:
+                if augment and x1 is faces:
                     f, m = _augment(f, m, gen)
+                elif augment:
+                    f, m = _augment_precomputed(f, m, flipped, idx, gen)
                 loss = F.cross_entropy(head(f, m), labels[idx], weight=weights)
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
