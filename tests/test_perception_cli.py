@@ -13,6 +13,7 @@ from affect.io import load_npz
 from affect.media import write_mp4
 from affect.perception.checkpoint import load_checkpoint
 from nicosim.cli import main
+from nicosim.training.perception import PerceptionTraining
 from tests.perception_fixtures import face_frames, tone
 
 
@@ -53,6 +54,32 @@ def test_training_writes_checkpoint_metrics_and_images(trained: Path) -> None:
     ck = load_checkpoint(trained / "mccnn.pt")
     assert ck.face_config.detector == "none"
     assert not list(trained.glob(".*.tmp"))
+    # The default vision channel, and its reading of the one real face (by dlib: a camera clip).
+    assert m["vision"] == ck.model.config.vision == PerceptionTraining(out=Path()).vision
+    real = m["real_face"]
+    assert real["windows"] == 10 and real["frames_without_face"] == 0
+    assert (
+        m["real_face_happiness"] == real["happiness"] == real["perceived"].count("happiness") / 10
+    )
+    assert (trained / "real_face" / "astronaut.mp4").is_file()
+
+
+def test_the_paper_vision_trains_and_encodes(
+    framed_set: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "paper"
+    argv = ["train", "perception", "--dataset", "ravdess", "--data", str(framed_set)]
+    argv += ["--out", str(out), "--detector", "none", "--val-fraction", "0.34", "--no-real-face"]
+    argv += ["--epochs-vision", "1", "--epochs-audio", "1", "--epochs-joint", "1"]
+    assert main([*argv, "--vision", "paper"]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["vision"] == "paper" and "real_face" not in m
+    ck = load_checkpoint(out / "mccnn.pt")
+    assert ck.model.config.vision == "paper" and ck.model.fer is None
+    clip = next(framed_set.rglob("*.mp4"))
+    capsys.readouterr()
+    assert main(["encode", str(clip), "--checkpoint", str(out / "mccnn.pt")]) == 0
+    assert len(capsys.readouterr().out.splitlines()) == 1 + 3
 
 
 def test_encode_prints_and_saves(trained: Path, framed_set: Path, tmp_path: Path, capsys) -> None:

@@ -89,9 +89,7 @@ def astronaut_frames(cfg: AstronautClip | None = None) -> Iterator[UInt8Array]:
         size = (c.width, c.height)
         fg = cv2.warpAffine(img, m, size, flags=cv2.INTER_LINEAR)
         alpha = cv2.warpAffine(mask, m, size, flags=cv2.INTER_LINEAR)[..., None]
-        yield np.asarray(fg * alpha + wall_u8 * (1.0 - alpha), np.float32).round().astype(
-            np.uint8
-        )
+        yield np.asarray(fg * alpha + wall_u8 * (1.0 - alpha), np.float32).round().astype(np.uint8)
 
 
 def _speech(text: str, seconds: float, sample_rate: int) -> np.ndarray:

@@ -262,9 +262,11 @@ def train_mccnn(
         elif stage != "audio" and vt is not None:
             x1, flipped = vt, vt_flip  # a frozen FER2013 network: its outputs, computed once
         head = heads(stage, x1 is not faces)
-        groups = [{"params": params[stage], "lr": lr}]
+        rates = [lr]
+        groups: list[dict[str, Any]] = [{"params": params[stage], "lr": lr}]
         if vis and (stage == "vision" or (stage == "fused" and cfg.joint_convs)):
             groups.append({"params": vis, "lr": lr * vis_scale})
+            rates.append(lr * vis_scale)
         opt = torch.optim.Adam(groups, lr=lr, weight_decay=cfg.weight_decay, foreach=True)
         # One cycle per stage: a warm-up (a full-rate first step can kill every ReLU of the
         # 400-unit layers), then a cosine decay, so the reported last epoch is a settled one.
@@ -274,7 +276,7 @@ def train_mccnn(
         pct = 0.2 if steps >= 10 else 2.0 / max(steps, 4)
         sched = torch.optim.lr_scheduler.OneCycleLR(
             opt,
-            max_lr=[g["lr"] for g in groups],
+            max_lr=rates,
             total_steps=max(steps, 4),
             pct_start=pct,
             cycle_momentum=False,

@@ -19,6 +19,7 @@ __all__ = ["add_train_arguments", "encode_command", "register", "train_command"]
 _EPILOG = """\
 examples:
   nicosim train perception --out runs/perception             # synthetic actors, generated
+  nicosim train perception --vision paper --out runs/paper   # the paper's small vision CNN
   nicosim train perception --dataset ravdess --data ~/RAVDESS --out runs/ravdess
   nicosim encode clip.mp4 --checkpoint runs/perception/mccnn.pt --out clip_features.npz
 """
@@ -50,7 +51,7 @@ def register(subparsers: Any) -> None:
 
 def add_train_arguments(p: argparse.ArgumentParser) -> None:
     """Options of ``nicosim train perception``."""
-    from nicosim.training.perception import DATASETS, DETECTORS, PerceptionTraining
+    from nicosim.training.perception import DATASETS, DETECTORS, VISIONS, PerceptionTraining
 
     d = PerceptionTraining(out=Path())
     p.epilog = _EPILOG
@@ -70,6 +71,25 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--detector", choices=DETECTORS, default=d.detector)
     p.add_argument(
         "--min-face", type=int, default=d.min_face, help="smallest face side to find (px)"
+    )
+    p.add_argument(
+        "--vision",
+        choices=VISIONS,
+        default=d.vision,
+        help="vision channel: paper (the paper's small CNN, trained here) or fer2013 (the "
+        f"FER2013 network trained on real faces, frozen) (default {d.vision})",
+    )
+    p.add_argument(
+        "--finetune-vision",
+        action="store_true",
+        help="with --vision fer2013: fine-tune the real-face network too (slower; frozen by "
+        "default)",
+    )
+    p.add_argument(
+        "--no-real-face",
+        action="store_true",
+        help="skip reading the astronaut clip after training (real_face_happiness in "
+        "metrics.json: the one labelled real face available offline)",
     )
     p.add_argument("--epochs-vision", type=int, default=d.epochs_vision)
     p.add_argument("--epochs-audio", type=int, default=d.epochs_audio)
@@ -122,12 +142,17 @@ def train_command(args: argparse.Namespace) -> int:
         epochs_joint=args.epochs_joint,
         val_fraction=args.val_fraction,
         joint_convs=args.joint_convs,
+        vision=args.vision,
+        finetune_vision=args.finetune_vision,
+        real_face=not args.no_real_face,
         exclude_actors=tuple(args.exclude_actors),
         workers=args.workers,
     )
     metrics = train_perception(cfg)
     accuracies = ("val_accuracy_fused", "val_accuracy_vision", "val_accuracy_audio")
     headline = {k: round(metrics[k], 3) for k in accuracies}
+    if "real_face_happiness" in metrics:
+        headline["real_face_happiness"] = round(metrics["real_face_happiness"], 3)
     print(json.dumps(headline | {"seconds": metrics["seconds"]["total"], "out": str(args.out)}))
     return 0
 

@@ -6,6 +6,7 @@ changed setting builds a new one and never overwrites another:
 * ``perception-<key>/``: exactly what :func:`nicosim.training.perception.train_perception`
   (``nicosim train perception --out``) writes (the MCCNN ``mccnn.pt``, ``metrics.json`` and
   plots), on generated synthetic actors or on ``--data``;
+  with the default vision channel (:data:`nicosim.training.perception.DEFAULT_VISION`),
   plus ``perception_gwr.npz``, the Perception GWR trained on the MCCNN's 300-d features of
   every training window (paper, section II-A: 50 epochs, maximum age 50). On ``--data``, the
   actors who are the replay's participants are held out of both, as the paper's participants
@@ -30,11 +31,14 @@ import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Final
+from typing import TYPE_CHECKING, Any, Final
 
 from affect.io import write_json
 from affect.perception.faces import DetectorName
 from nicosim.replay.lock import build_lock
+
+if TYPE_CHECKING:
+    from affect.perception.mccnn import VisionName
 
 __all__ = ["Models", "ModelsConfig", "default_cache", "ensure_models"]
 
@@ -67,6 +71,9 @@ class ModelsConfig:
     """Synthetic difficulty."""
     detector: DetectorName = "dlib"
     """Face detector of the perception (dlib, haar, none)."""
+    vision: VisionName = "fer2013"
+    """Vision channel of the perception: ``paper`` or ``fer2013`` (the default, as
+    ``nicosim train perception``'s, :data:`nicosim.training.perception.DEFAULT_VISION`)."""
     epochs_vision: int | None = None
     """Perception epochs per stage (None: the training defaults)."""
     epochs_audio: int | None = None
@@ -132,6 +139,7 @@ def _train_perception(folder: Path, cfg: ModelsConfig, progress: bool) -> None:
         statements=cfg.statements,
         difficulty=cfg.difficulty,
         detector=cfg.detector,
+        vision=cfg.vision,
         exclude_actors=cfg.held_out,
         progress=progress,
         **epochs,
@@ -214,8 +222,13 @@ def _check_loadable(mccnn: Path, gwr: Path, agent: Path) -> None:
 
 def ensure_models(cache: Path, cfg: ModelsConfig, *, progress: bool = True) -> Models:
     """Build whatever is missing from ``cache`` (progress bars unless not ``progress``)."""
-    # Held-out actors join the key only when there are some: default caches keep their names.
-    fields = _PERCEPTION_FIELDS + (("held_out",) if cfg.held_out else ())
+    # Held-out actors join the key only when there are some, the vision channel only when it
+    # is not the paper's (the only one before it was an option): older caches keep their names.
+    fields = (
+        _PERCEPTION_FIELDS
+        + (("held_out",) if cfg.held_out else ())
+        + (("vision",) if cfg.vision != "paper" else ())
+    )
     perception = cache / f"perception-{cfg.key(*fields)}"
     gwr_key = cfg.key(*fields, "gwr_epochs")
     expression = cache / f"expression-{cfg.key('seed', 'expression_episodes')}"
@@ -262,7 +275,15 @@ def ensure_models(cache: Path, cfg: ModelsConfig, *, progress: bool = True) -> M
     _check_loadable(perception / "mccnn.pt", gwr_path, expression / "agent.pt")
     metrics_file = perception / "metrics.json"
     metrics = json.loads(metrics_file.read_text()) if metrics_file.is_file() else {}
-    keep = ("val_accuracy_fused", "val_accuracy_vision", "val_accuracy_audio", "dataset")
+    keep = (
+        "val_accuracy_fused",
+        "val_accuracy_vision",
+        "val_accuracy_audio",
+        "real_face_happiness",
+        "real_face_happiness_vision",
+        "vision",
+        "dataset",
+    )
     return Models(
         perception / "mccnn.pt",
         gwr_path,

@@ -2,8 +2,11 @@
 
 :func:`train_perception` writes, in ``out``: ``mccnn.pt`` (the checkpoint), ``metrics.json``
 (held-out accuracies of the fused network and of each channel, the split, the skipped clips,
-timings, the per-epoch history), ``training_curve.png`` and ``confusion_matrix.png``; front-end
-inputs are cached in ``out/cache`` so a second run skips the front-end. ``nicosim train
+timings, the per-epoch history, and the reading of the one labelled real face available
+offline: the camera-format astronaut clip of :mod:`affect.data.real_face`, whose fraction of
+windows read as happiness is ``real_face_happiness``), ``training_curve.png`` and
+``confusion_matrix.png``; front-end inputs are cached in ``out/cache`` so a second run skips
+the front-end. ``nicosim train
 perception`` is its command line; the story replay's model cache calls it directly.
 """
 
@@ -18,16 +21,30 @@ from pathlib import Path
 from typing import Any
 
 from affect.data.synthetic import SyntheticConfig
-from affect.perception.faces import DetectorName
+from affect.perception.audio import AudioConfig
+from affect.perception.faces import DetectorName, FaceConfig
+from affect.perception.mccnn import MCCNN, VISIONS, MCCNNConfig, VisionName
 from affect.perception.training import TrainConfig
 from nicosim.errors import InvalidInput
 
-__all__ = ["DATASETS", "DETECTORS", "PerceptionTraining", "check_synthetic", "train_perception"]
+__all__ = [
+    "DATASETS",
+    "DEFAULT_VISION",
+    "DETECTORS",
+    "VISIONS",
+    "PerceptionTraining",
+    "check_synthetic",
+    "real_face_reading",
+    "train_perception",
+]
 
 DATASETS = ("synthetic", "ravdess", "savee")
 DETECTORS = ("dlib", "haar", "none")
 
 _SYNTHETIC, _TRAIN = SyntheticConfig(), TrainConfig()
+
+DEFAULT_VISION: VisionName = "paper"
+"""The vision channel the project's perception is trained with by default."""
 
 
 @dataclass(frozen=True)
@@ -62,10 +79,22 @@ class PerceptionTraining:
     """Fraction of actors held out for validation."""
     joint_convs: bool = False
     """Fine-tune the convolutions in the joint stage too, as the paper does."""
+    vision: VisionName = DEFAULT_VISION
+    """Vision channel: ``paper`` (the paper's small CNN) or ``fer2013`` (the real-face
+    network)."""
+    finetune_vision: bool = False
+    """With ``fer2013``: fine-tune the real-face network too (frozen by default)."""
+    real_face: bool = True
+    """Read the astronaut clip after training (``real_face_happiness`` in the metrics)."""
+    real_face_clip: Path | None = None
+    """The astronaut clip to read (default: written into ``out/real_face``)."""
     exclude_actors: tuple[str, ...] = field(default=())
     """Actors left out of training and validation (a study's participants)."""
     workers: int = 2
     """Threads for generation and the front-end."""
+    cache: Path | None = None
+    """Front-end cache folder (default ``out/cache``; trainings on the same clips can share
+    one: entries are keyed by clip and front-end settings)."""
     progress: bool = True
     """Show progress bars."""
 
@@ -98,6 +127,14 @@ def _check(cfg: PerceptionTraining) -> None:
     ):
         if value < least:
             raise InvalidInput(f"{option} must be >= {least}, got {value}")
+    if cfg.vision not in VISIONS:
+        raise InvalidInput(f"--vision must be one of {', '.join(VISIONS)}, got {cfg.vision!r}")
+    if cfg.finetune_vision and cfg.vision != "fer2013":
+        raise InvalidInput(
+            f"--finetune-vision fine-tunes the fer2013 vision channel; --vision is {cfg.vision}"
+        )
+    if cfg.real_face_clip is not None and not Path(cfg.real_face_clip).is_file():
+        raise InvalidInput(f"real_face_clip {cfg.real_face_clip}: no such file")
     if cfg.dataset == "synthetic":
         check_synthetic(cfg.actors, cfg.statements, cfg.difficulty)
     elif cfg.data is None:
@@ -106,6 +143,48 @@ def _check(cfg: PerceptionTraining) -> None:
         raise InvalidInput(f"--data {cfg.data}: no such folder (a {cfg.dataset} data set)")
     if not 0 < cfg.val_fraction < 1:
         raise InvalidInput(f"--val-fraction must be between 0 and 1, got {cfg.val_fraction}")
+
+
+def real_face_reading(
+    model: MCCNN, face_config: FaceConfig, audio_config: AudioConfig, clip: Path
+) -> dict[str, Any]:
+    """How a trained network reads the astronaut clip (:mod:`affect.data.real_face`).
+
+    Returns:
+        ``happiness``: the fraction of the clip's 12-frame windows the fused network reads as
+        happiness; ``happiness_vision``: the same of the vision channel alone; the windows,
+        the emotion read in each, and the frames in which the detector found no face.
+
+    Raises:
+        InvalidInput: the clip cannot be read or holds no face (the message names it).
+    """
+    import numpy as np
+    import torch
+
+    from affect.data.real_face import ASTRONAUT_EMOTION
+    from affect.emotions import EMOTIONS
+    from affect.perception.clip import clip_inputs
+
+    if face_config.detector == "none":  # a network trained on framed clips, on a camera clip
+        face_config = dataclasses.replace(face_config, detector="dlib")
+    ci = clip_inputs(clip, None, face_config, audio_config)
+    _, probs = model.encode(torch.from_numpy(ci.faces), torch.from_numpy(ci.mels))
+    model.eval()
+    with torch.no_grad():
+        vision = model.vision_logits(torch.from_numpy(ci.faces)).argmax(1).numpy()
+    fused = probs.argmax(1).numpy()
+    target = EMOTIONS.index(ASTRONAUT_EMOTION)
+    return {
+        "clip": str(clip),
+        "emotion": ASTRONAUT_EMOTION,
+        "windows": len(fused),
+        "happiness": float(np.mean(fused == target)),
+        "happiness_vision": float(np.mean(vision == target)),
+        "perceived": [EMOTIONS[i] for i in fused],
+        "perceived_vision": [EMOTIONS[i] for i in vision],
+        "frames": ci.n_frames,
+        "frames_without_face": ci.frames_without_face,
+    }
 
 
 def train_perception(cfg: PerceptionTraining) -> dict[str, Any]:
@@ -119,16 +198,19 @@ def train_perception(cfg: PerceptionTraining) -> dict[str, Any]:
             few actors to split (each message names the folder).
     """
     from affect.data import read_dataset
+    from affect.data.real_face import astronaut_clip
     from affect.data.synthetic import generate
     from affect.io import write_json
-    from affect.perception.audio import AudioConfig
     from affect.perception.checkpoint import save_checkpoint
-    from affect.perception.faces import FaceConfig
     from affect.perception.features import NoUsableDataError, extract_dataset
     from affect.perception.plots import plot_confusions, plot_history
     from affect.perception.training import train_mccnn
 
     _check(cfg)
+    if cfg.vision == "fer2013":
+        from affect.perception.fer2013 import load_fer2013
+
+        load_fer2013()  # a missing weights file is said now, not after the front-end
     out = cfg.out
     if out.exists() and not out.is_dir():
         raise InvalidInput(f"--out {out} is a file, not a folder")
@@ -160,7 +242,12 @@ def train_perception(cfg: PerceptionTraining) -> dict[str, Any]:
     audio_cfg = AudioConfig()
     try:
         feats = extract_dataset(
-            index, face_cfg, audio_cfg, out / "cache", cfg.workers, progress=cfg.progress
+            index,
+            face_cfg,
+            audio_cfg,
+            cfg.cache or out / "cache",
+            cfg.workers,
+            progress=cfg.progress,
         )
     except NoUsableDataError as exc:
         raise InvalidInput(str(exc)) from exc
@@ -172,20 +259,42 @@ def train_perception(cfg: PerceptionTraining) -> dict[str, Any]:
         epochs_audio=cfg.epochs_audio,
         epochs_joint=cfg.epochs_joint,
         joint_convs=cfg.joint_convs,
+        finetune_fer=cfg.finetune_vision,
         val_fraction=cfg.val_fraction,
         seed=cfg.seed,
     )
     t2 = time.perf_counter()
     try:
-        result = train_mccnn(feats, tcfg, progress=cfg.progress)
+        result = train_mccnn(feats, tcfg, MCCNNConfig(vision=cfg.vision), progress=cfg.progress)
     except ValueError as exc:
         raise InvalidInput(f"{data}: {exc}") from exc
     seconds["train"] = time.perf_counter() - t2
+    real: dict[str, Any] = {}
+    if cfg.real_face:
+        t3 = time.perf_counter()
+        clip = cfg.real_face_clip
+        if clip is None:
+            clip = out / "real_face" / "astronaut.mp4"
+            if not clip.is_file():
+                clip.parent.mkdir(parents=True, exist_ok=True)
+                astronaut_clip(clip)
+        real = real_face_reading(result.model, face_cfg, audio_cfg, clip)
+        seconds["real_face"] = time.perf_counter() - t3
     seconds["total"] = time.perf_counter() - t0
     accuracies = ("val_accuracy_fused", "val_accuracy_vision", "val_accuracy_audio")
     split = ("train_actors", "val_actors", "train_windows", "val_windows")
     metrics: dict[str, Any] = {
         **{k: result.metrics[k] for k in accuracies},
+        **(
+            {
+                "real_face_happiness": real["happiness"],
+                "real_face_happiness_vision": real["happiness_vision"],
+            }
+            if real
+            else {}
+        ),
+        "vision": cfg.vision,
+        "finetune_vision": cfg.finetune_vision,
         "dataset": cfg.dataset,
         "data": str(data),
         "seed": cfg.seed,
@@ -198,8 +307,10 @@ def train_perception(cfg: PerceptionTraining) -> dict[str, Any]:
         "seconds": {k: round(v, 1) for k, v in seconds.items()},
         "train_config": dataclasses.asdict(tcfg),
         "history": result.history,
+        **({"real_face": real} if real else {}),
     }
     provenance = {
+        "vision": cfg.vision,
         "dataset": cfg.dataset,
         "seed": cfg.seed,
         "val_accuracy_fused": metrics["val_accuracy_fused"],
