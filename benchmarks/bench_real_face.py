@@ -26,9 +26,10 @@ from pathlib import Path
 from affect.data.real_face import astronaut_clip
 from nicosim.training.perception import PerceptionTraining, train_perception
 
-VARIANTS = {
-    "paper": {"vision": "paper"},
-    "fer2013": {"vision": "fer2013"},
+VARIANTS: dict[str, dict[str, object]] = {
+    "paper": {"vision": "paper", "audio_swap": 0.0},  # the paper's perception, as it was
+    "fer2013": {"vision": "fer2013"},  # the project's default
+    "fer2013-no-swap": {"vision": "fer2013", "audio_swap": 0.0},
     "fer2013-finetuned": {"vision": "fer2013", "finetune_vision": True},
 }
 

@@ -58,6 +58,12 @@ class TrainConfig:
     frozen, which keeps what it learnt from real faces and costs one forward pass per face."""
     fer_lr_scale: float = 0.1
     """Learning rate of the FER2013 network relative to the stage's, when fine-tuned."""
+    audio_swap: float = 0.0
+    """Fraction of the joint stage's windows whose audio is another random training window's,
+    the label staying the clip's (the face's): it teaches the fusion that a voice can say
+    nothing about the face it comes with, so a confident face is not overruled by a voice
+    the audio channel never learnt (a real person's, where the vision channel knows real
+    faces and the audio channel only synthetic voices)."""
     batch_size: int = 32
     """Windows per step."""
     lr_vision: float = 2e-3
@@ -287,6 +293,10 @@ def train_mccnn(
             for b in _batches(len(tr), cfg.batch_size, gen):
                 idx = tr[b]
                 f, m = x1[idx], x2[idx]
+                if stage == "fused" and cfg.audio_swap > 0:
+                    swap = torch.rand(len(idx), generator=gen) < cfg.audio_swap
+                    other = tr[torch.randint(len(tr), (len(idx),), generator=gen)]
+                    m = torch.where(swap.view(-1, *[1] * (m.dim() - 1)), x2[other], m)
                 if augment and x1 is faces:
                     f, m = _augment(f, m, gen)
                 elif augment:

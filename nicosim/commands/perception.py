@@ -86,6 +86,13 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
         "default)",
     )
     p.add_argument(
+        "--audio-swap",
+        type=float,
+        default=d.audio_swap,
+        help="fraction of the joint stage's windows trained with another window's audio, so "
+        f"a voice the network never learnt cannot overrule a face (default {d.audio_swap})",
+    )
+    p.add_argument(
         "--no-real-face",
         action="store_true",
         help="skip reading the astronaut clip after training (real_face_happiness in "
@@ -145,6 +152,7 @@ def train_command(args: argparse.Namespace) -> int:
         vision=args.vision,
         finetune_vision=args.finetune_vision,
         real_face=not args.no_real_face,
+        audio_swap=args.audio_swap,
         exclude_actors=tuple(args.exclude_actors),
         workers=args.workers,
     )

@@ -43,7 +43,7 @@ DETECTORS = ("dlib", "haar", "none")
 
 _SYNTHETIC, _TRAIN = SyntheticConfig(), TrainConfig()
 
-DEFAULT_VISION: VisionName = "paper"
+DEFAULT_VISION: VisionName = "fer2013"
 """The vision channel the project's perception is trained with by default."""
 
 
@@ -84,6 +84,9 @@ class PerceptionTraining:
     network)."""
     finetune_vision: bool = False
     """With ``fer2013``: fine-tune the real-face network too (frozen by default)."""
+    audio_swap: float = 0.3
+    """Fraction of the joint stage's windows trained with another window's audio (see
+    :attr:`affect.perception.training.TrainConfig.audio_swap`)."""
     real_face: bool = True
     """Read the astronaut clip after training (``real_face_happiness`` in the metrics)."""
     real_face_clip: Path | None = None
@@ -127,6 +130,8 @@ def _check(cfg: PerceptionTraining) -> None:
     ):
         if value < least:
             raise InvalidInput(f"{option} must be >= {least}, got {value}")
+    if not 0.0 <= cfg.audio_swap < 1.0:
+        raise InvalidInput(f"--audio-swap must be in [0, 1), got {cfg.audio_swap}")
     if cfg.vision not in VISIONS:
         raise InvalidInput(f"--vision must be one of {', '.join(VISIONS)}, got {cfg.vision!r}")
     if cfg.finetune_vision and cfg.vision != "fer2013":
@@ -260,6 +265,7 @@ def train_perception(cfg: PerceptionTraining) -> dict[str, Any]:
         epochs_joint=cfg.epochs_joint,
         joint_convs=cfg.joint_convs,
         finetune_fer=cfg.finetune_vision,
+        audio_swap=cfg.audio_swap,
         val_fraction=cfg.val_fraction,
         seed=cfg.seed,
     )
