@@ -42,6 +42,9 @@ TABLE: list[tuple[list[str], str, tuple[str, ...]]] = [
     (["train", "perception", "--out", "p"], "--val-fraction", ("0", "1", "-1", "nan")),
     (["train", "perception", "--out", "p"], "--workers", ("0", "x")),
     (["train", "perception", "--out", "p"], "--detector", ("nope",)),
+    (["train", "perception", "--out", "p"], "--vision", ("nope", "", "FER2013")),
+    (["train", "perception", "--out", "p", "--vision", "paper"], "--finetune-vision", ("",)),
+    (["train", "perception", "--out", "p"], "--audio-swap", ("1", "-0.1", "nan", "x")),
     (["train", "expression", "--out", "e"], "--episodes", ("0", "-1", "x")),
     (["train", "expression", "--out", "e"], "--moods", ("no_such.npz", "bad.npz")),
     (["train", "expression", "--out", "e"], "--reward", ("nope",)),
@@ -161,3 +164,14 @@ def test_replay_help_gives_every_options_real_default() -> None:
         takes_value = action.nargs != 0
         if takes_value and action.dest != "out":
             assert "default" in action.help, action.dest
+
+
+def test_fer2013_without_its_weights_is_one_line_before_anything_is_made(
+    workdir: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("NICOSIM_WEIGHTS", str(workdir / "no_weights"))
+    before = _files(workdir)
+    assert main(["train", "perception", "--out", "p", "--vision", "fer2013"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "fer2013_mini_xception.hdf5" in err[0] and "setup.sh" in err[0]
+    assert _files(workdir) == before

@@ -139,3 +139,20 @@ def test_a_version_1_checkpoint_loads_as_the_paper_vision(tmp_path: Path) -> Non
     torch.save(data, path)
     with pytest.raises(SaveFileError, match="version 3, this code reads versions 1, 2"):
         load_checkpoint(path)
+
+
+@pytest.mark.slow
+def test_a_small_default_training_reads_the_astronaut_as_happy(tmp_path: Path) -> None:
+    """The project's default perception (fer2013 vision, audio swap), trained on four synthetic
+    actors, reads the camera-format astronaut clip as happiness in most windows."""
+    from nicosim.training.perception import PerceptionTraining, train_perception
+
+    m = train_perception(
+        PerceptionTraining(out=tmp_path / "run", actors=4, statements=1, progress=False)
+    )
+    assert m["vision"] == "fer2013"
+    real = m["real_face"]
+    assert real["windows"] == 10 and real["frames_without_face"] == 0
+    assert m["real_face_happiness"] >= 0.75, real["perceived"]
+    ck = load_checkpoint(tmp_path / "run" / "mccnn.pt")
+    assert ck.model.config.vision == "fer2013"
