@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # Installs everything nicosim needs on a fresh Debian machine; a second run takes a second.
 #  - Debian packages for off-screen OpenGL (EGL on Mesa, OSMesa as the fallback), and
-#    Chromium for the browser tests (Playwright drives it; no browser is downloaded)
+#    Chromium for the browser tests (Playwright drives it; no browser is downloaded), and
+#    espeak-ng (speech for the astronaut clip, affect.data.real_face)
 #  - .venv in the repository root: the CPU build of torch first, then the project (editable)
 #  - librosa's numba kernels compiled once, so no test or job pays for it
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 
-apt_packages=(libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libosmesa6 chromium)
+apt_packages=(libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libosmesa6 chromium espeak-ng)
 python_bin="${PYTHON:-$(command -v python3.11 || command -v python3)}"
 
 missing=()

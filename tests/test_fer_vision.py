@@ -156,3 +156,17 @@ def test_a_small_default_training_reads_the_astronaut_as_happy(tmp_path: Path) -
     assert m["real_face_happiness"] >= 0.75, real["perceived"]
     ck = load_checkpoint(tmp_path / "run" / "mccnn.pt")
     assert ck.model.config.vision == "fer2013"
+
+
+def test_the_replay_builds_the_default_perception() -> None:
+    from nicosim.replay.models import ModelsConfig
+    from nicosim.training.perception import DEFAULT_VISION, PerceptionTraining
+
+    assert ModelsConfig().vision == PerceptionTraining(out=Path()).vision == DEFAULT_VISION
+    # An older cache (the paper's vision, the only one then) keeps its folder name; the
+    # default's is another.
+    from nicosim.replay.models import _PERCEPTION_FIELDS, perception_fields
+
+    paper, default = ModelsConfig(vision="paper"), ModelsConfig()
+    assert paper.key(*perception_fields(paper)) == paper.key(*_PERCEPTION_FIELDS)
+    assert default.key(*perception_fields(default)) != paper.key(*perception_fields(paper))

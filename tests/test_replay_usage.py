@@ -89,6 +89,10 @@ def test_summary_json_is_all_json_with_every_setting(full: Path) -> None:
     assert not [s for s in strings(summary) if s.startswith(("{", "["))]  # no Python reprs
     assert all(isinstance(v, float) for v in summary["models"]["seconds"].values())
     assert isinstance(summary["models"]["metrics"]["val_accuracy_fused"], float)
+    # The default perception's vision channel and its reading of the one real face offline.
+    models = summary["models"]["metrics"]
+    assert models["vision"] == "fer2013" and 0.0 <= models["real_face_happiness"] <= 1.0
+    assert "real face happiness" in (full / "index.html").read_text()
     assert all(isinstance(v, float) for v in summary["seconds"].values())
     s = summary["settings"]
     assert (s["--actors"], s["--expression-episodes"], s["--epochs-joint"]) == (2, 40, 1)

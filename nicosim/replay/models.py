@@ -106,6 +106,17 @@ _PERCEPTION_FIELDS = (
 )
 
 
+def perception_fields(cfg: ModelsConfig) -> tuple[str, ...]:
+    """The fields the perception's cache folder is named by. Held-out actors join them only
+    when there are some, the vision channel only when it is not the paper's (the only one
+    before it was an option): older caches keep their names."""
+    return (
+        _PERCEPTION_FIELDS
+        + (("held_out",) if cfg.held_out else ())
+        + (("vision",) if cfg.vision != "paper" else ())
+    )
+
+
 @dataclass(frozen=True)
 class Models:
     """Paths of the cached models and what building them cost."""
@@ -222,13 +233,7 @@ def _check_loadable(mccnn: Path, gwr: Path, agent: Path) -> None:
 
 def ensure_models(cache: Path, cfg: ModelsConfig, *, progress: bool = True) -> Models:
     """Build whatever is missing from ``cache`` (progress bars unless not ``progress``)."""
-    # Held-out actors join the key only when there are some, the vision channel only when it
-    # is not the paper's (the only one before it was an option): older caches keep their names.
-    fields = (
-        _PERCEPTION_FIELDS
-        + (("held_out",) if cfg.held_out else ())
-        + (("vision",) if cfg.vision != "paper" else ())
-    )
+    fields = perception_fields(cfg)
     perception = cache / f"perception-{cfg.key(*fields)}"
     gwr_key = cfg.key(*fields, "gwr_epochs")
     expression = cache / f"expression-{cfg.key('seed', 'expression_episodes')}"

@@ -263,7 +263,7 @@ def write_outputs(
         **({} if settings else {"annotators": cfg.annotators}),
         "models": {
             "perception": str(models.perception),
-            "perception (held-out actors; real_face: the astronaut clip)": models.metrics,
+            "perception (held-out actors; real face: the astronaut clip)": models.metrics,
             "perception GWR": str(models.perception_gwr),
             "pre-trained actor": str(models.agent),
         },

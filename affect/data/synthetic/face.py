@@ -174,7 +174,9 @@ def render_head(
     c = _Canvas(img, pose, (-1.6, -1.5, 1.6, 2.6))
     if ident.hair_style == 2:  # long hair falls behind the shoulders
         c.paint(_fill(c, *_ellipse(0, 0.05, fw * 1.22, 1.12)), hair)
-        c.paint(_fill(c, [-fw * 1.22, fw * 1.22, fw * 1.15, -fw * 1.15], [0.05, 0.05, 1.3, 1.3]), hair)
+        c.paint(
+            _fill(c, [-fw * 1.22, fw * 1.22, fw * 1.15, -fw * 1.15], [0.05, 0.05, 1.3, 1.3]), hair
+        )
     neck = skin * 0.8
     c.paint(_fill(c, [-0.36, 0.36, 0.42, -0.42], [0.4, 0.4, 2.6, 2.6]), tuple(neck.tolist()))
     c.paint(_fill(c, [-1.6, 1.6, 1.6, -1.6], [1.55, 1.55, 2.6, 2.6]), (70.0, 78.0, 96.0))  # shirt
@@ -225,12 +227,27 @@ def render_head(
     ny, nw = ident.nose_y, ident.nose_w
     for s in (-1, 1):
         t = np.linspace(0.0, 1.0, 9)
-        _line(dark, c, s * (nw * 0.55 + nw * 0.5 * np.sin(np.pi * (0.15 + 0.8 * t))),
-              ny - 0.075 + 0.07 * t, 0.28, 0.016)  # wing crease
+        _line(
+            dark,
+            c,
+            s * (nw * 0.55 + nw * 0.5 * np.sin(np.pi * (0.15 + 0.8 * t))),
+            ny - 0.075 + 0.07 * t,
+            0.28,
+            0.016,
+        )  # wing crease
         c_n = c.mask()
-        cv2.ellipse(c_n, tuple(c.pts([s * 0.045], [ny - 0.008])[0]),
-                    (c.px(0.03) * _ONE, c.px(0.014) * _ONE), s * 15, 0, 360, 255, -1,
-                    cv2.LINE_AA, _SHIFT)
+        cv2.ellipse(
+            c_n,
+            tuple(c.pts([s * 0.045], [ny - 0.008])[0]),
+            (c.px(0.03) * _ONE, c.px(0.014) * _ONE),
+            s * 15,
+            0,
+            360,
+            255,
+            -1,
+            cv2.LINE_AA,
+            _SHIFT,
+        )
         c.paint(c_n, tuple((skin * 0.3).tolist()), 0.85)
     c.shade(cv2.GaussianBlur(dark, (0, 0), max(0.6, 0.012 * h)))
     _draw_fringe(c, ident, hair)
@@ -256,8 +273,14 @@ def _draw_fringe(c: _Canvas, ident: FaceIdentity, hair: Colour) -> None:
     elif style == 2:  # long: a fringe and hair down both sides of the face
         xs, ys = _ellipse(0, -0.66, fw * 0.97, 0.36, 180, 360)
         for s in (-1, 1):
-            c.paint(_fill(c, [s * fw * 0.88, s * fw * 1.22, s * fw * 1.15, s * fw * 0.92],
-                          [-0.7, -0.5, 0.6, 0.35]), hair)
+            c.paint(
+                _fill(
+                    c,
+                    [s * fw * 0.88, s * fw * 1.22, s * fw * 1.15, s * fw * 0.92],
+                    [-0.7, -0.5, 0.6, 0.35],
+                ),
+                hair,
+            )
     else:  # receding: a high hairline
         xs, ys = _ellipse(0, -0.82, fw * 0.9, 0.25, 180, 360)
     c.paint(_fill(c, xs, ys), hair)
@@ -290,15 +313,21 @@ def draw_features(
         y = y - 0.08 * e.brow_tilt * (1 - t) ** 1.3 + 0.02 * max(0.0, e.brow_tilt) * t
         y = y + 0.01 * knit * (1 - t)
         th = ident.brow_thick * (1.2 - 0.8 * t) * (1.0 + 0.35 * knit * (1 - t)) / 2  # bunched
-        c.paint(_fill(c, np.concatenate([x, x[::-1]]), np.concatenate([y - th, (y + th)[::-1]])),
-                brow_colour, 0.92)
+        c.paint(
+            _fill(c, np.concatenate([x, x[::-1]]), np.concatenate([y - th, (y + th)[::-1]])),
+            brow_colour,
+            0.92,
+        )
         inner_y = float(y[0])
         # Under a lowered brow the socket deepens; a raised one lights the upper lid.
-        soft += (0.22 * down + 0.1 * knit - 0.05 * up) * c.blob(s * ident.eye_dx, ident.eye_y - 0.04, 0.14, 0.06
+        soft += (0.22 * down + 0.1 * knit - 0.05 * up) * c.blob(
+            s * ident.eye_dx, ident.eye_y - 0.04, 0.14, 0.06
         )
     if knit > 0:  # vertical furrows between the brows, a fold across the nose's root
         for s in (-1, 1):
-            _line(fold, c, [s * 0.035, s * 0.028], [inner_y + 0.03, inner_y - 0.1], 0.3 * knit, 0.014)
+            _line(
+                fold, c, [s * 0.035, s * 0.028], [inner_y + 0.03, inner_y - 0.1], 0.3 * knit, 0.014
+            )
         _line(fold, c, [-0.05, 0.05], [ident.eye_y + 0.02] * 2, 0.1 * knit, 0.02)
     if up > 0:  # horizontal forehead lines
         for i in range(3):
@@ -316,7 +345,9 @@ def draw_features(
     tt = np.linspace(-1.0, 1.0, 17)
     # The whites of the eyes and the teeth lie in shadow: a photograph shows them little
     # brighter than the skin around them, darker skin darker whites.
-    sclera = tuple(np.minimum(0.5 * np.array([218.0, 212.0, 206.0]) + 0.45 * skin, skin * 1.25 + 12).tolist())
+    sclera = tuple(
+        np.minimum(0.5 * np.array([218.0, 212.0, 206.0]) + 0.45 * skin, skin * 1.25 + 12).tolist()
+    )
     enamel = np.array([232.0, 228.0, 216.0]) * (0.85 + 0.15 * skin / 255.0)
     for s in (-1, 1):
         ex = s * ident.eye_dx
@@ -327,11 +358,25 @@ def draw_features(
         crease = corner - (up_h + 0.032 - 0.01 * tight) * (1 - tt**2) ** 0.6
         _line(fold, c, xs[1:-1], crease[1:-1], 0.28, 0.014)
         soft += 0.05 * cheek * c.blob(ex, ident.eye_y + 0.06, 0.1, 0.03)  # bulging lid
-        _line(fold, c, xs[2:-1], (yl + 0.03 + 0.01 * cheek)[2:-1], 0.05 + 0.25 * cheek + 0.15 * tight, 0.014)
+        _line(
+            fold,
+            c,
+            xs[2:-1],
+            (yl + 0.03 + 0.01 * cheek)[2:-1],
+            0.05 + 0.25 * cheek + 0.15 * tight,
+            0.014,
+        )
         if cheek > 0:  # crow's feet
             for k in (-1, 0, 1):
                 ox = ex + s * (ew + 0.02)
-                _line(fold, c, [ox, ox + s * 0.06], [ident.eye_y, ident.eye_y + 0.035 * k], 0.25 * cheek, 0.01)
+                _line(
+                    fold,
+                    c,
+                    [ox, ox + s * 0.06],
+                    [ident.eye_y, ident.eye_y + 0.035 * k],
+                    0.25 * cheek,
+                    0.01,
+                )
         if up_h + lo_h > 0.008:
             opening = _fill(c, np.concatenate([xs, xs[::-1]]), np.concatenate([yu, yl[::-1]]))
             c.paint(opening, sclera)
@@ -342,11 +387,15 @@ def draw_features(
             cv2.circle(iris, tuple(ctr), c.px(ri) * _ONE, 255, -1, cv2.LINE_AA, _SHIFT)
             c.paint(np.minimum(iris, opening), ident.iris)
             pupil = c.mask()
-            cv2.circle(pupil, tuple(ctr), round(ri * 0.45 * c.h * _ONE), 255, -1, cv2.LINE_AA, _SHIFT)
+            cv2.circle(
+                pupil, tuple(ctr), round(ri * 0.45 * c.h * _ONE), 255, -1, cv2.LINE_AA, _SHIFT
+            )
             c.paint(np.minimum(pupil, opening), (18.0, 14.0, 12.0))
             glint = c.mask()
             gpt = c.pts([ex - 0.3 * ri], [iy - 0.3 * ri])[0]
-            cv2.circle(glint, tuple(gpt), round(ri * 0.22 * c.h * _ONE), 255, -1, cv2.LINE_AA, _SHIFT)
+            cv2.circle(
+                glint, tuple(gpt), round(ri * 0.22 * c.h * _ONE), 255, -1, cv2.LINE_AA, _SHIFT
+            )
             c.paint(np.minimum(glint, opening), (250.0, 250.0, 250.0), 0.9)
             lower = c.mask()
             _line(lower, c, xs, yl, 255, 0.01)
@@ -388,28 +437,41 @@ def draw_features(
         _line(fold, c, bx, by, 0.03 + 0.2 * grin + 0.1 * cheek + 0.2 * teeth, 0.02)
         soft -= 0.14 * cheek * c.blob(s * 0.32, 0.12 - 0.05 * cheek, 0.11, 0.08)
         soft += 0.15 * c.blob(s * mw * 1.02, my + corner_dy, 0.018, 0.014)
-    soft += (0.1 + 0.15 * max(0.0, e.chin_raise)) * c.blob(0.0, float(ylo[12]) + 0.035 + 0.2 * jaw, 0.13, 0.025
+    soft += (0.1 + 0.15 * max(0.0, e.chin_raise)) * c.blob(
+        0.0, float(ylo[12]) + 0.035 + 0.2 * jaw, 0.13, 0.025
     )
     if e.chin_raise > 0:  # a bunched chin
         for bx_, by_ in ((-0.06, 0.02), (0.05, 0.0), (0.0, 0.06)):
             soft += 0.07 * e.chin_raise * c.blob(bx_, my + 0.26 + by_ + 0.2 * jaw, 0.03, 0.025)
     lip = np.array(ident.lip, np.float32)
-    c.paint(_fill(c, np.concatenate([xs, xs[::-1]]), np.concatenate([yuo, yui[::-1]])),
-            tuple((lip * 0.8).tolist()))
-    c.paint(_fill(c, np.concatenate([xs, xs[::-1]]), np.concatenate([yli, ylo[::-1]])),
-            tuple(lip.tolist()))
+    c.paint(
+        _fill(c, np.concatenate([xs, xs[::-1]]), np.concatenate([yuo, yui[::-1]])),
+        tuple((lip * 0.8).tolist()),
+    )
+    c.paint(
+        _fill(c, np.concatenate([xs, xs[::-1]]), np.concatenate([yli, ylo[::-1]])),
+        tuple(lip.tolist()),
+    )
     soft -= 0.1 * c.blob(0.0, float(yli[12] + 0.6 * ll), 0.08, 0.015)  # lower lip's sheen
     if float(gap_u.max() + gap_l.max()) > 0.006:
         opening = _fill(c, np.concatenate([xs, xs[::-1]]), np.concatenate([yui, yli[::-1]]))
         c.paint(opening, (42.0, 22.0, 24.0))
         inner = np.abs(q) <= 0.82
         tq = xs[inner]
-        top = _fill(c, np.concatenate([tq, tq[::-1]]),
-                    np.concatenate([yui[inner] - 0.01, (yui[inner] + 0.012 + 0.045 * min(teeth, 1.0))[::-1]]))
+        top = _fill(
+            c,
+            np.concatenate([tq, tq[::-1]]),
+            np.concatenate(
+                [yui[inner] - 0.01, (yui[inner] + 0.012 + 0.045 * min(teeth, 1.0))[::-1]]
+            ),
+        )
         c.paint(np.minimum(top, opening), tuple(enamel.tolist()), min(1.0, teeth))
         if teeth > 0:
-            bottom = _fill(c, np.concatenate([tq, tq[::-1]]),
-                           np.concatenate([yli[inner] - 0.045 * min(teeth, 1.0), (yli[inner] + 0.01)[::-1]]))
+            bottom = _fill(
+                c,
+                np.concatenate([tq, tq[::-1]]),
+                np.concatenate([yli[inner] - 0.045 * min(teeth, 1.0), (yli[inner] + 0.01)[::-1]]),
+            )
             c.paint(np.minimum(bottom, opening), tuple((enamel * 0.9).tolist()))
         bite = c.mask()
         _line(bite, c, tq, line[inner] + 0.002 + 0.09 * jaw * bulge[inner], 255, 0.008)

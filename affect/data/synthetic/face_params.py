@@ -128,8 +128,7 @@ class Expression:
         rest = Expression()
         return Expression(
             **{
-                f.name: getattr(self, f.name)
-                + k * (getattr(other, f.name) - getattr(rest, f.name))
+                f.name: getattr(self, f.name) + k * (getattr(other, f.name) - getattr(rest, f.name))
                 for f in fields(Expression)
             }
         )
