@@ -19,7 +19,7 @@ __all__ = ["add_train_arguments", "encode_command", "register", "train_command"]
 _EPILOG = """\
 examples:
   nicosim train perception --out runs/perception             # synthetic actors, generated
-  nicosim train perception --vision paper --out runs/paper   # the paper's small vision CNN
+  nicosim train perception --vision paper --audio-swap 0 --out runs/paper  # the paper's
   nicosim train perception --dataset ravdess --data ~/RAVDESS --out runs/ravdess
   nicosim encode clip.mp4 --checkpoint runs/perception/mccnn.pt --out clip_features.npz
 """
@@ -77,20 +77,19 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
         choices=VISIONS,
         default=d.vision,
         help="vision channel: paper (the paper's small CNN, trained here) or fer2013 (the "
-        f"FER2013 network trained on real faces, frozen) (default {d.vision})",
+        "FER2013 network trained on real faces, frozen)",
     )
     p.add_argument(
         "--finetune-vision",
         action="store_true",
-        help="with --vision fer2013: fine-tune the real-face network too (slower; frozen by "
-        "default)",
+        help="with --vision fer2013: fine-tune the real-face network too (slower)",
     )
     p.add_argument(
         "--audio-swap",
         type=float,
         default=d.audio_swap,
         help="fraction of the joint stage's windows trained with another window's audio, so "
-        f"a voice the network never learnt cannot overrule a face (default {d.audio_swap})",
+        "a voice the network never learnt cannot overrule a face",
     )
     p.add_argument(
         "--no-real-face",
