@@ -2,7 +2,8 @@
 # Installs everything nicosim needs on a fresh Debian machine; a second run takes a second.
 #  - Debian packages for off-screen OpenGL (EGL on Mesa, OSMesa as the fallback), and
 #    Chromium for the browser tests (Playwright drives it; no browser is downloaded), and
-#    espeak-ng, whose speech feeds the fake microphone of the live participant's tests
+#    espeak-ng (speech: the astronaut clip of affect.data.real_face, the live participant's
+#    fake microphone in the tests)
 #  - .venv in the repository root: the CPU build of torch first, then the project (editable)
 #  - librosa's numba kernels compiled once, so no test or job pays for it
 set -euo pipefail
