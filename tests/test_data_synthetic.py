@@ -50,6 +50,38 @@ def test_a_folder_of_another_config_is_refused(tiny_set: Path) -> None:
         generate(tiny_set, SyntheticConfig(n_actors=2, duration_s=1.0, seed=5), progress=False)
 
 
+def test_a_folder_of_an_older_drawing_is_refused(tiny_set: Path, tmp_path: Path) -> None:
+    """Clips of the faces drawn before (a manifest without ``drawing``) are never mixed with
+    today's: a training on that folder would learn two populations."""
+    import json
+    import shutil
+
+    from affect.data.synthetic import DRAWING
+
+    old = tmp_path / "old"
+    shutil.copytree(tiny_set, old)
+    manifest = json.loads((old / "synthetic.json").read_text())
+    assert manifest["drawing"] == DRAWING
+    del manifest["drawing"]
+    (old / "synthetic.json").write_text(json.dumps(manifest))
+    with pytest.raises(ValueError, match=rf"drawing 1 .*draws {DRAWING}; use an empty folder"):
+        generate(old, SyntheticConfig(n_actors=1, duration_s=1.0, seed=5), progress=False)
+
+
+def test_caches_of_synthetic_clips_are_named_by_the_drawing(tmp_path: Path) -> None:
+    """A redrawing gives new cache folders for what is rendered from or trained on the actors
+    (the participants' recordings, the perception), and leaves a real data set's as they were."""
+    from nicosim.replay.models import ModelsConfig
+    from nicosim.replay.run import synthetic_recordings
+
+    synthetic = ModelsConfig()
+    assert synthetic.key("seed", drawing=True) != synthetic.key("seed")
+    ravdess = ModelsConfig(dataset="ravdess", data="/data/RAVDESS")
+    assert ravdess.key("seed", drawing=True) == ravdess.key("seed")
+    folder = synthetic_recordings(tmp_path, synthetic).folder
+    assert folder.name == f"participants-v3-{synthetic.key('seed', 'difficulty', drawing=True)}"
+
+
 def test_actors_differ_and_expressions_move() -> None:
     cfg = SyntheticConfig(n_actors=2, duration_s=1.2, seed=1)
     a1, _ = render_clip(cfg, 1, "neutral", 1, 1, 1)

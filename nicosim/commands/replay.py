@@ -446,9 +446,7 @@ def _replay_with(
 
         recordings = page.recordings(Perception.load(models.perception))
     elif args.data is None:
-        key = mcfg.key("seed", "difficulty")
-        folder = cache / f"participants-v2-{key}"  # v2: encoded reproducibly (ultrafast)
-        recordings = synthetic_recordings(folder, mcfg.seed, args.difficulty)
+        recordings = synthetic_recordings(cache, mcfg)
     t1 = time.perf_counter()
     try:
         rows = run_replay(

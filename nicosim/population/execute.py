@@ -114,9 +114,7 @@ def plan_study(
     stories = _stories(study)
     oracle = AppropriatenessOracle()
     mcfg = study.models
-    recordings = synthetic_recordings(
-        cache / f"participants-v2-{mcfg.key('seed', 'difficulty')}", mcfg.seed, mcfg.difficulty
-    )
+    recordings = synthetic_recordings(cache, mcfg)
     shared = out / PERCEPTION_DIR if share_perception else None
     specs: dict[tuple[int, str, str], RunSpec] = {}
     order: dict[str, int] = {c: i for i, c in enumerate(study.conditions)}

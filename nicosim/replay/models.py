@@ -14,6 +14,11 @@ changed setting builds a new one and never overwrites another:
 * ``expression-<key>/``: what :func:`nicosim.training.expression.train_expression` writes: the
   DDPG actor pre-trained with the symmetry reward (paper, section III-A), ``agent.pt``.
 
+On synthetic actors the perception's key also holds the actors' drawing version
+(:data:`affect.data.synthetic.DRAWING`), as does ``participants-v3-<key>/``, the synthetic
+participants' recordings (:func:`nicosim.replay.run.synthetic_recordings`): a redrawing is
+never served from a cache of the faces drawn before.
+
 The cache defaults to ``$NICOSIM_CACHE``, else ``$XDG_CACHE_HOME/nicosim``, else
 ``~/.cache/nicosim``. Every file in it is written atomically, and a model's folder counts
 only once its ``complete.json`` is written (last), so a build killed half-way is built again.
@@ -33,6 +38,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final
 
+from affect.data.synthetic.actors import DRAWING
 from affect.io import write_json
 from affect.perception.faces import DetectorName
 from nicosim.replay.lock import build_lock
@@ -85,10 +91,16 @@ class ModelsConfig:
     expression_episodes: int = 1000
     """DDPG pre-training episodes (the paper: 1000)."""
 
-    def key(self, *fields: str) -> str:
-        """Digest of the named fields (all when none): the cache folder's suffix."""
+    def key(self, *fields: str, drawing: bool = False) -> str:
+        """Digest of the named fields (all when none): the cache folder's suffix.
+
+        With ``drawing``, the synthetic actors' drawing version (:data:`DRAWING`) joins them when
+        the data are synthetic: what is rendered from or trained on those clips is redone after
+        a redrawing (real data sets' keys stay as they were)."""
         d = asdict(self)
-        picked = {k: d[k] for k in (fields or tuple(d))}
+        picked: dict[str, Any] = {k: d[k] for k in (fields or tuple(d))}
+        if drawing and self.dataset == "synthetic" and DRAWING > 1:
+            picked["drawing"] = DRAWING
         return hashlib.sha256(json.dumps(picked, sort_keys=True).encode()).hexdigest()[:12]
 
 
@@ -234,8 +246,8 @@ def _check_loadable(mccnn: Path, gwr: Path, agent: Path) -> None:
 def ensure_models(cache: Path, cfg: ModelsConfig, *, progress: bool = True) -> Models:
     """Build whatever is missing from ``cache`` (progress bars unless not ``progress``)."""
     fields = perception_fields(cfg)
-    perception = cache / f"perception-{cfg.key(*fields)}"
-    gwr_key = cfg.key(*fields, "gwr_epochs")
+    perception = cache / f"perception-{cfg.key(*fields, drawing=True)}"
+    gwr_key = cfg.key(*fields, "gwr_epochs", drawing=True)
     expression = cache / f"expression-{cfg.key('seed', 'expression_episodes')}"
     gwr_path = perception / f"perception_gwr-{gwr_key}.npz"
     steps = (

@@ -36,7 +36,7 @@ from nicosim.errors import InvalidInput
 from nicosim.replay.conditions import Condition, check_condition
 from nicosim.replay.lock import hold_folder
 from nicosim.replay.log import LOG_JSONL, MOOD_PNG, SETTINGS_JSON, VIDEO_MP4, DialogueRow
-from nicosim.replay.models import Models
+from nicosim.replay.models import Models, ModelsConfig
 from nicosim.replay.raters import AnnotatorPanel
 from nicosim.replay.rating import Learner
 from nicosim.replay.state import ParticipantState
@@ -378,8 +378,14 @@ class _BarQueue:
         self.bar.update(1)
 
 
-def synthetic_recordings(folder: Path, seed: int, difficulty: float) -> Any:
-    """The synthetic participants' recordings cache (the perception's population)."""
+def synthetic_recordings(cache: Path, models: ModelsConfig) -> Any:
+    """The synthetic participants' recordings (the perception's population) in the models
+    cache: ``participants-v3-<key>/``, keyed by the seed, the difficulty and the actors'
+    drawing (v2: encoded reproducibly; v3: the key holds the drawing)."""
     from nicosim.replay.users import SyntheticRecordings
 
-    return SyntheticRecordings(folder, SyntheticConfig(seed=seed, difficulty=difficulty))
+    key = models.key("seed", "difficulty", drawing=True)
+    return SyntheticRecordings(
+        cache / f"participants-v3-{key}",
+        SyntheticConfig(seed=models.seed, difficulty=models.difficulty),
+    )

@@ -9,6 +9,12 @@
 
 from __future__ import annotations
 
-from affect.data.synthetic.actors import RAVDESS_CODES, SyntheticConfig, generate, render_clip
+from affect.data.synthetic.actors import (
+    DRAWING,
+    RAVDESS_CODES,
+    SyntheticConfig,
+    generate,
+    render_clip,
+)
 
-__all__ = ["RAVDESS_CODES", "SyntheticConfig", "generate", "render_clip"]
+__all__ = ["DRAWING", "RAVDESS_CODES", "SyntheticConfig", "generate", "render_clip"]

@@ -38,12 +38,18 @@ from affect.emotions import EMOTIONS
 from affect.io import read_json, write_json
 from affect.media import write_mp4
 
-__all__ = ["RAVDESS_CODES", "SyntheticConfig", "generate", "render_clip"]
+__all__ = ["DRAWING", "RAVDESS_CODES", "SyntheticConfig", "generate", "render_clip"]
 
 RAVDESS_CODES = {"neutral": 1, "happiness": 3, "sadness": 4, "anger": 5, "surprise": 8}
 """RAVDESS emotion code of each of the five emotions."""
 _SENTENCES = (np.array([0, 2, 1, 3, 4, 1, 5, 3]), np.array([4, 2, 0, 1, 3, 5, 1, 3]))
 MANIFEST = "synthetic.json"
+
+DRAWING = 2
+"""Version of the actors' drawing, bumped whenever the same config and seed draw other clips
+(1: the first faces; 2: faces drawn from action units, shaded, that FER2013 reads). A data
+set's manifest and every cache of rendered clips or of models trained on them is named by it,
+so clips of two drawings are never mixed and a redrawing is never served from an old cache."""
 
 
 @dataclass(frozen=True)
@@ -210,10 +216,17 @@ def generate(
             raise ValueError(
                 f"{out}: holds a synthetic set of another config ({manifest}); use an empty folder"
             )
+        if old.get("drawing", 1) != DRAWING:
+            raise ValueError(
+                f"{out}: holds clips of the actors' drawing {old.get('drawing', 1)} "
+                f"({manifest}), this version draws {DRAWING}; use an empty folder"
+            )
     else:
         write_json(
-            manifest, {"format": "nicosim.synthetic_actors", "version": 1, "config": asdict(cfg)}
-        )
+            manifest,
+            {"format": "nicosim.synthetic_actors", "version": 1, "drawing": DRAWING,
+             "config": asdict(cfg)},
+        )  # fmt: skip
     todo, paths = [], []
     for actor, emotion, intensity, statement, rep in clip_plan(cfg):
         path = out / f"Actor_{actor:02d}" / clip_name(emotion, intensity, statement, rep, actor)
