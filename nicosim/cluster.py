@@ -6,17 +6,37 @@ of worker processes (one thread each: a replay or a trial is single-threaded) bo
 ``scheduler="tcp://HOST:PORT"``, of a running scheduler (started by hand with ``dask
 scheduler``, by dask-jobqueue on Slurm or PBS, or on Kubernetes), whose workers must see the
 same file system and import this nicosim.
+
+The local cluster runs with Dask's diagnostics that only a dashboard would show turned down
+(:data:`QUIET_LOCAL_CLUSTER`): with their defaults, an idle worker burns about 56 ms of CPU per
+second and the client's process (scheduler, nannies) about 45 ms, which a replay's worker,
+competing for the same cores and for its own GIL, pays for in every run; with them, 4 and 8 ms.
+A ``--scheduler`` cluster keeps its own configuration.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Any
+from typing import Any, Final
 
 from nicosim.errors import InvalidInput
 
-__all__ = ["check_scheduler", "dask_client"]
+__all__ = ["QUIET_LOCAL_CLUSTER", "check_scheduler", "dask_client"]
+
+QUIET_LOCAL_CLUSTER: Final[dict[str, Any]] = {
+    # The statistical profiler samples every thread's stack every 10 ms, for the dashboard's
+    # profile page (the local cluster has no dashboard).
+    "distributed.worker.profile.enabled": False,
+    # Each server's event loop wakes every 20 ms to measure its own responsiveness (a
+    # dashboard and Prometheus metric; also the "event loop was unresponsive" warning).
+    "distributed.admin.tick.interval": "1s",
+    # CPU, memory, network and disk counters for the dashboard's system page, every 0.5 s.
+    "distributed.admin.system-monitor.interval": "5s",
+    # The memory limit is still enforced, checked every second rather than every 0.1 s.
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+"""Dask settings of the local cluster (its scheduler, nannies and worker processes)."""
 
 
 def check_scheduler(address: str | None) -> None:
@@ -28,6 +48,7 @@ def check_scheduler(address: str | None) -> None:
 @contextmanager
 def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
     """A Dask client: of ``scheduler``'s cluster, or of a local one bound to 127.0.0.1."""
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -35,6 +56,8 @@ def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
             yield client
         return
     with (
+        # Set for the cluster's whole life: a nanny restarting a killed worker passes it on.
+        dask.config.set(QUIET_LOCAL_CLUSTER),
         LocalCluster(
             n_workers=workers,
             threads_per_worker=1,

@@ -20,8 +20,10 @@ from __future__ import annotations
 import hashlib
 import json
 import multiprocessing
+import os
 import shutil
 import sys
+import threading
 from collections.abc import Callable, Mapping
 from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
@@ -133,14 +135,13 @@ def run_job(job: Job) -> list[DialogueRow]:
 
     import nicosim  # noqa: F401  (chooses the GL back-end before MuJoCo loads)
     from affect.intrinsic import PerceptionMemory
-    from affect.perception.encoder import Perception
     from nicosim.replay.perception_cache import PerceptionCache
     from nicosim.replay.raters import HumanParticipant, ScriptedParticipant
     from nicosim.replay.session import Session
 
     torch.set_num_threads(1)  # tiny networks; the same result with any number of workers
     folder = job.out / job.user.pid
-    perception = Perception.load(job.models.perception)
+    perception = _perception(job.models.perception)
     cache = None
     if job.perception_cache is not None:
         cache = PerceptionCache(job.perception_cache, perception, job.models.perception)
@@ -183,6 +184,31 @@ def run_job(job: Job) -> list[DialogueRow]:
         if not (path.is_file() and path.stat().st_mtime >= log.stat().st_mtime):
             write(path)
     return rows
+
+
+_MEMO = threading.local()
+
+
+def _perception(path: Path) -> Any:
+    """The perception of checkpoint ``path``, loaded once per process and thread.
+
+    Building it costs about a second (dlib's face detector is deserialised each time), which
+    every run of a study or replay paid again in the same worker process. It is kept while the
+    file's path, inode, size and modification time stay the same. A
+    :class:`~affect.perception.encoder.Perception` keeps nothing from one clip to the next, so
+    sharing it leaves the results unchanged; it is not shared between threads (a lab's Dask
+    worker may run several tasks at once, and dlib's detector is not documented as safe to
+    call concurrently).
+    """
+    from affect.perception.encoder import Perception
+
+    st = os.stat(path)
+    key = (str(Path(path).resolve()), st.st_ino, st.st_size, st.st_mtime_ns)
+    held: tuple[Any, Any] | None = getattr(_MEMO, "perception", None)
+    if held is None or held[0] != key:
+        held = (key, Perception.load(path))
+        _MEMO.perception = held
+    return held[1]
 
 
 def _video(rows: list[DialogueRow], path: Path) -> None:
