@@ -19,9 +19,11 @@ run's time, ``scheduler_overhead_fraction`` (with the cluster's start; ``..._aft
 without it); ``shared_perception_saving`` = 1 - (time with sharing / time without), with 2
 workers. Each measurement also gives its CPU seconds (this process and its children, the
 worker processes included), so ``scheduler_cpu_overhead_fraction`` = (1-worker study's CPU -
-serial CPU) / serial CPU says what Dask costs whatever else the machine runs. The 1-minute load
-average before and after each measurement, and the CPU count, say how busy the machine was (on
-a machine shared with other jobs, 2 workers cannot reach 2x).
+serial CPU) / serial CPU says what Dask costs whatever else the machine runs, and
+``scaling_cpu_efficiency`` = 1-worker study's CPU / 2-worker study's CPU says what a second
+worker process adds to the work (1.0: nothing; 2 workers then reach 2x wherever 2 cores are
+free). The 1-minute load average before and after each measurement, and the CPU count, say how
+busy the machine was (on a machine shared with other jobs, 2 workers cannot reach 2x).
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/bench_study.py [--cache DIR] [--participants 4]
 """
@@ -179,6 +181,7 @@ def main() -> None:
                     "workers_2": round(60 * runs / two["wall_s"], 2),
                 },
                 "scaling_efficiency": round(one["wall_s"] / two["wall_s"] / 2, 3),
+                "scaling_cpu_efficiency": round(one["cpu_s"] / two["cpu_s"], 3),
                 "serial_run_s": round(per_run, 2),
                 "scheduler_overhead_per_task_s": round(overhead, 2),
                 "scheduler_overhead_fraction": round(overhead / per_run, 3),

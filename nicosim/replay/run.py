@@ -20,7 +20,6 @@ from __future__ import annotations
 import hashlib
 import json
 import multiprocessing
-import os
 import shutil
 import sys
 import threading
@@ -202,7 +201,7 @@ def _perception(path: Path) -> Any:
     """
     from affect.perception.encoder import Perception
 
-    st = os.stat(path)
+    st = Path(path).stat()
     key = (str(Path(path).resolve()), st.st_ino, st.st_size, st.st_mtime_ns)
     held: tuple[Any, Any] | None = getattr(_MEMO, "perception", None)
     if held is None or held[0] != key:

@@ -1,0 +1,32 @@
+"""The local Dask cluster: loopback only, and without the dashboard's diagnostics."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import dask
+import distributed  # noqa: F401  (its configuration defaults)
+
+from nicosim.cluster import dask_client
+
+
+def _worker_timers(dask_worker: Any) -> tuple[bool, float]:
+    pcs = dask_worker.periodic_callbacks
+    return "profile" in pcs, pcs["tick"].callback_time
+
+
+def _scheduler_tick(dask_scheduler: Any) -> float:
+    return float(dask_scheduler.periodic_callbacks["tick"].callback_time)
+
+
+def test_local_cluster_runs_without_the_dashboards_diagnostics() -> None:
+    # Their defaults cost an idle worker ~56 ms of CPU a second (see nicosim.cluster).
+    before = dask.config.get("distributed.worker.profile.enabled")
+    with dask_client(None, 1) as client:
+        workers = client.run(_worker_timers)
+        tick = client.run_on_scheduler(_scheduler_tick)
+        addresses = [client.scheduler.address, *workers]
+    assert list(workers.values()) == [(False, 1000.0)]  # no profiler; ticks every second
+    assert tick == 1000.0
+    assert all(a.startswith("tcp://127.0.0.1:") for a in addresses)
+    assert dask.config.get("distributed.worker.profile.enabled") == before  # restored
