@@ -135,6 +135,9 @@ def main() -> None:
     parser.add_argument("--conditions", default="full,no-memory,pretrained")
     parser.add_argument("--training-dialogues", type=int, default=4)
     parser.add_argument("--evaluation-dialogues", type=int, default=2)
+    parser.add_argument(
+        "--skip-unshared", action="store_true", help="no study without shared perception"
+    )
     # Used by the serial baseline's own process:
     parser.add_argument("--serial-into", type=Path, help=argparse.SUPPRESS)
     parser.add_argument("--study", type=Path, help=argparse.SUPPRESS)
@@ -157,13 +160,19 @@ def main() -> None:
         serial = _serial(root / "serial", config, cache)
         one = _timed_study(root / "w1", study, cache, workers=1)
         two = _timed_study(root / "w2", study, cache, workers=2)
-        unshared = _timed_study(root / "w2-unshared", study, cache, workers=2,
-                                share_perception=False)  # fmt: skip
+        unshared = None
+        if not args.skip_unshared:
+            unshared = _timed_study(root / "w2-unshared", study, cache, workers=2,
+                                    share_perception=False)  # fmt: skip
     runs = len(study.conditions) * study.participants * len(study.seeds)
     per_run = serial["wall_s"] / runs
     cpu_overhead = (one["cpu_s"] - serial["cpu_s"]) / serial["cpu_s"]
     overhead = (one["wall_s"] - serial["wall_s"]) / runs
     after_start = (one["wall_s"] - one["cluster"] - serial["wall_s"]) / runs
+
+    def saving(key: str) -> float | None:
+        return None if unshared is None else round(1 - two[key] / unshared[key], 3)
+
     print(
         json.dumps(
             {
@@ -188,8 +197,8 @@ def main() -> None:
                 "scheduler_overhead_per_task_after_start_s": round(after_start, 2),
                 "scheduler_overhead_fraction_after_start": round(after_start / per_run, 3),
                 "scheduler_cpu_overhead_fraction": round(cpu_overhead, 3),
-                "shared_perception_saving": round(1 - two["wall_s"] / unshared["wall_s"], 3),
-                "shared_perception_cpu_saving": round(1 - two["cpu_s"] / unshared["cpu_s"], 3),
+                "shared_perception_saving": saving("wall_s"),
+                "shared_perception_cpu_saving": saving("cpu_s"),
                 "seconds": {
                     "models": round(models_s, 1),
                     "warm_up": warm,

@@ -46,8 +46,10 @@ def check_scheduler(address: str | None) -> None:
 
 
 @contextmanager
-def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
-    """A Dask client: of ``scheduler``'s cluster, or of a local one bound to 127.0.0.1."""
+def dask_client(scheduler: str | None, workers: int, *, quiet: bool = True) -> Iterator[Any]:
+    """A Dask client: of ``scheduler``'s cluster, or of a local one bound to 127.0.0.1 (with
+    :data:`QUIET_LOCAL_CLUSTER` unless not ``quiet``: then with the Dask configuration as it
+    is, e.g. for ``benchmarks/bench_cluster.py``'s comparison)."""
     import dask
     from distributed import Client, LocalCluster
 
@@ -57,7 +59,7 @@ def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
         return
     with (
         # Set for the cluster's whole life: a nanny restarting a killed worker passes it on.
-        dask.config.set(QUIET_LOCAL_CLUSTER),
+        dask.config.set(QUIET_LOCAL_CLUSTER if quiet else {}),
         LocalCluster(
             n_workers=workers,
             threads_per_worker=1,
