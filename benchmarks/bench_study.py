@@ -6,8 +6,9 @@ taken from the built-in stories) is run, after a one-condition warm-up study tha
 participants' recordings into the models cache (so no timed study renders a clip):
 
 * ``serial``: the same 12 replays one after another in one fresh Python process (the library's
-  ``run_spec``, no Dask), with the shared perception and the environment Dask gives its worker
-  processes (``distributed.nanny.pre-spawn-environ``: one BLAS/OpenMP thread): the baseline;
+  ``run_spec``, no Dask), with the shared perception and the environment the study's local
+  cluster gives its worker processes (``distributed.nanny.pre-spawn-environ`` of
+  :data:`nicosim.cluster.QUIET_LOCAL_CLUSTER`: one BLAS/OpenMP thread): the baseline;
 * ``workers_1`` / ``workers_2``: :func:`nicosim.population.execute.run_study` on a local cluster of
   1 and of 2 worker processes, with the shared perception; each into a fresh folder;
 * ``no_shared_perception``: as ``workers_2``, every run perceiving its own clips.
@@ -43,6 +44,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from nicosim.cluster import QUIET_LOCAL_CLUSTER
 from nicosim.population.config import StudyConfig, load_study
 from nicosim.population.execute import plan_study, run_spec, run_study
 from nicosim.replay.models import ensure_models
@@ -94,9 +96,10 @@ def _serial(out: Path, config: Path, cache: Path) -> dict[str, Any]:
     import dask
     import distributed  # noqa: F401  (its configuration defaults)
 
-    env = os.environ | {
-        k: str(v) for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
-    }
+    with dask.config.set(QUIET_LOCAL_CLUSTER):  # what the study's local cluster sets
+        spawn = dask.config.get("distributed.nanny.pre-spawn-environ")
+    env = {k: v for k, v in os.environ.items() if k != "MALLOC_TRIM_THRESHOLD_"}
+    env |= {k: str(v) for k, v in spawn.items()}
     cmd = [sys.executable, __file__, "--serial-into", str(out), "--study", str(config),
            "--cache", str(cache)]  # fmt: skip
     before, cpu = _load(), _cpu()

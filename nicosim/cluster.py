@@ -35,6 +35,15 @@ QUIET_LOCAL_CLUSTER: Final[dict[str, Any]] = {
     "distributed.admin.system-monitor.interval": "5s",
     # The memory limit is still enforced, checked every second rather than every 0.1 s.
     "distributed.worker.memory.monitor-interval": "1s",
+    # Dask's nannies also set MALLOC_TRIM_THRESHOLD_=65536 in their workers (to hand freed
+    # memory back at once); setting it also stops glibc from raising its mmap threshold, so
+    # every array above 128 KiB is mapped and unmapped afresh: a replay in a worker took
+    # about 12 % more CPU, in the kernel (page faults). One BLAS/OpenMP thread is kept.
+    "distributed.nanny.pre-spawn-environ": {
+        "OMP_NUM_THREADS": 1,
+        "MKL_NUM_THREADS": 1,
+        "OPENBLAS_NUM_THREADS": 1,
+    },
 }
 """Dask settings of the local cluster (its scheduler, nannies and worker processes)."""
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import dask
@@ -10,9 +11,15 @@ import distributed  # noqa: F401  (its configuration defaults)
 from nicosim.cluster import dask_client
 
 
-def _worker_timers(dask_worker: Any) -> tuple[bool, float]:
+def _worker_timers(dask_worker: Any) -> tuple[bool, float, str | None, str | None]:
     pcs = dask_worker.periodic_callbacks
-    return "profile" in pcs, pcs["tick"].callback_time
+    env = os.environ
+    return (
+        "profile" in pcs,
+        pcs["tick"].callback_time,
+        env.get("MALLOC_TRIM_THRESHOLD_"),
+        env.get("OMP_NUM_THREADS"),
+    )
 
 
 def _scheduler_tick(dask_scheduler: Any) -> float:
@@ -26,7 +33,8 @@ def test_local_cluster_runs_without_the_dashboards_diagnostics() -> None:
         workers = client.run(_worker_timers)
         tick = client.run_on_scheduler(_scheduler_tick)
         addresses = [client.scheduler.address, *workers]
-    assert list(workers.values()) == [(False, 1000.0)]  # no profiler; ticks every second
+    # No profiler, ticks every second, glibc's own trimming, one OpenMP thread.
+    assert list(workers.values()) == [(False, 1000.0, None, "1")]
     assert tick == 1000.0
     assert all(a.startswith("tcp://127.0.0.1:") for a in addresses)
     assert dask.config.get("distributed.worker.profile.enabled") == before  # restored
