@@ -6,8 +6,9 @@ taken from the built-in stories) is run, after a one-condition warm-up study tha
 participants' recordings into the models cache (so no timed study renders a clip):
 
 * ``serial``: the same 12 replays one after another in one fresh Python process (the library's
-  ``run_spec``, no Dask), with the shared perception and the environment Dask gives its worker
-  processes (``distributed.nanny.pre-spawn-environ``: one BLAS/OpenMP thread): the baseline;
+  ``run_spec``, no Dask), with the shared perception and the environment the study's local
+  cluster gives its worker processes (``distributed.nanny.pre-spawn-environ`` of
+  :data:`nicosim.cluster.QUIET_LOCAL_CLUSTER`: one BLAS/OpenMP thread): the baseline;
 * ``workers_1`` / ``workers_2``: :func:`nicosim.population.execute.run_study` on a local cluster of
   1 and of 2 worker processes, with the shared perception; each into a fresh folder;
 * ``no_shared_perception``: as ``workers_2``, every run perceiving its own clips.
@@ -19,9 +20,11 @@ run's time, ``scheduler_overhead_fraction`` (with the cluster's start; ``..._aft
 without it); ``shared_perception_saving`` = 1 - (time with sharing / time without), with 2
 workers. Each measurement also gives its CPU seconds (this process and its children, the
 worker processes included), so ``scheduler_cpu_overhead_fraction`` = (1-worker study's CPU -
-serial CPU) / serial CPU says what Dask costs whatever else the machine runs. The 1-minute load
-average before and after each measurement, and the CPU count, say how busy the machine was (on
-a machine shared with other jobs, 2 workers cannot reach 2x).
+serial CPU) / serial CPU says what Dask costs whatever else the machine runs, and
+``scaling_cpu_efficiency`` = 1-worker study's CPU / 2-worker study's CPU says what a second
+worker process adds to the work (1.0: nothing; 2 workers then reach 2x wherever 2 cores are
+free). The 1-minute load average before and after each measurement, and the CPU count, say how
+busy the machine was (on a machine shared with other jobs, 2 workers cannot reach 2x).
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/bench_study.py [--cache DIR] [--participants 4]
 """
@@ -41,6 +44,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from nicosim.cluster import QUIET_LOCAL_CLUSTER
 from nicosim.population.config import StudyConfig, load_study
 from nicosim.population.execute import plan_study, run_spec, run_study
 from nicosim.replay.models import ensure_models
@@ -92,9 +96,10 @@ def _serial(out: Path, config: Path, cache: Path) -> dict[str, Any]:
     import dask
     import distributed  # noqa: F401  (its configuration defaults)
 
-    env = os.environ | {
-        k: str(v) for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
-    }
+    with dask.config.set(QUIET_LOCAL_CLUSTER):  # what the study's local cluster sets
+        spawn = dask.config.get("distributed.nanny.pre-spawn-environ")
+    env = {k: v for k, v in os.environ.items() if k != "MALLOC_TRIM_THRESHOLD_"}
+    env |= {k: str(v) for k, v in spawn.items()}
     cmd = [sys.executable, __file__, "--serial-into", str(out), "--study", str(config),
            "--cache", str(cache)]  # fmt: skip
     before, cpu = _load(), _cpu()
@@ -133,6 +138,9 @@ def main() -> None:
     parser.add_argument("--conditions", default="full,no-memory,pretrained")
     parser.add_argument("--training-dialogues", type=int, default=4)
     parser.add_argument("--evaluation-dialogues", type=int, default=2)
+    parser.add_argument(
+        "--skip-unshared", action="store_true", help="no study without shared perception"
+    )
     # Used by the serial baseline's own process:
     parser.add_argument("--serial-into", type=Path, help=argparse.SUPPRESS)
     parser.add_argument("--study", type=Path, help=argparse.SUPPRESS)
@@ -155,13 +163,19 @@ def main() -> None:
         serial = _serial(root / "serial", config, cache)
         one = _timed_study(root / "w1", study, cache, workers=1)
         two = _timed_study(root / "w2", study, cache, workers=2)
-        unshared = _timed_study(root / "w2-unshared", study, cache, workers=2,
-                                share_perception=False)  # fmt: skip
+        unshared = None
+        if not args.skip_unshared:
+            unshared = _timed_study(root / "w2-unshared", study, cache, workers=2,
+                                    share_perception=False)  # fmt: skip
     runs = len(study.conditions) * study.participants * len(study.seeds)
     per_run = serial["wall_s"] / runs
     cpu_overhead = (one["cpu_s"] - serial["cpu_s"]) / serial["cpu_s"]
     overhead = (one["wall_s"] - serial["wall_s"]) / runs
     after_start = (one["wall_s"] - one["cluster"] - serial["wall_s"]) / runs
+
+    def saving(key: str) -> float | None:
+        return None if unshared is None else round(1 - two[key] / unshared[key], 3)
+
     print(
         json.dumps(
             {
@@ -179,14 +193,15 @@ def main() -> None:
                     "workers_2": round(60 * runs / two["wall_s"], 2),
                 },
                 "scaling_efficiency": round(one["wall_s"] / two["wall_s"] / 2, 3),
+                "scaling_cpu_efficiency": round(one["cpu_s"] / two["cpu_s"], 3),
                 "serial_run_s": round(per_run, 2),
                 "scheduler_overhead_per_task_s": round(overhead, 2),
                 "scheduler_overhead_fraction": round(overhead / per_run, 3),
                 "scheduler_overhead_per_task_after_start_s": round(after_start, 2),
                 "scheduler_overhead_fraction_after_start": round(after_start / per_run, 3),
                 "scheduler_cpu_overhead_fraction": round(cpu_overhead, 3),
-                "shared_perception_saving": round(1 - two["wall_s"] / unshared["wall_s"], 3),
-                "shared_perception_cpu_saving": round(1 - two["cpu_s"] / unshared["cpu_s"], 3),
+                "shared_perception_saving": saving("wall_s"),
+                "shared_perception_cpu_saving": saving("cpu_s"),
                 "seconds": {
                     "models": round(models_s, 1),
                     "warm_up": warm,
