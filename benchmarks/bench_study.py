@@ -26,7 +26,13 @@ worker process adds to the work (1.0: nothing; 2 workers then reach 2x wherever 
 free). The 1-minute load average before and after each measurement, and the CPU count, say how
 busy the machine was (on a machine shared with other jobs, 2 workers cannot reach 2x).
 
+With ``--rounds N`` the serial, 1-worker and 2-worker measurements are repeated N times, in a
+rotating order (each comes first, second and last in turn), and every figure is the median of
+the rounds' (``per_round`` lists them): the host's speed drifts between minutes by more than
+the 5 % a single pass would have to resolve.
+
     MUJOCO_GL=egl .venv/bin/python benchmarks/bench_study.py [--cache DIR] [--participants 4]
+        [--rounds 3] [--skip-unshared]
 """
 
 from __future__ import annotations
@@ -37,6 +43,7 @@ import json
 import os
 import platform
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -141,6 +148,11 @@ def main() -> None:
     parser.add_argument(
         "--skip-unshared", action="store_true", help="no study without shared perception"
     )
+    parser.add_argument(
+        "--rounds", type=int, default=1,
+        help="measure serial, 1 and 2 workers this many times, in a rotating order; the "
+        "figures are the medians of the rounds' (the host's speed drifts between minutes)",
+    )  # fmt: skip
     # Used by the serial baseline's own process:
     parser.add_argument("--serial-into", type=Path, help=argparse.SUPPRESS)
     parser.add_argument("--study", type=Path, help=argparse.SUPPRESS)
@@ -160,18 +172,43 @@ def main() -> None:
         # The recordings do not depend on the condition: one condition renders them all.
         warm_study = dataclasses.replace(study, conditions=study.conditions[-1:])
         warm = _timed_study(root / "warm-up", warm_study, cache, workers=2)
-        serial = _serial(root / "serial", config, cache)
-        one = _timed_study(root / "w1", study, cache, workers=1)
-        two = _timed_study(root / "w2", study, cache, workers=2)
+        measure = {
+            "serial": lambda r: _serial(root / f"r{r}-serial", config, cache),
+            "w1": lambda r: _timed_study(root / f"r{r}-w1", study, cache, workers=1),
+            "w2": lambda r: _timed_study(root / f"r{r}-w2", study, cache, workers=2),
+        }
+        order = list(measure)
+        rounds: list[dict[str, dict[str, Any]]] = []
+        for r in range(max(1, args.rounds)):
+            turn = order[r % 3 :] + order[: r % 3]  # each config first, second and last in turn
+            rounds.append({name: measure[name](r) for name in turn})
         unshared = None
         if not args.skip_unshared:
             unshared = _timed_study(root / "w2-unshared", study, cache, workers=2,
                                     share_perception=False)  # fmt: skip
     runs = len(study.conditions) * study.participants * len(study.seeds)
-    per_run = serial["wall_s"] / runs
-    cpu_overhead = (one["cpu_s"] - serial["cpu_s"]) / serial["cpu_s"]
-    overhead = (one["wall_s"] - serial["wall_s"]) / runs
-    after_start = (one["wall_s"] - one["cluster"] - serial["wall_s"]) / runs
+
+    def figures(m: dict[str, dict[str, Any]]) -> dict[str, float]:
+        serial, one, two = m["serial"], m["w1"], m["w2"]
+        per_run = serial["wall_s"] / runs
+        overhead = (one["wall_s"] - serial["wall_s"]) / runs
+        after_start = (one["wall_s"] - one["cluster"] - serial["wall_s"]) / runs
+        return {
+            "serial_wall_s": serial["wall_s"], "w1_wall_s": one["wall_s"],
+            "w2_wall_s": two["wall_s"],
+            "scaling_efficiency": one["wall_s"] / two["wall_s"] / 2,
+            "scaling_cpu_efficiency": one["cpu_s"] / two["cpu_s"],
+            "serial_run_s": per_run,
+            "scheduler_overhead_per_task_s": overhead,
+            "scheduler_overhead_fraction": overhead / per_run,
+            "scheduler_overhead_per_task_after_start_s": after_start,
+            "scheduler_overhead_fraction_after_start": after_start / per_run,
+            "scheduler_cpu_overhead_fraction": (one["cpu_s"] - serial["cpu_s"]) / serial["cpu_s"],
+        }  # fmt: skip
+
+    per_round = [figures(m) for m in rounds]
+    med = {k: statistics.median(f[k] for f in per_round) for k in per_round[0]}
+    serial, one, two = rounds[-1]["serial"], rounds[-1]["w1"], rounds[-1]["w2"]
 
     def saving(key: str) -> float | None:
         return None if unshared is None else round(1 - two[key] / unshared[key], 3)
@@ -187,25 +224,20 @@ def main() -> None:
                     "seeds": list(study.seeds),
                     "models": dataclasses.asdict(study.models),
                 },
+                "rounds": len(rounds),
                 "runs_per_minute": {
-                    "serial": round(60 * runs / serial["wall_s"], 2),
-                    "workers_1": round(60 * runs / one["wall_s"], 2),
-                    "workers_2": round(60 * runs / two["wall_s"], 2),
+                    "serial": round(60 * runs / med["serial_wall_s"], 2),
+                    "workers_1": round(60 * runs / med["w1_wall_s"], 2),
+                    "workers_2": round(60 * runs / med["w2_wall_s"], 2),
                 },
-                "scaling_efficiency": round(one["wall_s"] / two["wall_s"] / 2, 3),
-                "scaling_cpu_efficiency": round(one["cpu_s"] / two["cpu_s"], 3),
-                "serial_run_s": round(per_run, 2),
-                "scheduler_overhead_per_task_s": round(overhead, 2),
-                "scheduler_overhead_fraction": round(overhead / per_run, 3),
-                "scheduler_overhead_per_task_after_start_s": round(after_start, 2),
-                "scheduler_overhead_fraction_after_start": round(after_start / per_run, 3),
-                "scheduler_cpu_overhead_fraction": round(cpu_overhead, 3),
+                **{k: round(v, 3) for k, v in med.items() if not k.endswith("wall_s")},
+                "per_round": [{k: round(v, 3) for k, v in f.items()} for f in per_round],
                 "shared_perception_saving": saving("wall_s"),
                 "shared_perception_cpu_saving": saving("cpu_s"),
                 "seconds": {
                     "models": round(models_s, 1),
                     "warm_up": warm,
-                    "serial": serial,
+                    "serial": serial,  # the last round's
                     "workers_1": one,
                     "workers_2": two,
                     "workers_2_unshared": unshared,
