@@ -52,6 +52,7 @@ _STATIC: Final = {
     "study.css": "text/css; charset=utf-8",
     "participant.js": "text/javascript; charset=utf-8",
     "live.js": "text/javascript; charset=utf-8",
+    "answer.js": "text/javascript; charset=utf-8",
 }
 _FIELDS: Final = {"position", "response", "emotion", "rt_ms"}
 

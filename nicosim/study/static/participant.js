@@ -88,31 +88,11 @@
     for (const b of buttons) b.disabled = true;
     $("status").textContent = "Saving…";
     const payload = JSON.stringify({ question: shown, answer: given });
-    for (let attempt = 0; ; attempt++) {
-      try {
-        const r = await fetch(`${base}/answer`, {
-          method: "POST",
-          headers: { "Content-Type": "application/json" },
-          body: payload,
-          cache: "no-store",
-        });
-        const body = await r.json();
-        if (r.ok || r.status === 409) {
-          sending = false;
-          render(body);
-          poll();
-          return;
-        }
-        if (r.status < 500) {
-          sending = false;
-          $("status").textContent = `Not saved: ${body.error}`;
-          return;
-        }
-        throw new Error(body.error);
-      } catch (e) {
-        $("status").textContent = "Not saved yet: trying again…";
-        await new Promise((ok) => setTimeout(ok, Math.min(500 * 2 ** attempt, 8000)));
-      }
+    const body = await window.postAnswer(`${base}/answer`, payload, $("status"));
+    sending = false;
+    if (body) {
+      render(body);
+      poll();
     }
   }
 
