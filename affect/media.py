@@ -11,6 +11,8 @@ from __future__ import annotations
 import os
 import tempfile
 from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -27,6 +29,7 @@ from affect.types import UInt8Array
 __all__ = [
     "ClipInfo",
     "MediaError",
+    "decoder_threads",
     "frame_rate_fraction",
     "iter_frames",
     "probe",
@@ -37,8 +40,27 @@ __all__ = [
 ]
 
 _FFmpegError = av.error.FFmpegError
-_DECODER_THREADS = 0
-"""FFmpeg decoder threads (0: FFmpeg's choice, one more than the cores)."""
+_DECODER_THREADS: ContextVar[int] = ContextVar("decoder_threads", default=0)
+"""FFmpeg decoder threads of :func:`iter_frames` here (0: FFmpeg's choice, one more than the
+cores); set by :func:`decoder_threads`."""
+
+
+@contextmanager
+def decoder_threads(n: int) -> Iterator[None]:
+    """Decode video on ``n`` FFmpeg threads within this block (0: FFmpeg's choice).
+
+    The setting is a context variable: it holds for this thread (and the generators it
+    iterates), not for others. A replay sets 1: the processes of a study's cluster each get
+    one core, and FFmpeg's frame threads would compete with the other workers for theirs.
+    The frames are the same with any number of threads.
+    """
+    if n < 0:
+        raise ValueError(f"decoder threads: expected 0 or more, got {n}")
+    token = _DECODER_THREADS.set(n)
+    try:
+        yield
+    finally:
+        _DECODER_THREADS.reset(token)
 
 
 class MediaError(InvalidInput):
@@ -104,9 +126,9 @@ def iter_frames(
 ) -> Iterator[npt.NDArray[np.uint8]]:
     """Yield the video frames of ``path`` as RGB ``uint8`` arrays (height x width x 3).
 
-    Decoding runs on FFmpeg's frame threads; the colour conversion (and scaling) of each
-    frame runs in this thread with one reused swscale context (swscale's own threads cost
-    more than they save on frames this small).
+    Decoding runs on FFmpeg's frame threads (see :func:`decoder_threads`); the colour
+    conversion (and scaling) of each frame runs in this thread with one reused swscale context
+    (swscale's own threads cost more than they save on frames this small).
 
     Args:
         path: the video.
@@ -124,7 +146,7 @@ def iter_frames(
             raise MediaError(f"{p}: no video stream")
         stream = c.streams.video[0]
         stream.thread_type = "AUTO"
-        stream.thread_count = _DECODER_THREADS
+        stream.thread_count = _DECODER_THREADS.get()
         if size is not None:
             # Frames bound for a small size do not need H.264's deblocking (about 15% of
             # the decoding time); the block edges it smooths vanish in the downscaling.

@@ -3,36 +3,40 @@
 Prints ONE JSON line. A small but real study (the real networks and renderer, models trained
 briefly; by default 3 conditions x 4 participants x 1 seed = 12 runs of a 4 + 2 dialogue story
 taken from the built-in stories) is run, after a one-condition warm-up study that renders the
-participants' recordings into the models cache (so no timed study renders a clip):
+participants' recordings into the models cache (so no timed run renders a clip). The host's
+speed drifts between minutes by more than the 5 % the overhead must be resolved to (the same
+run took 17 s and 26 s a few minutes apart here), so every comparison is made between
+measurements taken side by side:
 
-* ``serial``: the same 12 replays one after another in one fresh Python process (the library's
-  ``run_spec``, no Dask), with the shared perception and the environment the study's local
-  cluster gives its worker processes (``distributed.nanny.pre-spawn-environ`` of
-  :data:`nicosim.cluster.QUIET_LOCAL_CLUSTER`: one BLAS/OpenMP thread): the baseline;
-* ``workers_1`` / ``workers_2``: :func:`nicosim.population.execute.run_study` on a local cluster of
-  1 and of 2 worker processes, with the shared perception; each into a fresh folder;
-* ``no_shared_perception``: as ``workers_2``, every run perceiving its own clips.
-
-Figures: ``runs_per_minute`` (1 and 2 workers; study wall time, cluster start included);
-``scaling_efficiency`` = (time with 1 worker / time with 2) / 2;
-``scheduler_overhead_per_task_s`` = (1-worker study - serial) / runs, and its share of a serial
-run's time, ``scheduler_overhead_fraction`` (with the cluster's start; ``..._after_start``
-without it); ``shared_perception_saving`` = 1 - (time with sharing / time without), with 2
-workers. Each measurement also gives its CPU seconds (this process and its children, the
-worker processes included), so ``scheduler_cpu_overhead_fraction`` = (1-worker study's CPU -
-serial CPU) / serial CPU says what Dask costs whatever else the machine runs, and
-``scaling_cpu_efficiency`` = 1-worker study's CPU / 2-worker study's CPU says what a second
-worker process adds to the work (1.0: nothing; 2 workers then reach 2x wherever 2 cores are
-free). The 1-minute load average before and after each measurement, and the CPU count, say how
-busy the machine was (on a machine shared with other jobs, 2 workers cannot reach 2x).
-
-With ``--rounds N`` the serial, 1-worker and 2-worker measurements are repeated N times, in a
-rotating order (each comes first, second and last in turn), and every figure is the median of
-the rounds' (``per_round`` lists them): the host's speed drifts between minutes by more than
-the 5 % a single pass would have to resolve.
+* **the scheduler's overhead, paired run by run.** One process that runs replays one after
+  another (``serial``: the library's ``run_spec``, no Dask, spawned with the environment the
+  study's local cluster gives its worker processes, ``distributed.nanny.pre-spawn-environ`` of
+  :data:`nicosim.cluster.QUIET_LOCAL_CLUSTER`) and a local cluster of one worker process are
+  both started; then every run of the study is done by each, back to back (alternately
+  first), into two study folders of their own (each with its own shared perception).
+  ``scheduler_overhead_per_task_s`` is the mean of (the cluster's run - the same run in the
+  serial process), timed where the study times it (from submission to result) and
+  ``scheduler_overhead_fraction`` its share of a serial run, with a 95 % percentile-bootstrap
+  interval over the pairs (``..._ci95``: what the run-to-run noise allows); ``dispatch_s`` is
+  the part spent
+  outside the task (Dask's submission, scheduling, transfer: client time - the worker's own
+  timing of the run). The one-off costs of a study are given apart (``fixed_s``: the
+  cluster's start and close against the serial process's), with
+  ``scheduler_overhead_fraction_with_fixed`` for a study of this size.
+* **scaling, whole studies in ABBA order.** Studies of 1 and of 2 worker processes, each into
+  a fresh folder with its own cluster (start and close included, as ``nicosim study`` runs),
+  in the order 1, 2, 2, 1 (``--rounds`` times), so a drift that is linear over the block
+  cancels; ``scaling_efficiency`` = (time with 1 worker / time with 2) / 2 over the sums, and
+  ``runs_per_minute`` from the same sums. Each study also gives its CPU seconds (this process
+  and its children, the worker processes included): ``scaling_cpu_efficiency`` = 1-worker CPU
+  / 2-worker CPU says what a second worker process adds to the work. The 1-minute load
+  average before and after each study says how busy the machine was.
+* **shared perception**: a 2-worker study in which every run perceives its own clips, between
+  the two 2-worker studies of the (first) ABBA block; ``shared_perception_saving`` = 1 -
+  (their mean time / its time).
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/bench_study.py [--cache DIR] [--participants 4]
-        [--rounds 3] [--skip-unshared]
+        [--rounds 1] [--skip-unshared] [--skip-paired]
 """
 
 from __future__ import annotations
@@ -40,20 +44,23 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import multiprocessing
 import os
 import platform
 import resource
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
+import traceback
+from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
-from nicosim.cluster import QUIET_LOCAL_CLUSTER
+import numpy as np
+
+from nicosim.cluster import QUIET_LOCAL_CLUSTER, dask_client
 from nicosim.population.config import StudyConfig, load_study
-from nicosim.population.execute import plan_study, run_spec, run_study
+from nicosim.population.execute import RunSpec, plan_study, run_spec, run_study
 from nicosim.replay.models import ensure_models
 from nicosim.replay.story import builtin_story
 
@@ -98,29 +105,134 @@ def _timed_study(out: Path, study: StudyConfig, cache: Path, **kw: Any) -> dict[
             "load_before": before, "load_after": _load()}  # fmt: skip
 
 
-def _serial(out: Path, config: Path, cache: Path) -> dict[str, Any]:
-    """The study's runs one after another in a fresh process with a Dask worker's environment."""
+def _worker_env() -> dict[str, str]:
+    """The environment a study's local cluster gives its worker processes."""
     import dask
     import distributed  # noqa: F401  (its configuration defaults)
 
-    with dask.config.set(QUIET_LOCAL_CLUSTER):  # what the study's local cluster sets
+    with dask.config.set(QUIET_LOCAL_CLUSTER):
         spawn = dask.config.get("distributed.nanny.pre-spawn-environ")
-    env = {k: v for k, v in os.environ.items() if k != "MALLOC_TRIM_THRESHOLD_"}
-    env |= {k: str(v) for k, v in spawn.items()}
-    cmd = [sys.executable, __file__, "--serial-into", str(out), "--study", str(config),
-           "--cache", str(cache)]  # fmt: skip
-    before, cpu = _load(), _cpu()
-    t = time.perf_counter()
-    subprocess.run(cmd, check=True, env=env)
-    wall = time.perf_counter() - t
-    return {"wall_s": round(wall, 2), "cpu_s": round(_cpu() - cpu, 2),
-            "load_before": before, "load_after": _load()}  # fmt: skip
+    return {k: str(v) for k, v in spawn.items()}
 
 
-def _run_serially(out: Path, study: StudyConfig, cache: Path) -> None:
+def _timed_run(spec: RunSpec) -> tuple[str, float, float]:
+    """Run ``spec`` here (a Dask task, or in the serial process): its name, wall and CPU s."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    name = run_spec(spec)
+    return name, time.perf_counter() - wall, time.process_time() - cpu
+
+
+def _serial_loop(conn: Connection) -> None:
+    """The serial process: run each spec received, reply with its timing (or the error)."""
+    conn.send("ready")
+    while (spec := conn.recv()) is not None:
+        try:
+            conn.send(_timed_run(spec))
+        except BaseException:
+            conn.send(traceback.format_exc())
+            raise
+
+
+class _SerialProcess:
+    """One spawned process that runs replays one after another, as a worker's environment."""
+
+    def __init__(self) -> None:
+        ctx = multiprocessing.get_context("spawn")  # as Dask's nannies start their workers
+        self.conn, child = ctx.Pipe()
+        saved = dict(os.environ)
+        os.environ.pop("MALLOC_TRIM_THRESHOLD_", None)
+        os.environ.update(_worker_env())
+        try:
+            t = time.perf_counter()
+            self.process = ctx.Process(target=_serial_loop, args=(child,), daemon=True)
+            self.process.start()
+            assert self.conn.recv() == "ready"
+            self.start_s = time.perf_counter() - t
+        finally:
+            os.environ.clear()
+            os.environ.update(saved)
+
+    def run(self, spec: RunSpec) -> tuple[str, float, float]:
+        self.conn.send(spec)
+        reply = self.conn.recv()
+        if isinstance(reply, str):
+            raise RuntimeError(f"the serial process failed on {spec.name}:\n{reply}")
+        return reply
+
+    def close(self) -> float:
+        t = time.perf_counter()
+        self.conn.send(None)
+        self.process.join()
+        return time.perf_counter() - t
+
+
+SIDES = ("serial", "w1")
+TIMES = ("wall_s", "task_s")
+
+
+def _paired(root: Path, study: StudyConfig, cache: Path) -> dict[str, Any]:
+    """Every run of ``study`` by a serial process and by a 1-worker cluster, side by side."""
     models = ensure_models(cache, study.models, progress=False)
-    for spec in plan_study(out, study, models, cache):
-        run_spec(spec)
+    plans = {w: plan_study(root / w, study, models, cache) for w in SIDES}
+    for w in plans:
+        (root / w).mkdir(parents=True)
+    serial = _SerialProcess()
+    t = time.perf_counter()
+    client_cm = dask_client(None, 1)
+    client = client_cm.__enter__()
+    cluster_start = time.perf_counter() - t
+    rows = []
+    try:
+        for i, (s_spec, c_spec) in enumerate(zip(plans["serial"], plans["w1"], strict=True)):
+            row: dict[str, Any] = {"run": s_spec.name}
+            for side in SIDES if i % 2 == 0 else SIDES[::-1]:
+                t = time.perf_counter()
+                if side == "serial":
+                    _, inner, cpu = serial.run(s_spec)
+                else:
+                    future = client.submit(_timed_run, c_spec, key=f"run-{c_spec.name}",
+                                           pure=False)  # fmt: skip
+                    _, inner, cpu = future.result()
+                row[side] = {"wall_s": time.perf_counter() - t, "task_s": inner, "cpu_s": cpu}
+            rows.append(row)
+    finally:
+        t = time.perf_counter()
+        client_cm.__exit__(None, None, None)
+        cluster_close = time.perf_counter() - t
+        serial_close = serial.close()
+    n = len(rows)
+    serial_s = sum(r["serial"]["wall_s"] for r in rows)
+    w1_s = sum(r["w1"]["wall_s"] for r in rows)
+    diffs = [r["w1"]["wall_s"] - r["serial"]["wall_s"] for r in rows]
+    dispatch = [r["w1"]["wall_s"] - r["w1"]["task_s"] for r in rows]
+    # Which overheads the run-to-run noise allows: a percentile bootstrap over the pairs.
+    rng = np.random.default_rng(0)
+    pick = rng.integers(0, n, size=(10_000, n))
+    serial_w = np.array([r["serial"]["wall_s"] for r in rows])
+    w1_w = np.array([r["w1"]["wall_s"] for r in rows])
+    boot = w1_w[pick].sum(axis=1) / serial_w[pick].sum(axis=1) - 1
+    fixed = {"cluster_start": cluster_start, "cluster_close": cluster_close,
+             "serial_start": serial.start_s, "serial_close": serial_close}  # fmt: skip
+    extra = cluster_start + cluster_close - serial.start_s - serial_close
+    return {
+        "runs": n,
+        "serial_run_s": serial_s / n,
+        "w1_run_s": w1_s / n,
+        "scheduler_overhead_per_task_s": (w1_s - serial_s) / n,
+        "scheduler_overhead_fraction": (w1_s - serial_s) / serial_s,
+        "scheduler_overhead_fraction_ci95": [float(q) for q in np.percentile(boot, [2.5, 97.5])],
+        "scheduler_overhead_median_s": statistics.median(diffs),
+        "dispatch_s": {"mean": statistics.fmean(dispatch), "max": max(dispatch)},
+        "scheduler_cpu_overhead_fraction": sum(r["w1"]["cpu_s"] for r in rows)
+        / sum(r["serial"]["cpu_s"] for r in rows)
+        - 1,
+        "fixed_s": fixed,
+        "scheduler_overhead_fraction_with_fixed": (w1_s - serial_s + extra) / serial_s,
+        "per_run": [
+            {"run": r["run"], **{f"{side}_{k}": r[side][k] for side in SIDES for k in TIMES}}
+            for r in rows
+        ],
+    }
 
 
 def _write_study(root: Path, args: argparse.Namespace) -> Path:
@@ -149,102 +261,99 @@ def main() -> None:
         "--skip-unshared", action="store_true", help="no study without shared perception"
     )
     parser.add_argument(
+        "--skip-paired", action="store_true", help="no paired serial/1-worker measurement"
+    )
+    parser.add_argument(
         "--rounds", type=int, default=1,
-        help="measure serial, 1 and 2 workers this many times, in a rotating order; the "
-        "figures are the medians of the rounds' (the host's speed drifts between minutes)",
+        help="ABBA blocks of 1- and 2-worker studies (1, 2, 2, 1 each; 0: none)",
     )  # fmt: skip
-    # Used by the serial baseline's own process:
-    parser.add_argument("--serial-into", type=Path, help=argparse.SUPPRESS)
-    parser.add_argument("--study", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
-    if args.serial_into is not None:
-        _run_serially(args.serial_into, load_study(args.study), args.cache)
-        return
     with tempfile.TemporaryDirectory(prefix="bench_study_") as tmp:
         root = Path(tmp)
         cache = args.cache or root / "cache"
-        config = _write_study(root, args)
-        study = load_study(config)
+        study = load_study(_write_study(root, args))
         t = time.perf_counter()
         ensure_models(cache, study.models, progress=False)
         models_s = time.perf_counter() - t
         # The recordings do not depend on the condition: one condition renders them all.
         warm_study = dataclasses.replace(study, conditions=study.conditions[-1:])
         warm = _timed_study(root / "warm-up", warm_study, cache, workers=2)
-        measure = {
-            "serial": lambda r: _serial(root / f"r{r}-serial", config, cache),
-            "w1": lambda r: _timed_study(root / f"r{r}-w1", study, cache, workers=1),
-            "w2": lambda r: _timed_study(root / f"r{r}-w2", study, cache, workers=2),
-        }
-        order = list(measure)
-        rounds: list[dict[str, dict[str, Any]]] = []
-        for r in range(max(1, args.rounds)):
-            turn = order[r % 3 :] + order[: r % 3]  # each config first, second and last in turn
-            rounds.append({name: measure[name](r) for name in turn})
+        paired = None if args.skip_paired else _paired(root / "paired", study, cache)
+        blocks: list[dict[str, Any]] = []
         unshared = None
-        if not args.skip_unshared:
-            unshared = _timed_study(root / "w2-unshared", study, cache, workers=2,
-                                    share_perception=False)  # fmt: skip
+        for r in range(args.rounds):
+            block: dict[str, Any] = {}
+            for k, workers in enumerate((1, 2, 2, 1)):
+                if k == 2 and r == 0 and not args.skip_unshared:  # between the 2-worker ones
+                    unshared = _timed_study(root / "unshared", study, cache, workers=2,
+                                            share_perception=False)  # fmt: skip
+                block.setdefault(f"w{workers}", []).append(
+                    _timed_study(root / f"r{r}-{k}-w{workers}", study, cache, workers=workers)
+                )
+            blocks.append(block)
     runs = len(study.conditions) * study.participants * len(study.seeds)
 
-    def figures(m: dict[str, dict[str, Any]]) -> dict[str, float]:
-        serial, one, two = m["serial"], m["w1"], m["w2"]
-        per_run = serial["wall_s"] / runs
-        overhead = (one["wall_s"] - serial["wall_s"]) / runs
-        after_start = (one["wall_s"] - one["cluster"] - serial["wall_s"]) / runs
-        return {
-            "serial_wall_s": serial["wall_s"], "w1_wall_s": one["wall_s"],
-            "w2_wall_s": two["wall_s"],
-            "scaling_efficiency": one["wall_s"] / two["wall_s"] / 2,
-            "scaling_cpu_efficiency": one["cpu_s"] / two["cpu_s"],
-            "serial_run_s": per_run,
-            "scheduler_overhead_per_task_s": overhead,
-            "scheduler_overhead_fraction": overhead / per_run,
-            "scheduler_overhead_per_task_after_start_s": after_start,
-            "scheduler_overhead_fraction_after_start": after_start / per_run,
-            "scheduler_cpu_overhead_fraction": (one["cpu_s"] - serial["cpu_s"]) / serial["cpu_s"],
-        }  # fmt: skip
+    def total(key: str, workers: int, blocks: list[dict[str, Any]]) -> float:
+        return sum(m[key] for b in blocks for m in b[f"w{workers}"])
 
-    per_round = [figures(m) for m in rounds]
-    med = {k: statistics.median(f[k] for f in per_round) for k in per_round[0]}
-    serial, one, two = rounds[-1]["serial"], rounds[-1]["w1"], rounds[-1]["w2"]
+    scaling = None
+    if blocks:
+        w1, w2 = total("wall_s", 1, blocks), total("wall_s", 2, blocks)
+        studies = 2 * len(blocks)  # of each size
+        scaling = {
+            "scaling_efficiency": w1 / w2 / 2,
+            "scaling_efficiency_per_block": [
+                total("wall_s", 1, [b]) / total("wall_s", 2, [b]) / 2 for b in blocks
+            ],
+            "scaling_cpu_efficiency": total("cpu_s", 1, blocks) / total("cpu_s", 2, blocks),
+            "runs_per_minute": {
+                "workers_1": 60 * runs * studies / w1,
+                "workers_2": 60 * runs * studies / w2,
+            },
+        }
+    saving = None
+    if unshared is not None and blocks:
+        shared = blocks[0]["w2"]
+        saving = {
+            key: round(1 - statistics.fmean(m[key] for m in shared) / unshared[key], 3)
+            for key in ("wall_s", "cpu_s")
+        }
 
-    def saving(key: str) -> float | None:
-        return None if unshared is None else round(1 - two[key] / unshared[key], 3)
+    def rounded(x: Any) -> Any:
+        if isinstance(x, float):
+            return round(x, 3)
+        if isinstance(x, dict):
+            return {k: rounded(v) for k, v in x.items()}
+        if isinstance(x, list):
+            return [rounded(v) for v in x]
+        return x
 
     print(
         json.dumps(
-            {
-                "runs": runs,
-                "dialogues_per_run": args.training_dialogues + args.evaluation_dialogues,
-                "design": {
-                    "conditions": list(study.conditions),
-                    "participants": study.participants,
-                    "seeds": list(study.seeds),
-                    "models": dataclasses.asdict(study.models),
-                },
-                "rounds": len(rounds),
-                "runs_per_minute": {
-                    "serial": round(60 * runs / med["serial_wall_s"], 2),
-                    "workers_1": round(60 * runs / med["w1_wall_s"], 2),
-                    "workers_2": round(60 * runs / med["w2_wall_s"], 2),
-                },
-                **{k: round(v, 3) for k, v in med.items() if not k.endswith("wall_s")},
-                "per_round": [{k: round(v, 3) for k, v in f.items()} for f in per_round],
-                "shared_perception_saving": saving("wall_s"),
-                "shared_perception_cpu_saving": saving("cpu_s"),
-                "seconds": {
-                    "models": round(models_s, 1),
-                    "warm_up": warm,
-                    "serial": serial,  # the last round's
-                    "workers_1": one,
-                    "workers_2": two,
-                    "workers_2_unshared": unshared,
-                },
-                "cpus": os.cpu_count(),
-                "machine": platform.machine(),
-            }
+            rounded(
+                {
+                    "runs": runs,
+                    "dialogues_per_run": args.training_dialogues + args.evaluation_dialogues,
+                    "design": {
+                        "conditions": list(study.conditions),
+                        "participants": study.participants,
+                        "seeds": list(study.seeds),
+                        "models": dataclasses.asdict(study.models),
+                    },
+                    "scaling": scaling,
+                    "paired": paired,
+                    "shared_perception_saving": saving,
+                    "seconds": {
+                        "models": models_s,
+                        "warm_up": warm,
+                        "blocks": blocks,
+                        "workers_2_unshared": unshared,
+                    },
+                    "cpus": os.cpu_count(),
+                    "machine": platform.machine(),
+                }
+            )
         )
     )
 

@@ -134,6 +134,7 @@ def run_job(job: Job) -> list[DialogueRow]:
 
     import nicosim  # noqa: F401  (chooses the GL back-end before MuJoCo loads)
     from affect.intrinsic import PerceptionMemory
+    from affect.media import decoder_threads
     from nicosim.replay.perception_cache import PerceptionCache
     from nicosim.replay.raters import HumanParticipant, ScriptedParticipant
     from nicosim.replay.session import Session
@@ -173,17 +174,19 @@ def run_job(job: Job) -> list[DialogueRow]:
     )
     if job.mirror is not None:
         session.mirror = job.mirror
-    rows = session.run(job.resume)
-    from nicosim.replay.figures import plot_mood_evolution
+    # One decoder thread too: a replay runs on one core, beside other workers on the others.
+    with decoder_threads(1):
+        rows = session.run(job.resume)
+        from nicosim.replay.figures import plot_mood_evolution
 
-    log = folder / LOG_JSONL
-    for path, write in (
-        (folder / MOOD_PNG, lambda p: plot_mood_evolution(rows, p)),
-        (folder / VIDEO_MP4, lambda p: _video(rows, p) if job.config.video else None),
-    ):
-        # A finished participant resumed again keeps what is already up to date.
-        if not (path.is_file() and path.stat().st_mtime >= log.stat().st_mtime):
-            write(path)
+        log = folder / LOG_JSONL
+        for path, write in (
+            (folder / MOOD_PNG, lambda p: plot_mood_evolution(rows, p)),
+            (folder / VIDEO_MP4, lambda p: _video(rows, p) if job.config.video else None),
+        ):
+            # A finished participant resumed again keeps what is already up to date.
+            if not (path.is_file() and path.stat().st_mtime >= log.stat().st_mtime):
+                write(path)
     return rows
 
 
