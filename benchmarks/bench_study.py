@@ -18,9 +18,8 @@ measurements taken side by side:
   serial process), timed where the study times it (from submission to result) and
   ``scheduler_overhead_fraction`` its share of a serial run, with a 95 % percentile-bootstrap
   interval over the pairs (``..._ci95``: what the run-to-run noise allows); ``dispatch_s`` is
-  the part spent
-  outside the task (Dask's submission, scheduling, transfer: client time - the worker's own
-  timing of the run). The one-off costs of a study are given apart (``fixed_s``: the
+  the part spent outside the task (Dask's submission, scheduling, transfer: client time - the
+  worker's own timing of the run). The one-off costs of a study are given apart (``fixed_s``: the
   cluster's start and close against the serial process's), with
   ``scheduler_overhead_fraction_with_fixed`` for a study of this size.
 * **scaling, whole studies in ABBA order.** Studies of 1 and of 2 worker processes, each into
