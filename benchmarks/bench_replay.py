@@ -2,10 +2,11 @@
 
 Prints ONE JSON line with
 
-* ``first_run_s``: wall time of ``nicosim replay --out A --cache EMPTY`` as a user's first run
-  (generating the synthetic actors, training the perception, the Perception GWR and the
-  expression actor, rendering the participants' clips, then the replay); ``null`` with
-  ``--cache DIR`` (an existing cache: only the cached run is timed);
+* ``first_run_s``: wall time of ``nicosim replay --out A --cache CACHE`` as a user's first run
+  (on an empty cache: generating the synthetic actors, training the perception, the
+  Perception GWR and the expression actor, rendering the participants' clips, then the
+  replay); ``--cache DIR`` uses (and fills) that cache, and ``cache_was_empty`` says whether
+  the first run started from nothing;
 * ``cached_run_s``: wall time of the same command into a new output folder, models and the
   participants' recordings cached;
 * ``realtime_factor``: seconds of dialogue over seconds of processing of the loop (perception,
@@ -46,21 +47,23 @@ def replay(out: Path, cache: Path, extra: list[str]) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cache", type=Path, help="an existing models cache (skips first run)")
+    parser.add_argument("--cache", type=Path, help="the models cache (default: a fresh one)")
     parser.add_argument("--extra", nargs=argparse.REMAINDER, default=[], help="replay options")
     args = parser.parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
     with tempfile.TemporaryDirectory(prefix="bench_replay_") as tmp:
         root = Path(tmp)
         cache = args.cache or root / "cache"
-        first = None if args.cache else replay(root / "first", cache, ["--quiet", *args.extra])
+        empty = not cache.is_dir() or not any(cache.glob("perception-*"))
+        first = replay(root / "first", cache, ["--quiet", *args.extra])
         cached = replay(root / "cached", cache, ["--quiet", *args.extra])
         summary: dict[str, Any] = json.loads((root / "cached" / "summary.json").read_text())
     timing, overall = summary["timing"], summary["evaluation"]["overall"]
     print(
         json.dumps(
             {
-                "first_run_s": None if first is None else round(first, 1),
+                "first_run_s": round(first, 1),
+                "cache_was_empty": empty,
                 "cached_run_s": round(cached, 1),
                 "realtime_factor": timing["realtime_factor"],
                 "seconds_per_dialogue_second": timing["seconds_per_dialogue_second"],

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
+import os
+import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from affect.media import ClipInfo, iter_frames, probe, write_mp4
+from affect.media import ClipInfo, decoder_threads, iter_frames, probe, write_mp4
 from affect.perception import clip as clip_module
 from affect.perception.audio import AudioConfig, clip_mels
 from affect.perception.clip import clip_inputs
@@ -41,6 +43,40 @@ def test_max_frames_stops_decoding(clip: Path) -> None:
     for a, b in zip(head, full, strict=False):
         np.testing.assert_array_equal(a, b)
     assert list(iter_frames(clip, None, max_frames=0)) == []
+
+
+def _threads() -> int:
+    return len(list(Path("/proc/self/task").iterdir()))
+
+
+def test_one_decoder_thread_gives_the_same_frames_without_ffmpeg_threads(clip: Path) -> None:
+    before = _threads()
+    with decoder_threads(1):
+        frames = iter_frames(clip)
+        one = [next(frames)]
+        assert _threads() == before  # decoding on this thread alone
+        one += list(frames)
+    frames = iter_frames(clip)
+    auto = [next(frames)]
+    if (os.cpu_count() or 1) > 1:
+        assert _threads() > before  # FFmpeg's choice: frame threads
+    auto += list(frames)
+    assert len(one) == len(auto)
+    assert all(np.array_equal(a, b) for a, b in zip(one, auto, strict=True))
+
+
+def test_the_decoder_setting_holds_in_its_block_and_thread_only() -> None:
+    from affect.media import _DECODER_THREADS
+
+    seen: list[int] = []
+    with decoder_threads(1):
+        t = threading.Thread(target=lambda: seen.append(_DECODER_THREADS.get()))
+        t.start()
+        t.join()
+        seen.append(_DECODER_THREADS.get())
+    assert seen == [0, 1] and _DECODER_THREADS.get() == 0
+    with pytest.raises(ValueError, match="expected 0 or more, got -1"), decoder_threads(-1):
+        pass
 
 
 @pytest.mark.parametrize("config", [FRAMED, FaceConfig()], ids=["framed", "dlib"])

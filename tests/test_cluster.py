@@ -38,3 +38,21 @@ def test_local_cluster_runs_without_the_dashboards_diagnostics() -> None:
     assert tick == 1000.0
     assert all(a.startswith("tcp://127.0.0.1:") for a in addresses)
     assert dask.config.get("distributed.worker.profile.enabled") == before  # restored
+
+
+def test_a_worker_freezes_its_long_lived_heap_once() -> None:
+    # After its first run a worker's modules and networks stay out of the collector's walks
+    # (nicosim.population.execute._settle_heap); later objects are collected as before.
+    import subprocess
+    import sys
+
+    code = (
+        "import gc\n"
+        "from nicosim.population.execute import _settle_heap\n"
+        "assert gc.get_freeze_count() == 0\n"
+        "_settle_heap(); n = gc.get_freeze_count(); assert n > 1000, n\n"
+        "cycle = []; cycle.append(cycle); _settle_heap()\n"
+        "assert gc.get_freeze_count() == n  # once per process\n"
+        "del cycle; assert gc.collect() >= 1  # a later cycle is still collected\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -512,3 +512,28 @@ def test_empathy_chain_answers_a_clip_without_the_simulator(
     user = chain.new_user(seed=3)
     state = chain.feel(user, chain.perceive(clip))
     np.testing.assert_array_equal(chain.express(state.mood), response.code)
+
+
+def test_a_replay_decodes_its_clips_on_one_thread(
+    setup: dict[str, Any], uninterrupted: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A replay's process has one core (a study runs one per core): FFmpeg's frame threads
+    would compete with the other workers for theirs (two workers then ran a tenth slower)."""
+    from affect import media
+    from affect.perception import clip as clip_module
+
+    seen: list[int] = []
+    real = clip_module.iter_frames
+
+    def spy(*args: Any, **kw: Any) -> Any:
+        seen.append(media._DECODER_THREADS.get())
+        yield from real(*args, **kw)
+
+    monkeypatch.setattr(clip_module, "iter_frames", spy)
+    a = list(setup["args"])
+    a[a.index("--participants") + 1] = "1"
+    out = setup["root"] / "one-thread"
+    assert main(["replay", "--out", str(out), "--workers", "1", *a]) == 0
+    assert seen and set(seen) == {1}
+    assert media._DECODER_THREADS.get() == 0  # only inside the replay
+    assert _stable(_rows(out, "P1")) == _stable(_rows(uninterrupted, "P1"))

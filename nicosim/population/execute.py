@@ -22,7 +22,9 @@ dask-jobqueue on Slurm or PBS, or on Kubernetes), whose workers must see the sam
 
 from __future__ import annotations
 
+import gc
 import sys
+import threading
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -143,7 +145,28 @@ def plan_study(
 def run_spec(spec: RunSpec) -> str:
     """A Dask task: run (or resume) one replay; return its name."""
     run_job(replace(spec.job, resume=True))
+    _settle_heap()
     return spec.name
+
+
+_settled = threading.Event()
+
+
+def _settle_heap() -> None:
+    """After a worker process's first run, keep what is alive then out of the collector's walks.
+
+    What lives then (the imported modules, the networks loaded once per process) lives as
+    long as the worker: about half a million objects, which every full collection of the
+    cyclic garbage collector walks (about 0.3 s here; 5 % of a run went to the collector) and
+    the interpreter's exit walks several times more (1.7 s a worker at a study's end, against
+    0.2 s frozen). ``gc.freeze`` moves them to the permanent generation once; the objects of
+    later runs are collected as before (and frozen ones are still freed when their last
+    reference goes).
+    """
+    if not _settled.is_set():
+        _settled.set()
+        gc.collect()
+        gc.freeze()
 
 
 def _check_design(out: Path, study: StudyConfig) -> None:
