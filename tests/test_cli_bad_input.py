@@ -168,6 +168,19 @@ def test_replay_help_gives_every_options_real_default() -> None:
             assert "default" in action.help, action.dest
 
 
+def test_replay_and_study_offer_every_vision_channel_of_the_network() -> None:
+    from affect.perception.mccnn import VISIONS
+    from nicosim.cli import build_parser
+
+    (sub,) = [a for a in build_parser()._actions if a.dest == "command"]
+    for command in ("replay", "study"):
+        (vision,) = [a for a in sub.choices[command]._actions if a.dest == "vision"]
+        assert tuple(vision.choices) == VISIONS, command
+    with pytest.raises(SystemExit) as refused:  # argparse's usage error, before anything
+        main(["study", "--out", "s", "--vision", "cnn"])
+    assert refused.value.code == 2
+
+
 def test_fer2013_without_its_weights_is_one_line_before_anything_is_made(
     workdir: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:

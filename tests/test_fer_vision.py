@@ -172,3 +172,12 @@ def test_the_replay_builds_the_default_perception() -> None:
     paper, default = ModelsConfig(vision="paper"), ModelsConfig()
     assert paper.key(*perception_fields(paper)) == paper.key(*_PERCEPTION_FIELDS)
     assert default.key(*perception_fields(default)) != paper.key(*perception_fields(paper))
+
+
+def test_the_models_vision_channels_are_the_networks() -> None:
+    from affect.perception.mccnn import VISIONS
+    from nicosim.replay.models import VISION_CHANNELS, ModelsConfig
+
+    assert VISION_CHANNELS == VISIONS
+    with pytest.raises(ValueError, match="vision = 'cnn': expected one of paper, fer2013"):
+        ModelsConfig(vision="cnn")  # type: ignore[arg-type]

@@ -97,6 +97,7 @@ def test_summary_json_is_all_json_with_every_setting(full: Path) -> None:
     s = summary["settings"]
     assert (s["--actors"], s["--expression-episodes"], s["--epochs-joint"]) == (2, 40, 1)
     assert s["--annotators"] == 3 and s["--no-video"] is True and s["--seed"] == 0
+    assert s["--vision"] == "fer2013"
     assert summary["nicosim"]["version"]
     assert summary["nicosim"]["git_commit"] is None or len(summary["nicosim"]["git_commit"]) >= 40
     page = (full / "index.md").read_text()

@@ -53,7 +53,7 @@ def register(subparsers: Any) -> None:
     import dataclasses
 
     from nicosim.replay.conditions import CONDITIONS
-    from nicosim.replay.models import ModelsConfig
+    from nicosim.replay.models import VISION_CHANNELS, ModelsConfig
     from nicosim.replay.rating import Learner
     from nicosim.training.perception import PerceptionTraining
 
@@ -181,6 +181,14 @@ def register(subparsers: Any) -> None:
         type=float,
         default=m.difficulty,
         help=f"synthetic difficulty, >= 0 (default {m.difficulty:g})",
+    )
+    g.add_argument(
+        "--vision",
+        choices=VISION_CHANNELS,
+        default=m.vision,
+        help="the perception's vision channel: paper (the paper's small CNN, trained on the "
+        f"synthetic actors) or fer2013 (the FER2013 network of real faces, frozen) (default "
+        f"{m.vision})",
     )
     for stage in ("vision", "audio", "joint"):
         g.add_argument(
@@ -380,6 +388,7 @@ def replay_command(args: argparse.Namespace) -> int:
             actors=args.actors,
             statements=args.statements,
             difficulty=args.difficulty,
+            vision=args.vision,
             epochs_vision=args.epochs_vision,
             epochs_audio=args.epochs_audio,
             epochs_joint=args.epochs_joint,

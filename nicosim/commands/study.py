@@ -33,6 +33,8 @@ def _seeds(text: str) -> tuple[int, ...]:
 
 def register(subparsers: Any) -> None:
     """Add ``nicosim study``."""
+    from nicosim.replay.models import VISION_CHANNELS
+
     p = subparsers.add_parser(
         "study",
         help="a population study: conditions x participants x seeds, with intervals, on Dask",
@@ -62,6 +64,7 @@ def register(subparsers: Any) -> None:
     g.add_argument("--model-seed", type=int)
     g.add_argument("--actors", type=int)
     g.add_argument("--statements", type=int)
+    g.add_argument("--vision", choices=VISION_CHANNELS, help="the perception's vision channel")
     for stage in ("vision", "audio", "joint"):
         g.add_argument(f"--epochs-{stage}", type=int)
     g.add_argument("--gwr-epochs", type=int)
@@ -96,6 +99,7 @@ def study_command(args: argparse.Namespace) -> int:
         "seed": args.model_seed,
         "actors": args.actors,
         "statements": args.statements,
+        "vision": args.vision,
         "epochs_vision": args.epochs_vision,
         "epochs_audio": args.epochs_audio,
         "epochs_joint": args.epochs_joint,

@@ -46,7 +46,11 @@ from nicosim.replay.lock import build_lock
 if TYPE_CHECKING:
     from affect.perception.mccnn import VisionName
 
-__all__ = ["Models", "ModelsConfig", "default_cache", "ensure_models"]
+__all__ = ["VISION_CHANNELS", "Models", "ModelsConfig", "default_cache", "ensure_models"]
+
+VISION_CHANNELS: Final[tuple[VisionName, ...]] = ("paper", "fer2013")
+"""The perception's vision channels (:data:`affect.perception.mccnn.VISIONS`, named here so
+that checking a configuration or parsing ``--vision`` does not import torch)."""
 
 
 def default_cache() -> Path:
@@ -90,6 +94,12 @@ class ModelsConfig:
     """Perception GWR epochs (the paper: 50)."""
     expression_episodes: int = 1000
     """DDPG pre-training episodes (the paper: 1000)."""
+
+    def __post_init__(self) -> None:
+        if self.vision not in VISION_CHANNELS:
+            raise ValueError(
+                f"vision = {self.vision!r}: expected one of {', '.join(VISION_CHANNELS)}"
+            )
 
     def key(self, *fields: str, drawing: bool = False) -> str:
         """Digest of the named fields (all when none): the cache folder's suffix.
