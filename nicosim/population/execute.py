@@ -157,9 +157,9 @@ def _settle_heap() -> None:
 
     What lives then (the imported modules, the networks loaded once per process) lives as
     long as the worker: about half a million objects, which every full collection of the
-    cyclic garbage collector walks (about 0.3 s here; 5 % of a run went to the collector) and
-    the interpreter's exit walks several times more (1.7 s a worker at a study's end, against
-    0.2 s frozen). ``gc.freeze`` moves them to the permanent generation once; the objects of
+    cyclic garbage collector walks, and the interpreter's exit walks several times over: a
+    1-worker cluster took 1.9 s to close, 0.24 s frozen (``benchmarks/bench_study.py``,
+    ``fixed_s``). ``gc.freeze`` moves them to the permanent generation once; the objects of
     later runs are collected as before (and frozen ones are still freed when their last
     reference goes).
     """
