@@ -36,14 +36,20 @@ def test_the_spaces_start_from_the_projects_defaults() -> None:
     from affect.expression.ddpg import DDPGConfig
     from affect.perception.mccnn import MCCNNConfig
     from affect.perception.training import TrainConfig
+    from nicosim.training.perception import PerceptionTraining
+    from nicosim.tune.run import TuneConfig
 
     for space in SPACES.values():
         assert all(p.contains(p.default) for p in space), space
     got = expression_config(defaults(SPACES["expression"]), 0, 1000).to_dict()
     assert got == pytest.approx(DDPGConfig().to_dict())
-    epochs = {"epochs_vision": 10, "epochs_audio": 8, "epochs_joint": 10}
-    train, net = perception_configs(defaults(SPACES["perception"]), 0, epochs)
-    assert train == TrainConfig(threads=1) and net == MCCNNConfig()
+    # The perception a tuning starts from is the one `nicosim train perception` trains.
+    trained = PerceptionTraining(Path("unused"))
+    settings = TuneConfig(kind="perception").identity()
+    assert (settings["vision"], settings["audio_swap"]) == (trained.vision, trained.audio_swap)
+    train, net = perception_configs(defaults(SPACES["perception"]), 0, settings)
+    assert train == TrainConfig(threads=1, audio_swap=trained.audio_swap)
+    assert net == MCCNNConfig(vision=trained.vision)
 
 
 def test_bad_options_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -54,10 +60,12 @@ def test_bad_options_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert main(["tune", "perception", "--out", out, "--actors", "1"]) == 2
     assert main(["tune", "perception", "--out", out, "--statements", "3"]) == 2
     assert main(["tune", "perception", "--out", out, "--data", str(tmp_path / "none")]) == 2
+    assert main(["tune", "perception", "--out", out, "--audio-swap", "1"]) == 2
     err = capsys.readouterr().err
     assert "--trials must be >= 1" in err and "expected a database URL" in err
     assert "--actors must be in 2..99" in err and "--statements must be 1 or 2" in err
     assert f"--data {tmp_path / 'none'}" in err
+    assert "--audio-swap must be in [0, 1), got 1.0" in err
     assert not (tmp_path / "t" / "tune.journal").exists()  # no study left by bad input
 
 

@@ -28,6 +28,7 @@ def _seeds(text: str) -> tuple[int, ...]:
 
 def register(subparsers: Any) -> None:
     """Add ``nicosim tune``."""
+    from nicosim.replay.models import VISION_CHANNELS
     from nicosim.tune.run import TuneConfig
 
     d = TuneConfig()
@@ -71,6 +72,12 @@ def register(subparsers: Any) -> None:
             p.add_argument("--statements", type=int, default=d.statements,
                            help=f"per synthetic actor (default {d.statements})")  # fmt: skip
             p.add_argument("--detector", choices=("dlib", "haar", "none"), default=d.detector)
+            p.add_argument("--vision", choices=VISION_CHANNELS, default=d.vision,
+                           help="the vision channel: fer2013 (the real-face network, frozen) "
+                           f"or paper (its small CNN) (default {d.vision})")  # fmt: skip
+            p.add_argument("--audio-swap", type=float, default=d.audio_swap,
+                           help="joint-stage windows heard with another window's audio "
+                           f"(default {d.audio_swap})")  # fmt: skip
             for stage, default in (("vision", d.epochs_vision), ("audio", d.epochs_audio),
                                    ("joint", d.epochs_joint)):  # fmt: skip
                 p.add_argument(f"--epochs-{stage}", type=int, default=default,
@@ -102,6 +109,8 @@ def tune_command(args: argparse.Namespace) -> int:
             "epochs_vision": args.epochs_vision,
             "epochs_audio": args.epochs_audio,
             "epochs_joint": args.epochs_joint,
+            "vision": args.vision,
+            "audio_swap": args.audio_swap,
         }
     try:
         cfg = TuneConfig(**options)

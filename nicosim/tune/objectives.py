@@ -5,8 +5,9 @@
   score the actor *without* noise on 200 held-out moods (100 plausible, 100 softmax-noise: the
   same held-out score as ``nicosim train expression``'s reward curve); the value is the mean
   over ``seeds``.
-* ``perception``: train the MCCNN of the trial's configuration on the front-end inputs the
-  tuning prepared once (:func:`prepare_perception`); the value is the fused network's accuracy
+* ``perception``: train the MCCNN of the trial's configuration (on the tuning's vision
+  channel and audio swap, the project's by default) on the front-end inputs the tuning
+  prepared once (:func:`prepare_perception`); the value is the fused network's accuracy
   on the held-out validation actors, averaged over ``seeds`` (each seed also draws the split).
   Tuning on the validation actors makes the best value optimistic: judge the chosen
   configuration on other actors (``nicosim train perception`` with it, or a replay).
@@ -80,12 +81,15 @@ def perception_configs(params: dict[str, Any], seed: int, settings: dict[str, An
     from affect.perception.training import TrainConfig
 
     p = dict(params)
-    net = MCCNNConfig(dropout=p.pop("dropout"), channel_dense=p.pop("channel_dense"))
+    net = MCCNNConfig(
+        vision=settings["vision"], dropout=p.pop("dropout"), channel_dense=p.pop("channel_dense")
+    )
     train = TrainConfig(
         **p,
         epochs_vision=settings["epochs_vision"],
         epochs_audio=settings["epochs_audio"],
         epochs_joint=settings["epochs_joint"],
+        audio_swap=settings["audio_swap"],
         seed=seed,
         threads=1,
     )
@@ -101,6 +105,10 @@ def prepare_perception(settings: dict[str, Any], progress: bool = True) -> None:
     from affect.perception.faces import FaceConfig
     from affect.perception.features import extract_dataset
 
+    if settings["vision"] == "fer2013":
+        from affect.perception.fer2013 import load_fer2013
+
+        load_fer2013()  # a missing weights file is said now, not after the front-end
     if settings["dataset"] == "synthetic":
         synthetic = SyntheticConfig(
             n_actors=settings["actors"],

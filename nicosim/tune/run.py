@@ -33,6 +33,7 @@ from typing import Any, Final, Literal
 
 from nicosim.cluster import dask_client
 from nicosim.errors import InvalidInput, NicosimError
+from nicosim.replay.models import VISION_CHANNELS
 from nicosim.tune.space import SPACES, defaults, suggest
 
 __all__ = ["JOURNAL", "TuneConfig", "TuneError", "TuneResult", "open_study", "run_tuning"]
@@ -84,6 +85,11 @@ class TuneConfig:
     """perception: epochs of the audio pre-training."""
     epochs_joint: int = 10
     """perception: epochs of the joint stage."""
+    vision: str = "fer2013"
+    """perception: the vision channel, ``fer2013`` (the project's default, frozen) or ``paper``."""
+    audio_swap: float = 0.3
+    """perception: the joint stage's fraction of windows heard with another window's audio
+    (the project's default, as ``nicosim train perception --audio-swap``)."""
 
     def __post_init__(self) -> None:
         if self.kind not in SPACES:
@@ -105,6 +111,11 @@ class TuneConfig:
                 raise ValueError(f"--data is required for --dataset {self.dataset}")
             if min(self.epochs_vision, self.epochs_audio, self.epochs_joint) < 0:
                 raise ValueError("--epochs-vision, --epochs-audio and --epochs-joint must be >= 0")
+            if self.vision not in VISION_CHANNELS:
+                channels = ", ".join(VISION_CHANNELS)
+                raise ValueError(f"--vision must be one of {channels}, got {self.vision!r}")
+            if not 0.0 <= self.audio_swap < 1.0:
+                raise ValueError(f"--audio-swap must be in [0, 1), got {self.audio_swap}")
 
     def identity(self) -> dict[str, Any]:
         """What determines a trial's value: a study continues only with the same."""
@@ -113,7 +124,7 @@ class TuneConfig:
             keep += ["episodes"]
         else:
             keep += ["dataset", "data", "detector", "epochs_vision", "epochs_audio"]
-            keep += ["epochs_joint"]
+            keep += ["epochs_joint", "vision", "audio_swap"]
             if self.dataset == "synthetic":
                 keep += ["actors", "statements", "difficulty", "data_seed"]
         d = dataclasses.asdict(self)

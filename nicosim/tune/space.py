@@ -25,7 +25,8 @@ parameter                     range                      scale           default
 
 ``perception`` (the MCCNN's :class:`~affect.perception.training.TrainConfig` and the widths of
 :class:`~affect.perception.mccnn.MCCNNConfig`; the 300-d fused layer the memories read, the
-convolutions and the stages are the paper's and stay):
+convolutions and the stages are the paper's and stay; the vision channel and the audio swap
+are the tuning's settings, ``--vision`` and ``--audio-swap``, the project's by default):
 
 ============================  =========================  ==============  =====================
 parameter                     range                      scale           default (the project)
