@@ -29,11 +29,8 @@ import argparse
 import http.client
 import json
 import os
-import queue
-import re
 import signal
 import statistics
-import subprocess
 import sys
 import tempfile
 import threading
@@ -46,6 +43,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests.live_media
 import numpy as np
 
 from tests.live_media import speech, write_webm
+from tests.study_server import start_participant_page
 
 TINY = [
     "--actors", "2", "--statements", "1", "--epochs-vision", "1", "--epochs-audio", "1",
@@ -63,31 +61,6 @@ def _story(path: Path, title: str, n: int) -> Path:
         )
     path.write_text(text)
     return path
-
-
-def _start(cmd: list[str]) -> tuple[subprocess.Popen[str], str]:
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    lines: queue.Queue[str] = queue.Queue()
-
-    def read() -> None:
-        assert proc.stdout is not None
-        for line in proc.stdout:
-            lines.put(line)
-
-    threading.Thread(target=read, daemon=True).start()
-    deadline = time.monotonic() + 1800  # the models may be built first
-    while time.monotonic() < deadline:
-        try:
-            line = lines.get(timeout=0.5)
-        except queue.Empty:
-            if proc.poll() is not None:
-                err = proc.stderr.read() if proc.stderr else ""
-                raise SystemExit(f"the live replay stopped: {err}") from None
-            continue
-        if m := re.match(r"the participant's page: (\S+)", line):
-            return proc, m[1]
-    proc.kill()
-    raise SystemExit("the live replay printed no link")
 
 
 class Client:
@@ -198,7 +171,7 @@ def main() -> None:
                "--port", "0", "--cache", str(cache), "--quiet", *models,
                "--training-story", str(_story(root / "t.toml", "Bench", args.uploads)),
                "--evaluation-story", str(_story(root / "e.toml", "Bench eval", 1))]  # fmt: skip
-        proc, url = _start(cmd)
+        proc, url = start_participant_page(cmd, timeout=1800)  # models may be built first
         try:
             client, side = Client(url), Client(url)
             latencies: list[float] = []

@@ -10,6 +10,7 @@ import re
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Iterator
@@ -17,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Server", "annotate_server", "request"]
+__all__ = ["Server", "annotate_server", "request", "start_participant_page"]
 
 
 @dataclass
@@ -88,6 +89,40 @@ def annotate_server(out: Path, *args: str, timeout: float = 120.0) -> Iterator[S
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
+
+
+def start_participant_page(
+    cmd: list[str], *, timeout: float = 120.0
+) -> tuple[subprocess.Popen[str], str]:
+    """Start ``cmd``, a replay that serves the participant's page (``--reward web`` or
+    ``--live``); return its process and the page's link once it has printed it.
+
+    Its error output goes to a temporary file (a pipe nobody reads could fill and block it).
+
+    Raises:
+        AssertionError: it stopped, or printed no link within ``timeout`` seconds (with what
+            it said on its error output).
+    """
+    # The child keeps its own descriptor of the (unlinked) file once this one is closed.
+    with tempfile.TemporaryFile("w+") as err:
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err, text=True)
+        lines: queue.Queue[str] = queue.Queue()
+        threading.Thread(target=_lines, args=(proc, lines), daemon=True).start()
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and proc.poll() is None:
+            try:
+                line = lines.get(timeout=0.5)
+            except queue.Empty:
+                continue
+            if m := re.match(r"the participant's page: (\S+)", line):
+                return proc, m[1]
+        stopped = proc.poll() is not None
+        proc.kill()
+        proc.wait()
+        err.seek(0)
+        said = err.read()[-2000:]
+    what = "stopped before serving its page" if stopped else f"printed no link in {timeout:g} s"
+    raise AssertionError(f"{' '.join(cmd[:6])} ...: {what}; its error output ends:\n{said}")
 
 
 def request(

@@ -14,14 +14,11 @@ from __future__ import annotations
 
 import contextlib
 import json
-import queue
-import re
 import shutil
 import signal
 import socket
 import subprocess
 import sys
-import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -32,7 +29,7 @@ import pytest
 from tests.browser import chromium, screenshot_on_failure
 from tests.conftest import TINY_MODEL_OPTIONS
 from tests.live_media import speech, write_webm, write_y4m
-from tests.study_server import request
+from tests.study_server import request, start_participant_page
 from tests.tiny_replay import write_story
 
 pytestmark = pytest.mark.slow
@@ -65,30 +62,6 @@ def _args(root: Path, cache: Path) -> list[str]:
     ]  # fmt: skip
 
 
-def _start(cmd: list[str]) -> tuple[subprocess.Popen[str], str]:
-    """Start the live replay; its process and the page's link."""
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    lines: queue.Queue[str] = queue.Queue()
-
-    def read() -> None:
-        assert proc.stdout is not None
-        for line in proc.stdout:
-            lines.put(line)
-
-    threading.Thread(target=read, daemon=True).start()
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        try:
-            line = lines.get(timeout=0.5)
-        except queue.Empty:
-            assert proc.poll() is None, "the live replay stopped before serving its page"
-            continue
-        if m := re.match(r"the participant's page: (\S+)", line):
-            return proc, m[1]
-    proc.kill()
-    raise AssertionError("the live replay printed no page link")
-
-
 def _stop(proc: subprocess.Popen[str]) -> None:
     if proc.poll() is None:
         proc.send_signal(signal.SIGINT)
@@ -102,7 +75,7 @@ def _stop(proc: subprocess.Popen[str]) -> None:
 @contextlib.contextmanager
 def _live(out: Path, root: Path, cache: Path, *more: str) -> Iterator[tuple[Any, str]]:
     cmd = [sys.executable, "-m", "nicosim.cli", "replay", "--live", "--out", str(out)]
-    proc, url = _start([*cmd, "--port", "0", *_args(root, cache), *more])
+    proc, url = start_participant_page([*cmd, "--port", "0", *_args(root, cache), *more])
     try:
         yield proc, url
     finally:

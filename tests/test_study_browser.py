@@ -6,12 +6,9 @@ the way. A failing page leaves its screenshot in ``test-artifacts/``."""
 from __future__ import annotations
 
 import json
-import queue
 import re
 import signal
-import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -20,7 +17,7 @@ import pytest
 
 from nicosim.study.study import Study
 from tests.browser import chromium, screenshot_on_failure
-from tests.study_server import annotate_server
+from tests.study_server import annotate_server, start_participant_page
 from tests.tiny_replay import tiny_args
 
 pytestmark = pytest.mark.slow
@@ -94,30 +91,6 @@ def test_an_annotator_rates_every_trial_with_checks_and_resumes(tiny_study: Path
     study.close()
 
 
-def _start(cmd: list[str]) -> tuple[subprocess.Popen[str], str]:
-    """Start ``nicosim replay --reward web``; its process and the page's link."""
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    lines: queue.Queue[str] = queue.Queue()
-
-    def read() -> None:
-        assert proc.stdout is not None
-        for line in proc.stdout:
-            lines.put(line)
-
-    threading.Thread(target=read, daemon=True).start()
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        try:
-            line = lines.get(timeout=0.5)
-        except queue.Empty:
-            assert proc.poll() is None, "the replay stopped before serving its page"
-            continue
-        if m := re.match(r"the participant's page: (\S+)", line):
-            return proc, m[1]
-    proc.kill()
-    raise AssertionError("the replay printed no page link")
-
-
 def _answer(page: Any, answers: list[str], done: int) -> int:
     for a in answers:
         page.wait_for_selector("body[data-ready=question]", timeout=60000)
@@ -137,7 +110,7 @@ def test_a_participant_rates_a_tiny_replay_in_the_browser(
     cmd += ["--port", "0", "--no-video", *tiny_args(tmp_path, cache), "--participants", "1"]
     given = ["yes", "no", "skip", "yes", "no", "yes", "yes", "no"]  # 4 training, 2 x 2 blind
     with chromium() as browser:
-        proc, url = _start(cmd)
+        proc, url = start_participant_page(cmd)
         page = browser.new_page()
         try:
             with screenshot_on_failure(page, "participant"):
@@ -152,7 +125,7 @@ def test_a_participant_rates_a_tiny_replay_in_the_browser(
                 proc.wait(10)
                 journal = json.loads((out / "P1" / "ratings.json").read_text())
                 assert len(journal) == 5
-                proc, again = _start([*cmd, "--resume"])
+                proc, again = start_participant_page([*cmd, "--resume"])
                 assert again.rsplit("/", 1)[1] == url.rsplit("/", 1)[1]  # the same link's token
                 page.goto(again)
                 page.wait_for_selector("body[data-ready=question]", timeout=60000)
