@@ -454,6 +454,16 @@ def _scratch(target: Path) -> Iterator[Path]:
             path.unlink()
 
 
+def _step(request: Any) -> int:
+    """The dialogue of an upload's or a preview's path (``/.../<step>``); 404 for another."""
+    from nicosim.study.guard import BadRequest
+
+    raw = request.path_params["step"]
+    if not raw.isdigit():
+        raise BadRequest(404, "not found")
+    return int(raw)
+
+
 def upload_route(desk: LiveDesk, check: Any, recordings: Any) -> Any:
     """The endpoint ``POST /p/T/recording/STEP`` (body: the WebM as recorded).
 
@@ -468,10 +478,7 @@ def upload_route(desk: LiveDesk, check: Any, recordings: Any) -> Any:
 
     async def route(request: Request) -> Response:
         check(request)
-        raw = request.path_params["step"]
-        if not raw.isdigit():
-            raise BadRequest(404, "not found")
-        step = int(raw)
+        step = _step(request)
         length = request.headers.get("content-length")
         if length is None or not length.isdigit():
             raise BadRequest(411, "the upload must say its length (Content-Length)")
@@ -529,10 +536,7 @@ def preview_route(desk: LiveDesk, check: Any, recordings: Any) -> Any:
 
     async def route(request: Request) -> Response:
         check(request)
-        raw = request.path_params["step"]
-        if not raw.isdigit():
-            raise BadRequest(404, "not found")
-        step = int(raw)
+        step = _step(request)
         body = bytearray()
         try:
             async for chunk in request.stream():
