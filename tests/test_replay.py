@@ -282,14 +282,17 @@ def test_robot_face_shows_the_faces_and_its_loss_loses_nothing(
     emulator = subprocess.Popen(
         [sys.executable, "-m", "nicosim.cli", "face", "--emulate"],
         stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
         text=True,
         env=os.environ | {"PYTHONUNBUFFERED": "1"},
     )
     assert emulator.stdout is not None
     port = emulator.stdout.readline().split()[4]
     printed: queue.Queue[str] = queue.Queue()
-    threading.Thread(target=lambda: [printed.put(x) for x in emulator.stdout], daemon=True).start()
+    # The only reader of the emulator's output, to its end (a second one, communicate(),
+    # could take the last faces it printed).
+    reader = threading.Thread(target=lambda: [printed.put(x) for x in emulator.stdout], daemon=True)
+    reader.start()
     out = setup["root"] / "robot"
     progress = out / "P1" / "state" / "progress.json"
 
@@ -305,7 +308,8 @@ def test_robot_face_shows_the_faces_and_its_loss_loses_nothing(
     argv = ["replay", "--out", str(out), "--no-video", "--robot-face", port, *setup["args"]]
     with caplog.at_level("WARNING", logger="nicosim.replay.mirror"):
         assert main(argv) == 0
-    emulator.communicate(timeout=30)
+    emulator.wait(timeout=30)
+    reader.join(timeout=30)
     assert f"NICO's face on {port} shows the replay's faces" in capsys.readouterr().err
     [lost] = [r.getMessage() for r in caplog.records]  # logged once
     assert lost.startswith("P1, ") and port in lost
