@@ -133,6 +133,8 @@ def bad_commands(doc: Path) -> list[str]:
         shown = " ".join(["nicosim", *args])
         path: tuple[str, ...] = ()
         words = list(itertools.takewhile(lambda w: not w.startswith("-"), args))
+        if words and words[0].isupper():  # `nicosim COMMAND --help`: a placeholder
+            continue
         for word in words:  # sub-commands, then positional arguments (their help is the same)
             if _help((*path, word)) is None:
                 bad.append(f"{shown}: no such command {' '.join((*path, word))!r}")
@@ -166,7 +168,7 @@ def test_the_checks_catch_a_broken_path_name_and_command(tmp_path: Path) -> None
         "`nicosim.replay.story.no_such_thing`, `nicosim.replay.story` and `out/index.html`.\n\n"
         "```bash\nbash scripts/no_such_script.sh\nnicosim replay --out out   # --fine\n"
         "nicosim frobnicate --out x\nnicosim replay --no-such-option 3\n"
-        "nicosim train perception --out runs/p\nnicosim train nothing\n"
+        "nicosim train perception --out runs/p\nnicosim train nothing\nnicosim COMMAND --help\n"
         "nicosim render --code 1 0 -1 -.5 \\\n    --size 64x48 --out c.png\n```\n",
         encoding="utf-8",
     )
