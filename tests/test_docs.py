@@ -184,3 +184,17 @@ def test_the_checks_catch_a_broken_path_name_and_command(tmp_path: Path) -> None
         "nicosim replay --no-such-option 3: --no-such-option not in its --help",
         "nicosim train nothing: no such command 'train nothing'",
     ]
+
+
+RUNNABLE = [ROOT / "README.md", ROOT / "docs" / "robot-face.md"]
+"""Pages whose Python blocks are whole programs (others show fragments)."""
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("doc", RUNNABLE, ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_the_python_examples_run(doc: Path) -> None:
+    blocks = [m[2] for m in FENCE.finditer(doc.read_text(encoding="utf-8")) if m[1] == "python"]
+    assert blocks, f"{doc.name} has no Python example"
+    for code in blocks:
+        with contextlib.redirect_stdout(io.StringIO()):
+            exec(compile(code, str(doc), "exec"), {"__name__": "__docs__"})
