@@ -28,6 +28,7 @@ from affect.types import UInt8Array
 
 __all__ = [
     "ClipInfo",
+    "FramesAt",
     "MediaError",
     "decoder_threads",
     "frame_rate_fraction",
@@ -35,6 +36,7 @@ __all__ = [
     "probe",
     "read_audio",
     "read_frames",
+    "read_frames_at",
     "write_mp4",
     "write_wav",
 ]
@@ -140,7 +142,19 @@ def iter_frames(
     Raises:
         MediaError: no video stream, or a decoding error (the message gives the frame index).
     """
-    p = Path(path)
+    for _, rgb in _decode(Path(path), size, max_frames):
+        yield rgb
+
+
+def _decode(
+    p: Path,
+    size: tuple[int, int] | None,
+    max_frames: int | None,
+    partial: bool = False,
+    stop: Callable[[], bool] | None = None,
+) -> Iterator[tuple[float | None, npt.NDArray[np.uint8]]]:
+    """(time in the stream or None, RGB frame) of each decoded frame: see :func:`iter_frames`
+    (``partial`` and ``stop``: see :func:`read_frames_at`)."""
     with _open(p) as c:
         if not c.streams.video:
             raise MediaError(f"{p}: no video stream")
@@ -159,13 +173,94 @@ def iter_frames(
             for frame in c.decode(stream):
                 if max_frames is not None and index >= max_frames:
                     break
+                if stop is not None and stop():
+                    break
                 out = rgb.reformat(frame, width, height, "rgb24", interpolation=how, threads=1)
-                yield np.asarray(out.to_ndarray(), np.uint8)
+                pts, base = frame.pts, frame.time_base
+                at = float(pts * base) if pts is not None and base is not None else None
+                yield at, np.asarray(out.to_ndarray(), np.uint8)
                 index += 1
                 if index == max_frames:
                     break
         except _FFmpegError as exc:
-            raise MediaError(f"{p}: video decoding failed at frame {index} ({exc})") from exc
+            if not partial:
+                raise MediaError(f"{p}: video decoding failed at frame {index} ({exc})") from exc
+
+
+@dataclass(frozen=True)
+class FramesAt:
+    """A video's frames resampled to a fixed rate by their timestamps (:func:`read_frames_at`)."""
+
+    frames: list[npt.NDArray[np.uint8]]
+    """The frame on screen at each tick ``k / fps`` (a held frame is the same array again)."""
+    fps: float
+    """The rate of :attr:`frames`."""
+    times: npt.NDArray[np.float64]
+    """The time of each decoded frame, in seconds from the first."""
+    source: npt.NDArray[np.int64]
+    """Per tick, the index in :attr:`times` of the frame shown."""
+
+    @property
+    def seconds(self) -> float:
+        """How long the video lasts: its last frame is shown for one tick."""
+        return float(self.times[-1]) + 1.0 / self.fps
+
+    def held_until(self, seconds: float) -> FramesAt:
+        """The same frames with the last one held until ``seconds`` (a sound track that ends
+        after the picture: a camera that stalled still showed its last frame)."""
+        ticks = int(np.floor(seconds * self.fps))
+        extra = ticks - len(self.frames)
+        if extra <= 0:
+            return self
+        last = len(self.times) - 1
+        frames = self.frames + [self.frames[-1]] * extra
+        source = np.concatenate([self.source, np.full(extra, last, np.int64)])
+        return FramesAt(frames, self.fps, self.times, source)
+
+
+def read_frames_at(
+    path: str | os.PathLike[str],
+    fps: float,
+    *,
+    partial: bool = False,
+    stop: Callable[[], bool] | None = None,
+) -> FramesAt:
+    """The video frames of ``path`` (RGB uint8) at ``fps``, the latest frame shown at each tick
+    ``k / fps`` by the frames' own timestamps, for a video whose frames come at irregular
+    times (a camera's recording: a browser's WebM gives no frame rate, only timestamps).
+
+    Decoding runs as in :func:`iter_frames` (the :func:`decoder_threads` setting holds); frames
+    without a timestamp are passed over.
+
+    Args:
+        path: the video.
+        fps: the rate to resample to.
+        partial: the file is the beginning of a video still being written: a decoding error
+            ends the frames, and the last frame (perhaps cut) is left out.
+        stop: called before each frame; decoding ends once it says True.
+
+    Raises:
+        MediaError: missing, empty or unreadable file, no video stream, a decoding error
+            (unless ``partial``), or no frame with a timestamp.
+    """
+    p = Path(path)
+    timed: list[tuple[float, npt.NDArray[np.uint8]]] = []
+    for at, rgb in _decode(p, None, None, partial, stop):
+        if at is not None:
+            timed.append((at, rgb))
+    if partial:
+        timed = timed[:-1]  # the last frame may be cut: only whole ones are certain
+    if not timed:
+        raise MediaError(f"{p}: the video holds no frame with a timestamp")
+    timed.sort(key=lambda tf: tf[0])
+    times = np.array([t for t, _ in timed], np.float64)
+    times -= times[0]
+    step = 1.0 / fps
+    ticks = np.arange(int(np.floor((float(times[-1]) + step) * fps))) * step
+    # The frame on screen at each tick: the latest one shown at or before it.
+    source = np.maximum(np.searchsorted(times, ticks + 1e-6, side="right") - 1, 0)
+    frames = [timed[int(i)][1] for i in source]
+    return FramesAt(frames, fps, times, source.astype(np.int64))
 
 
 def read_frames(path: str | os.PathLike[str]) -> tuple[list[npt.NDArray[np.uint8]], float]:

@@ -2,8 +2,9 @@
 
 * nothing under ``affect/`` imports mujoco, dm_control or nicosim;
 * the library never imports the command line (``nicosim.commands``, ``nicosim.cli``);
-* no import cycles among the project's modules (module-level imports, ``TYPE_CHECKING``
-  blocks included; imports inside functions are deliberate deferrals and are not counted).
+* no import cycles among the project's modules, counting every import: module-level ones,
+  ``TYPE_CHECKING`` blocks and imports inside functions (a deferred import still ties the two
+  modules together; deferring it only hides the circle).
 """
 
 from __future__ import annotations
@@ -15,15 +16,17 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("affect", "nicosim")
 
 
-def _module_name(path: Path) -> str:
-    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+def _module_name(path: Path, root: Path = ROOT) -> str:
+    parts = list(path.relative_to(root).with_suffix("").parts)
     if parts[-1] == "__init__":
         parts.pop()
     return ".".join(parts)
 
 
-def _sources() -> dict[str, Path]:
-    return {_module_name(p): p for pkg in PACKAGES for p in sorted((ROOT / pkg).rglob("*.py"))}
+def _sources(root: Path = ROOT, packages: tuple[str, ...] = PACKAGES) -> dict[str, Path]:
+    return {
+        _module_name(p, root): p for pkg in packages for p in sorted((root / pkg).rglob("*.py"))
+    }
 
 
 def _imported(node: ast.Import | ast.ImportFrom, module: str, is_package: bool) -> list[str]:
@@ -39,33 +42,19 @@ def _imported(node: ast.Import | ast.ImportFrom, module: str, is_package: bool) 
     return [prefix, *(f"{prefix}.{alias.name}" for alias in node.names)]
 
 
-def _imports(path: Path, module: str, *, top_level_only: bool) -> set[str]:
+def _imports(path: Path, module: str) -> set[str]:
+    """Every module ``path`` imports, wherever the import stands (functions included)."""
     tree = ast.parse(path.read_text(), filename=str(path))
     is_package = path.name == "__init__.py"
     found: set[str] = set()
-    nodes = _top_level(tree.body) if top_level_only else ast.walk(tree)
-    for node in nodes:
+    for node in ast.walk(tree):
         if isinstance(node, ast.Import | ast.ImportFrom):
             found.update(_imported(node, module, is_package))
     return found
 
 
-def _top_level(body: list[ast.stmt]) -> list[ast.stmt]:
-    """Statements run at import: the module body and its if/try/with blocks, not functions."""
-    out: list[ast.stmt] = []
-    for stmt in body:
-        out.append(stmt)
-        if isinstance(stmt, ast.If | ast.With):
-            out += _top_level(stmt.body) + _top_level(getattr(stmt, "orelse", []))
-        elif isinstance(stmt, ast.Try):
-            out += _top_level(stmt.body) + _top_level(stmt.orelse) + _top_level(stmt.finalbody)
-            for handler in stmt.handlers:
-                out += _top_level(handler.body)
-    return out
-
-
 def _all_imports() -> dict[str, set[str]]:
-    return {m: _imports(p, m, top_level_only=False) for m, p in _sources().items()}
+    return {m: _imports(p, m) for m, p in _sources().items()}
 
 
 def _is_under(name: str, package: str) -> bool:
@@ -96,12 +85,10 @@ def test_the_library_never_imports_the_command_line() -> None:
     assert not bad, "the library imports the CLI (the CLI is the top layer):\n" + "\n".join(bad)
 
 
-def _graph() -> dict[str, set[str]]:
-    sources = _sources()
+def _graph(sources: dict[str, Path]) -> dict[str, set[str]]:
     graph: dict[str, set[str]] = {}
     for module, path in sources.items():
-        names = _imports(path, module, top_level_only=True)
-        graph[module] = {n for n in names if n in sources and n != module}
+        graph[module] = {n for n in _imports(path, module) if n in sources and n != module}
     return graph
 
 
@@ -145,6 +132,21 @@ def test_the_cycle_finder_finds_a_cycle() -> None:
     assert _cycles(graph) == [["a", "b", "c"]]
 
 
+def test_an_import_inside_a_function_closes_a_cycle(tmp_path: Path) -> None:
+    """The circle the web layer had (``study.live`` <-> ``study.participant``): one side
+    imported at the top, the other inside a function."""
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "live.py").write_text("from pkg.participant import Desk\n")
+    (pkg / "participant.py").write_text(
+        "class Desk: ...\n\n\ndef serve():\n    from pkg.live import LiveDesk\n"
+    )
+    (pkg / "other.py").write_text("def f():\n    import pkg.live\n")
+    graph = _graph(_sources(tmp_path, ("pkg",)))
+    assert _cycles(graph) == [["pkg.live", "pkg.participant"]]
+
+
 def test_no_import_cycles() -> None:
-    cycles = _cycles(_graph())
+    cycles = _cycles(_graph(_sources()))
     assert not cycles, "import cycles:\n" + "\n".join(" <-> ".join(c) for c in cycles)

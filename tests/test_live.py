@@ -285,7 +285,9 @@ def test_previews_leave_the_perception_exactly_as_without(
     import numpy as np
 
     from affect.perception.encoder import Perception
-    from nicosim.study.live import LiveDesk, LiveRecordings, RecordingRefused, perceive_recording
+    from nicosim.study.desk import LiveDesk
+    from nicosim.study.recording import RecordingRefused, perceive_recording
+    from nicosim.study.recordings import LiveRecordings
 
     (checkpoint,) = tiny_models.glob("perception-*/mccnn.pt")
     perception = Perception.load(checkpoint)

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nicosim.study.live import FPS, RecordingRefused, decode_recording
+from nicosim.study.recording import FPS, RecordingRefused, decode_recording
 
 # (time in ms, grey level) of each frame a stalling camera delivered
 SHOWN = [(0, 20), (100, 60), (130, 100), (400, 140), (1100, 180)]

@@ -7,11 +7,14 @@ inputs of every kept window describe the same moment.
 The audio is decoded and turned into log-mels in a second thread while the video decodes
 (FFmpeg, numpy's FFT and soxr release the GIL), and decoding stops after the last complete
 face window where the container gives the frame count (the trailing frames are never used).
+A clip decoded already (a live recording, resampled to the perception's frame rate) goes
+through :func:`decoded_inputs`, with the same alignment.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,9 +24,9 @@ import numpy.typing as npt
 
 from affect.media import MediaError, iter_frames, probe, read_audio
 from affect.perception.audio import AudioConfig, audio_mels, prepare
-from affect.perception.faces import FaceConfig, FaceDetector, face_windows
+from affect.perception.faces import Detector, FaceConfig, FaceWindows, face_windows
 
-__all__ = ["ClipInputs", "clip_inputs"]
+__all__ = ["ClipInputs", "clip_inputs", "decoded_inputs"]
 
 
 @dataclass(frozen=True)
@@ -50,7 +53,7 @@ def clip_inputs(
     audio: str | os.PathLike[str] | None = None,
     face_config: FaceConfig | None = None,
     audio_config: AudioConfig | None = None,
-    detector: FaceDetector | None = None,
+    detector: Detector | None = None,
 ) -> ClipInputs:
     """Face means and aligned log-mels of a video clip.
 
@@ -99,16 +102,64 @@ def clip_inputs(
     n_all = fw.n_frames // n
     if mels is None or n_all > declared:
         mels = audio_mels(y, str(apath), acfg, fps, n, n_all)
-    mels = mels[:n_all]
+    n_frames = info.frames if fw.n_frames == limit else fw.n_frames
+    return _aligned(fw, mels, fps, n, n_frames, str(apath))
+
+
+def decoded_inputs(
+    frames: Iterable[npt.NDArray[np.uint8]],
+    audio: npt.NDArray[np.float32],
+    fps: float,
+    face_config: FaceConfig | None = None,
+    audio_config: AudioConfig | None = None,
+    detector: Detector | None = None,
+    source: str = "clip",
+) -> ClipInputs:
+    """Face means and aligned log-mels of a clip decoded already, as :func:`clip_inputs`
+    gives them for a file.
+
+    Args:
+        frames: the RGB frames, at ``fps``.
+        audio: the mono samples at ``audio_config.sample_rate`` (:func:`affect.media.read_audio`).
+        fps: the frames' rate.
+        face_config: face front-end settings.
+        audio_config: audio front-end settings.
+        detector: the detector to use (built from ``face_config`` otherwise).
+        source: the clip's name in messages.
+
+    Raises:
+        MediaError: audio shorter than one window, or ending before the first face window.
+        NoFaceError: too few frames, or no face.
+    """
+    fcfg = face_config or FaceConfig()
+    acfg = audio_config or AudioConfig()
+    n = fcfg.frames_per_mean
+    prepare(acfg)
+    fw = face_windows(frames, fcfg, source, detector)
+    mels = audio_mels(audio, source, acfg, fps, n, fw.n_frames // n)
+    return _aligned(fw, mels, fps, n, fw.n_frames, source)
+
+
+def _aligned(
+    fw: FaceWindows,
+    mels: npt.NDArray[np.float32],
+    fps: float,
+    n: int,
+    n_frames: int,
+    source: str,
+) -> ClipInputs:
+    """The face windows paired with their log-mel windows (``mels[k]`` starts with window
+    ``k``'s first frame), windows past the end of the audio dropped."""
+    mels = mels[: fw.n_frames // n]
     keep = fw.window_index < len(mels)
     if not np.any(keep):
-        raise MediaError(f"{apath}: the audio ends before the first face window")
+        raise MediaError(f"{source}: the audio ends before the first face window")
     idx = fw.window_index[keep]
     return ClipInputs(
         faces=fw.means[keep],
         mels=mels[idx],
         times=idx * n / fps,
-        n_frames=info.frames if fw.n_frames == limit else fw.n_frames,
+        n_frames=n_frames,
         frames_without_face=fw.frames_without_face,
         windows_dropped=fw.windows_dropped + int(np.sum(~keep)),
     )

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, Protocol
 
 import cv2
 import numpy as np
@@ -30,6 +30,7 @@ from affect.errors import InvalidInput
 
 __all__ = [
     "Box",
+    "Detector",
     "FaceConfig",
     "FaceDetector",
     "FaceWindows",
@@ -98,6 +99,15 @@ class Box:
             round(self.right * s + dx),
             round(self.bottom * s + dy),
         )
+
+
+class Detector(Protocol):
+    """What :func:`face_windows` asks of a detector (a :class:`FaceDetector`, or one that
+    remembers its answers)."""
+
+    def detect(self, frame: npt.NDArray[np.uint8], previous: Box | None = None) -> Box | None:
+        """The face in an RGB frame, tracked from ``previous``; None: no face."""
+        ...
 
 
 class FaceDetector:
@@ -212,7 +222,7 @@ def face_windows(
     frames: Iterable[npt.NDArray[np.uint8]],
     config: FaceConfig | None = None,
     source: str = "clip",
-    detector: FaceDetector | None = None,
+    detector: Detector | None = None,
 ) -> FaceWindows:
     """Detect, crop and average the faces of a frame sequence (a trailing partial window is
     ignored, as the camera stream would not have finished it).
@@ -222,7 +232,7 @@ def face_windows(
             names ``source`` and the counts.
     """
     cfg = config or FaceConfig()
-    det = detector or FaceDetector(cfg)
+    det: Detector = detector or FaceDetector(cfg)
     n = cfg.frames_per_mean
     means: list[np.ndarray] = []
     kept: list[int] = []

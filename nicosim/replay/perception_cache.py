@@ -36,7 +36,7 @@ _VERSION = 1
 
 class ClipEncoder(Protocol):
     """What gives a session its clips' encodings instead of its own perception: this cache,
-    or a live participant's recordings (:class:`nicosim.study.live.LiveRecordings`, perceived
+    or a live participant's recordings (:class:`nicosim.study.recordings.LiveRecordings`, perceived
     as they were uploaded)."""
 
     def encode(self, video: Path, audio: Path | None = None) -> Encoding:

@@ -14,15 +14,17 @@ from __future__ import annotations
 
 import ipaddress
 import json
-from collections.abc import Awaitable, Callable, MutableMapping
+from collections.abc import Awaitable, Callable
 from typing import Any, Final
 
 from starlette.middleware.trustedhost import TrustedHostMiddleware
 from starlette.requests import Request
 from starlette.responses import JSONResponse, Response
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 __all__ = [
     "BadRequest",
+    "Endpoint",
     "allowed_hosts",
     "answering",
     "error",
@@ -31,11 +33,8 @@ __all__ = [
     "secure",
 ]
 
-Scope = MutableMapping[str, Any]
-Message = MutableMapping[str, Any]
-Receive = Callable[[], Awaitable[Message]]
-Send = Callable[[Message], Awaitable[None]]
-ASGIApp = Callable[[Scope, Receive, Send], Awaitable[None]]
+Endpoint = Callable[[Request], Awaitable[Response]]
+"""A route's handler."""
 
 CSP: Final = (
     "default-src 'self'; img-src 'self'; media-src 'self'; script-src 'self'; "
@@ -53,7 +52,7 @@ class BadRequest(Exception):
         self.status = status
 
 
-def answering(handler: Callable[[Request], Awaitable[Response]]) -> Any:
+def answering(handler: Endpoint) -> Endpoint:
     """An endpoint that answers :class:`BadRequest` with its 4xx (``{"error": ...}``)."""
 
     async def endpoint(request: Request) -> Response:
@@ -113,7 +112,7 @@ class _Headers:
         await self.app(scope, receive, send_with_headers)
 
 
-def secure(app: Any, host: str) -> Any:
+def secure(app: ASGIApp, host: str) -> ASGIApp:
     """``app`` behind the host check and the security headers."""
     checked = TrustedHostMiddleware(app, allowed_hosts=allowed_hosts(host))
     return _Headers(checked)

@@ -4,12 +4,14 @@ The replay runs in the main thread and asks :class:`WebParticipant` for each rat
 asks the terminal's :class:`~nicosim.replay.raters.HumanParticipant`; the page, served from a
 background thread by :func:`serve_participant`, shows the person the dialogue to tell, then
 NICO's response (the rendered face, and its transition from neutral as a short video), and
-asks: appropriate, not appropriate, or skip. The two threads meet at a :class:`Desk`: the
-replay puts a question there and waits; the page's answer is handed to the replay, which
-journals it (:mod:`nicosim.replay.rating`) and only then calls :meth:`WebParticipant.kept`,
-which releases the page's request with ``stored``. So the page never hears "received" for an
-answer that a kill could still lose, and a resumed replay never asks a journaled question
-again. Closing the browser loses nothing: the question waits for the next visit.
+asks: appropriate, not appropriate, or skip. The two threads meet at a
+:class:`~nicosim.study.desk.Desk`: the replay puts a question there and waits; the page's
+answer is handed to the replay, which journals it (:mod:`nicosim.replay.rating`) and only then
+calls :meth:`WebParticipant.kept`, which releases the page's request with ``stored``. So the
+page never hears "received" for an answer that a kill could still lose, and a resumed replay
+never asks a journaled question again. Closing the browser loses nothing: the question waits
+for the next visit. A live participant (``--live``) records each dialogue first
+(:mod:`nicosim.study.live`).
 
 The evaluation story's two faces come as "face 1 of 2" and "face 2 of 2" in the journal's
 keyed order, from the blind copies (:mod:`nicosim.replay.rating`); a question's id is the
@@ -27,127 +29,51 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import os
-import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Final
+from typing import TYPE_CHECKING, Any, Final
 
 import numpy as np
+from starlette.applications import Starlette
+from starlette.requests import Request
+from starlette.responses import FileResponse, HTMLResponse, JSONResponse, Response
+from starlette.routing import Route
+from starlette.types import ASGIApp
 
 from affect.io import atomic_write
+from affect.perception.encoder import Perception
 from nicosim.replay.log import BLIND_DIR, PHASES
 from nicosim.replay.raters import Rating
 from nicosim.replay.state import ParticipantState
 from nicosim.replay.story import Story
+from nicosim.study.app import plain_routes, static_file
+from nicosim.study.desk import Desk, LiveDesk, Plan, Question
+from nicosim.study.files import Refused, media_type, safe_file
+from nicosim.study.guard import (
+    BadRequest,
+    Endpoint,
+    answering,
+    error,
+    read_json_object,
+    secure,
+)
+from nicosim.study.live import preview_route, upload_route
+from nicosim.study.recordings import LiveRecordings
+from nicosim.study.serve import bind, start_in_thread
+from nicosim.study.stimuli import write_response_video
 from nicosim.study.tokens import TOKEN_RE, new_token, same_token, token_hash
 
-__all__ = ["ANSWERS", "Desk", "ParticipantPage", "Question", "WebParticipant", "serve_participant"]
+if TYPE_CHECKING:
+    from nicosim.head import NicoHead
+
+__all__ = ["ANSWERS", "ParticipantPage", "WebParticipant", "serve_participant"]
 
 ANSWERS: Final = {"yes": 1.0, "no": 0.0, "skip": None}
 """The page's answers and their rewards (skip: not learnt from)."""
 RESPONSES_DIR: Final = "responses"
 """Per participant: the transition videos the page shows."""
 TOKEN_FILE: Final = "page-token.txt"
-ANSWER_WAIT_S: Final = 60.0
-"""How long a request waits for its answer to be journaled before it says "send again"."""
-
-
-@dataclass(frozen=True)
-class Question:
-    """One face to rate, as the page shows it."""
-
-    id: str
-    """The shown image's name (blind for the evaluation faces)."""
-    header: str
-    text: str
-    emotion: str
-    """The emotion the dialogue portrays."""
-    face: Path
-    video: Path
-
-
-class Desk:
-    """Where the replay's thread and the server's thread meet (see the module docstring)."""
-
-    def __init__(self, plan: list[tuple[str, int, str, str]], total: int) -> None:
-        self.plan = plan
-        """(phase, index, text, emotion) of every dialogue, in order."""
-        self.total = total
-        self.done = 0
-        self.next_step: int | None = None
-        self.question: Question | None = None
-        self.finished = False
-        self.summary = False
-        self._cond = threading.Condition()
-        self._given: str | None = None
-        self._kept: dict[str, str] = {}
-
-    # -- the replay's side -----------------------------------------------------------------
-    def ask(self, question: Question, done: int) -> str:
-        """Show ``question`` and wait for the person's answer (Ctrl-C still interrupts)."""
-        with self._cond:
-            self.question, self._given, self.done = question, None, done
-            self._cond.notify_all()
-            while self._given is None:
-                self._cond.wait(0.25)
-            return self._given
-
-    def kept(self, next_step: int | None) -> None:
-        """The current answer is journaled: release the page's request."""
-        with self._cond:
-            if self.question is not None and self._given is not None:
-                self._kept[self.question.id] = self._given
-                self.done += 1
-            self.question, self.next_step = None, next_step
-            self._cond.notify_all()
-
-    def finish(self, summary: bool) -> None:
-        """The replay is over (``summary``: the summary page is written)."""
-        with self._cond:
-            self.question, self.finished, self.summary = None, True, summary
-            self._cond.notify_all()
-
-    # -- the server's side -----------------------------------------------------------------
-    def snapshot(self) -> dict[str, Any]:
-        """What the page shows now."""
-        with self._cond:
-            base = {"done": self.done, "total": self.total}
-            if self.finished:
-                return base | {"status": "done", "summary": self.summary}
-            q = self.question
-            if q is not None and self._given is None:
-                shown = {"id": q.id, "header": q.header, "text": q.text, "emotion": q.emotion}
-                return base | {"status": "question", "question": shown}
-            upcoming = None
-            if self.next_step is not None and self.next_step < len(self.plan):
-                phase, index, text, emotion = self.plan[self.next_step]
-                upcoming = {"phase": phase, "dialogue": index + 1, "text": text, "emotion": emotion}
-            return base | {"status": "waiting", "next": upcoming}
-
-    def current(self, qid: str) -> Question | None:
-        """The open question if its id is ``qid``."""
-        with self._cond:
-            q = self.question
-            return q if q is not None and q.id == qid and self._given is None else None
-
-    def answer(self, qid: str, answer: str, timeout: float = ANSWER_WAIT_S) -> str:
-        """Give the answer to question ``qid`` and wait until it is journaled.
-
-        Returns:
-            ``stored``, ``duplicate`` (that answer was kept before), ``conflict`` (another
-            answer was kept, or ``qid`` is not the open question), ``timeout``.
-        """
-        with self._cond:
-            if qid in self._kept:
-                return "duplicate" if self._kept[qid] == answer else "conflict"
-            q = self.question
-            if q is None or q.id != qid or self._given is not None:
-                return "conflict"
-            self._given = answer
-            self._cond.notify_all()
-            ok = self._cond.wait_for(lambda: qid in self._kept, timeout)
-            return "stored" if ok else "timeout"
 
 
 class WebParticipant:
@@ -166,13 +92,11 @@ class WebParticipant:
         self.folder = folder
         self.desk = desk
         self.videos = videos
-        self._head: Any = None
+        self._head: NicoHead | None = None
         self._pending_step: int | None = None
 
     def rate(self, intended: str, code: np.ndarray, **context: Any) -> Rating:
         """Show the dialogue and NICO's face on the page; wait for the person's answer."""
-        from nicosim.study.stimuli import write_response_video
-
         face = Path(context["face"])
         qid = face.stem
         video = self.folder / RESPONSES_DIR / f"{qid}.mp4" if self.videos else face
@@ -207,7 +131,7 @@ class WebParticipant:
             self._head = None
 
 
-def plan_of(stories: tuple[Story, Story]) -> list[tuple[str, int, str, str]]:
+def plan_of(stories: tuple[Story, Story]) -> Plan:
     """(phase, index, text, emotion) of every dialogue of the two stories, in order."""
     pairs = zip(PHASES, stories, strict=True)
     return [(p, i, d.text, d.emotion) for p, s in pairs for i, d in enumerate(s.dialogues)]
@@ -234,20 +158,25 @@ class ParticipantPage:
 
     rater: WebParticipant
     url: str
-    stop: Any
-    live: Any = None
-    """For a live participant: the :class:`~nicosim.study.live.LiveRecordings`, once made by
-    :meth:`recordings` (the page refuses uploads until then)."""
+    stop: Callable[[], None]
+    live: LiveRecordings | None = None
+    """For a live participant: its recordings, once made by :meth:`recordings` (the page
+    refuses uploads until then)."""
 
     def finish(self, summary: bool) -> None:
         """Tell the page the replay is over."""
         self.rater.desk.finish(summary)
 
-    def recordings(self, perception: Any) -> Any:
-        """The live participant's recordings, perceived by ``perception`` (the replay's)."""
-        from nicosim.study.live import LiveRecordings
+    def recordings(self, perception: Perception) -> LiveRecordings:
+        """The live participant's recordings, perceived by ``perception`` (the replay's).
 
-        self.live = LiveRecordings(self.rater.folder, self.rater.desk, perception)  # type: ignore[arg-type]
+        Raises:
+            ValueError: the page was not served with ``live``.
+        """
+        desk = self.rater.desk
+        if not isinstance(desk, LiveDesk):
+            raise ValueError("recordings: the participant's page was not served as live")
+        self.live = LiveRecordings(self.rater.folder, desk, perception)
         return self.live
 
 
@@ -261,17 +190,10 @@ def serve_participant(
     Raises:
         InvalidInput: the address cannot be used.
     """
-    from nicosim.study.serve import bind, start_in_thread
-
     bound = bind(host, port)
     token = _token(out)
     total = len(stories[0]) + 2 * len(stories[1])
-    if live:
-        from nicosim.study.live import LiveDesk
-
-        desk: Desk = LiveDesk(plan_of(stories), total)
-    else:
-        desk = Desk(plan_of(stories), total)
+    desk = (LiveDesk if live else Desk)(plan_of(stories), total)
     rater = WebParticipant(out / pid, desk, videos=not live)
     holder: list[ParticipantPage] = []
     recordings = (lambda: holder[0].live) if live else None
@@ -286,19 +208,15 @@ def serve_participant(
 
 
 def participant_app(
-    out: Path, desk: Desk, token_digest: str, host: str, recordings: Any = None
-) -> Any:
+    out: Path,
+    desk: Desk,
+    token_digest: str,
+    host: str,
+    recordings: Callable[[], LiveRecordings | None] | None = None,
+) -> ASGIApp:
     """The ASGI application of the participant's page (``recordings``: a live participant's,
-    see :func:`nicosim.study.live.upload_route`)."""
-    from starlette.applications import Starlette
-    from starlette.requests import Request
-    from starlette.responses import FileResponse, HTMLResponse, JSONResponse, Response
-    from starlette.routing import Route
-
-    from nicosim.study.app import plain_routes, static_file
-    from nicosim.study.files import Refused, media_type, safe_file
-    from nicosim.study.guard import BadRequest, answering, error, read_json_object, secure
-
+    see :func:`nicosim.study.live.upload_route`; ``desk`` is then a
+    :class:`~nicosim.study.desk.LiveDesk`)."""
     page = static_file("live.html" if recordings is not None else "participant.html")
     no_store = {"Cache-Control": "no-store"}
 
@@ -314,7 +232,7 @@ def participant_app(
         check(request)
         return JSONResponse(desk.snapshot(), headers=no_store)
 
-    def media(kind: str) -> Any:
+    def media(kind: str) -> Endpoint:
         async def media_route(request: Request) -> Response:
             check(request)
             q = desk.current(request.path_params["qid"])
@@ -360,8 +278,6 @@ def participant_app(
         Route("/p/{token}/out/{path:path}", guarded(out_route)),
     ]
     if recordings is not None:
-        from nicosim.study.live import LiveDesk, preview_route, upload_route
-
         assert isinstance(desk, LiveDesk)
         upload = upload_route(desk, check, recordings)
         preview = preview_route(desk, check, recordings)
