@@ -191,14 +191,19 @@ def _decode(
 class FramesAt:
     """A video's frames resampled to a fixed rate by their timestamps (:func:`read_frames_at`)."""
 
-    frames: list[npt.NDArray[np.uint8]]
-    """The frame on screen at each tick ``k / fps`` (a held frame is the same array again)."""
-    fps: float
-    """The rate of :attr:`frames`."""
+    decoded: list[npt.NDArray[np.uint8]]
+    """Every decoded frame with a timestamp, in time order."""
     times: npt.NDArray[np.float64]
     """The time of each decoded frame, in seconds from the first."""
     source: npt.NDArray[np.int64]
-    """Per tick, the index in :attr:`times` of the frame shown."""
+    """Per tick ``k / fps``, the index in :attr:`decoded` of the frame on screen then."""
+    fps: float
+    """The rate of the ticks."""
+
+    @property
+    def frames(self) -> list[npt.NDArray[np.uint8]]:
+        """The frame on screen at each tick (a held frame is the same array again)."""
+        return [self.decoded[int(i)] for i in self.source]
 
     @property
     def seconds(self) -> float:
@@ -206,16 +211,13 @@ class FramesAt:
         return float(self.times[-1]) + 1.0 / self.fps
 
     def held_until(self, seconds: float) -> FramesAt:
-        """The same frames with the last one held until ``seconds`` (a sound track that ends
-        after the picture: a camera that stalled still showed its last frame)."""
-        ticks = int(np.floor(seconds * self.fps))
-        extra = ticks - len(self.frames)
+        """The ticks until ``seconds``, the last frame held after its time (a sound track that
+        ends after the picture: a camera that stalled still showed its last frame)."""
+        extra = int(np.floor(seconds * self.fps)) - len(self.source)
         if extra <= 0:
             return self
-        last = len(self.times) - 1
-        frames = self.frames + [self.frames[-1]] * extra
-        source = np.concatenate([self.source, np.full(extra, last, np.int64)])
-        return FramesAt(frames, self.fps, self.times, source)
+        held = np.full(extra, len(self.decoded) - 1, np.int64)
+        return FramesAt(self.decoded, self.times, np.concatenate([self.source, held]), self.fps)
 
 
 def read_frames_at(
@@ -259,8 +261,7 @@ def read_frames_at(
     ticks = np.arange(int(np.floor((float(times[-1]) + step) * fps))) * step
     # The frame on screen at each tick: the latest one shown at or before it.
     source = np.maximum(np.searchsorted(times, ticks + 1e-6, side="right") - 1, 0)
-    frames = [timed[int(i)][1] for i in source]
-    return FramesAt(frames, fps, times, source.astype(np.int64))
+    return FramesAt([rgb for _, rgb in timed], times, source.astype(np.int64), fps)
 
 
 def read_frames(path: str | os.PathLike[str]) -> tuple[list[npt.NDArray[np.uint8]], float]:
