@@ -39,9 +39,11 @@ import urllib.request
 from pathlib import Path
 from typing import Any
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks.loadgen
+
 import numpy as np
 
-from nicosim.study.loadgen import Acked, run_raters
+from benchmarks.loadgen import Acked, run_raters
 from nicosim.study.study import Study
 from nicosim.study.tokens import token_hash
 

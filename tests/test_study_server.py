@@ -13,8 +13,8 @@ import av
 import numpy as np
 import pytest
 
+from benchmarks.loadgen import run_raters
 from nicosim.cli import main
-from nicosim.study.loadgen import run_raters
 from nicosim.study.study import EXPORT_FIELDS, Study
 from tests.study_server import annotate_server, request
 

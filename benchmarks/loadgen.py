@@ -1,11 +1,12 @@
-"""Simulated raters against a running study server: the load and fault tests, the benchmark.
+"""Simulated raters against a running study server, for ``bench_raters.py`` and the load and
+fault tests (``tests/test_study_server.py``); a benchmark's helper, not part of the library.
 
 Each rater is an async HTTP client (aiohttp: about a tenth of httpx's processor time per
 request, which matters with the server on the same two cores) with its own connection, as a
-browser has: it
-takes a personal link from a shared pool, reads its state, and posts a rating for every trial
-left (random valid answers), either back to back or at a person's pace (one rating every
-``pace_s`` seconds, on a fixed schedule, so a slow answer does not make the next one later).
+browser has: it takes a personal link from a shared pool, reads its state, and posts a rating
+for every trial left (random valid answers), either back to back or at a person's pace (one
+rating every ``pace_s`` seconds, on a fixed schedule, so a slow answer does not make the next
+one later).
 When its link is done it takes the next one, until the pool is empty or the deadline passes.
 Every answer is recorded: its latency, its HTTP status and, for an acknowledged rating, what
 was acknowledged, so a test can check the database against it.
