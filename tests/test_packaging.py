@@ -38,6 +38,7 @@ def test_wheel_install_finds_assets_and_renders(tmp_path: Path) -> None:
     assert "nicosim/_data/assets/nico_head/nico_head.urdf" in names
     assert "nicosim/_data/renders/happiness.png" in names
     assert "nicosim/study/static/annotate.html" in names  # the pages the servers serve
+    assert {"nicosim/templates/replay.html", "nicosim/templates/tables.html"} <= set(names)
     assert any(n.startswith("affect/") for n in names)
 
     target = tmp_path / "site"

@@ -329,3 +329,24 @@ def test_summary_page(tmp_path: Path) -> None:
     )
     assert "skipped: corrupt clip c.mp4" in text and "\\|" in text  # pipes escaped in tables
     assert not list(tmp_path.glob(".*tmp"))  # atomic writes leave no temporary files
+
+
+def test_html_page_escapes_what_people_wrote(tmp_path: Path) -> None:
+    """A story's text, a skip's error and a setting reach the page as text, never as HTML;
+    every link on it names a file that exists."""
+    from nicosim.replay.page import write_html_page
+
+    rows = _hand_made()
+    rows["P1"][0]["text"] = 'I <script>alert("won")</script> & more'
+    rows["P2"][4].update(status="skipped", error="<b>corrupt</b> clip")
+    summary = evaluation_summary(rows)
+    (tmp_path / "P1" / "faces").mkdir(parents=True)
+    (tmp_path / "P1" / "faces" / "000.png").write_bytes(b"")
+    settings = [("story", "<i>mine</i>.toml"), ("seed", 7)]
+    text = write_html_page(tmp_path, rows, summary, settings, {"note": "<none> yet"}).read_text()
+    assert "<script>" not in text and "&lt;script&gt;alert(" in text
+    assert "(skipped: &lt;b&gt;corrupt&lt;/b&gt; clip)" in text
+    assert "&lt;i&gt;mine&lt;/i&gt;.toml" in text and "&lt;none&gt; yet" in text
+    assert '<img class="face" src="P1/faces/000.png"' in text  # the one face written
+    links = re.findall(r'(?:href|src)="([^"#]+)"', text)
+    assert links and all((tmp_path / link).is_file() for link in links)

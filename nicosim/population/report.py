@@ -14,13 +14,13 @@
 
 from __future__ import annotations
 
-import html
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from affect.io import atomic_write, write_json
+from nicosim.pages import render
 from nicosim.population.config import StudyConfig
 from nicosim.population.execute import StudyResult
 from nicosim.population.stats import MEASURES, study_statistics
@@ -123,6 +123,27 @@ def _fmt(v: float | None) -> str:
     return "–" if v is None or np.isnan(v) else f"{v:.3f}"
 
 
+def _interval(value: float | None, ci: list[float]) -> str:
+    return f"{_fmt(value)} [{_fmt(ci[0])}, {_fmt(ci[1])}]"
+
+
+def _row(condition: str, entry: dict[str, Any]) -> list[str]:
+    """A condition's row of the page's table."""
+    cells = [condition]
+    for measure in MEASURES:
+        m = entry[measure]
+        cells.append(_interval(m["mean"], m["ci95"]))
+        d = m.get("vs_full")
+        vs = (
+            "–"
+            if d is None
+            else f"{_interval(d['difference'], d['ci95'])}, p = {d['wilcoxon_p']:.3g}"
+        )
+        cells.append(vs)
+    cells.append(_fmt(entry["kappa"]["median"]))
+    return cells
+
+
 def write_study_report(out: Path, study: StudyConfig, result: StudyResult) -> Path:
     """Write the summary, the figures and the page; return the page's path."""
     stats = study_statistics(result.rows, study.conditions)
@@ -149,47 +170,19 @@ def write_study_report(out: Path, study: StudyConfig, result: StudyResult) -> Pa
     for c in study.conditions:
         plot_mood_grid({p: result.rows[(c, seed, p)] for p in pids}, out / f"moods-{c}.png")
 
-    e = html.escape
-    rows = []
-    for c, entry in stats["conditions"].items():
-        cells = [f"<td>{e(c)}</td>"]
-        for measure in MEASURES:
-            m = entry[measure]
-            cells.append(f"<td>{_fmt(m['mean'])} [{_fmt(m['ci95'][0])}, {_fmt(m['ci95'][1])}]</td>")
-            d = m.get("vs_full")
-            cells.append(
-                "<td>–</td>"
-                if d is None
-                else f"<td>{_fmt(d['difference'])} [{_fmt(d['ci95'][0])}, {_fmt(d['ci95'][1])}]"
-                f", p = {d['wilcoxon_p']:.3g}</td>"
-            )
-        k = entry["kappa"]
-        cells.append(f"<td>{_fmt(k['median'])}</td>")
-        rows.append("<tr>" + "".join(cells) + "</tr>")
-    people = "".join(
-        f"<li>{e(pid)}: actor {e(v['actor'])}, {e(v['profile'])}</li>"
-        for pid, v in summary["participants"].items()
-    )
     figs = ["appropriateness.png"] + (["differences.png"] if has_full else [])
     figs += ["kappa.png", "learning.png"] + [f"moods-{c}.png" for c in study.conditions]
-    images = "".join(f'<p><img src="{f}" alt="{f}"></p>' for f in figs)
-    page = f"""<!doctype html>
-<html lang="en"><head><meta charset="utf-8"><title>nicosim study</title>
-<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}
-td,th{{padding:.2em .6em;border-bottom:1px solid #ddd}}img{{max-width:100%}}</style></head>
-<body><h1>nicosim study</h1>
-<p>{len(study.conditions)} conditions × {study.participants} participants × {len(study.seeds)}
-seeds = {len(result.rows)} replays ({result.ran} run now). Means over participants (each
-averaged over seeds) with 95 % percentile-bootstrap intervals; differences are paired
-(same participants) against <b>full</b>, with the two-sided Wilcoxon signed-rank p.</p>
-<table><tr><th>condition</th><th>participant</th><th>vs full</th><th>mean annotator</th>
-<th>vs full</th><th>kappa (median)</th></tr>{"".join(rows)}</table>
-{images}
-<h2>Participants</h2><ul>{people}</ul>
-<p>Every run's replay: <code>runs/&lt;condition&gt;/seed-&lt;s&gt;/&lt;pid&gt;/</code>;
-numbers: <a href="summary.json">summary.json</a>.</p>
-</body></html>
-"""
+    page = render(
+        "study.html",
+        conditions=len(study.conditions),
+        participants=study.participants,
+        seeds=len(study.seeds),
+        runs=len(result.rows),
+        ran=result.ran,
+        rows=[_row(c, entry) for c, entry in stats["conditions"].items()],
+        figures=figs,
+        people=[(pid, v["actor"], v["profile"]) for pid, v in summary["participants"].items()],
+    )
     with atomic_write(out / "index.html", "w") as fh:
         fh.write(page)
     return out / "index.html"

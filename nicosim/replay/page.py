@@ -10,14 +10,15 @@ names a file that exists, so the page reads the same from the file system and fr
 
 from __future__ import annotations
 
-import html
 import math
 import os
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from affect.io import atomic_write
+from nicosim.pages import Cell, render
 from nicosim.replay.log import (
     APPROPRIATENESS_PNG,
     INDEX_HTML,
@@ -32,19 +33,19 @@ from nicosim.replay.log import (
 
 __all__ = ["write_html_page"]
 
-_STYLE = """
-body { font: 15px/1.45 system-ui, sans-serif; margin: 0; color: #1c1c22; background: #fafafc; }
-main { max-width: 1150px; margin: 0 auto; padding: 1rem 1.5rem 3rem; }
-h1 { font-size: 1.6rem; } h2 { margin-top: 2rem; border-bottom: 1px solid #ddd; }
-table { border-collapse: collapse; margin: 0.6rem 0; background: #fff; }
-th, td { border: 1px solid #d6d6de; padding: 0.2rem 0.5rem; text-align: left; vertical-align: top; }
-th { background: #f0f0f4; } td.n { text-align: right; font-variant-numeric: tabular-nums; }
-img.fig { max-width: 100%; border: 1px solid #ddd; background: #fff; }
-img.face { width: 96px; height: 72px; display: block; }
-video { max-width: 100%; background: #000; }
-.note { color: #5a5a66; } .missing { color: #a11; }
-details { margin: 0.6rem 0; }
-"""
+TEMPLATE = "replay.html"
+"""The page's template (``nicosim/templates/``)."""
+
+Table = tuple[Sequence[str], list[list[Cell]]]
+"""A table's header and rows."""
+
+
+@dataclass(frozen=True)
+class _File:
+    """A link to, or a figure of, a file of the replay; ``rel`` None: it was not written."""
+
+    rel: str | None
+    text: str
 
 
 def _fmt(value: Any) -> str:
@@ -57,54 +58,25 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
-def _e(value: Any) -> str:
-    return html.escape(_fmt(value))
-
-
-def _cell(value: Any) -> str:
+def _cell(value: Any) -> Cell:
+    if isinstance(value, Cell):
+        return value
     number = isinstance(value, int | float) and not isinstance(value, bool)
-    return f'<td class="n">{_e(value)}</td>' if number else f"<td>{_e(value)}</td>"
+    return Cell(_fmt(value), numeric=number)
 
 
-def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
-    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
-    body = "".join(
-        "<tr>" + "".join(c.html if isinstance(c, _Raw) else _cell(c) for c in row) + "</tr>"
-        for row in rows
-    )
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> Table:
+    return header, [[_cell(c) for c in row] for row in rows]
 
 
-class _Raw:
-    """A cell that is already HTML."""
-
-    def __init__(self, html_text: str) -> None:
-        self.html = f"<td>{html_text}</td>"
+def _file(out: Path, rel: str, text: str) -> _File:
+    return _File(rel if (out / rel).is_file() else None, text)
 
 
-def _exists(out: Path, rel: str) -> bool:
-    return (out / rel).is_file()
-
-
-def _link(out: Path, rel: str, text: str) -> str:
-    if not _exists(out, rel):
-        return f'<span class="missing">({html.escape(text)} not written)</span>'
-    return f'<a href="{html.escape(rel)}">{html.escape(text)}</a>'
-
-
-def _figure(out: Path, rel: str, alt: str) -> str:
-    if not _exists(out, rel):
-        return f'<p class="missing">({html.escape(alt)} not written)</p>'
-    return f'<p><a href="{rel}"><img class="fig" src="{rel}" alt="{html.escape(alt)}"></a></p>'
-
-
-def _face(out: Path, pid: str, face: str | None, shown: str | None) -> _Raw:
+def _face(out: Path, pid: str, face: str | None, shown: str | None) -> Cell:
     """A face's thumbnail linked to its image, with the emotion it shows."""
-    label = html.escape(_fmt(shown))
-    if not face or not _exists(out, f"{pid}/{face}"):
-        return _Raw(label)
-    rel = html.escape(f"{pid}/{face}")
-    return _Raw(f'<a href="{rel}"><img class="face" src="{rel}" alt="{label}"></a>{label}')
+    rel = f"{pid}/{face}" if face else None
+    return Cell(_fmt(shown), image=rel if rel and (out / rel).is_file() else None)
 
 
 def _votes(row: DialogueRow) -> str:
@@ -112,69 +84,45 @@ def _votes(row: DialogueRow) -> str:
     return "-" if votes is None else f"{sum(bool(v) for v in votes)}/{len(votes)}"
 
 
-def _real_section(real: Mapping[str, Any]) -> str:
+def _real_section(real: Mapping[str, Any]) -> dict[str, Any]:
+    """The real annotators' measures, as the template shows them."""
     if "note" in real:
-        return f"<h2>Real annotators</h2><p class='note'>{html.escape(real['note'])}</p>"
+        return {"note": real["note"]}
     a, o = real["annotators"], real["overall"]
-    parts = ["<h2>Real annotators</h2>"]
-    parts.append(
-        f"<p>{a['invited']} invited; {len(a['included'])} counted "
-        f"({html.escape(', '.join(a['included']) or 'none')}). Exclusion rule: "
-        f"{html.escape(real['exclusion_rule'])}.</p>"
-    )
-    if a["excluded"]:
-        parts.append(_table(["excluded", "why"], sorted(a["excluded"].items())))
-    parts.append(
-        _table(
-            ["measure (real annotators counted)", "value"],
-            [
-                ("appropriateness, online-trained actor", o["appropriateness"]),
-                ("appropriateness, pre-trained actor", o["baseline_appropriateness"]),
-                ("Cohen's kappa, participant vs mean real annotator", o["kappa"]),
-                ("Fleiss' kappa among the annotators", o["fleiss_kappa"]),
-                ("emotion read as the participant intended", o["emotion_agreement_intended"]),
-                ("emotion read as the clip expressed", o["emotion_agreement_expressed"]),
-            ],
-        )
-    )
-    per = real["participants"]
-    parts.append(
-        _table(
+    measures = [
+        ("appropriateness, online-trained actor", o["appropriateness"]),
+        ("appropriateness, pre-trained actor", o["baseline_appropriateness"]),
+        ("Cohen's kappa, participant vs mean real annotator", o["kappa"]),
+        ("Fleiss' kappa among the annotators", o["fleiss_kappa"]),
+        ("emotion read as the participant intended", o["emotion_agreement_intended"]),
+        ("emotion read as the clip expressed", o["emotion_agreement_expressed"]),
+    ]
+    per = real["participants"].items()
+    checks = real["attention_checks"].items()
+    return {
+        "invited": a["invited"],
+        "included": a["included"],
+        "rule": real["exclusion_rule"],
+        "excluded": _table(["excluded", "why"], sorted(a["excluded"].items()))
+        if a["excluded"]
+        else None,
+        "measures": _table(["measure (real annotators counted)", "value"], measures),
+        "participants": _table(
             ["participant", "online-trained", "pre-trained", "kappa"],
-            [
-                (p, v["appropriateness"], v["baseline_appropriateness"], v["kappa"])
-                for p, v in per.items()
-            ],
-        )
-    )
-    checks = real["attention_checks"]
-    parts.append(
-        _table(
+            [(p, v["appropriateness"], v["baseline_appropriateness"], v["kappa"]) for p, v in per],
+        ),
+        "checks": _table(
             ["annotator", "attention checks answered", "failed"],
-            [(k, v["answered"], v["failed"]) for k, v in checks.items()],
-        )
-    )
-    parts.append(
-        "<p class='note'>The ratings, one row per trial: <code>nicosim annotate OUT --export "
-        "ratings.csv</code> (or <code>.jsonl</code>).</p>"
-    )
-    return "".join(parts)
+            [(k, v["answered"], v["failed"]) for k, v in checks],
+        ),
+    }
 
 
 def _participant(
     out: Path, pid: str, rows: Sequence[DialogueRow], s: Mapping[str, Any], real: Any
-) -> str:
-    parts = [f'<h2 id="{html.escape(pid)}">{html.escape(pid)}</h2>']
+) -> dict[str, Any]:
+    """One participant's section, as the template shows it."""
     video = f"{pid}/{VIDEO_MP4}"
-    if _exists(out, video):
-        parts.append(
-            f'<p><video controls preload="metadata" src="{html.escape(video)}"></video></p>'
-        )
-    parts.append(
-        f"<p>{_link(out, video, 'story video')} · {_link(out, f'{pid}/{LOG_JSONL}', 'log')}</p>"
-    )
-    parts.append(_table(["measure", "value"], list(s.items())))
-    parts.append(_figure(out, f"{pid}/{MOOD_PNG}", f"{pid}: mood"))
     trials = real.get("trials", {}) if isinstance(real, Mapping) else {}
     header = ["#", "phase", "text", "portrayed", "expressed", "NICO's face", "participant"]
     header += ["simulated annotators", "real annotators", "pre-trained face", "participant"]
@@ -202,8 +150,14 @@ def _participant(
                 b.get("participant_rating") if b else "-",
             ]
         )
-    parts.append("<h3>Every dialogue</h3>" + _table(header, table))
-    return "".join(parts)
+    return {
+        "pid": pid,
+        "video": _file(out, video, "story video"),
+        "log": _file(out, f"{pid}/{LOG_JSONL}", "log"),
+        "measures": _table(["measure", "value"], list(s.items())),
+        "mood": _file(out, f"{pid}/{MOOD_PNG}", f"{pid}: mood"),
+        "dialogues": _table(header, table),
+    }
 
 
 def write_html_page(
@@ -239,39 +193,28 @@ def write_html_page(
         headline.append(
             ("mean real annotator", ro["baseline_appropriateness"], ro["appropriateness"])
         )
-    kappas = f"Cohen's kappa, participant vs mean simulated annotator: {_e(o['kappa'])}"
-    if has_real:
-        kappas += f"; vs mean real annotator: {_e(ro['kappa'])}"
-    nav = " · ".join(
-        f'<a href="#{html.escape(p)}">{html.escape(p)}</a>' for p in rows_by_participant
-    )
-    parts = [
-        '<!doctype html><html lang="en"><head><meta charset="utf-8">',
-        '<meta name="viewport" content="width=device-width, initial-scale=1">',
-        f"<title>NICO story replay</title><style>{_STYLE}</style></head><body><main>",
-        "<h1>NICO story replay</h1>",
-        f"<p>{o['participants']} participants told NICO a training story (the robot learned "
-        "online from their ratings), then an evaluation story rated by the participant and by "
-        "annotators.</p>",
-        f"<p>Participants: {nav} · {_link(out, SUMMARY_JSON, 'summary.json')}</p>",
-        "<h2>Headline</h2>",
-        _table(
+    page = render(
+        TEMPLATE,
+        overall={k: _fmt(o[k]) for k in ("participants", "improvement", "kappa", "skipped")},
+        real_kappa=_fmt(ro["kappa"]) if has_real else None,
+        pids=list(rows_by_participant),
+        summary_json=_file(out, SUMMARY_JSON, "summary.json"),
+        headline=_table(
             ["evaluation story, fraction appropriate", "pre-trained actor", "online-trained actor"],
             headline,
         ),
-        f"<p>Change after online training (participant): {_e(o['improvement'])}. {kappas}. "
-        f"Skipped dialogues: {_e(o['skipped'])}.</p>",
-        _figure(out, APPROPRIATENESS_PNG, "appropriateness (Fig. 9)"),
-        _figure(out, MOOD_GRID_PNG, "the mood of every participant (Fig. 7)"),
-    ]
-    if real is not None:
-        parts.append(_real_section(real))
-    parts.append("<h2>What was run</h2><details><summary>settings, models, timings</summary>")
-    parts.append(_table(["setting", "value"], settings) + "</details>")
-    for pid, rows in rows_by_participant.items():
-        parts.append(_participant(out, pid, rows, summary["participants"][pid], real))
-    parts.append("</main></body></html>\n")
+        figures=[
+            _file(out, APPROPRIATENESS_PNG, "appropriateness (Fig. 9)"),
+            _file(out, MOOD_GRID_PNG, "the mood of every participant (Fig. 7)"),
+        ],
+        real=_real_section(real) if real is not None else None,
+        settings=_table(["setting", "value"], settings),
+        participants=[
+            _participant(out, pid, rows, summary["participants"][pid], real)
+            for pid, rows in rows_by_participant.items()
+        ],
+    )
     path = out / INDEX_HTML
     with atomic_write(path, "w") as fh:
-        fh.write("\n".join(parts))
+        fh.write(page)
     return path

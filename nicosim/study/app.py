@@ -19,7 +19,6 @@ submissions get a 4xx and change nothing.
 from __future__ import annotations
 
 import contextlib
-import html
 from collections.abc import AsyncIterator
 from importlib import resources
 from pathlib import Path
@@ -35,10 +34,13 @@ from starlette.responses import (
     Response,
 )
 from starlette.routing import Route
+from starlette.types import ASGIApp
 
 from affect.emotions import EMOTIONS
+from nicosim.pages import render
 from nicosim.study.files import Refused, media_type, safe_file
 from nicosim.study.guard import BadRequest, answering, error, read_json_object, secure
+from nicosim.study.results import annotator_status
 from nicosim.study.store import RESPONSES, Annotator, RatingWriter, Submission
 from nicosim.study.study import DB, Study, instruction
 from nicosim.study.tokens import TOKEN_RE, same_token, token_hash
@@ -220,34 +222,21 @@ def _validate(data: dict[str, Any], a: Annotator, order: list[Any]) -> Submissio
 
 
 def _admin_page(study: Study) -> str:
-    from nicosim.study.results import annotator_status
-
-    rows = []
-    for s in annotator_status(study):
-        rows.append(
-            f"<tr><td>{html.escape(s.label)}</td><td>{s.done} / {s.total}</td>"
-            f"<td>{s.checks_failed} of {s.checks_done}</td>"
-            f"<td>{html.escape(s.exclusion or 'included')}</td></tr>"
-        )
-    index = (
-        '<p><a href="out/index.html">the replay\'s summary page</a></p>'
-        if (study.out / "index.html").is_file()
-        else ""
-    )
-    return (
-        '<!doctype html><html lang="en"><head><meta charset="utf-8"><title>nicosim study: '
-        'admin</title><link rel="stylesheet" href="/static/study.css"></head><body>'
-        "<main><h1>Annotation study</h1>"
-        f"<p>{len(study.store.annotators())} annotators invited, "
-        f"{len(study.trials)} trials each.</p>"
-        '<p>Export: <a href="export.csv">CSV</a> · <a href="export.jsonl">JSON lines</a></p>'
-        f"{index}<table><thead><tr><th>annotator</th><th>rated</th>"
-        "<th>attention checks failed</th><th>results</th></tr></thead>"
-        f"<tbody>{''.join(rows)}</tbody></table></main></body></html>"
+    rows = [
+        [s.label, f"{s.done} / {s.total}", f"{s.checks_failed} of {s.checks_done}",
+         s.exclusion or "included"]
+        for s in annotator_status(study)
+    ]  # fmt: skip
+    return render(
+        "admin.html",
+        invited=len(study.store.annotators()),
+        trials=len(study.trials),
+        summary=(study.out / "index.html").is_file(),
+        rows=rows,
     )
 
 
-def annotation_app(out: str | Path, host: str = "127.0.0.1") -> Any:
+def annotation_app(out: str | Path, host: str = "127.0.0.1") -> ASGIApp:
     """The ASGI application serving the study of the replay in ``out``.
 
     Args:
