@@ -13,9 +13,9 @@ by MuJoCo; then one more request fetches the image, as the page does. Then it ra
 
 Prints ONE JSON line: ``median_s``, ``p90_s``, ``first_s``, ``max_s`` over ``--uploads``
 dialogues (default 8); ``server_median_s``, the median of each stage the server reports in
-its ``Server-Timing`` header (``decode``, ``faces``: detection and crops, ``network``: the
-MCCNN, ``nico``: memory, mood, actor, MuJoCo's render until the face is ready); the
-recording's length, the models (``--cache`` and the options that
+its ``Server-Timing`` header (``decode``, ``faces``: detection, crops and the sound's
+windows, ``network``: the MCCNN, ``nico``: memory, mood, actor, MuJoCo's render until the face
+is ready); the recording's length, the models (``--cache`` and the options that
 built them: by default the tiny test models, which have the default networks' architecture
 and size but are trained on 2 actors for one epoch, so their Perception GWR has few nodes),
 the machine's load average and cpus.

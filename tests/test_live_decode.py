@@ -69,3 +69,27 @@ def test_a_recording_shorter_than_a_second_is_refused(tmp_path: Path) -> None:
         out.mux(aus.encode(None))
     with pytest.raises(RecordingRefused, match=r"short.webm: the recording is 0\.\d s long"):
         decode_recording(path)
+
+
+def test_read_frames_at_resamples_holds_and_reads_a_file_still_being_written(
+    tmp_path: Path,
+) -> None:
+    from affect.media import MediaError, decoder_threads, read_frames_at
+
+    path = _vfr_webm(tmp_path / "vfr.webm", 1.6)
+    video = read_frames_at(path, 25)
+    assert np.allclose(video.times, [ms / 1000 for ms, _ in SHOWN])
+    assert len(video.frames) == 28 and video.seconds == pytest.approx(1.14)  # 1.1 s + a tick
+    held = video.held_until(1.6)
+    assert len(held.frames) == 40 and held.frames[-1] is video.decoded[-1]
+    assert video.held_until(1.0) is video  # never shortened
+    with decoder_threads(1):  # the setting holds; the frames are the same
+        one = read_frames_at(path, 25)
+    assert all(np.array_equal(a, b) for a, b in zip(one.frames, video.frames, strict=True))
+    body = path.read_bytes()
+    cut = tmp_path / "cut.webm"
+    cut.write_bytes(body[: len(body) * 2 // 3])
+    part = read_frames_at(cut, 25, partial=True)  # no error: the frames whole so far
+    assert 0 < len(part.decoded) < len(SHOWN)
+    with pytest.raises(MediaError, match=r"vfr\.webm: the video holds no frame"):
+        read_frames_at(path, 25, stop=lambda: True)  # stopped before the first frame
