@@ -15,6 +15,12 @@ independent annotators (the paper's ten annotators, section III-B), from a study
   :mod:`nicosim.study.files` the only way it serves files, :mod:`nicosim.study.serve` runs it
   on uvicorn.
 
+The participant's page of ``nicosim replay --reward web`` is :mod:`nicosim.study.participant`,
+whose rater meets the server at a :mod:`nicosim.study.desk`; a live participant (``--live``)
+adds :mod:`nicosim.study.recording` (one recording's rules and perception),
+:mod:`nicosim.study.recordings` (the session's recordings, from the page's uploads) and
+:mod:`nicosim.study.live` (the upload and preview routes).
+
 Nothing here imports MuJoCo except the stimulus cutter, and only when it runs.
 """
 
