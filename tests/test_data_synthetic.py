@@ -68,18 +68,27 @@ def test_a_folder_of_an_older_drawing_is_refused(tiny_set: Path, tmp_path: Path)
         generate(old, SyntheticConfig(n_actors=1, duration_s=1.0, seed=5), progress=False)
 
 
-def test_caches_of_synthetic_clips_are_named_by_the_drawing(tmp_path: Path) -> None:
+def test_caches_are_named_by_the_drawing_and_the_cache_version(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """A redrawing gives new cache folders for what is rendered from or trained on the actors
-    (the participants' recordings, the perception), and leaves a real data set's as they were."""
+    (the participants' recordings, the perception), and leaves a real data set's as they were;
+    a new cache version gives new folders for everything."""
+    import nicosim.replay.models as models
+    from affect.data.synthetic import DRAWING
     from nicosim.replay.models import ModelsConfig
     from nicosim.replay.run import synthetic_recordings
 
     synthetic = ModelsConfig()
-    assert synthetic.key("seed", drawing=True) != synthetic.key("seed")
     ravdess = ModelsConfig(dataset="ravdess", data="/data/RAVDESS")
-    assert ravdess.key("seed", drawing=True) == ravdess.key("seed")
+    before = synthetic.key("seed"), ravdess.key("seed")
     folder = synthetic_recordings(tmp_path, synthetic).folder
-    assert folder.name == f"participants-v3-{synthetic.key('seed', 'difficulty', drawing=True)}"
+    assert folder.name == f"participants-{synthetic.key('seed', 'difficulty')}"
+    monkeypatch.setattr(models, "DRAWING", DRAWING + 1)
+    assert synthetic.key("seed") != before[0] and ravdess.key("seed") == before[1]
+    monkeypatch.setattr(models, "CACHE_VERSION", models.CACHE_VERSION + 1)
+    assert ravdess.key("seed") != before[1]
+    assert synthetic_recordings(tmp_path, synthetic).folder != folder
 
 
 def test_actors_differ_and_expressions_move() -> None:

@@ -165,13 +165,11 @@ def test_the_replay_builds_the_default_perception() -> None:
     from nicosim.training.perception import DEFAULT_VISION, PerceptionTraining
 
     assert ModelsConfig().vision == PerceptionTraining(out=Path()).vision == DEFAULT_VISION
-    # An older cache (the paper's vision, the only one then) keeps its folder name; the
-    # default's is another.
-    from nicosim.replay.models import _PERCEPTION_FIELDS, perception_fields
+    # Each vision channel's perception has its own cache folder.
+    from nicosim.replay.models import PERCEPTION_FIELDS
 
     paper, default = ModelsConfig(vision="paper"), ModelsConfig()
-    assert paper.key(*perception_fields(paper)) == paper.key(*_PERCEPTION_FIELDS)
-    assert default.key(*perception_fields(default)) != paper.key(*perception_fields(paper))
+    assert default.key(*PERCEPTION_FIELDS) != paper.key(*PERCEPTION_FIELDS)
 
 
 def test_the_models_vision_channels_are_the_networks() -> None:

@@ -17,7 +17,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Final, TextIO
+from typing import Any, Final, TextIO
 
 import imageio.v3 as iio
 import numpy as np
@@ -44,13 +44,39 @@ ANSWERS: Final[dict[str, str]] = {
 
 @dataclass(frozen=True)
 class Rating:
-    """One answer: the mood, the code shown, the answer, its reward (None: skipped), the image."""
+    """A rating of one face: by a person (at the terminal, in the browser) or by a script.
 
-    mood: FloatArray
-    code: FloatArray
-    answer: str
+    The replay journals :meth:`to_json` (the answer, not the face it was about); a terminal
+    session (:class:`HumanReward`) keeps the mood, the face and its image beside it.
+    """
+
+    appropriate: bool | None
+    """Their yes/no (None: skipped)."""
     reward: float | None
-    image: Path
+    """The learner's reward (None: not stored)."""
+    answer: str
+    """``yes``, ``no``, ``skip``, or ``scripted``."""
+    mood: FloatArray | None = None
+    """The mood the face answered (a terminal session's)."""
+    code: FloatArray | None = None
+    """The face's 16 parameters (a terminal session's)."""
+    image: Path | None = None
+    """The face's image (a terminal session's)."""
+
+    @classmethod
+    def of_answer(cls, answer: str, rewards: dict[str, float], **face: Any) -> Rating:
+        """The rating of a person's ``answer`` (yes, no or skip) with ``rewards`` by answer."""
+        reward = rewards.get(answer)
+        return cls(None if reward is None else answer == "yes", reward, answer, **face)
+
+    def to_json(self) -> dict[str, Any]:
+        """The answer, as journaled (``ratings.json``)."""
+        return {"appropriate": self.appropriate, "reward": self.reward, "answer": self.answer}
+
+    @classmethod
+    def from_json(cls, doc: dict[str, Any]) -> Rating:
+        """The rating of :meth:`to_json`'s document."""
+        return cls(doc["appropriate"], doc["reward"], doc["answer"])
 
 
 class HumanReward:
@@ -123,10 +149,9 @@ class HumanReward:
         image = self._save_face(c)
         self._print(f"\nface {len(self.ratings) + 1} of this session: {image}")
         self._print(f"robot's mood: {describe_mood(m)}")
-        answer = self.ask()
-        reward = self.rewards.get(answer)
-        self.ratings.append(Rating(m, c, answer, reward, image))
-        return reward
+        rating = Rating.of_answer(self.ask(), self.rewards, mood=m, code=c, image=image)
+        self.ratings.append(rating)
+        return rating.reward
 
 
 def ask_answer(

@@ -109,14 +109,15 @@ def study_command(args: argparse.Namespace) -> int:
     try:
         changes: dict[str, Any] = {}
         if any(v is not None for v in models.values()):
-            changes["models"] = dataclasses.replace(
-                study.models, **{k: v for k, v in models.items() if v is not None}
+            given = {k: v for k, v in models.items() if v is not None}
+            changes["replay"] = dataclasses.replace(
+                study.replay, models=dataclasses.replace(study.models, **given)
             )
         if args.population is not None:
             changes["population"] = dataclasses.replace(study.population, kind=args.population)
         study = dataclasses.replace(study, **changes) if changes else study
         assert isinstance(study, StudyConfig)
-        for story in (study.training_story, study.evaluation_story):
+        for story in (study.replay.training_story, study.replay.evaluation_story):
             if story is not None:
                 from nicosim.replay.story import load_story
 

@@ -41,41 +41,34 @@ from typing import Any
 from nicosim.errors import InvalidInput
 from nicosim.population.population import PopulationConfig
 from nicosim.replay.conditions import CONDITIONS, Condition, check_condition
+from nicosim.replay.config import Learner, ReplayConfig
 from nicosim.replay.models import ModelsConfig
 
-__all__ = ["StudyConfig", "StudyError", "load_study"]
+__all__ = ["StudyConfig", "StudyError", "load_study", "study_from_options"]
 
 
 class StudyError(InvalidInput):
     """A study file or option that cannot be used."""
 
 
+STUDY_REPLAY: ReplayConfig = ReplayConfig(participants=12, video=False)
+"""A study's replay unless told otherwise: 12 participants, no story videos (slow)."""
+
+
 @dataclass(frozen=True)
 class StudyConfig:
-    """What a study runs: every (condition, participant, seed) is one replay."""
+    """What a study runs: every (condition, seed) is one replay, :meth:`run`, of the
+    participants drawn from the population."""
 
     conditions: tuple[Condition, ...] = CONDITIONS
     """The conditions (``full`` first: the others are compared against it)."""
-    participants: int = 12
-    """Participants drawn from the population."""
     seeds: tuple[int, ...] = (0, 1)
     """Run seeds (expressivity draws, annotators, memories, exploration)."""
     population: PopulationConfig = field(default_factory=PopulationConfig)
     """Where the participants come from."""
-    models: ModelsConfig = field(default_factory=ModelsConfig)
-    """The models, built once for the whole study."""
-    annotators: int = 10
-    """Simulated annotators per run."""
-    updates_per_dialogue: int = 50
-    """DDPG updates after each rated training dialogue."""
-    batch_size: int = 32
-    """Online minibatch size."""
-    video: bool = False
-    """Write every run's story video (slow; off by default)."""
-    training_story: str | None = None
-    """Story file (None: the built-in 21-dialogue story)."""
-    evaluation_story: str | None = None
-    """Story file (None: the built-in 10-dialogue story)."""
+    replay: ReplayConfig = STUDY_REPLAY
+    """Every run's replay (its ``participants`` are drawn from the population; its models
+    are built once for the whole study)."""
 
     def __post_init__(self) -> None:
         if not self.conditions:
@@ -84,26 +77,45 @@ class StudyConfig:
             check_condition(c, "conditions")
         if len(set(self.conditions)) != len(self.conditions):
             raise ValueError(f"conditions = {list(self.conditions)}: each at most once")
-        if not 1 <= self.participants <= 99:
-            raise ValueError(f"participants = {self.participants}: expected 1..99")
         if not self.seeds or len(set(self.seeds)) != len(self.seeds):
             raise ValueError(f"seeds = {list(self.seeds)}: expected distinct integers")
-        if self.models.dataset != "synthetic":
-            raise ValueError("models.dataset: a study draws synthetic participants (synthetic)")
-        if self.models.actors >= 17:
+        r = self.replay
+        if r.data is not None or r.reward != "scripted" or r.live:
+            raise ValueError("a study's participants are synthetic and scripted: no data, "
+                             "reward scripted, not live")  # fmt: skip
+        if r.models.actors >= 17:
             raise ValueError(
-                f"models.actors = {self.models.actors}: the participants are actors 17, 18, ..."
+                f"models.actors = {r.models.actors}: the participants are actors 17, 18, ..."
                 " and must stay out of the perception's training: expected 16 or fewer"
             )
-        if self.annotators < 1 or self.batch_size < 1 or self.updates_per_dialogue < 0:
-            raise ValueError("annotators and batch_size must be >= 1, updates_per_dialogue >= 0")
+
+    @property
+    def participants(self) -> int:
+        """Participants drawn from the population."""
+        return self.replay.participants
+
+    @property
+    def models(self) -> ModelsConfig:
+        """The models, built once for the whole study."""
+        return self.replay.models
+
+    def run(self, condition: Condition, seed: int) -> ReplayConfig:
+        """The replay of one (condition, seed) of the study."""
+        return dataclasses.replace(self.replay, condition=condition, seed=seed)
 
     def to_json(self) -> dict[str, Any]:
         """Plain JSON types (``study.json``)."""
-        return dataclasses.asdict(self)
+        return {
+            "conditions": list(self.conditions),
+            "seeds": list(self.seeds),
+            "population": dataclasses.asdict(self.population),
+            "replay": self.replay.to_json(),
+        }
 
 
-_TOP = {f.name for f in dataclasses.fields(StudyConfig)} | {"format"}
+_REPLAY_KEYS = ("participants", "annotators", "video", "training_story", "evaluation_story")
+_LEARNER_KEYS = ("updates_per_dialogue", "batch_size")
+_TOP = {"format", "conditions", "seeds", "population", "models", *_REPLAY_KEYS, *_LEARNER_KEYS}
 
 
 def _table(raw: Any, cls: type, where: str) -> Any:
@@ -113,7 +125,23 @@ def _table(raw: Any, cls: type, where: str) -> Any:
     unknown = sorted(set(raw) - names)
     if unknown:
         raise ValueError(f"[{where}] {unknown[0]}: unknown key; expected one of {sorted(names)}")
-    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()})
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()}
+
+
+def _study(raw: dict[str, Any], models: dict[str, Any] | None = None) -> StudyConfig:
+    """A study from the file's (or the options') keys: the replay's keys go into its replay."""
+    replay = {k: raw.pop(k) for k in _REPLAY_KEYS if raw.get(k) is not None}
+    learner = {k: raw.pop(k) for k in _LEARNER_KEYS if raw.get(k) is not None}
+    for k in (*_REPLAY_KEYS, *_LEARNER_KEYS):
+        raw.pop(k, None)
+    base = STUDY_REPLAY
+    if learner:
+        replay["learner"] = dataclasses.replace(Learner(), **learner)
+    if models:
+        replay["models"] = dataclasses.replace(base.models, **models)
+    if replay:
+        raw["replay"] = dataclasses.replace(base, **replay)
+    return StudyConfig(**raw)
 
 
 def load_study(path: str | os.PathLike[str], **overrides: Any) -> StudyConfig:
@@ -137,9 +165,10 @@ def load_study(path: str | os.PathLike[str], **overrides: Any) -> StudyConfig:
             raise ValueError(f"{unknown[0]}: unknown key; expected one of {sorted(_TOP)}")
         raw.pop("format", None)
         if "population" in raw:
-            raw["population"] = _table(raw["population"], PopulationConfig, "population")
-        if "models" in raw:
-            raw["models"] = _table(raw["models"], ModelsConfig, "models")
+            raw["population"] = PopulationConfig(
+                **_table(raw["population"], PopulationConfig, "population")
+            )
+        models = _table(raw.pop("models"), ModelsConfig, "models") if "models" in raw else None
         for key in ("training_story", "evaluation_story"):
             if isinstance(raw.get(key), str):
                 raw[key] = str((p.parent / raw[key]).resolve())
@@ -147,7 +176,7 @@ def load_study(path: str | os.PathLike[str], **overrides: Any) -> StudyConfig:
             if isinstance(raw.get(key), list):
                 raw[key] = tuple(raw[key])
         raw.update({k: v for k, v in overrides.items() if v is not None})
-        return StudyConfig(**raw)
+        return _study(raw, models)
     except (TypeError, ValueError) as exc:
         raise StudyError(f"{p}: {exc}") from None
 
@@ -155,6 +184,6 @@ def load_study(path: str | os.PathLike[str], **overrides: Any) -> StudyConfig:
 def study_from_options(**options: Any) -> StudyConfig:
     """A study from options alone (None: the default)."""
     try:
-        return StudyConfig(**{k: v for k, v in options.items() if v is not None})
+        return _study({k: v for k, v in options.items() if v is not None})
     except (TypeError, ValueError) as exc:
         raise StudyError(str(exc)) from None

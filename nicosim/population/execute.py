@@ -29,17 +29,15 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from affect.expression.appropriateness import AppropriatenessOracle
 from affect.io import write_json
 from nicosim.cluster import dask_client
 from nicosim.population.config import StudyConfig, StudyError
 from nicosim.population.population import draw_participants
 from nicosim.replay.log import LOG_JSONL, MOOD_PNG, DialogueRow, read_log
 from nicosim.replay.models import Models, default_cache, ensure_models
-from nicosim.replay.rating import Learner
-from nicosim.replay.run import Job, ReplayConfig, run_job, run_key, synthetic_recordings
+from nicosim.replay.plan import plan_replay
+from nicosim.replay.run import Job, run_job, run_key, synthetic_recordings
 from nicosim.replay.state import ParticipantState
-from nicosim.replay.story import Story, builtin_story, load_story
 from nicosim.replay.users import SyntheticUser
 
 __all__ = ["RunSpec", "StudyResult", "plan_study", "run_study"]
@@ -95,15 +93,6 @@ class StudyResult:
     models: Models
 
 
-def _stories(study: StudyConfig) -> tuple[Story, Story]:
-    train = study.training_story
-    ev = study.evaluation_story
-    return (
-        load_story(train) if train else builtin_story("training"),
-        load_story(ev) if ev else builtin_story("evaluation"),
-    )
-
-
 def plan_study(
     out: Path, study: StudyConfig, models: Models, cache: Path, *, share_perception: bool = True
 ) -> list[RunSpec]:
@@ -113,23 +102,16 @@ def plan_study(
     different recordings; the runs of the next conditions find those recordings rendered and
     perceived (rather than waiting on the lock of a clip another worker is perceiving).
     """
-    stories = _stories(study)
-    oracle = AppropriatenessOracle()
-    mcfg = study.models
-    recordings = synthetic_recordings(cache, mcfg)
+    plan = plan_replay(study.replay)  # the stories and the oracle every run shares
+    stories, oracle = plan.stories, plan.oracle
+    recordings = synthetic_recordings(cache, plan.models)
     shared = out / PERCEPTION_DIR if share_perception else None
     specs: dict[tuple[int, str, str], RunSpec] = {}
     order: dict[str, int] = {c: i for i, c in enumerate(study.conditions)}
     for seed in study.seeds:
         users = draw_participants(study.population, study.participants, seed)
         for condition in study.conditions:
-            cfg = ReplayConfig(
-                seed=seed,
-                learner=Learner(study.updates_per_dialogue, study.batch_size),
-                annotators=study.annotators,
-                video=study.video,
-                condition=condition,
-            )
+            cfg = study.run(condition, seed)
             # The key of ``nicosim replay`` over the same participants: its --resume accepts it.
             key = run_key(users, stories, models, cfg, oracle, recordings)
             run_out = out / RUNS_DIR / condition / f"seed-{seed}"

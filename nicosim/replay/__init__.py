@@ -3,36 +3,57 @@ the loop (the paper's section III-B), as ``nicosim replay`` runs it.
 
 The package, in the order a replay uses it:
 
+* :mod:`~nicosim.replay.config`: what a replay is (:class:`ReplayConfig`, ``settings.json``),
+  :mod:`~nicosim.replay.plan`: what follows from it (participants, stories, models);
+  :mod:`~nicosim.replay.api`: the one entry point, :func:`run_replay`;
 * :mod:`~nicosim.replay.story`: the stories (TOML), dialogue by dialogue;
 * :mod:`~nicosim.replay.users`: the participants (expressivity profiles) and their recordings;
 * :mod:`~nicosim.replay.models`: the trained models a replay needs, built once and cached;
-* :mod:`~nicosim.replay.run`: the replay of every participant (:func:`run_replay`), in
-  parallel worker processes;
+* :mod:`~nicosim.replay.run`: the replay of every participant, in parallel worker processes;
+* :mod:`~nicosim.replay.conditions`: the conditions, each a strategy (a face policy, ...);
 * :mod:`~nicosim.replay.session`: one participant's dialogues through the whole chain;
 * :mod:`~nicosim.replay.rating` and :mod:`~nicosim.replay.raters`: the participant's and the
   annotators' ratings, and the online learning from them;
-* :mod:`~nicosim.replay.state`: the resumable state on disk; :mod:`~nicosim.replay.log`: the
-  record of one dialogue and the names of every output file;
+* :mod:`~nicosim.replay.state`: the resumable state on disk; :mod:`~nicosim.replay.record`:
+  the record of one dialogue, from its stages; :mod:`~nicosim.replay.log`: its row in
+  ``log.jsonl`` and the names of every output file;
 * :mod:`~nicosim.replay.summary`, :mod:`~nicosim.replay.report`,
   :mod:`~nicosim.replay.figures`, :mod:`~nicosim.replay.panels`, :mod:`~nicosim.replay.video`:
   the numbers, the page, the figures and the story videos.
 
 Lower modules never import higher ones: ``log`` and ``story`` import nothing of the replay;
-``run`` imports the session, which imports rating, state and the rest; ``report`` sits on top.
+``run`` imports the session, which imports rating, state and the rest; ``report`` and ``api``
+sit on top.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["Job", "ReplayConfig", "run_job", "run_replay"]
+__all__ = [
+    "FaceInput",
+    "FacePolicy",
+    "ReplayConfig",
+    "ReplayResult",
+    "resumed_config",
+    "run_replay",
+]
+
+_WHERE = {
+    "FaceInput": "conditions",
+    "FacePolicy": "conditions",
+    "ReplayConfig": "config",
+    "ReplayResult": "api",
+    "resumed_config": "api",
+    "run_replay": "api",
+}
 
 
 def __getattr__(name: str) -> Any:
-    # The run module imports torch and the perception: load it only when it is asked for, so
+    # The entry point imports torch and the perception: load it only when it is asked for, so
     # ``nicosim.replay.story`` or ``.log`` stay light to import.
-    if name in __all__:
-        from nicosim.replay import run
+    if name in _WHERE:
+        import importlib
 
-        return getattr(run, name)
+        return getattr(importlib.import_module(f"nicosim.replay.{_WHERE[name]}"), name)
     raise AttributeError(f"module 'nicosim.replay' has no attribute {name!r}")

@@ -14,10 +14,10 @@ changed setting builds a new one and never overwrites another:
 * ``expression-<key>/``: what :func:`nicosim.training.expression.train_expression` writes: the
   DDPG actor pre-trained with the symmetry reward (paper, section III-A), ``agent.pt``.
 
-On synthetic actors the perception's key also holds the actors' drawing version
-(:data:`affect.data.synthetic.DRAWING`), as does ``participants-v3-<key>/``, the synthetic
-participants' recordings (:func:`nicosim.replay.run.synthetic_recordings`): a redrawing is
-never served from a cache of the faces drawn before.
+Every key holds :data:`CACHE_VERSION` and, on synthetic actors, their drawing version
+(:data:`affect.data.synthetic.DRAWING`), as does ``participants-<key>/``, the synthetic
+participants' recordings (:func:`nicosim.replay.run.synthetic_recordings`): a cache of an
+earlier version, or of faces drawn before, is never served; it is built again beside it.
 
 The cache defaults to ``$NICOSIM_CACHE``, else ``$XDG_CACHE_HOME/nicosim``, else
 ``~/.cache/nicosim``. Every file in it is written atomically, and a model's folder counts
@@ -46,7 +46,19 @@ from nicosim.replay.lock import build_lock
 if TYPE_CHECKING:
     from affect.perception.mccnn import VisionName
 
-__all__ = ["VISION_CHANNELS", "Models", "ModelsConfig", "default_cache", "ensure_models"]
+__all__ = [
+    "CACHE_VERSION",
+    "VISION_CHANNELS",
+    "Models",
+    "ModelsConfig",
+    "default_cache",
+    "ensure_models",
+]
+
+CACHE_VERSION: Final = 4
+"""The version of everything the models cache holds, in every key: bumped whenever a model or
+a recording built from the same settings would differ, or a folder's layout changes, so an old
+entry is rebuilt, never reused (4: one version for every entry)."""
 
 VISION_CHANNELS: Final[tuple[VisionName, ...]] = ("paper", "fer2013")
 """The perception's vision channels (:data:`affect.perception.mccnn.VISIONS`, named here so
@@ -101,42 +113,33 @@ class ModelsConfig:
                 f"vision = {self.vision!r}: expected one of {', '.join(VISION_CHANNELS)}"
             )
 
-    def key(self, *fields: str, drawing: bool = False) -> str:
-        """Digest of the named fields (all when none): the cache folder's suffix.
-
-        With ``drawing``, the synthetic actors' drawing version (:data:`DRAWING`) joins them when
-        the data are synthetic: what is rendered from or trained on those clips is redone after
-        a redrawing (real data sets' keys stay as they were)."""
+    def key(self, *fields: str) -> str:
+        """Digest of the named fields (all when none) and :data:`CACHE_VERSION`: the cache
+        folder's suffix. On synthetic data the actors' drawing version (:data:`DRAWING`) joins
+        them: what is rendered from or trained on those clips is redone after a redrawing."""
         d = asdict(self)
         picked: dict[str, Any] = {k: d[k] for k in (fields or tuple(d))}
-        if drawing and self.dataset == "synthetic" and DRAWING > 1:
+        picked["cache_version"] = CACHE_VERSION
+        if self.dataset == "synthetic":
             picked["drawing"] = DRAWING
         return hashlib.sha256(json.dumps(picked, sort_keys=True).encode()).hexdigest()[:12]
 
 
-_PERCEPTION_FIELDS = (
+PERCEPTION_FIELDS: Final = (
     "seed",
     "dataset",
     "data",
+    "held_out",
     "actors",
     "statements",
     "difficulty",
     "detector",
+    "vision",
     "epochs_vision",
     "epochs_audio",
     "epochs_joint",
 )
-
-
-def perception_fields(cfg: ModelsConfig) -> tuple[str, ...]:
-    """The fields the perception's cache folder is named by. Held-out actors join them only
-    when there are some, the vision channel only when it is not the paper's (the only one
-    before it was an option): older caches keep their names."""
-    return (
-        _PERCEPTION_FIELDS
-        + (("held_out",) if cfg.held_out else ())
-        + (("vision",) if cfg.vision != "paper" else ())
-    )
+"""The fields the perception's cache folder is named by (the GWR's adds ``gwr_epochs``)."""
 
 
 @dataclass(frozen=True)
@@ -220,16 +223,11 @@ def _train_expression(folder: Path, cfg: ModelsConfig, progress: bool) -> None:
 
 COMPLETE_JSON: Final = "complete.json"
 """Written last into a model's folder: a folder without it is an unfinished build."""
-_LAST_FILE = {"perception": "confusion_matrix.png", "expression": "reward_curve.png"}
-"""The last file a build wrote before :data:`COMPLETE_JSON` existed (older caches)."""
 
 
 def _complete(folder: Path | None, path: Path) -> bool:
     """Whether a model was built to the end (a single file is written atomically)."""
-    if folder is None:
-        return path.is_file()
-    legacy = folder / _LAST_FILE[folder.name.split("-")[0]]
-    return path.is_file() and ((folder / COMPLETE_JSON).is_file() or legacy.is_file())
+    return path.is_file() and (folder is None or (folder / COMPLETE_JSON).is_file())
 
 
 def _check_loadable(mccnn: Path, gwr: Path, agent: Path) -> None:
@@ -255,9 +253,8 @@ def _check_loadable(mccnn: Path, gwr: Path, agent: Path) -> None:
 
 def ensure_models(cache: Path, cfg: ModelsConfig, *, progress: bool = True) -> Models:
     """Build whatever is missing from ``cache`` (progress bars unless not ``progress``)."""
-    fields = perception_fields(cfg)
-    perception = cache / f"perception-{cfg.key(*fields, drawing=True)}"
-    gwr_key = cfg.key(*fields, "gwr_epochs", drawing=True)
+    perception = cache / f"perception-{cfg.key(*PERCEPTION_FIELDS)}"
+    gwr_key = cfg.key(*PERCEPTION_FIELDS, "gwr_epochs")
     expression = cache / f"expression-{cfg.key('seed', 'expression_episodes')}"
     gwr_path = perception / f"perception_gwr-{gwr_key}.npz"
     steps = (

@@ -16,32 +16,48 @@ import sys
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TextIO
+from typing import Any, Protocol, TextIO
 
 import numpy as np
 
 from affect.emotions import EMOTIONS
 from affect.expression.appropriateness import AppropriatenessOracle
-from affect.expression.human import ask_answer
+from affect.expression.human import Rating, ask_answer
 from affect.expression.moods import describe_mood
 
-__all__ = ["PERSONS", "AnnotatorPanel", "HumanParticipant", "Rating", "ScriptedParticipant"]
+__all__ = [
+    "PERSONS",
+    "AnnotatorPanel",
+    "HumanParticipant",
+    "Rater",
+    "Rating",
+    "ScriptedParticipant",
+]
 
 PERSONS = ("human", "web")
 """Names of the raters that are people (at the terminal, in the browser): their answers are
 journaled, and they rate the two evaluation faces blind."""
 
 
-@dataclass(frozen=True)
-class Rating:
-    """A participant's rating of one response."""
+class Rater(Protocol):
+    """Who rates NICO's faces for the participant: their script, a person at the terminal
+    (:class:`HumanParticipant`), or a person in the browser
+    (:class:`nicosim.study.participant.WebParticipant`)."""
 
-    appropriate: bool | None
-    """Their yes/no (None: skipped)."""
-    reward: float | None
-    """The learner's reward (None: not stored)."""
-    answer: str
-    """``yes``, ``no``, ``skip``, or ``scripted``."""
+    @property
+    def name(self) -> str:
+        """``scripted``, or one of :data:`PERSONS`."""
+        ...
+
+    def rate(self, intended: str, code: np.ndarray, **context: Any) -> Rating:
+        """The rating of face ``code`` after a dialogue portraying ``intended``; ``context``:
+        the dialogue's ``mood``, ``text``, ``face`` (its image), ``header``, ``step``,
+        ``phase`` and ``index``."""
+        ...
+
+    def kept(self) -> None:
+        """Told once a person's answer is journaled (a page then says it was received)."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -105,6 +121,9 @@ class ScriptedParticipant:
         ok, score, _ = self.oracle.judge(intended, code)
         return Rating(ok, score, "scripted")
 
+    def kept(self) -> None:
+        """Nothing is journaled for a script."""
+
 
 class HumanParticipant:
     """A person at the terminal rates each response: yes (reward 1), no (0) or skip.
@@ -149,5 +168,7 @@ class HumanParticipant:
         answer = ask_answer(
             self.input_fn, self._print, "Was NICO's expression appropriate? [y/n/s] "
         )
-        reward = {"yes": 1.0, "no": 0.0}.get(answer)
-        return Rating(None if reward is None else reward == 1.0, reward, answer)
+        return Rating.of_answer(answer, {"yes": 1.0, "no": 0.0})
+
+    def kept(self) -> None:
+        """The answer is on disk: nothing to tell at the terminal."""

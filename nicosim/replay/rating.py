@@ -16,9 +16,7 @@ received only once it is on disk.
 from __future__ import annotations
 
 import shutil
-import time
 import zlib
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -27,25 +25,15 @@ import numpy as np
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.expression.ddpg import DDPG
 from affect.expression.replay_buffer import ReplayBuffer
-from nicosim.replay.log import BLIND_DIR, DialogueRow, code_of
-from nicosim.replay.raters import PERSONS, AnnotatorPanel, Rating
+from nicosim.replay.config import Learner
+from nicosim.replay.log import BLIND_DIR
+from nicosim.replay.raters import PERSONS, AnnotatorPanel, Rater, Rating
+from nicosim.replay.record import Baseline, Face, Felt, Ratings, Take
 from nicosim.replay.state import ParticipantState
 from nicosim.replay.story import Story
 from nicosim.replay.users import SyntheticUser
 
-__all__ = ["Learner", "RatingSession", "rate_and_learn"]
-
-
-@dataclass(frozen=True)
-class Learner:
-    """How the agent learns online from the participant's ratings."""
-
-    updates_per_dialogue: int = 50
-    """Gradient updates after each rated training dialogue."""
-    batch_size: int = 32
-    """Minibatch size (drawn with replacement from the participant's buffer)."""
-    buffer_size: int = 1000
-    """Capacity of the participant's online buffer."""
+__all__ = ["Learner", "RatingSession", "learn", "rate"]
 
 
 class RatingSession(Protocol):
@@ -54,8 +42,7 @@ class RatingSession(Protocol):
 
     user: SyntheticUser
     stories: tuple[Story, Story]
-    participant: Any
-    """A rater with ``name`` and ``rate(intended, code, **context) -> Rating``."""
+    participant: Rater
     oracle: AppropriatenessOracle
     annotators: AnnotatorPanel
     learner: Learner
@@ -67,47 +54,49 @@ def _ask(
     s: RatingSession,
     journal: dict[str, Any],
     key: str,
-    row: DialogueRow,
+    take: Take,
+    felt: Felt,
     code: np.ndarray,
-    face: Path,
+    image: Path,
     header: str,
 ) -> Rating:
     """The participant's rating of one face (a person's answer from the journal if given)."""
     if key in journal:  # a person's answer given before an interruption
-        return Rating(**journal[key])
-    context = {"mood": row["mood"], "text": row["text"], "face": face, "header": header}
-    context |= {"step": row["step"], "phase": row["phase"], "index": row["index"]}
-    rating = s.participant.rate(row["portrayed"], code, **context)
+        return Rating.from_json(journal[key])
+    context = {"mood": list(felt.mood), "text": take.text, "face": image, "header": header}
+    context |= {"step": take.step, "phase": take.phase, "index": take.index}
+    rating = s.participant.rate(take.portrayed, code, **context)
     if s.participant.name in PERSONS:
-        s.state.journal(key, rating.__dict__)
-        kept = getattr(s.participant, "kept", None)
-        if kept is not None:
-            kept()
+        s.state.journal(key, rating.to_json())
+        s.participant.kept()
     return rating
 
 
 def _participant_ratings(
-    s: RatingSession, row: DialogueRow, journal: dict[str, Any]
+    s: RatingSession,
+    take: Take,
+    felt: Felt,
+    face: Face,
+    base: Face | None,
+    journal: dict[str, Any],
 ) -> tuple[Rating, Rating | None]:
     """The participant's ratings of NICO's face and, in the evaluation story, the baseline's."""
-    step, code = row["step"], code_of(row)
-    header = f"{s.user.pid}, {row['phase']} story, dialogue {row['index'] + 1}"
+    step, code = take.step, np.asarray(face.code, np.float32)
+    header = f"{s.user.pid}, {take.phase} story, dialogue {take.index + 1}"
     train, ev = (len(story) for story in s.stories)
     total = train + 2 * ev  # a person rates both faces of an evaluation dialogue
 
     def left(k: int) -> str:
-        done = row["index"] if row["phase"] != "evaluation" else train + 2 * row["index"] + k
+        done = take.index if take.phase != "evaluation" else train + 2 * take.index + k
         return f" ({total - done} of {total} faces left, this one included)"
 
-    if row["phase"] != "evaluation":
-        path = s.folder / row["face"]
-        return _ask(s, journal, str(step), row, code, path, header + left(0)), None
-    baseline = row["baseline"]
-    assert baseline is not None  # every evaluation row that was not skipped has one
-    base = code_of(baseline)
+    if take.phase != "evaluation":
+        path = s.folder / face.face
+        return _ask(s, journal, str(step), take, felt, code, path, header + left(0)), None
+    assert base is not None  # every evaluation dialogue that was not skipped has one
     faces = [
-        (str(step), code, s.folder / row["face"]),
-        (f"{step}-baseline", base, s.folder / baseline["face"]),
+        (str(step), code, s.folder / face.face),
+        (f"{step}-baseline", np.asarray(base.code, np.float32), s.folder / base.face),
     ]
     blind = s.participant.name in PERSONS
     order = np.random.default_rng([s.user.seed, zlib.crc32(s.user.pid.encode()), step])
@@ -121,50 +110,48 @@ def _participant_ratings(
             shown.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(path, shown)
         title = f"{header}, face {k + 1} of 2{left(k)}" if blind else header
-        got[key] = _ask(s, journal, key, row, face_code, shown, title)
+        got[key] = _ask(s, journal, key, take, felt, face_code, shown, title)
     return got[str(step)], got[f"{step}-baseline"]
 
 
-def rate_and_learn(
+def rate(
     s: RatingSession,
-    row: DialogueRow,
-    agent: DDPG,
-    buffer: ReplayBuffer,
+    take: Take,
+    felt: Felt,
+    face: Face,
+    base: Face | None,
     journal: dict[str, Any],
-    *,
-    learn: bool = True,
-) -> None:
-    """Rate the face (participant, annotators; the baseline too), then learn from the rating
-    (unless ``learn`` is False: a condition without online learning)."""
-    t = time.perf_counter()
-    code = code_of(row)
-    shown = s.oracle.judge(row["portrayed"], code)[2]
-    rating, base_rating = _participant_ratings(s, row, journal)
-    panel = s.annotators.rate(
-        s.oracle, row["expressed"], shown, s.user.pid, row["phase"], row["index"]
+) -> tuple[Ratings, Baseline | None]:
+    """The participant's and the annotators' ratings of NICO's face and of the baseline's
+    (``base``, in the evaluation story)."""
+    shown = s.oracle.judge(take.portrayed, np.asarray(face.code, np.float32))[2]
+    rating, base_rating = _participant_ratings(s, take, felt, face, base, journal)
+    where = (s.user.pid, take.phase, take.index)
+    panel = s.annotators.rate(s.oracle, take.expressed, shown, *where)
+    ratings = Ratings(
+        shown,
+        rating.reward if take.phase == "training" else None,
+        rating.appropriate,
+        rating.answer,
+        tuple(panel),
+        float(np.mean(panel)),
     )
-    row["shown"] = shown
-    row["reward"] = rating.reward if row["phase"] == "training" else None
-    row["participant_rating"] = rating.appropriate
-    row["participant_answer"] = rating.answer
-    row["annotator_ratings"] = panel
-    row["annotator_mean"] = float(np.mean(panel))
-    baseline = row.get("baseline")
-    if base_rating is not None and baseline is not None:
-        base_shown = s.oracle.judge(row["portrayed"], code_of(baseline))[2]
-        votes = s.annotators.rate(
-            s.oracle, row["expressed"], base_shown, s.user.pid, "baseline", row["index"]
-        )
-        baseline["shown"] = base_shown
-        baseline["participant_rating"] = base_rating.appropriate
-        baseline["participant_answer"] = base_rating.answer
-        baseline["annotator_mean"] = float(np.mean(votes))
-    else:
-        row["baseline"] = None
-    row["seconds"]["reward"] = time.perf_counter() - t
-    t = time.perf_counter()
-    if learn and row["phase"] == "training" and rating.reward is not None:
-        buffer.add(row["mood"], code, rating.reward)
-        for _ in range(s.learner.updates_per_dialogue):
-            agent.update(buffer.sample(s.learner.batch_size, agent.sample_rng))
-    row["seconds"]["learn"] = time.perf_counter() - t
+    if base_rating is None or base is None:
+        return ratings, None
+    base_shown = s.oracle.judge(take.portrayed, np.asarray(base.code, np.float32))[2]
+    votes = s.annotators.rate(
+        s.oracle, take.expressed, base_shown, s.user.pid, "baseline", take.index
+    )
+    baseline = Baseline(
+        base, base_shown, base_rating.appropriate, base_rating.answer, float(np.mean(votes))
+    )
+    return ratings, baseline
+
+
+def learn(
+    agent: DDPG, buffer: ReplayBuffer, learner: Learner, felt: Felt, face: Face, reward: float
+) -> None:
+    """One rated training dialogue into the participant's buffer, then the online updates."""
+    buffer.add(list(felt.mood), np.asarray(face.code, np.float32), reward)
+    for _ in range(learner.updates_per_dialogue):
+        agent.update(buffer.sample(learner.batch_size, agent.sample_rng))

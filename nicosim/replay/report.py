@@ -25,6 +25,7 @@ from typing import Any
 from affect.errors import InvalidInput
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.io import atomic_write, write_json
+from nicosim.replay.config import ReplayConfig
 from nicosim.replay.figures import plot_appropriateness, plot_mood_grid
 from nicosim.replay.log import (
     APPROPRIATENESS_PNG,
@@ -39,12 +40,11 @@ from nicosim.replay.log import (
     DialogueRow,
 )
 from nicosim.replay.models import Models
-from nicosim.replay.run import ReplayConfig
 from nicosim.replay.story import Story
 from nicosim.replay.summary import evaluation_summary, timing_summary
 from nicosim.replay.users import SyntheticUser
 
-__all__ = ["provenance", "refresh_outputs", "write_outputs", "write_summary_page"]
+__all__ = ["provenance", "refresh_outputs", "rounded", "write_outputs", "write_summary_page"]
 
 
 def provenance() -> dict[str, str | None]:
@@ -70,6 +70,13 @@ def provenance() -> dict[str, str | None]:
         except (OSError, subprocess.SubprocessError):
             commit = None
     return {"version": nicosim.__version__, "git_commit": commit or None}
+
+
+def rounded(value: Any) -> str:
+    """A figure as the console prints it: two decimals (0.70, not 0.7000000000000001)."""
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else f"{value:.2f}"
+    return "-" if value is None else str(value)
 
 
 def _fmt(value: Any) -> str:
@@ -275,7 +282,7 @@ def write_outputs(
         "timing": timing,
         "seconds": seconds,
         "oracle": oracle.to_json(),
-        "config": asdict(cfg),
+        "config": cfg.to_json(),
         "settings": {option: value for option, _, value in settings},
         "nicosim": built,
         "models": {k: str(v) if isinstance(v, Path) else v for k, v in asdict(models).items()},
@@ -285,9 +292,9 @@ def write_outputs(
     overall = summary.get("overall", {})
     print(
         "evaluation appropriateness (participants): pre-trained "
-        f"{overall.get('baseline_appropriateness')}, after online training "
-        f"{overall.get('appropriateness')}; kappa {kappa}; realtime factor "
-        f"{timing.get('realtime_factor')}",
+        f"{rounded(overall.get('baseline_appropriateness'))}, after online training "
+        f"{rounded(overall.get('appropriateness'))}; kappa {rounded(kappa)}; realtime factor "
+        f"{rounded(timing.get('realtime_factor'))}",
         file=sys.stderr,
     )
     return page

@@ -23,60 +23,49 @@ import multiprocessing
 import shutil
 import sys
 import threading
-from collections.abc import Callable, Mapping
-from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
-from dataclasses import asdict, dataclass, field
+from collections.abc import Callable
+from concurrent.futures import FIRST_EXCEPTION, Future, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import Any, Final
+from typing import TYPE_CHECKING, Protocol
 
 from affect.data.synthetic import SyntheticConfig
 from affect.expression.appropriateness import AppropriatenessOracle
-from affect.io import SaveFileError, read_json, write_json
 from nicosim.display import ExpressionDisplay
 from nicosim.errors import InvalidInput
-from nicosim.replay.conditions import Condition, check_condition
+from nicosim.replay.conditions import Behaviour, FacePolicy, behaviour
+from nicosim.replay.config import ReplayConfig
 from nicosim.replay.lock import hold_folder
-from nicosim.replay.log import LOG_JSONL, MOOD_PNG, SETTINGS_JSON, VIDEO_MP4, DialogueRow
-from nicosim.replay.models import Models, ModelsConfig
-from nicosim.replay.raters import AnnotatorPanel
-from nicosim.replay.rating import Learner
+from nicosim.replay.log import LOG_JSONL, MOOD_PNG, VIDEO_MP4, DialogueRow
+from nicosim.replay.mirror import Mirror
+from nicosim.replay.models import CACHE_VERSION, Models, ModelsConfig
+from nicosim.replay.perception_cache import ClipEncoder
+from nicosim.replay.raters import AnnotatorPanel, Rater
 from nicosim.replay.state import ParticipantState
 from nicosim.replay.story import Story
-from nicosim.replay.users import Recordings, SyntheticUser
+from nicosim.replay.users import Recordings, SyntheticRecordings, SyntheticUser
+
+if TYPE_CHECKING:
+    from affect.perception.encoder import Perception
+    from nicosim.replay.plan import ReplayPlan
 
 __all__ = [
     "Job",
-    "ReplayConfig",
+    "RowSink",
     "check_out_folder",
-    "read_settings",
     "run_job",
-    "run_replay",
+    "run_key",
+    "run_participants",
+    "synthetic_recordings",
 ]
 
 
-@dataclass(frozen=True)
-class ReplayConfig:
-    """What a replay does (the models are configured by :class:`ModelsConfig`)."""
+class RowSink(Protocol):
+    """Where each completed dialogue's row goes (a progress bar, a process queue)."""
 
-    seed: int = 0
-    """Seeds participants, annotators and their memories."""
-    reward: str = "scripted"
-    """``scripted`` (the participant's appropriateness oracle), ``human`` (a person at the
-    terminal) or ``web`` (a person in the browser: :mod:`nicosim.study.participant`)."""
-    learner: Learner = field(default_factory=Learner)
-    """Online learning settings."""
-    annotators: int = 10
-    """Simulated annotators (the paper: 10)."""
-    face_size: tuple[int, int] = (320, 240)
-    """Size of the face images (width, height)."""
-    video: bool = True
-    """Write each participant's story video."""
-    condition: Condition = "full"
-    """What NICO runs with: ``full`` (the paper's model) or a lesion of it
-    (:mod:`nicosim.replay.conditions`)."""
-
-    def __post_init__(self) -> None:
-        check_condition(self.condition, "ReplayConfig.condition")
+    def put(self, row: DialogueRow) -> None:
+        """Take one row."""
+        ...
 
 
 @dataclass
@@ -89,43 +78,67 @@ class Job:
     config: ReplayConfig
     oracle: AppropriatenessOracle
     out: Path
-    recordings: Any
-    """A picklable :class:`~nicosim.replay.users.Recordings`."""
+    recordings: Recordings
+    """A picklable source of the participant's clips."""
     run_key: str
     resume: bool
-    queue: Any = None
+    queue: RowSink | None = None
     """Where each completed dialogue's row is put (progress), or None."""
-    mirror: Any = None
-    """A :class:`~nicosim.replay.mirror.Mirror` to NICO's physical face (in-process only)."""
+    mirror: Mirror | None = None
+    """NICO's physical face (in-process only), or None."""
     input_fn: Callable[[str], str] | None = None
     """For ``human``: how answers are read (default :func:`input`)."""
-    rater: Any = None
+    rater: Rater | None = None
     """For ``web``: the person's rater (made by the caller, who serves their page)."""
+    encoder: ClipEncoder | None = None
+    """Gives the clips' encodings instead of the session's perception (a live participant's
+    recordings, perceived as they were uploaded), or None."""
     perception_cache: Path | None = None
     """A :class:`~nicosim.replay.perception_cache.PerceptionCache` folder shared by runs."""
+    face: FacePolicy | None = None
+    """Where NICO's face comes from instead of the condition's policy, or None."""
+
+    def behaviour(self) -> Behaviour:
+        """What NICO runs with: the condition's behaviour, with :attr:`face` if given."""
+        b = behaviour(self.config.condition)
+        return b if self.face is None else replace(b, face=self.face)
 
 
 def run_key(
-    users: list[SyntheticUser],
+    users: tuple[SyntheticUser, ...] | list[SyntheticUser],
     stories: tuple[Story, Story],
     models: Models,
     cfg: ReplayConfig,
     oracle: AppropriatenessOracle,
     recordings: Recordings,
+    face: FacePolicy | None = None,
 ) -> str:
     """Digest of everything that determines a participant's results: resume refuses others."""
-    config = asdict(cfg) | {"video": None}
-    if cfg.condition == "full":  # the keys of replays made before conditions existed
-        del config["condition"]
+    config = {k: getattr(cfg, k) for k in ("seed", "reward", "annotators", "condition")}
     doc = {
+        "cache_version": CACHE_VERSION,
+        "face": (face or behaviour(cfg.condition).face).name,
         "users": [asdict(u) for u in users],
         "recordings": recordings.source,
         "stories": [asdict(s) | {"source": ""} for s in stories],
         "models": [str(models.perception), str(models.perception_gwr), str(models.agent)],
-        "config": config,
+        "config": config | {"learner": asdict(cfg.learner), "face_size": list(cfg.face_size)},
         "oracle": oracle.to_json(),
     }
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _rater(job: Job) -> Rater:
+    """The participant's rater of the job's reward."""
+    from nicosim.replay.raters import HumanParticipant, ScriptedParticipant
+
+    if job.config.reward == "human":
+        return HumanParticipant(job.input_fn or input)
+    if job.config.reward == "web":
+        if job.rater is None:
+            raise InvalidInput("reward 'web' needs the page's rater (run_replay's rater=)")
+        return job.rater
+    return ScriptedParticipant(job.oracle)
 
 
 def run_job(job: Job) -> list[DialogueRow]:
@@ -136,24 +149,14 @@ def run_job(job: Job) -> list[DialogueRow]:
     from affect.intrinsic import PerceptionMemory
     from affect.media import decoder_threads
     from nicosim.replay.perception_cache import PerceptionCache
-    from nicosim.replay.raters import HumanParticipant, ScriptedParticipant
     from nicosim.replay.session import Session
 
     torch.set_num_threads(1)  # tiny networks; the same result with any number of workers
     folder = job.out / job.user.pid
     perception = _perception(job.models.perception)
-    cache: Any = None
+    encoder = job.encoder
     if job.perception_cache is not None:
-        cache = PerceptionCache(job.perception_cache, perception, job.models.perception)
-    elif callable(getattr(job.recordings, "encode", None)):  # a live participant's uploads
-        cache = job.recordings
-    participant: Any = ScriptedParticipant(job.oracle)
-    if job.config.reward == "human":
-        participant = HumanParticipant(job.input_fn or input)
-    elif job.config.reward == "web":
-        if job.rater is None:
-            raise InvalidInput("reward 'web' needs the page's rater (run_replay's rater=)")
-        participant = job.rater
+        encoder = PerceptionCache(job.perception_cache, perception, job.models.perception)
     session = Session(
         user=job.user,
         stories=job.stories,
@@ -161,7 +164,7 @@ def run_job(job: Job) -> list[DialogueRow]:
         perception_gwr=PerceptionMemory.load(job.models.perception_gwr),
         pretrained=job.models.agent,
         recordings=job.recordings,
-        participant=participant,
+        participant=_rater(job),
         oracle=job.oracle,
         annotators=AnnotatorPanel(job.config.annotators, seed=job.config.seed),
         learner=job.config.learner,
@@ -169,31 +172,35 @@ def run_job(job: Job) -> list[DialogueRow]:
         state=ParticipantState.of(folder, job.run_key),
         face_size=job.config.face_size,
         on_dialogue=job.queue.put if job.queue is not None else None,
-        condition=job.config.condition,
-        perception_cache=cache,
+        behaviour=job.behaviour(),
+        perception_cache=encoder,
+        mirror=job.mirror or Mirror(None),
     )
-    if job.mirror is not None:
-        session.mirror = job.mirror
     # One decoder thread too: a replay runs on one core, beside other workers on the others.
     with decoder_threads(1):
         rows = session.run(job.resume)
-        from nicosim.replay.figures import plot_mood_evolution
-
-        log = folder / LOG_JSONL
-        for path, write in (
-            (folder / MOOD_PNG, lambda p: plot_mood_evolution(rows, p)),
-            (folder / VIDEO_MP4, lambda p: _video(rows, p) if job.config.video else None),
-        ):
-            # A finished participant resumed again keeps what is already up to date.
-            if not (path.is_file() and path.stat().st_mtime >= log.stat().st_mtime):
-                write(path)
+        _figures(job, folder, rows)
     return rows
+
+
+def _figures(job: Job, folder: Path, rows: list[DialogueRow]) -> None:
+    """The participant's mood figure and story video (unless up to date)."""
+    from nicosim.replay.figures import plot_mood_evolution
+
+    log = folder / LOG_JSONL
+    for path, write in (
+        (folder / MOOD_PNG, lambda p: plot_mood_evolution(rows, p)),
+        (folder / VIDEO_MP4, lambda p: _video(rows, p) if job.config.video else None),
+    ):
+        # A finished participant resumed again keeps what is already up to date.
+        if not (path.is_file() and path.stat().st_mtime >= log.stat().st_mtime):
+            write(path)
 
 
 _MEMO = threading.local()
 
 
-def _perception(path: Path) -> Any:
+def _perception(path: Path) -> Perception:
     """The perception of checkpoint ``path``, loaded once per process and thread.
 
     Building it costs about a second (dlib's face detector is deserialised each time), which
@@ -208,7 +215,7 @@ def _perception(path: Path) -> Any:
 
     st = Path(path).stat()
     key = (str(Path(path).resolve()), st.st_ino, st.st_size, st.st_mtime_ns)
-    held: tuple[Any, Any] | None = getattr(_MEMO, "perception", None)
+    held: tuple[tuple[str, int, int, int], Perception] | None = getattr(_MEMO, "perception", None)
     if held is None or held[0] != key:
         held = (key, Perception.load(path))
         _MEMO.perception = held
@@ -221,29 +228,12 @@ def _video(rows: list[DialogueRow], path: Path) -> None:
     write_participant_video(rows, path, progress=False)
 
 
-SETTINGS_FORMAT: Final = "nicosim.replay.settings"
-
-
-def read_settings(out: Path) -> dict[str, Any] | None:
-    """The settings saved with the replay in ``out`` (None when there is none).
-
-    Raises:
-        SaveFileError: the settings file is unreadable or not one.
-    """
-    path = out / SETTINGS_JSON
-    if not path.is_file():
-        return None
-    doc = read_json(path)
-    if not (isinstance(doc, dict) and doc.get("format") == SETTINGS_FORMAT):
-        raise SaveFileError(f"{path}: not a nicosim replay settings file")
-    options = doc.get("options")
-    if not isinstance(options, dict):
-        raise SaveFileError(f"{path}: no 'options' object")
-    return options
-
-
-def check_out_folder(out: Path, users: list[SyntheticUser], resume: bool, overwrite: bool) -> None:
+def check_out_folder(
+    out: Path, users: tuple[SyntheticUser, ...] | list[SyntheticUser], resume: bool, overwrite: bool
+) -> None:
     """Refuse to lose saved state: an earlier replay in ``out`` needs --resume or --overwrite."""
+    if resume and overwrite:
+        raise InvalidInput("--resume and --overwrite contradict each other: choose one")
     if out.exists() and not out.is_dir():
         raise InvalidInput(f"--out {out} is a file, not a folder")
     previous = [u.pid for u in users if ParticipantState.of(out / u.pid, "").exists()]
@@ -254,7 +244,7 @@ def check_out_folder(out: Path, users: list[SyntheticUser], resume: bool, overwr
         )
 
 
-def _prepare(out: Path, users: list[SyntheticUser], resume: bool, overwrite: bool) -> None:
+def _prepare(out: Path, users: tuple[SyntheticUser, ...], resume: bool, overwrite: bool) -> None:
     """:func:`check_out_folder`, then clear it for ``overwrite``."""
     check_out_folder(out, users, resume, overwrite)
     if overwrite:
@@ -263,114 +253,99 @@ def _prepare(out: Path, users: list[SyntheticUser], resume: bool, overwrite: boo
     out.mkdir(parents=True, exist_ok=True)
 
 
-def run_replay(
-    out: Path,
-    users: list[SyntheticUser],
-    stories: tuple[Story, Story],
-    models: Models,
-    cfg: ReplayConfig,
-    oracle: AppropriatenessOracle,
-    recordings: Any,
-    *,
-    resume: bool = False,
-    overwrite: bool = False,
-    workers: int = 2,
-    progress: bool = True,
-    input_fn: Callable[[str], str] | None = None,
-    settings: Mapping[str, Any] | None = None,
-    robot_face: ExpressionDisplay | None = None,
-    rater: Any = None,
-) -> dict[str, list[DialogueRow]]:
-    """Replay the stories for every participant; return their log rows by participant id.
+@dataclass(frozen=True)
+class Running:
+    """How the participants are run (none of it changes their results)."""
 
-    ``rater`` is the person's rater for ``cfg.reward == "web"`` (one participant): a
-    :class:`~nicosim.study.participant.WebParticipant` whose page the caller serves.
+    resume: bool = False
+    overwrite: bool = False
+    workers: int = 2
+    progress: bool = True
+    display: ExpressionDisplay | None = None
+    """NICO's physical face (or any display): every face is shown there too, the participants
+    one after another (:mod:`nicosim.replay.mirror`)."""
+    rater: Rater | None = None
+    """The person's rater for the ``web`` reward (one participant)."""
+    input_fn: Callable[[str], str] | None = None
+    """For the ``human`` reward: how answers are read (default :func:`input`)."""
+    face: FacePolicy | None = None
+    """Where NICO's face comes from instead of the condition's policy."""
+
+    def __post_init__(self) -> None:
+        if self.workers < 1:
+            raise InvalidInput(f"--workers must be >= 1, got {self.workers}")
+
+
+def run_participants(
+    out: Path,
+    plan: ReplayPlan,
+    models: Models,
+    recordings: Recordings,
+    how: Running,
+    encoder: ClipEncoder | None = None,
+) -> dict[str, list[DialogueRow]]:
+    """Replay the stories for every participant of ``plan``; return their rows by id.
 
     ``out`` is locked for the call (:func:`nicosim.replay.lock.hold_folder`; a caller may
-    hold it already). ``settings`` (the command's options) are saved in ``OUT/settings.json``
-    for a later ``--resume``, unless a resumed replay saved them already. With ``robot_face``
-    (NICO's physical face, or any display), every face is shown there too, the participants
-    one after another (:mod:`nicosim.replay.mirror`: if it goes away, the replay logs it and
-    goes on in simulation; the results are the same either way).
+    hold it already).
 
     Raises:
         FolderInUse: another process replays into ``out``.
+        SaveFileError: with ``resume``, a participant's state of other settings or models.
     """
-    with hold_folder(out):
-        return _run_replay(out, users, stories, models, cfg, oracle, recordings, resume,
-                           overwrite, workers, progress, input_fn, settings,
-                           robot_face, rater)  # fmt: skip
-
-
-def _run_replay(
-    out: Path,
-    users: list[SyntheticUser],
-    stories: tuple[Story, Story],
-    models: Models,
-    cfg: ReplayConfig,
-    oracle: AppropriatenessOracle,
-    recordings: Any,
-    resume: bool,
-    overwrite: bool,
-    workers: int,
-    progress: bool,
-    input_fn: Callable[[str], str] | None,
-    settings: Mapping[str, Any] | None,
-    robot_face: ExpressionDisplay | None,
-    rater: Any,
-) -> dict[str, list[DialogueRow]]:
     from tqdm import tqdm
 
-    from nicosim.replay.mirror import Mirror
-
-    _prepare(out, users, resume, overwrite)
-    if settings is not None and not (resume and (out / SETTINGS_JSON).is_file()):
-        doc = {"format": SETTINGS_FORMAT, "version": 1, "options": dict(settings)}
-        write_json(out / SETTINGS_JSON, doc)
-    key = run_key(users, stories, models, cfg, oracle, recordings)
-    if resume:
-        _check_resumable(out, users, key)
-    total = len(users) * sum(len(s) for s in stories)
-    human = cfg.reward in ("human", "web")  # a person: one participant at a time
-    if cfg.reward == "web" and len(users) != 1:
-        raise InvalidInput(f"--reward web: one participant rates in the browser, not {len(users)}")
-    one_display = robot_face is not None  # one robot: the participants take turns
-    workers = 1 if human or one_display else max(1, min(workers, len(users)))
-    done = sum(ParticipantState.of(out / u.pid, key).done() for u in users) if resume else 0
-    bar = tqdm(total=total, initial=done, desc="replay", unit="dialogue",
-               disable=not progress or cfg.reward == "human")  # fmt: skip
-    jobs = [
-        Job(
-            u,
-            stories,
-            models,
-            cfg,
-            oracle,
-            out,
-            recordings,
-            key,
-            resume,
-            input_fn=input_fn,
-            rater=rater,
-        )
-        for u in users
-    ]
-    try:
-        if workers == 1:
-            results = {}
-            mirror = Mirror(robot_face)
-            for job in jobs:
-                job.queue, job.mirror = _BarQueue(bar), mirror
-                results[job.user.pid] = run_job(job)
-        else:
-            results = _run_parallel(jobs, workers, bar)
-    finally:
-        bar.close()  # before any message: an interruption's note starts on its own line
+    cfg, users = plan.config, plan.users
+    with hold_folder(out):
+        _prepare(out, users, how.resume, how.overwrite)
+        key = run_key(users, plan.stories, models, cfg, plan.oracle, recordings, how.face)
+        if how.resume:
+            _check_resumable(out, users, key)
+        total = len(users) * sum(len(s) for s in plan.stories)
+        one_at_a_time = cfg.reward != "scripted" or how.display is not None  # a person, a robot
+        workers = 1 if one_at_a_time else max(1, min(how.workers, len(users)))
+        done = sum(ParticipantState.of(out / u.pid, key).done() for u in users) if how.resume else 0
+        bar = tqdm(total=total, initial=done, desc="replay", unit="dialogue",
+                   disable=not how.progress or cfg.reward == "human")  # fmt: skip
+        jobs = [
+            Job(
+                u,
+                plan.stories,
+                models,
+                cfg,
+                plan.oracle,
+                out,
+                recordings,
+                key,
+                how.resume,
+                input_fn=how.input_fn,
+                rater=how.rater,
+                encoder=encoder,
+                face=how.face,
+            )
+            for u in users
+        ]
+        try:
+            if workers == 1:
+                results = _run_here(jobs, bar, Mirror(how.display))
+            else:
+                results = _run_parallel(jobs, workers, bar)
+        finally:
+            bar.close()  # before any message: an interruption's note starts on its own line
     print(f"replayed {total} dialogues of {len(users)} participants into {out}", file=sys.stderr)
     return {u.pid: results[u.pid] for u in users}
 
 
-def _run_parallel(jobs: list[Job], workers: int, bar: Any) -> dict[str, list[DialogueRow]]:
+def _run_here(jobs: list[Job], bar: Bar, mirror: Mirror) -> dict[str, list[DialogueRow]]:
+    """Run the jobs one after another in this process, showing their faces on ``mirror``."""
+    results = {}
+    for job in jobs:
+        job.queue, job.mirror = _BarQueue(bar), mirror
+        results[job.user.pid] = run_job(job)
+    return results
+
+
+def _run_parallel(jobs: list[Job], workers: int, bar: Bar) -> dict[str, list[DialogueRow]]:
     """Run the jobs in ``workers`` spawned processes, counting their dialogues on ``bar``."""
     ctx = multiprocessing.get_context("spawn")  # no inherited GL or torch thread state
     with ctx.Manager() as manager, ProcessPoolExecutor(workers, mp_context=ctx) as pool:
@@ -378,7 +353,7 @@ def _run_parallel(jobs: list[Job], workers: int, bar: Any) -> dict[str, list[Dia
         for job in jobs:
             job.queue = queue
         futures = {pool.submit(run_job, job): job.user.pid for job in jobs}
-        pending: set[Any] = set(futures)
+        pending: set[Future[list[DialogueRow]]] = set(futures)
         while pending:
             _, pending = wait(pending, timeout=0.1, return_when=FIRST_EXCEPTION)
             while not queue.empty():  # one row per completed dialogue
@@ -388,7 +363,7 @@ def _run_parallel(jobs: list[Job], workers: int, bar: Any) -> dict[str, list[Dia
         return {pid: f.result() for f, pid in futures.items()}
 
 
-def _check_resumable(out: Path, users: list[SyntheticUser], key: str) -> None:
+def _check_resumable(out: Path, users: tuple[SyntheticUser, ...], key: str) -> None:
     """Refuse, before any work, a resume of a replay made with other settings or models."""
     for u in users:
         state = ParticipantState.of(out / u.pid, key)
@@ -396,24 +371,30 @@ def _check_resumable(out: Path, users: list[SyntheticUser], key: str) -> None:
             state.check()
 
 
+class Bar(Protocol):
+    """A progress bar (tqdm's)."""
+
+    def update(self, n: float | None = 1) -> bool | None:
+        """Count ``n`` more."""
+        ...
+
+
 class _BarQueue:
     """A queue-like progress sink for the in-process path."""
 
-    def __init__(self, bar: Any) -> None:
+    def __init__(self, bar: Bar) -> None:
         self.bar = bar
 
     def put(self, row: DialogueRow) -> None:
         self.bar.update(1)
 
 
-def synthetic_recordings(cache: Path, models: ModelsConfig) -> Any:
+def synthetic_recordings(cache: Path, models: ModelsConfig) -> SyntheticRecordings:
     """The synthetic participants' recordings (the perception's population) in the models
-    cache: ``participants-v3-<key>/``, keyed by the seed, the difficulty and the actors'
-    drawing (v2: encoded reproducibly; v3: the key holds the drawing)."""
-    from nicosim.replay.users import SyntheticRecordings
-
-    key = models.key("seed", "difficulty", drawing=True)
+    cache: ``participants-<key>/``, keyed by the seed, the difficulty, the actors' drawing and
+    the cache version."""
+    key = models.key("seed", "difficulty")
     return SyntheticRecordings(
-        cache / f"participants-v3-{key}",
+        cache / f"participants-{key}",
         SyntheticConfig(seed=models.seed, difficulty=models.difficulty),
     )

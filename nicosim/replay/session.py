@@ -20,7 +20,6 @@ as ``skipped`` with the reason, and the story goes on with the face unchanged.
 from __future__ import annotations
 
 import time
-import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,10 +35,12 @@ from affect.expression.layout import preset
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.intrinsic import AffectState, IntrinsicConfig, IntrinsicEmotions, PerceptionMemory
 from affect.media import MediaError
-from affect.perception.encoder import Perception
+from affect.perception.encoder import Encoding, Perception
 from affect.perception.faces import NoFaceError
+from nicosim.head import NicoHead
 from nicosim.render import write_png
-from nicosim.replay.conditions import Condition, behaviour
+from nicosim.replay.conditions import BEHAVIOURS, Behaviour, FaceInput
+from nicosim.replay.config import Learner
 from nicosim.replay.log import (
     FACES_DIR,
     LOG_JSONL,
@@ -52,13 +53,26 @@ from nicosim.replay.log import (
 )
 from nicosim.replay.mirror import Mirror
 from nicosim.replay.perception_cache import ClipEncoder
-from nicosim.replay.raters import AnnotatorPanel
-from nicosim.replay.rating import Learner, rate_and_learn
+from nicosim.replay.raters import AnnotatorPanel, Rater
+from nicosim.replay.rating import learn, rate
+from nicosim.replay.record import DialogueRecord, Face, Felt, Perceived, SkippedDialogue, Take
 from nicosim.replay.state import ParticipantState
 from nicosim.replay.story import Dialogue, Story
-from nicosim.replay.users import Recordings, SyntheticUser
+from nicosim.replay.users import Recording, Recordings, SyntheticUser
 
 __all__ = ["Learner", "Session"]
+
+
+@dataclass
+class _Models:
+    """What a session runs for one participant (made once, at its start or its resume)."""
+
+    chain: EmpathyChain
+    intrinsic: IntrinsicEmotions
+    agent: DDPG
+    buffer: ReplayBuffer
+    baseline: DDPG
+    head: NicoHead
 
 
 @dataclass
@@ -71,8 +85,7 @@ class Session:
     perception_gwr: PerceptionMemory
     pretrained: Path
     recordings: Recordings
-    participant: Any
-    """A rater with ``rate(intended, code, **context) -> Rating`` (scripted or human)."""
+    participant: Rater
     oracle: AppropriatenessOracle
     annotators: AnnotatorPanel
     learner: Learner
@@ -80,8 +93,8 @@ class Session:
     state: ParticipantState
     face_size: tuple[int, int] = (320, 240)
     on_dialogue: Callable[[DialogueRow], None] | None = None
-    condition: Condition = "full"
-    """What NICO runs with (:mod:`nicosim.replay.conditions`)."""
+    behaviour: Behaviour = BEHAVIOURS["full"]
+    """What NICO runs with (the condition's, :mod:`nicosim.replay.conditions`)."""
     perception_cache: ClipEncoder | None = None
     """Where clips already perceived (in another run of a study, or on a live participant's
     upload) are found, or None."""
@@ -96,43 +109,41 @@ class Session:
 
     def run(self, resume: bool) -> list[DialogueRow]:
         """Tell both stories (continuing a saved state with ``resume``); return the log rows."""
-        from nicosim.head import NicoHead
-
-        if resume and self.state.exists():
-            snap = self.state.load(self.perception_gwr)
-            done, self.rows = snap.done, snap.rows
-            intrinsic, agent, buffer = snap.intrinsic, snap.agent, snap.buffer
-        else:
-            done, self.rows = 0, []
-            agent = DDPG.load(self.pretrained)
-            seed = [self.user.seed, int(self.user.pid.lstrip("P") or 0)]
-            # No modulation: each winner reaches the mood once, whatever the memory holds.
-            config = None if behaviour(self.condition).modulation else IntrinsicConfig(copies=1)
-            intrinsic = EmpathyChain(self.perception, self.perception_gwr, agent, config).new_user(
-                np.random.default_rng(seed)
-            )
-            buffer = ReplayBuffer(self.learner.buffer_size)
+        done, intrinsic, agent, buffer = self._start(resume)
         chain = EmpathyChain(self.perception, self.perception_gwr, agent, intrinsic.config)
-        baseline = DDPG.load(self.pretrained)
         journal = self.state.ratings()
         (self.folder / FACES_DIR).mkdir(parents=True, exist_ok=True)
         with NicoHead() as head:
+            m = _Models(chain, intrinsic, agent, buffer, DDPG.load(self.pretrained), head)
             self._warm_up(head, intrinsic)
             for step, (phase, index, dialogue) in enumerate(self.plan()):
                 if step < done:
                     continue
-                row = self._dialogue(step, phase, index, dialogue, chain, intrinsic, baseline, head)
-                if row["status"] == "ok":
-                    learn = behaviour(self.condition).learns
-                    rate_and_learn(self, row, agent, buffer, journal, learn=learn)
-                self.rows.append(row)
+                record = self._dialogue(step, phase, index, dialogue, m, journal)
+                self.rows.append(record.to_json())
                 self.state.save(step + 1, self.rows, intrinsic, agent, buffer)
                 write_log(self.folder / LOG_JSONL, self.rows)
                 if self.on_dialogue is not None:
-                    self.on_dialogue(row)
+                    self.on_dialogue(self.rows[-1])
         return self.rows
 
-    def _warm_up(self, head: Any, intrinsic: IntrinsicEmotions) -> None:
+    def _start(self, resume: bool) -> tuple[int, IntrinsicEmotions, DDPG, ReplayBuffer]:
+        """The saved state (``resume``), else a participant NICO has not met."""
+        if resume and self.state.exists():
+            snap = self.state.load(self.perception_gwr)
+            self.rows = snap.rows
+            return snap.done, snap.intrinsic, snap.agent, snap.buffer
+        self.rows = []
+        agent = DDPG.load(self.pretrained)
+        seed = [self.user.seed, int(self.user.pid.lstrip("P") or 0)]
+        # No modulation: each winner reaches the mood once, whatever the memory holds.
+        config = None if self.behaviour.modulation else IntrinsicConfig(copies=1)
+        intrinsic = EmpathyChain(self.perception, self.perception_gwr, agent, config).new_user(
+            np.random.default_rng(seed)
+        )
+        return 0, intrinsic, agent, ReplayBuffer(self.learner.buffer_size)
+
+    def _warm_up(self, head: NicoHead, intrinsic: IntrinsicEmotions) -> None:
         """Pay the one-off costs (GL context, compiled GWR kernels) before the first dialogue,
         so they do not count as the robot's response time; the participant's state is not
         touched."""
@@ -145,109 +156,108 @@ class Session:
     def _face(self) -> np.ndarray:
         return code_of(self.rows[-1]) if self.rows else preset("neutral")
 
+    def _take(
+        self, step: int, phase: Phase, index: int, dialogue: Dialogue
+    ) -> tuple[Take, Recording]:
+        """The participant's clip of the dialogue."""
+        user = self.user
+        expressed = user.expressed(phase, index, dialogue)
+        clip = self.recordings.clip(user, phase, index, dialogue, expressed)
+        audio = None if clip.audio is None else str(clip.audio)
+        take = Take(user.pid, phase, index, step, dialogue.text, dialogue.emotion, expressed,
+                    str(clip.video), audio, dialogue.duration_s)  # fmt: skip
+        return take, clip
+
+    def _perceive(self, clip: Recording, chain: EmpathyChain) -> Encoding:
+        """The clip's encoding (raises MediaError, NoFaceError or OSError for a bad clip)."""
+        if self.perception_cache is not None:
+            return self.perception_cache.encode(clip.video, clip.audio)
+        return chain.perceive(clip.video, clip.audio)
+
+    def _feel(self, enc: Encoding, m: _Models) -> AffectState:
+        """The memory and mood after the clip (a condition that does not feel: the dialogue's
+        perceived distribution as the mood)."""
+        if self.behaviour.feels:
+            return m.chain.feel(m.intrinsic, enc)
+        counts = np.bincount(enc.probabilities.argmax(axis=1), minlength=len(EMOTIONS))
+        perceived = (counts / counts.sum()).astype(np.float32)
+        return AffectState(np.zeros(len(EMOTIONS), np.float32), perceived, 0)
+
+    def _show(
+        self, take: Take, code: np.ndarray, head: NicoHead, seconds: dict[str, float]
+    ) -> Face:
+        """Render NICO's face (and show it on the robot); its record."""
+        t = time.perf_counter()
+        head.set_expression(code)
+        image = head.render("front", *self.face_size)
+        seconds["render"] = time.perf_counter() - t
+        where = f"{take.participant}, {take.phase} story, dialogue {take.index + 1}"
+        robot = self.mirror.show(code, where)
+        if robot is not None:
+            seconds["robot_face"] = robot  # not part of the face's latency in the simulator
+        face = face_path(take.step, take.phase, take.index)
+        write_png(self.folder / face, image)
+        return Face(tuple(code.tolist()), str(face))
+
+    def _baseline(self, take: Take, mood: np.ndarray, m: _Models) -> Face | None:
+        """The pre-trained actor's face for the same mood (evaluation story)."""
+        if take.phase != "evaluation":
+            return None
+        base = m.baseline.act(mood)
+        m.head.set_expression(base)
+        path = face_path(take.step, take.phase, take.index, pretrained=True)
+        write_png(self.folder / path, m.head.render("front", *self.face_size))
+        return Face(tuple(base.tolist()), str(path))
+
     def _dialogue(
         self,
         step: int,
         phase: Phase,
         index: int,
         dialogue: Dialogue,
-        chain: EmpathyChain,
-        intrinsic: IntrinsicEmotions,
-        baseline: DDPG,
-        head: Any,
-    ) -> DialogueRow:
-        user = self.user
-        expressed = user.expressed(phase, index, dialogue)
-        take = self.recordings.clip(user, phase, index, dialogue, expressed)
-        clip = take.video
-        row: DialogueRow = {
-            "participant": user.pid,
-            "phase": phase,
-            "index": index,
-            "step": step,
-            "text": dialogue.text,
-            "portrayed": dialogue.emotion,
-            "expressed": expressed,
-            "clip": str(clip),
-            "audio": None if take.audio is None else str(take.audio),
-            "duration_s": dialogue.duration_s,
-            "status": "ok",
-            "error": None,
-        }
+        m: _Models,
+        journal: dict[str, Any],
+    ) -> DialogueRecord | SkippedDialogue:
+        """One dialogue through every stage: perceive, feel, choose and show the face, rate it
+        (and the baseline's), learn from it."""
+        take, clip = self._take(step, phase, index, dialogue)
         seconds: dict[str, float] = {}
         t = time.perf_counter()
         try:
-            if self.perception_cache is not None:
-                enc = self.perception_cache.encode(clip, take.audio)
-            else:
-                enc = chain.perceive(clip, take.audio)
+            enc = self._perceive(clip, m.chain)
         except (MediaError, NoFaceError, OSError) as exc:
-            return self._skip(row, f"{clip.name}: {exc}")
+            return self._skip(take, f"{clip.video.name}: {exc}")
         seconds["perception"] = time.perf_counter() - t
-        how = behaviour(self.condition)
         t = time.perf_counter()
-        if how.face == "mimic":  # no memory or mood: the dialogue's perceived emotions
-            counts = np.bincount(enc.probabilities.argmax(axis=1), minlength=len(EMOTIONS))
-            perceived = (counts / counts.sum()).astype(np.float32)
-            state = AffectState(np.zeros(len(EMOTIONS), np.float32), perceived, 0)
-        else:
-            state = chain.feel(intrinsic, enc)
+        state = self._feel(enc, m)
         seconds["affect"] = time.perf_counter() - t
         t = time.perf_counter()
-        if how.face == "mimic":
-            code = preset(int(state.mood.argmax()))
-        elif how.face == "random":  # keyed like the participant's draws: same in every run
-            rng = np.random.default_rng([user.seed, zlib.crc32(user.pid.encode()), step])
-            code = rng.uniform(-1.0, 1.0, 16).astype(np.float32)
-        else:
-            code = chain.express(state.mood, explore=how.learns and phase == "training")
+        explore = self.behaviour.learns and phase == "training"
+        x = FaceInput(state, enc, m.agent, explore, self.user.pid, self.user.seed, step)
+        code = self.behaviour.face.face(x)
         seconds["actor"] = time.perf_counter() - t
+        face = self._show(take, code, m.head, seconds)
+        felt = Felt(tuple(state.memory.tolist()), tuple(state.mood.tolist()), state.valence)
+        base = self._baseline(take, state.mood, m)
         t = time.perf_counter()
-        head.set_expression(code)
-        image = head.render("front", *self.face_size)
-        seconds["render"] = time.perf_counter() - t
-        robot = self.mirror.show(code, f"{user.pid}, {phase} story, dialogue {index + 1}")
-        if robot is not None:
-            seconds["robot_face"] = robot  # not part of the face's latency in the simulator
-        face = face_path(step, phase, index)
-        write_png(self.folder / face, image)
-        row["windows"] = len(enc.features)
-        row["perceived"] = enc.emotions
-        row["memory"] = state.memory.tolist()
-        row["mood"] = state.mood.tolist()
-        row["valence"] = state.valence
-        row["code"] = code.tolist()
-        row["face"] = str(face)
-        row["seconds"] = seconds
-        row["face_latency_s"] = seconds["affect"] + seconds["actor"] + seconds["render"]
-        if phase == "evaluation":  # the pre-trained actor's face for the same mood
-            base = baseline.act(state.mood)
-            head.set_expression(base)
-            base_face = face_path(step, phase, index, pretrained=True)
-            write_png(self.folder / base_face, head.render("front", *self.face_size))
-            row["baseline"] = {"code": base.tolist(), "face": str(base_face)}
-        return row
+        ratings, baseline = rate(self, take, felt, face, base, journal)
+        seconds["reward"] = time.perf_counter() - t
+        t = time.perf_counter()
+        if self.behaviour.learns and phase == "training" and ratings.reward is not None:
+            learn(m.agent, m.buffer, self.learner, felt, face, ratings.reward)
+        seconds["learn"] = time.perf_counter() - t
+        perceived = Perceived(len(enc.features), tuple(enc.emotions))
+        return DialogueRecord(take, perceived, felt, face, ratings, baseline, seconds)
 
-    def _skip(self, row: DialogueRow, reason: str) -> DialogueRow:
-        """Mark ``row`` skipped: it keeps the last face and mood, and has no ratings."""
+    def _skip(self, take: Take, reason: str) -> SkippedDialogue:
+        """A dialogue whose clip could not be used: the last face and mood, no ratings."""
         last: DialogueRow | None = self.rows[-1] if self.rows else None
-        zero = [0.0] * len(EMOTIONS)
+        zero = (0.0,) * len(EMOTIONS)
+        felt = Felt(
+            tuple(last["memory"]) if last else zero,
+            tuple(last["mood"]) if last else zero,
+            last["valence"] if last else 0,
+        )
         code = self._face()
-        row["status"] = "skipped"
-        row["error"] = reason
-        row["windows"] = 0
-        row["perceived"] = []
-        row["memory"] = last["memory"] if last else zero
-        row["mood"] = last["mood"] if last else zero
-        row["valence"] = last["valence"] if last else 0
-        row["code"] = code.tolist()
-        row["shown"] = self.oracle.judge("neutral", code)[2]
-        row["face"] = last["face"] if last else ""
-        row["reward"] = None
-        row["participant_rating"] = None
-        row["annotator_ratings"] = None
-        row["annotator_mean"] = None
-        row["baseline"] = None
-        row["seconds"] = {}
-        row["face_latency_s"] = None
-        return row
+        face = Face(tuple(code.tolist()), last["face"] if last else "")
+        return SkippedDialogue(take, reason, felt, face, self.oracle.judge("neutral", code)[2])

@@ -1,0 +1,163 @@
+"""The replay's one entry point: :func:`run_replay` (``nicosim replay`` is an adapter to it).
+
+It checks the config (:func:`~nicosim.replay.plan.plan_replay`), builds or finds the models in
+the cache, replays every participant's stories (:mod:`nicosim.replay.run`, in parallel worker
+processes), saves the config as ``OUT/settings.json`` and writes the figures, ``summary.json``
+and the pages (:mod:`nicosim.replay.report`)::
+
+    from nicosim.replay import ReplayConfig, run_replay
+
+    result = run_replay(Path("out"), ReplayConfig(participants=2))
+    print(result.page)
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Protocol
+
+from nicosim.display import ExpressionDisplay
+from nicosim.replay.conditions import FacePolicy
+from nicosim.replay.config import ReplayConfig, read_settings, write_settings
+from nicosim.replay.lock import hold_folder
+from nicosim.replay.log import SETTINGS_JSON, DialogueRow
+from nicosim.replay.models import Models, ensure_models
+from nicosim.replay.perception_cache import ClipEncoder
+from nicosim.replay.plan import ReplayPlan, plan_replay
+from nicosim.replay.raters import Rater
+from nicosim.replay.run import Running, check_out_folder, run_participants, synthetic_recordings
+from nicosim.replay.users import Recordings
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from affect.perception.encoder import Perception
+
+__all__ = ["LiveClips", "LivePage", "ReplayResult", "resumed_config", "run_replay"]
+
+
+class LiveClips(Recordings, ClipEncoder, Protocol):
+    """A live person's recordings: the session's clips, perceived as they were uploaded."""
+
+
+class LivePage(Protocol):
+    """The live participant's page (:class:`nicosim.study.participant.ParticipantPage`)."""
+
+    def recordings(self, perception: Perception) -> LiveClips:
+        """The person's recordings, perceived by ``perception`` (the replay's)."""
+        ...
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    """A finished replay."""
+
+    rows: dict[str, list[DialogueRow]]
+    """Every participant's log rows, by participant id."""
+    page: Path
+    """The summary page (``OUT/index.html``)."""
+    models: Models
+    seconds: dict[str, float]
+    """Wall time of the models' preparation and of the replay."""
+
+    @property
+    def skipped(self) -> list[DialogueRow]:
+        """The dialogues whose clip could not be used."""
+        return [r for rows in self.rows.values() for r in rows if r["status"] != "ok"]
+
+
+def resumed_config(out: Path) -> ReplayConfig:
+    """The config the replay in ``out`` was started with (for a resume).
+
+    Raises:
+        InvalidInput: no replay settings in ``out``.
+    """
+    from nicosim.errors import InvalidInput
+
+    saved = read_settings(out)
+    if saved is None:
+        raise InvalidInput(f"{out}: no replay to resume ({SETTINGS_JSON} is missing)")
+    return saved
+
+
+def run_replay(
+    out: Path,
+    config: ReplayConfig | ReplayPlan,
+    *,
+    resume: bool = False,
+    overwrite: bool = False,
+    workers: int = 2,
+    rater: Rater | None = None,
+    live: LivePage | None = None,
+    display: ExpressionDisplay | None = None,
+    face: FacePolicy | None = None,
+    progress: bool = True,
+    input_fn: Callable[[str], str] | None = None,
+) -> ReplayResult:
+    """Replay ``config`` into ``out``: every participant, then the figures and the pages.
+
+    Args:
+        out: the replay's folder (locked for the call; a caller may hold it already).
+        config: what to replay (or its plan, :func:`~nicosim.replay.plan.plan_replay`'s).
+        resume: continue the replay in ``out`` (to exactly the results of an uninterrupted
+            run); ``config`` must be the one it was started with (:func:`resumed_config`).
+        overwrite: delete a replay in ``out`` first.
+        workers: participants in parallel (the results do not depend on it).
+        rater: the person's rater for the ``web`` reward (one participant; the caller serves
+            their page).
+        live: the live participant's page (``config.live``), whose recordings are perceived
+            by the replay's perception once it is built.
+        display: NICO's physical face (or any display): every face is shown there too, the
+            participants one after another (the results are the same).
+        face: where NICO's face comes from instead of the condition's policy.
+        progress: progress bars.
+        input_fn: for the ``human`` reward, how answers are read (default :func:`input`).
+
+    Raises:
+        InvalidInput: a bad config, story, table or data set; a replay in ``out`` without
+            ``resume`` or ``overwrite``.
+        FolderInUse: another process replays into ``out``.
+        RatingStopped: a person's input ended before the last rating (every one given is kept).
+    """
+    from nicosim.replay.report import write_outputs
+
+    t0 = time.perf_counter()
+    plan = config if isinstance(config, ReplayPlan) else plan_replay(config)
+    check_out_folder(out, plan.users, resume, overwrite)  # before models are built
+    how = Running(resume, overwrite, workers, progress, display, rater, input_fn, face)
+    with hold_folder(out):
+        models = ensure_models(plan.cache, plan.models, progress=progress)
+        recordings, encoder = _recordings(plan, models, live)
+        t1 = time.perf_counter()
+        if not (resume and (out / SETTINGS_JSON).is_file()):  # before any dialogue: a kill
+            out.mkdir(parents=True, exist_ok=True)  # mid-replay leaves what --resume needs
+            write_settings(out, plan.config)
+        rows = run_participants(out, plan, models, recordings, how, encoder)
+        seconds = {
+            "models": round(t1 - t0, 1),
+            "replay": round(time.perf_counter() - t1, 1),
+            **{f"build_{k}": v for k, v in models.seconds.items()},
+        }
+        c = plan.config
+        page = write_outputs(out, rows, list(plan.users), plan.stories, models, c, plan.oracle,
+                             seconds, settings=c.described())  # fmt: skip
+    return ReplayResult(rows, page, models, seconds)
+
+
+def _recordings(
+    plan: ReplayPlan, models: Models, live: LivePage | None
+) -> tuple[Recordings, ClipEncoder | None]:
+    """The participants' clips (and, live, their encodings) once the models are there."""
+    if plan.config.live:
+        from affect.perception.encoder import Perception
+        from nicosim.errors import InvalidInput
+
+        if live is None:
+            raise InvalidInput("a live replay needs the participant's page (run_replay's live=)")
+        clips = live.recordings(Perception.load(models.perception))
+        return clips, clips
+    if plan.recordings is not None:
+        return plan.recordings, None
+    return synthetic_recordings(plan.cache, plan.models), None
