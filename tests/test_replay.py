@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import shutil
@@ -393,11 +394,11 @@ def test_missing_and_corrupt_clips_are_reported_and_the_story_goes_on(
     import shutil
 
     from affect.data import read_dataset
-    from affect.expression.appropriateness import AppropriatenessOracle
     from affect.media import read_audio, read_frames, write_mp4, write_wav
-    from nicosim.commands.replay import _stories
+    from nicosim.replay.config import ReplayConfig
     from nicosim.replay.models import ensure_models
-    from nicosim.replay.run import ReplayConfig, run_replay
+    from nicosim.replay.plan import plan_replay
+    from nicosim.replay.run import Running, run_participants
     from nicosim.replay.users import DatasetRecordings, default_participants
 
     # A RAVDESS-layout folder for actor 01 (clips taken from the perception's synthetic
@@ -414,24 +415,19 @@ def test_missing_and_corrupt_clips_are_reported_and_the_story_goes_on(
     write_wav(data / "03-01-04-01-01-01-01.wav", read_audio(sad, 48000), 48000)
     (data / "01-01-05-01-01-01-01.mp4").write_bytes(b"\x00not a video" * 100)
     index = read_dataset("ravdess", data.parent)
-    users = default_participants(1, actors=["01"])
-    ns = type("Args", (), {"training_story": None, "evaluation_story": None})()
-    ns.training_story = Path(setup["args"][setup["args"].index("--training-story") + 1])
-    ns.evaluation_story = Path(setup["args"][setup["args"].index("--evaluation-story") + 1])
-    a = setup["args"]
+    stories = {k: a[a.index(f"--{k.replace('_', '-')}") + 1] for k in ("training_story",
+               "evaluation_story")}  # fmt: skip
+    # The synthetic models, with this data set's one actor as the participant (a real replay
+    # on --data would hold them out of a perception trained on the others).
+    plan = dataclasses.replace(
+        plan_replay(ReplayConfig(participants=1, video=False, **stories)),
+        users=tuple(default_participants(1, actors=["01"])),
+    )
     models = ensure_models(Path(a[a.index("--cache") + 1]), tiny_models_config())
     assert all(v == 0.0 for v in models.seconds.values())  # the fixture's models, cached
     out = setup["root"] / "data_run"
-    rows = run_replay(
-        out,
-        users,
-        _stories(ns),
-        models,
-        ReplayConfig(video=False),
-        AppropriatenessOracle(),
-        DatasetRecordings(index),
-        progress=False,
-    )["P1"]
+    how = Running(progress=False)
+    rows = run_participants(out, plan, models, DatasetRecordings(index), how)["P1"]
     by = {r["expressed"]: r for r in rows}
     assert by["anger"]["status"] == "skipped"
     assert "01-01-05-01-01-01-01.mp4" in by["anger"]["error"]
