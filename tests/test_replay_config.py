@@ -115,7 +115,7 @@ def test_options_map_onto_fields_and_a_resume_refuses_a_contradiction_by_name() 
     # --live implies the web reward, one participant and no video, unless given otherwise.
     live = ReplayConfig.from_options({"live": True})
     assert (live.reward, live.participants, live.video) == ("web", 1, False)
-    with pytest.raises(InvalidInput, match="leave --participants out .* not --participants 2"):
+    with pytest.raises(InvalidInput, match=r"leave --participants out .* not --participants 2"):
         ReplayConfig.from_options({"live": True, "participants": 2})
 
 
@@ -137,8 +137,9 @@ def test_a_row_is_its_stages_in_the_logs_key_order() -> None:
     seconds = {"perception": 1.0, "affect": 0.25, "actor": 0.25, "render": 0.5}
     row = DialogueRecord(_take(), Perceived(2, ("anger", "neutral")), felt, face, ratings,
                          None, seconds).to_json()  # fmt: skip
-    assert list(row)[:12] == ["participant", "phase", "index", "step", "text", "portrayed",
-                              "expressed", "clip", "audio", "duration_s", "status", "error"]  # fmt: skip
+    head = ["participant", "phase", "index", "step", "text", "portrayed", "expressed", "clip",
+            "audio", "duration_s", "status", "error"]  # fmt: skip
+    assert list(row)[:12] == head
     assert list(row)[-7:] == ["shown", "reward", "participant_rating", "participant_answer",
                               "annotator_ratings", "annotator_mean", "baseline"]  # fmt: skip
     assert row["face_latency_s"] == 1.0 and row["perceived"] == ["anger", "neutral"]

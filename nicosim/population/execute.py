@@ -34,8 +34,8 @@ from nicosim.cluster import dask_client
 from nicosim.population.config import StudyConfig, StudyError
 from nicosim.population.population import draw_participants
 from nicosim.replay.log import LOG_JSONL, MOOD_PNG, DialogueRow, read_log
-from nicosim.replay.models import Models, default_cache, ensure_models
-from nicosim.replay.plan import plan_replay
+from nicosim.replay.models import Models, ensure_models
+from nicosim.replay.plan import cache_of, plan_replay
 from nicosim.replay.run import Job, run_job, run_key, synthetic_recordings
 from nicosim.replay.state import ParticipantState
 from nicosim.replay.users import SyntheticUser
@@ -183,13 +183,16 @@ def run_study(
     share_perception: bool = True,
     progress: bool = True,
 ) -> StudyResult:
-    """Run every unfinished replay of ``study`` into ``out`` on Dask; return all rows."""
+    """Run every unfinished replay of ``study`` into ``out`` on Dask; return all rows.
+
+    ``cache`` is the models cache (default: the study's replay's, else
+    :func:`~nicosim.replay.models.default_cache`)."""
     from distributed import as_completed
     from tqdm import tqdm
 
     t0 = time.perf_counter()
     _check_design(out, study)
-    cache = cache or default_cache()
+    cache = cache or cache_of(study.replay)
     models = ensure_models(cache, study.models)
     specs = plan_study(out, study, models, cache, share_perception=share_perception)
     todo = [s for s in specs if not s.finished()]

@@ -101,16 +101,15 @@ def run_replay(
     Args:
         out: the replay's folder (locked for the call; a caller may hold it already).
         config: what to replay (or its plan, :func:`~nicosim.replay.plan.plan_replay`'s).
-        resume: continue the replay in ``out`` (to exactly the results of an uninterrupted
-            run); ``config`` must be the one it was started with (:func:`resumed_config`).
+        resume: continue the replay in ``out`` (to an uninterrupted run's results) with the
+            config it was started with (:func:`resumed_config`).
         overwrite: delete a replay in ``out`` first.
         workers: participants in parallel (the results do not depend on it).
         rater: the person's rater for the ``web`` reward (one participant; the caller serves
             their page).
         live: the live participant's page (``config.live``), whose recordings are perceived
             by the replay's perception once it is built.
-        display: NICO's physical face (or any display): every face is shown there too, the
-            participants one after another (the results are the same).
+        display: NICO's physical face (or any display) shows every face too.
         face: where NICO's face comes from instead of the condition's policy.
         progress: progress bars.
         input_fn: for the ``human`` reward, how answers are read (default :func:`input`).
@@ -140,9 +139,8 @@ def run_replay(
             "replay": round(time.perf_counter() - t1, 1),
             **{f"build_{k}": v for k, v in models.seconds.items()},
         }
-        c = plan.config
-        page = write_outputs(out, rows, list(plan.users), plan.stories, models, c, plan.oracle,
-                             seconds, settings=c.described())  # fmt: skip
+        page = write_outputs(out, rows, list(plan.users), plan.stories, models, plan.config,
+                             plan.oracle, seconds)  # fmt: skip
     return ReplayResult(rows, page, models, seconds)
 
 

@@ -34,6 +34,7 @@ import os
 import shutil
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final
@@ -251,6 +252,30 @@ def _check_loadable(mccnn: Path, gwr: Path, agent: Path) -> None:
             ) from None
 
 
+def _build(
+    cache: Path, name: str, folder: Path | None, path: Path, build: Callable[[], None]
+) -> float:
+    """Build one model unless it is complete in the cache (waiting for another replay that
+    builds it); return the build's seconds (0 when it came from the cache)."""
+    if _complete(folder, path):
+        return 0.0
+    what = f"the {name} model into {path.parent}"
+    with build_lock(cache / f".{(folder or path).name}.lock", what):
+        if _complete(folder, path):  # another replay built it while this one waited
+            print(f"nicosim replay: using {what}, built by another replay", file=sys.stderr)
+            return 0.0
+        print(f"nicosim replay: building {what}", file=sys.stderr)
+        t = time.perf_counter()
+        if folder is not None:  # what a killed build left: never taken for a model
+            shutil.rmtree(folder, ignore_errors=True)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        build()
+        seconds = round(time.perf_counter() - t, 2)
+        if folder is not None:
+            write_json(folder / COMPLETE_JSON, {"model": name, "seconds": seconds})
+    return seconds
+
+
 def ensure_models(cache: Path, cfg: ModelsConfig, *, progress: bool = True) -> Models:
     """Build whatever is missing from ``cache`` (progress bars unless not ``progress``)."""
     perception = cache / f"perception-{cfg.key(*PERCEPTION_FIELDS)}"
@@ -277,25 +302,9 @@ def ensure_models(cache: Path, cfg: ModelsConfig, *, progress: bool = True) -> M
             lambda: _train_expression(expression, cfg, progress),
         ),
     )
-    seconds: dict[str, float] = {}
-    for name, folder, path, build in steps:
-        seconds[name] = 0.0
-        if _complete(folder, path):
-            continue
-        what = f"the {name} model into {path.parent}"
-        with build_lock(cache / f".{(folder or path).name}.lock", what):
-            if _complete(folder, path):  # another replay built it while this one waited
-                print(f"nicosim replay: using {what}, built by another replay", file=sys.stderr)
-                continue
-            print(f"nicosim replay: building {what}", file=sys.stderr)
-            t = time.perf_counter()
-            if folder is not None:  # what a killed build left: never taken for a model
-                shutil.rmtree(folder, ignore_errors=True)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            build()
-            seconds[name] = round(time.perf_counter() - t, 2)
-            if folder is not None:
-                write_json(folder / COMPLETE_JSON, {"model": name, "seconds": seconds[name]})
+    seconds = {
+        name: _build(cache, name, folder, path, build) for name, folder, path, build in steps
+    }
     _check_loadable(perception / "mccnn.pt", gwr_path, expression / "agent.pt")
     metrics_file = perception / "metrics.json"
     metrics = json.loads(metrics_file.read_text()) if metrics_file.is_file() else {}

@@ -169,6 +169,35 @@ def _participant_section(
     return [*lines, "Evaluation story:", "", *_table(header, table), ""]
 
 
+def _headline(o: Mapping[str, Any], ro: Mapping[str, Any]) -> list[str]:
+    """The headline section: appropriateness before and after, kappa, skipped dialogues."""
+    lines = ["## Headline", ""]
+    lines += _table(
+        ["evaluation story, fraction appropriate", "pre-trained actor", "online-trained actor"],
+        [
+            ("participant", o["baseline_appropriateness"], o["appropriateness"]),
+            (
+                "mean annotator",
+                o["baseline_annotator_appropriateness"],
+                o["annotator_appropriateness"],
+            ),
+            *(
+                [("mean real annotator", ro["baseline_appropriateness"], ro["appropriateness"])]
+                if ro
+                else []
+            ),
+        ],
+    )
+    lines += ["", f"Change after online training (participant): {_fmt(o['improvement'])}; "]
+    lines[-1] += f"Cohen's kappa, participant vs mean annotator: {_fmt(o['kappa'])}; "
+    lines[-1] += f"skipped dialogues: {o['skipped']}"
+    lines[-1] += " (listed below)." if o["skipped"] else "."
+    if ro:
+        lines[-1] += f" Real annotators: kappa {_fmt(ro['kappa'])}, Fleiss' kappa "
+        lines[-1] += f"{_fmt(ro['fleiss_kappa'])} (details in {INDEX_HTML})."
+    return lines
+
+
 def write_summary_page(
     out_dir: str | os.PathLike[str],
     rows_by_participant: Mapping[str, Sequence[DialogueRow]],
@@ -201,30 +230,7 @@ def write_summary_page(
         "",
     ]
     lines += ["## What was run", "", *_table(["setting", "value"], _what_was_run(extra)), ""]
-    lines += ["## Headline", ""]
-    lines += _table(
-        ["evaluation story, fraction appropriate", "pre-trained actor", "online-trained actor"],
-        [
-            ("participant", o["baseline_appropriateness"], o["appropriateness"]),
-            (
-                "mean annotator",
-                o["baseline_annotator_appropriateness"],
-                o["annotator_appropriateness"],
-            ),
-            *(
-                [("mean real annotator", ro["baseline_appropriateness"], ro["appropriateness"])]
-                if ro
-                else []
-            ),
-        ],
-    )
-    lines += ["", f"Change after online training (participant): {_fmt(o['improvement'])}; "]
-    lines[-1] += f"Cohen's kappa, participant vs mean annotator: {_fmt(o['kappa'])}; "
-    lines[-1] += f"skipped dialogues: {o['skipped']}"
-    lines[-1] += " (listed below)." if o["skipped"] else "."
-    if ro:
-        lines[-1] += f" Real annotators: kappa {_fmt(ro['kappa'])}, Fleiss' kappa "
-        lines[-1] += f"{_fmt(ro['fleiss_kappa'])} (details in {INDEX_HTML})."
+    lines += _headline(o, ro)
     lines += ["", _link(out, APPROPRIATENESS_PNG, "appropriateness", image=True), ""]
     lines += [_link(out, MOOD_GRID_PNG, "mood of every participant", image=True), ""]
     lines += _skipped_section(rows_by_participant)
@@ -245,18 +251,16 @@ def write_outputs(
     cfg: ReplayConfig,
     oracle: AppropriatenessOracle,
     seconds: dict[str, float],
-    *,
-    settings: Sequence[tuple[str, str, Any]] = (),
 ) -> Path:
     """Write the figures, ``summary.json``, ``index.md`` and ``index.html``; print the headline;
     return the HTML page.
 
-    ``settings`` are the options the replay ran with, as (option, what it is, value): they go
-    into ``summary.json`` (``settings``, by option) and the pages' "What was run" table.
+    Every setting of ``cfg``, by option (:meth:`ReplayConfig.described`), goes into
+    ``summary.json`` (``settings``) and the pages' "What was run" table.
     """
     summary = evaluation_summary(rows_by)
     timing = timing_summary(rows_by)
-    kappa = summary.get("overall", {}).get("kappa")
+    settings = cfg.described()
     plot_mood_grid(rows_by, out / MOOD_GRID_PNG)
     built = provenance()
     extra: dict[str, Any] = {
@@ -265,9 +269,7 @@ def write_outputs(
         **{f"{option} ({words})": value for option, words, value in settings},
         "participants": {u.pid: f"actor {u.actor}: {u.profile.description}" for u in users},
         "stories": {s.title: f"{len(s)} dialogues, {s.seconds:.1f} s" for s in stories},
-        **({} if settings else {"reward": cfg.reward, "seed": cfg.seed}),
         "online learning": {k.replace("_", " "): v for k, v in asdict(cfg.learner).items()},
-        **({} if settings else {"annotators": cfg.annotators}),
         "models": {
             "perception": str(models.perception),
             "perception (held-out actors; real face: the astronaut clip)": models.metrics,
@@ -289,15 +291,19 @@ def write_outputs(
         "run": extra,
     }
     page = _write_pages(out, rows_by, doc)
+    _print_headline(summary, timing)
+    return page
+
+
+def _print_headline(summary: Mapping[str, Any], timing: Mapping[str, Any]) -> None:
     overall = summary.get("overall", {})
     print(
         "evaluation appropriateness (participants): pre-trained "
         f"{rounded(overall.get('baseline_appropriateness'))}, after online training "
-        f"{rounded(overall.get('appropriateness'))}; kappa {rounded(kappa)}; realtime factor "
-        f"{rounded(timing.get('realtime_factor'))}",
+        f"{rounded(overall.get('appropriateness'))}; kappa {rounded(overall.get('kappa'))}; "
+        f"realtime factor {rounded(timing.get('realtime_factor'))}",
         file=sys.stderr,
     )
-    return page
 
 
 def _write_pages(
