@@ -29,7 +29,7 @@ from affect.expression.rewards import RatingStopped, RewardSourceError
 from affect.io import atomic_write
 from affect.types import FloatArray
 
-__all__ = ["ANSWERS", "HumanReward", "Rating", "ask_answer"]
+__all__ = ["ANSWERS", "HumanReward", "Rating", "TerminalRater", "ask_answer"]
 
 ANSWERS: Final[dict[str, str]] = {
     "y": "yes",
@@ -79,7 +79,51 @@ class Rating:
         return cls(doc["appropriate"], doc["reward"], doc["answer"])
 
 
-class HumanReward:
+class TerminalRater:
+    """A person at the terminal: shown what to rate, asked yes, no or skip until they answer.
+
+    The one terminal rater: :class:`HumanReward` (the expression training's reward source)
+    and the replay's participant (:class:`nicosim.replay.raters.HumanParticipant`) are it,
+    with what each shows.
+
+    Args:
+        input_fn: reads one answer given a prompt; raises ``EOFError`` at the end of input.
+        stream: where the context is printed (default: stdout).
+        rewards: the reward of each answer (a skip has none).
+        introduction: printed before the first question (None: nothing).
+    """
+
+    def __init__(
+        self,
+        input_fn: Callable[[str], str] = input,
+        stream: TextIO | None = None,
+        rewards: dict[str, float] | None = None,
+        introduction: str | None = None,
+    ) -> None:
+        self.input_fn = input_fn
+        self.stream = stream
+        self.rewards = dict(rewards) if rewards is not None else {"yes": 1.0, "no": 0.0}
+        self._introduction = introduction
+
+    def _print(self, text: str) -> None:
+        print(text, file=self.stream or sys.stdout, flush=True)
+
+    def ask_rating(self, context: str, question: str, **face: Any) -> Rating:
+        """Print ``context``, ask ``question`` until the answer is yes, no or skip.
+
+        Raises:
+            RatingStopped: at the end of input (every answer given before is kept).
+        """
+        if self._introduction is not None:
+            self._print(self._introduction)
+            self._introduction = None
+        self._print(context)
+        return Rating.of_answer(
+            ask_answer(self.input_fn, self._print, question), self.rewards, **face
+        )
+
+
+class HumanReward(TerminalRater):
     """Reward source that asks a person in the terminal.
 
     Args:
@@ -106,18 +150,13 @@ class HumanReward:
     ) -> None:
         if not (0.0 <= no_reward <= 1.0 and 0.0 <= yes_reward <= 1.0):
             raise ValueError("human rewards must be in [0, 1]")
+        super().__init__(input_fn, stream, {"yes": float(yes_reward), "no": float(no_reward)})
         self.render_fn = render_fn
         self.out_dir = Path(out_dir)
-        self.input_fn = input_fn
-        self.stream = stream
-        self.rewards = {"yes": float(yes_reward), "no": float(no_reward)}
         self.ratings: list[Rating] = []
         # Continue the numbering of an earlier session's images instead of overwriting them.
         taken = [int(f.stem[5:]) for f in self.out_dir.glob("face_*.png") if f.stem[5:].isdigit()]
         self._next = max(taken, default=0) + 1
-
-    def _print(self, text: str) -> None:
-        print(text, file=self.stream or sys.stdout, flush=True)
 
     def _save_face(self, code: FloatArray) -> Path:
         try:
@@ -136,20 +175,15 @@ class HumanReward:
             fh.write(png)
         return path
 
-    def ask(self) -> str:
-        """Ask until the answer is yes, no or skip; raise :class:`RatingStopped` at end of input."""
-        return ask_answer(
-            self.input_fn, self._print, "Is this expression appropriate for the mood? [y/n/s] "
-        )
-
     def rate(self, mood: npt.ArrayLike, code: npt.ArrayLike) -> float | None:
         """Show the face and the mood, ask, and return the reward (None for skip)."""
         m = validate_mood(mood)
         c = validate_code(code)
         image = self._save_face(c)
-        self._print(f"\nface {len(self.ratings) + 1} of this session: {image}")
-        self._print(f"robot's mood: {describe_mood(m)}")
-        rating = Rating.of_answer(self.ask(), self.rewards, mood=m, code=c, image=image)
+        context = f"\nface {len(self.ratings) + 1} of this session: {image}\n"
+        context += f"robot's mood: {describe_mood(m)}"
+        question = "Is this expression appropriate for the mood? [y/n/s] "
+        rating = self.ask_rating(context, question, mood=m, code=c, image=image)
         self.ratings.append(rating)
         return rating.reward
 

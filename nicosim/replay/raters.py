@@ -12,7 +12,6 @@ in every run and after a resume.
 
 from __future__ import annotations
 
-import sys
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -22,7 +21,7 @@ import numpy as np
 
 from affect.emotions import EMOTIONS
 from affect.expression.appropriateness import AppropriatenessOracle
-from affect.expression.human import Rating, ask_answer
+from affect.expression.human import Rating, TerminalRater
 from affect.expression.moods import describe_mood
 
 __all__ = [
@@ -125,7 +124,7 @@ class ScriptedParticipant:
         """Nothing is journaled for a script."""
 
 
-class HumanParticipant:
+class HumanParticipant(TerminalRater):
     """A person at the terminal rates each response: yes (reward 1), no (0) or skip.
 
     Args:
@@ -138,12 +137,7 @@ class HumanParticipant:
     def __init__(
         self, input_fn: Callable[[str], str] = input, stream: TextIO | None = None
     ) -> None:
-        self.input_fn = input_fn
-        self.stream = stream
-        self._introduced = False
-
-    def _print(self, text: str) -> None:
-        print(text, file=self.stream or sys.stdout, flush=True)
+        super().__init__(input_fn, stream, introduction=_INTRODUCTION)
 
     def rate(self, intended: str, code: np.ndarray, **context: object) -> Rating:
         """Show the dialogue, the face's file and the mood; ask until yes, no or skip.
@@ -152,23 +146,20 @@ class HumanParticipant:
             RatingStopped: at the end of input (every answer given before is kept).
         """
         mood = np.asarray(context.get("mood"), dtype=np.float32)
-        if not self._introduced:
-            self._introduced = True
-            self._print(
-                "Rate each of NICO's faces as a response to what was said: y (yes) = "
-                "appropriate, NICO learns from it as reward 1; n (no) = not appropriate, "
-                "reward 0; s (skip) = no rating, nothing is learnt. Every answer is saved at "
-                "once; end the input (Ctrl-D) to stop, and --resume to go on later."
-            )
-        self._print(
+        shown = (
             f'\n{context.get("header", "")}\n  "{context.get("text", "")}" '
             f"(portrays {intended})\n  NICO's face: {context.get('face', '?')}\n"
             f"  NICO's mood: {describe_mood(mood)}"
         )
-        answer = ask_answer(
-            self.input_fn, self._print, "Was NICO's expression appropriate? [y/n/s] "
-        )
-        return Rating.of_answer(answer, {"yes": 1.0, "no": 0.0})
+        return self.ask_rating(shown, "Was NICO's expression appropriate? [y/n/s] ")
 
     def kept(self) -> None:
         """The answer is on disk: nothing to tell at the terminal."""
+
+
+_INTRODUCTION = (
+    "Rate each of NICO's faces as a response to what was said: y (yes) = appropriate, NICO "
+    "learns from it as reward 1; n (no) = not appropriate, reward 0; s (skip) = no rating, "
+    "nothing is learnt. Every answer is saved at once; end the input (Ctrl-D) to stop, and "
+    "--resume to go on later."
+)
