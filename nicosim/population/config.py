@@ -26,6 +26,9 @@ A study file is TOML (every key optional; the defaults are those of :class:`Stud
     actors = 16
     expression_episodes = 1000
 
+The keys from ``participants`` to ``evaluation_story`` and the ``[models]`` table are the
+runs' :class:`~nicosim.replay.config.ReplayConfig` (:attr:`StudyConfig.replay`; the learner's
+two keys are its ``learner``'s): a study's run is that replay with a condition and a seed.
 A bad file stops with :class:`StudyError` naming the file, the key and what was expected.
 """
 
