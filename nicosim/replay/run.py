@@ -1,11 +1,12 @@
 """Story replay: synthetic participants tell NICO stories, and their ratings close the loop.
 
-:func:`run_replay` reproduces the paper's user study (section III-B) in simulation: each
-participant tells the 21-dialogue training story, during which NICO learns online from their
-ratings, then the 10-dialogue evaluation story, rated by them and by ten annotators. The models
-it needs come from the cache (:mod:`nicosim.replay.models`, built on first use); each
-participant runs in a :class:`~nicosim.replay.session.Session`, in parallel worker processes
-when ``workers`` > 1 (participants are independent, so the results do not depend on it).
+:func:`run_participants` (called by :func:`nicosim.replay.run_replay`) reproduces the paper's
+user study (section III-B) in simulation: each participant tells the 21-dialogue training
+story, during which NICO learns online from their ratings, then the 10-dialogue evaluation
+story, rated by them and by ten annotators. Each participant is a :class:`Job`, run in a
+:class:`~nicosim.replay.session.Session`, in parallel worker processes when ``workers`` > 1
+(participants are independent, so the results do not depend on it); a study submits the jobs
+itself (:mod:`nicosim.population.execute`).
 
 ``OUT/`` receives (the names are in :mod:`nicosim.replay.log`), per participant
 ``OUT/<pid>/``: ``log.jsonl`` (every dialogue), ``faces/``
