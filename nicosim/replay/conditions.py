@@ -34,7 +34,7 @@ import numpy as np
 import numpy.typing as npt
 
 if TYPE_CHECKING:
-    from affect.intrinsic import AffectState
+    from affect.intrinsic import AffectState, IntrinsicConfig
     from affect.perception.encoder import Encoding
 
 __all__ = [
@@ -150,6 +150,15 @@ class Behaviour:
     """The actor learns online from the ratings (and explores in the training story)."""
     feels: bool = True
     """NICO has a memory and a mood (False: the dialogue's perceived distribution instead)."""
+
+    def intrinsic(self) -> IntrinsicConfig | None:
+        """The memory's and the mood's settings (None: the model's own).
+
+        Without modulation each winner reaches the mood once, whatever the memory holds.
+        """
+        from affect.intrinsic import IntrinsicConfig
+
+        return None if self.modulation else IntrinsicConfig(copies=1)
 
 
 BEHAVIOURS: Final[dict[Condition, Behaviour]] = {

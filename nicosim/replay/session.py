@@ -33,7 +33,7 @@ from affect.expression.appropriateness import AppropriatenessOracle
 from affect.expression.ddpg import DDPG
 from affect.expression.layout import preset
 from affect.expression.replay_buffer import ReplayBuffer
-from affect.intrinsic import AffectState, IntrinsicConfig, IntrinsicEmotions, PerceptionMemory
+from affect.intrinsic import AffectState, IntrinsicEmotions, PerceptionMemory
 from affect.media import MediaError
 from affect.perception.encoder import Encoding, Perception
 from affect.perception.faces import NoFaceError
@@ -136,8 +136,7 @@ class Session:
         self.rows = []
         agent = DDPG.load(self.pretrained)
         seed = [self.user.seed, int(self.user.pid.lstrip("P") or 0)]
-        # No modulation: each winner reaches the mood once, whatever the memory holds.
-        config = None if self.behaviour.modulation else IntrinsicConfig(copies=1)
+        config = self.behaviour.intrinsic()
         intrinsic = EmpathyChain(self.perception, self.perception_gwr, agent, config).new_user(
             np.random.default_rng(seed)
         )
