@@ -14,10 +14,10 @@ changed setting builds a new one and never overwrites another:
 * ``expression-<key>/``: what :func:`nicosim.training.expression.train_expression` writes: the
   DDPG actor pre-trained with the symmetry reward (paper, section III-A), ``agent.pt``.
 
-On synthetic actors the perception's key also holds the actors' drawing version
-(:data:`affect.data.synthetic.DRAWING`), as does ``participants-v3-<key>/``, the synthetic
-participants' recordings (:func:`nicosim.replay.run.synthetic_recordings`): a redrawing is
-never served from a cache of the faces drawn before.
+Every key holds :data:`CACHE_VERSION` and, on synthetic actors, their drawing version
+(:data:`affect.data.synthetic.DRAWING`), as does ``participants-<key>/``, the synthetic
+participants' recordings (:func:`nicosim.replay.run.synthetic_recordings`): a cache of an
+earlier version, or of faces drawn before, is never served; it is built again beside it.
 
 The cache defaults to ``$NICOSIM_CACHE``, else ``$XDG_CACHE_HOME/nicosim``, else
 ``~/.cache/nicosim``. Every file in it is written atomically, and a model's folder counts
@@ -34,6 +34,7 @@ import os
 import shutil
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final
@@ -46,7 +47,19 @@ from nicosim.replay.lock import build_lock
 if TYPE_CHECKING:
     from affect.perception.mccnn import VisionName
 
-__all__ = ["VISION_CHANNELS", "Models", "ModelsConfig", "default_cache", "ensure_models"]
+__all__ = [
+    "CACHE_VERSION",
+    "VISION_CHANNELS",
+    "Models",
+    "ModelsConfig",
+    "default_cache",
+    "ensure_models",
+]
+
+CACHE_VERSION: Final = 4
+"""The version of everything the models cache holds, in every key: bumped whenever a model or
+a recording built from the same settings would differ, or a folder's layout changes, so an old
+entry is rebuilt, never reused (4: one version for every entry)."""
 
 VISION_CHANNELS: Final[tuple[VisionName, ...]] = ("paper", "fer2013")
 """The perception's vision channels (:data:`affect.perception.mccnn.VISIONS`, named here so
@@ -101,42 +114,33 @@ class ModelsConfig:
                 f"vision = {self.vision!r}: expected one of {', '.join(VISION_CHANNELS)}"
             )
 
-    def key(self, *fields: str, drawing: bool = False) -> str:
-        """Digest of the named fields (all when none): the cache folder's suffix.
-
-        With ``drawing``, the synthetic actors' drawing version (:data:`DRAWING`) joins them when
-        the data are synthetic: what is rendered from or trained on those clips is redone after
-        a redrawing (real data sets' keys stay as they were)."""
+    def key(self, *fields: str) -> str:
+        """Digest of the named fields (all when none) and :data:`CACHE_VERSION`: the cache
+        folder's suffix. On synthetic data the actors' drawing version (:data:`DRAWING`) joins
+        them: what is rendered from or trained on those clips is redone after a redrawing."""
         d = asdict(self)
         picked: dict[str, Any] = {k: d[k] for k in (fields or tuple(d))}
-        if drawing and self.dataset == "synthetic" and DRAWING > 1:
+        picked["cache_version"] = CACHE_VERSION
+        if self.dataset == "synthetic":
             picked["drawing"] = DRAWING
         return hashlib.sha256(json.dumps(picked, sort_keys=True).encode()).hexdigest()[:12]
 
 
-_PERCEPTION_FIELDS = (
+PERCEPTION_FIELDS: Final = (
     "seed",
     "dataset",
     "data",
+    "held_out",
     "actors",
     "statements",
     "difficulty",
     "detector",
+    "vision",
     "epochs_vision",
     "epochs_audio",
     "epochs_joint",
 )
-
-
-def perception_fields(cfg: ModelsConfig) -> tuple[str, ...]:
-    """The fields the perception's cache folder is named by. Held-out actors join them only
-    when there are some, the vision channel only when it is not the paper's (the only one
-    before it was an option): older caches keep their names."""
-    return (
-        _PERCEPTION_FIELDS
-        + (("held_out",) if cfg.held_out else ())
-        + (("vision",) if cfg.vision != "paper" else ())
-    )
+"""The fields the perception's cache folder is named by (the GWR's adds ``gwr_epochs``)."""
 
 
 @dataclass(frozen=True)
@@ -220,16 +224,11 @@ def _train_expression(folder: Path, cfg: ModelsConfig, progress: bool) -> None:
 
 COMPLETE_JSON: Final = "complete.json"
 """Written last into a model's folder: a folder without it is an unfinished build."""
-_LAST_FILE = {"perception": "confusion_matrix.png", "expression": "reward_curve.png"}
-"""The last file a build wrote before :data:`COMPLETE_JSON` existed (older caches)."""
 
 
 def _complete(folder: Path | None, path: Path) -> bool:
     """Whether a model was built to the end (a single file is written atomically)."""
-    if folder is None:
-        return path.is_file()
-    legacy = folder / _LAST_FILE[folder.name.split("-")[0]]
-    return path.is_file() and ((folder / COMPLETE_JSON).is_file() or legacy.is_file())
+    return path.is_file() and (folder is None or (folder / COMPLETE_JSON).is_file())
 
 
 def _check_loadable(mccnn: Path, gwr: Path, agent: Path) -> None:
@@ -253,11 +252,34 @@ def _check_loadable(mccnn: Path, gwr: Path, agent: Path) -> None:
             ) from None
 
 
+def _build(
+    cache: Path, name: str, folder: Path | None, path: Path, build: Callable[[], None]
+) -> float:
+    """Build one model unless it is complete in the cache (waiting for another replay that
+    builds it); return the build's seconds (0 when it came from the cache)."""
+    if _complete(folder, path):
+        return 0.0
+    what = f"the {name} model into {path.parent}"
+    with build_lock(cache / f".{(folder or path).name}.lock", what):
+        if _complete(folder, path):  # another replay built it while this one waited
+            print(f"nicosim replay: using {what}, built by another replay", file=sys.stderr)
+            return 0.0
+        print(f"nicosim replay: building {what}", file=sys.stderr)
+        t = time.perf_counter()
+        if folder is not None:  # what a killed build left: never taken for a model
+            shutil.rmtree(folder, ignore_errors=True)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        build()
+        seconds = round(time.perf_counter() - t, 2)
+        if folder is not None:
+            write_json(folder / COMPLETE_JSON, {"model": name, "seconds": seconds})
+    return seconds
+
+
 def ensure_models(cache: Path, cfg: ModelsConfig, *, progress: bool = True) -> Models:
     """Build whatever is missing from ``cache`` (progress bars unless not ``progress``)."""
-    fields = perception_fields(cfg)
-    perception = cache / f"perception-{cfg.key(*fields, drawing=True)}"
-    gwr_key = cfg.key(*fields, "gwr_epochs", drawing=True)
+    perception = cache / f"perception-{cfg.key(*PERCEPTION_FIELDS)}"
+    gwr_key = cfg.key(*PERCEPTION_FIELDS, "gwr_epochs")
     expression = cache / f"expression-{cfg.key('seed', 'expression_episodes')}"
     gwr_path = perception / f"perception_gwr-{gwr_key}.npz"
     steps = (
@@ -280,25 +302,9 @@ def ensure_models(cache: Path, cfg: ModelsConfig, *, progress: bool = True) -> M
             lambda: _train_expression(expression, cfg, progress),
         ),
     )
-    seconds: dict[str, float] = {}
-    for name, folder, path, build in steps:
-        seconds[name] = 0.0
-        if _complete(folder, path):
-            continue
-        what = f"the {name} model into {path.parent}"
-        with build_lock(cache / f".{(folder or path).name}.lock", what):
-            if _complete(folder, path):  # another replay built it while this one waited
-                print(f"nicosim replay: using {what}, built by another replay", file=sys.stderr)
-                continue
-            print(f"nicosim replay: building {what}", file=sys.stderr)
-            t = time.perf_counter()
-            if folder is not None:  # what a killed build left: never taken for a model
-                shutil.rmtree(folder, ignore_errors=True)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            build()
-            seconds[name] = round(time.perf_counter() - t, 2)
-            if folder is not None:
-                write_json(folder / COMPLETE_JSON, {"model": name, "seconds": seconds[name]})
+    seconds = {
+        name: _build(cache, name, folder, path, build) for name, folder, path, build in steps
+    }
     _check_loadable(perception / "mccnn.pt", gwr_path, expression / "agent.pt")
     metrics_file = perception / "metrics.json"
     metrics = json.loads(metrics_file.read_text()) if metrics_file.is_file() else {}

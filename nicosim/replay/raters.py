@@ -12,36 +12,51 @@ in every run and after a resume.
 
 from __future__ import annotations
 
-import sys
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TextIO
+from typing import Any, Protocol, TextIO
 
 import numpy as np
 
 from affect.emotions import EMOTIONS
 from affect.expression.appropriateness import AppropriatenessOracle
-from affect.expression.human import ask_answer
+from affect.expression.human import Rating, TerminalRater
 from affect.expression.moods import describe_mood
 
-__all__ = ["PERSONS", "AnnotatorPanel", "HumanParticipant", "Rating", "ScriptedParticipant"]
+__all__ = [
+    "PERSONS",
+    "AnnotatorPanel",
+    "HumanParticipant",
+    "Rater",
+    "Rating",
+    "ScriptedParticipant",
+]
 
 PERSONS = ("human", "web")
 """Names of the raters that are people (at the terminal, in the browser): their answers are
 journaled, and they rate the two evaluation faces blind."""
 
 
-@dataclass(frozen=True)
-class Rating:
-    """A participant's rating of one response."""
+class Rater(Protocol):
+    """Who rates NICO's faces for the participant: their script, a person at the terminal
+    (:class:`HumanParticipant`), or a person in the browser
+    (:class:`nicosim.study.participant.WebParticipant`)."""
 
-    appropriate: bool | None
-    """Their yes/no (None: skipped)."""
-    reward: float | None
-    """The learner's reward (None: not stored)."""
-    answer: str
-    """``yes``, ``no``, ``skip``, or ``scripted``."""
+    @property
+    def name(self) -> str:
+        """``scripted``, or one of :data:`PERSONS`."""
+        ...
+
+    def rate(self, intended: str, code: np.ndarray, **context: Any) -> Rating:
+        """The rating of face ``code`` after a dialogue portraying ``intended``; ``context``:
+        the dialogue's ``mood``, ``text``, ``face`` (its image), ``header``, ``step``,
+        ``phase`` and ``index``."""
+        ...
+
+    def kept(self) -> None:
+        """Told once a person's answer is journaled (a page then says it was received)."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -105,8 +120,11 @@ class ScriptedParticipant:
         ok, score, _ = self.oracle.judge(intended, code)
         return Rating(ok, score, "scripted")
 
+    def kept(self) -> None:
+        """Nothing is journaled for a script."""
 
-class HumanParticipant:
+
+class HumanParticipant(TerminalRater):
     """A person at the terminal rates each response: yes (reward 1), no (0) or skip.
 
     Args:
@@ -119,12 +137,7 @@ class HumanParticipant:
     def __init__(
         self, input_fn: Callable[[str], str] = input, stream: TextIO | None = None
     ) -> None:
-        self.input_fn = input_fn
-        self.stream = stream
-        self._introduced = False
-
-    def _print(self, text: str) -> None:
-        print(text, file=self.stream or sys.stdout, flush=True)
+        super().__init__(input_fn, stream, introduction=_INTRODUCTION)
 
     def rate(self, intended: str, code: np.ndarray, **context: object) -> Rating:
         """Show the dialogue, the face's file and the mood; ask until yes, no or skip.
@@ -133,21 +146,20 @@ class HumanParticipant:
             RatingStopped: at the end of input (every answer given before is kept).
         """
         mood = np.asarray(context.get("mood"), dtype=np.float32)
-        if not self._introduced:
-            self._introduced = True
-            self._print(
-                "Rate each of NICO's faces as a response to what was said: y (yes) = "
-                "appropriate, NICO learns from it as reward 1; n (no) = not appropriate, "
-                "reward 0; s (skip) = no rating, nothing is learnt. Every answer is saved at "
-                "once; end the input (Ctrl-D) to stop, and --resume to go on later."
-            )
-        self._print(
+        shown = (
             f'\n{context.get("header", "")}\n  "{context.get("text", "")}" '
             f"(portrays {intended})\n  NICO's face: {context.get('face', '?')}\n"
             f"  NICO's mood: {describe_mood(mood)}"
         )
-        answer = ask_answer(
-            self.input_fn, self._print, "Was NICO's expression appropriate? [y/n/s] "
-        )
-        reward = {"yes": 1.0, "no": 0.0}.get(answer)
-        return Rating(None if reward is None else reward == 1.0, reward, answer)
+        return self.ask_rating(shown, "Was NICO's expression appropriate? [y/n/s] ")
+
+    def kept(self) -> None:
+        """The answer is on disk: nothing to tell at the terminal."""
+
+
+_INTRODUCTION = (
+    "Rate each of NICO's faces as a response to what was said: y (yes) = appropriate, NICO "
+    "learns from it as reward 1; n (no) = not appropriate, reward 0; s (skip) = no rating, "
+    "nothing is learnt. Every answer is saved at once; end the input (Ctrl-D) to stop, and "
+    "--resume to go on later."
+)

@@ -25,6 +25,7 @@ from typing import Any
 from affect.errors import InvalidInput
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.io import atomic_write, write_json
+from nicosim.replay.config import ReplayConfig
 from nicosim.replay.figures import plot_appropriateness, plot_mood_grid
 from nicosim.replay.log import (
     APPROPRIATENESS_PNG,
@@ -39,12 +40,11 @@ from nicosim.replay.log import (
     DialogueRow,
 )
 from nicosim.replay.models import Models
-from nicosim.replay.run import ReplayConfig
 from nicosim.replay.story import Story
 from nicosim.replay.summary import evaluation_summary, timing_summary
 from nicosim.replay.users import SyntheticUser
 
-__all__ = ["provenance", "refresh_outputs", "write_outputs", "write_summary_page"]
+__all__ = ["provenance", "refresh_outputs", "rounded", "write_outputs", "write_summary_page"]
 
 
 def provenance() -> dict[str, str | None]:
@@ -70,6 +70,13 @@ def provenance() -> dict[str, str | None]:
         except (OSError, subprocess.SubprocessError):
             commit = None
     return {"version": nicosim.__version__, "git_commit": commit or None}
+
+
+def rounded(value: Any) -> str:
+    """A figure as the console prints it: two decimals (0.70, not 0.7000000000000001)."""
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else f"{value:.2f}"
+    return "-" if value is None else str(value)
 
 
 def _fmt(value: Any) -> str:
@@ -162,6 +169,35 @@ def _participant_section(
     return [*lines, "Evaluation story:", "", *_table(header, table), ""]
 
 
+def _headline(o: Mapping[str, Any], ro: Mapping[str, Any]) -> list[str]:
+    """The headline section: appropriateness before and after, kappa, skipped dialogues."""
+    lines = ["## Headline", ""]
+    lines += _table(
+        ["evaluation story, fraction appropriate", "pre-trained actor", "online-trained actor"],
+        [
+            ("participant", o["baseline_appropriateness"], o["appropriateness"]),
+            (
+                "mean annotator",
+                o["baseline_annotator_appropriateness"],
+                o["annotator_appropriateness"],
+            ),
+            *(
+                [("mean real annotator", ro["baseline_appropriateness"], ro["appropriateness"])]
+                if ro
+                else []
+            ),
+        ],
+    )
+    lines += ["", f"Change after online training (participant): {_fmt(o['improvement'])}; "]
+    lines[-1] += f"Cohen's kappa, participant vs mean annotator: {_fmt(o['kappa'])}; "
+    lines[-1] += f"skipped dialogues: {o['skipped']}"
+    lines[-1] += " (listed below)." if o["skipped"] else "."
+    if ro:
+        lines[-1] += f" Real annotators: kappa {_fmt(ro['kappa'])}, Fleiss' kappa "
+        lines[-1] += f"{_fmt(ro['fleiss_kappa'])} (details in {INDEX_HTML})."
+    return lines
+
+
 def write_summary_page(
     out_dir: str | os.PathLike[str],
     rows_by_participant: Mapping[str, Sequence[DialogueRow]],
@@ -194,30 +230,7 @@ def write_summary_page(
         "",
     ]
     lines += ["## What was run", "", *_table(["setting", "value"], _what_was_run(extra)), ""]
-    lines += ["## Headline", ""]
-    lines += _table(
-        ["evaluation story, fraction appropriate", "pre-trained actor", "online-trained actor"],
-        [
-            ("participant", o["baseline_appropriateness"], o["appropriateness"]),
-            (
-                "mean annotator",
-                o["baseline_annotator_appropriateness"],
-                o["annotator_appropriateness"],
-            ),
-            *(
-                [("mean real annotator", ro["baseline_appropriateness"], ro["appropriateness"])]
-                if ro
-                else []
-            ),
-        ],
-    )
-    lines += ["", f"Change after online training (participant): {_fmt(o['improvement'])}; "]
-    lines[-1] += f"Cohen's kappa, participant vs mean annotator: {_fmt(o['kappa'])}; "
-    lines[-1] += f"skipped dialogues: {o['skipped']}"
-    lines[-1] += " (listed below)." if o["skipped"] else "."
-    if ro:
-        lines[-1] += f" Real annotators: kappa {_fmt(ro['kappa'])}, Fleiss' kappa "
-        lines[-1] += f"{_fmt(ro['fleiss_kappa'])} (details in {INDEX_HTML})."
+    lines += _headline(o, ro)
     lines += ["", _link(out, APPROPRIATENESS_PNG, "appropriateness", image=True), ""]
     lines += [_link(out, MOOD_GRID_PNG, "mood of every participant", image=True), ""]
     lines += _skipped_section(rows_by_participant)
@@ -238,18 +251,16 @@ def write_outputs(
     cfg: ReplayConfig,
     oracle: AppropriatenessOracle,
     seconds: dict[str, float],
-    *,
-    settings: Sequence[tuple[str, str, Any]] = (),
 ) -> Path:
     """Write the figures, ``summary.json``, ``index.md`` and ``index.html``; print the headline;
     return the HTML page.
 
-    ``settings`` are the options the replay ran with, as (option, what it is, value): they go
-    into ``summary.json`` (``settings``, by option) and the pages' "What was run" table.
+    Every setting of ``cfg``, by option (:meth:`ReplayConfig.described`), goes into
+    ``summary.json`` (``settings``) and the pages' "What was run" table.
     """
     summary = evaluation_summary(rows_by)
     timing = timing_summary(rows_by)
-    kappa = summary.get("overall", {}).get("kappa")
+    settings = cfg.described()
     plot_mood_grid(rows_by, out / MOOD_GRID_PNG)
     built = provenance()
     extra: dict[str, Any] = {
@@ -258,9 +269,7 @@ def write_outputs(
         **{f"{option} ({words})": value for option, words, value in settings},
         "participants": {u.pid: f"actor {u.actor}: {u.profile.description}" for u in users},
         "stories": {s.title: f"{len(s)} dialogues, {s.seconds:.1f} s" for s in stories},
-        **({} if settings else {"reward": cfg.reward, "seed": cfg.seed}),
         "online learning": {k.replace("_", " "): v for k, v in asdict(cfg.learner).items()},
-        **({} if settings else {"annotators": cfg.annotators}),
         "models": {
             "perception": str(models.perception),
             "perception (held-out actors; real face: the astronaut clip)": models.metrics,
@@ -275,22 +284,26 @@ def write_outputs(
         "timing": timing,
         "seconds": seconds,
         "oracle": oracle.to_json(),
-        "config": asdict(cfg),
+        "config": cfg.to_json(),
         "settings": {option: value for option, _, value in settings},
         "nicosim": built,
         "models": {k: str(v) if isinstance(v, Path) else v for k, v in asdict(models).items()},
         "run": extra,
     }
     page = _write_pages(out, rows_by, doc)
+    _print_headline(summary, timing)
+    return page
+
+
+def _print_headline(summary: Mapping[str, Any], timing: Mapping[str, Any]) -> None:
     overall = summary.get("overall", {})
     print(
         "evaluation appropriateness (participants): pre-trained "
-        f"{overall.get('baseline_appropriateness')}, after online training "
-        f"{overall.get('appropriateness')}; kappa {kappa}; realtime factor "
-        f"{timing.get('realtime_factor')}",
+        f"{rounded(overall.get('baseline_appropriateness'))}, after online training "
+        f"{rounded(overall.get('appropriateness'))}; kappa {rounded(overall.get('kappa'))}; "
+        f"realtime factor {rounded(timing.get('realtime_factor'))}",
         file=sys.stderr,
     )
-    return page
 
 
 def _write_pages(
