@@ -206,7 +206,7 @@ def test_inputs_are_scaled_to_unit_norm_or_checked() -> None:
         raw.preprocess([[0.3, 0.4, 0.0], [3.0, 4.0, 0.0]])
 
 
-@pytest.mark.parametrize("aging", ["winner", "all"])
+@pytest.mark.parametrize("aging", ["winner", "all", "interaction"])
 def test_no_edge_outlives_max_age(digits: tuple[np.ndarray, ...], aging: str) -> None:
     x_train, _, y_train, _ = digits
     cfg = GWRConfig(num_labels=10, max_age=10, edge_aging=aging)  # type: ignore[arg-type]

@@ -121,15 +121,20 @@ def test_save_load_round_trip_resumes_exactly(net: GWR, saved: Path) -> None:
         np.testing.assert_array_equal(a, b)
 
 
-def test_save_load_round_trip_with_global_aging(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("aging", "max_age"), [("all", 15), ("interaction", 2)])
+def test_save_load_round_trip_with_clocked_aging(tmp_path: Path, aging: str, max_age: int) -> None:
     rng = np.random.default_rng(2)
     x, y = rng.standard_normal((60, 6)), rng.integers(0, 5, 60)
-    cfg = GWRConfig(edge_aging="all", max_age=15, dtype="float64")
+    cfg = GWRConfig(edge_aging=aging, max_age=max_age, dtype="float64")  # type: ignore[arg-type]
     net = GWR(6, cfg, seed=3).fit(x, y, epochs=2)
+    for lo in (0, 20, 40):  # interactions that each refresh part of the graph
+        net.partial_fit(x[lo : lo + 20], y[lo : lo + 20], epochs=2)
     net.save(tmp_path / "all.npz")
     back = GWR.load(tmp_path / "all.npz")
-    net.partial_fit(x, y, epochs=2)
-    back.partial_fit(x, y, epochs=2)
+    for a, b in zip(back.edges(), net.edges(), strict=True):
+        np.testing.assert_array_equal(a, b)
+    net.partial_fit(x[:30], y[:30], epochs=2)
+    back.partial_fit(x[:30], y[:30], epochs=2)
     np.testing.assert_array_equal(back.weights, net.weights)
     for a, b in zip(back.edges(), net.edges(), strict=True):
         np.testing.assert_array_equal(a, b)

@@ -70,13 +70,20 @@ class ReferenceGWR:
                     else:
                         self.hist[b][k] = max(0.0, self.hist[b][k] - cfg.label_decrement)
         for e in list(self.ages):
-            if b in e or cfg.edge_aging == "all":
+            if (b in e and cfg.edge_aging == "winner") or cfg.edge_aging == "all":
                 self.ages[e] += 1
         if cfg.edge_aging == "winner":
             self.prune()
 
     def end_epoch(self) -> None:
         if self.cfg.edge_aging == "all":
+            self.prune()
+
+    def end_interaction(self) -> None:
+        """edge_aging='interaction': every edge ages once when a training call ends."""
+        if self.cfg.edge_aging == "interaction":
+            for e in self.ages:
+                self.ages[e] += 1
             self.prune()
 
     def prune(self) -> None:
@@ -172,6 +179,35 @@ def test_matches_reference_epoch_by_epoch_with_global_aging() -> None:
         ref.end_epoch()
         _assert_same(net, ref, start + 30, 1e-9)
     assert ref.events["insert"] >= 30 and ref.events["edge_drop"] >= 30
+    assert ref.events["node_drop"] >= 3
+
+
+def test_matches_reference_interaction_by_interaction_with_per_call_aging() -> None:
+    """edge_aging='interaction': no edge ages during a call of several epochs; all age once at
+    its end, and those not refreshed in the last max_age calls go, with their lonely nodes."""
+    cfg = GWRConfig(
+        max_age=3,
+        max_nodes=80,
+        shuffle=False,
+        dtype="float64",
+        edge_aging="interaction",
+        activity_threshold=0.6,
+    )
+    x_raw, lab = _clustered(seed=6, m=600, dim=12)
+    # Each "interaction" shows mostly one cluster, so what it does not refresh ages out.
+    order = np.argsort(lab, kind="stable")
+    x_raw, lab = x_raw[order], lab[order]
+    net = GWR(12, cfg, seed=3).partial_fit(x_raw, lab, epochs=0)
+    x = net.preprocess(x_raw).astype(np.float64)
+    ref = ReferenceGWR(cfg, net.weights, net.label_histograms)
+    for start in range(0, len(x), 40):  # interactions of 40 samples, 3 epochs each
+        net.partial_fit(x_raw[start : start + 40], lab[start : start + 40], epochs=3)
+        for _ in range(3):
+            for t in range(start, min(start + 40, len(x))):
+                ref.step(x[t], int(lab[t]))
+        ref.end_interaction()
+        _assert_same(net, ref, start + 40, 1e-9)
+    assert ref.events["insert"] >= 20 and ref.events["edge_drop"] >= 20
     assert ref.events["node_drop"] >= 3
 
 

@@ -8,7 +8,6 @@ separates them, as the real features do.
 
 from __future__ import annotations
 
-import copy
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +25,7 @@ from affect.intrinsic import (
     dominant_valence,
     emotion_labels,
     modulate,
+    recall,
 )
 from affect.io import SaveFileError, load_npz, save_npz
 
@@ -79,16 +79,50 @@ def test_dominant_valence_rule() -> None:
 def test_modulate_copies_only_the_dominant_valence() -> None:
     x = np.arange(10.0).reshape(5, 2)
     labels = [ANGER, HAPPY, SAD, int(Emotion.SURPRISE), int(Emotion.NEUTRAL)]
-    positive = [0.0, 1.0, 0.0, 0.0, 0.0]
-    mx, ml = modulate(x, labels, positive, copies=3, margin=0.1)
+    mx, ml = modulate(x, labels, 1, copies=3)
     np.testing.assert_array_equal(ml, [ANGER, HAPPY, HAPPY, HAPPY, SAD, 3, 4])
     np.testing.assert_array_equal(mx[1:4], [x[1]] * 3)
-    _, ml = modulate(x, labels, [0.5, 0.0, 0.5, 0.0, 0.0], copies=2, margin=0.1)
+    _, ml = modulate(x, labels, -1, copies=2)
     np.testing.assert_array_equal(ml, [ANGER, ANGER, HAPPY, SAD, SAD, 3, 4])
-    _, ml = modulate(x, labels, [0.0, 0.0, 0.0, 0.5, 0.5], copies=3, margin=0.1)
+    _, ml = modulate(x, labels, 0, copies=3)
     np.testing.assert_array_equal(ml, labels)  # no dominant valence: no copies
-    _, ml = modulate(x, labels, positive, copies=1, margin=0.1)
+    _, ml = modulate(x, labels, 1, copies=1)
     np.testing.assert_array_equal(ml, labels)
+    with pytest.raises(ValueError, match=r"valence = 2: expected -1, 0 or 1"):
+        modulate(x, labels, 2, copies=3)
+
+
+def test_modulate_appends_the_recalled_history_of_the_dominant_valence() -> None:
+    x = np.arange(6.0).reshape(3, 2)
+    labels = [SAD, HAPPY, SAD]
+    history = (np.array([[9.0, 9.0], [8.0, 8.0]]), np.array([HAPPY, HAPPY]))
+    mx, ml = modulate(x, labels, 1, copies=2, recalled=history)
+    np.testing.assert_array_equal(ml, [SAD, HAPPY, HAPPY, SAD, HAPPY, HAPPY, HAPPY, HAPPY])
+    np.testing.assert_array_equal(mx[-4:], [[9, 9], [9, 9], [8, 8], [8, 8]])
+    _, ml = modulate(x, labels, 0, copies=2, recalled=history)  # no valence: nothing recalled
+    np.testing.assert_array_equal(ml, labels)
+    with pytest.raises(ValueError, match=r"recalled prototypes \(2, 3\)"):
+        modulate(x, labels, 1, copies=2, recalled=(np.zeros((2, 3)), [HAPPY, HAPPY]))
+
+
+def test_recall_returns_the_perception_prototypes_the_memory_holds(
+    features: Features, perception: PerceptionMemory
+) -> None:
+    memory = AffectiveMemory(DIM, seed=0)
+    rng = np.random.default_rng(7)
+    for dialogue in ([HAPPY] * 12, [HAPPY] * 12, [SAD] * 12):
+        x, lab = perception.winners(features.windows(dialogue, 1, rng)).flat()
+        memory.update(x, lab)
+    happy, labels = recall(memory.gwr, perception, 1, limit=50)
+    assert len(happy) > 0 and (labels == HAPPY).all()
+    # Each recalled prototype is a node of the perception, of the valence asked for.
+    nodes = [int(np.flatnonzero((perception.gwr.weights == p).all(axis=1))[0]) for p in happy]
+    assert len(set(nodes)) == len(nodes)  # each at most once
+    assert (perception.gwr.node_labels()[nodes] == HAPPY).all()
+    assert len(recall(memory.gwr, perception, 1, limit=2)[0]) == min(2, len(happy))
+    sad, labels = recall(memory.gwr, perception, -1, limit=50)
+    assert len(sad) > 0 and (VALENCE[labels] == -1).all()
+    assert len(recall(memory.gwr, perception, 0, limit=50)[0]) == 0
 
 
 def test_emotion_labels_accept_names_and_indices() -> None:
@@ -107,47 +141,76 @@ def test_emotion_labels_accept_names_and_indices() -> None:
 HAPPY_DIALOGUE = [HAPPY] * 12
 MIXED_DIALOGUE = [HAPPY] * 6 + [SAD] * 6
 OUTLIER_DIALOGUE = [HAPPY] * 5 + [ANGER] + [HAPPY] * 6
-USERS = range(8)
+USERS = range(6)
+OUTLIER_AT = 5
+"""The outlier stories (assets/stories/outlier*.toml): five dialogues of one valence, one of
+the other at index 5, then four of the first again."""
+
+
+def _tell(
+    features: Features,
+    perception: PerceptionMemory,
+    story: list[int],
+    modulation: str,
+    user: int,
+) -> np.ndarray:
+    """The moods of one user telling ``story`` (one emotion per 12-window dialogue)."""
+    me = IntrinsicEmotions(perception, IntrinsicConfig(modulation=modulation), seed=user)  # type: ignore[arg-type]
+    rng = np.random.default_rng(100 + user)
+    return np.array([me.interact(features.windows([e] * 12, user, rng)).mood for e in story])
 
 
 @pytest.fixture(scope="module")
-def stories(features: Features, perception: PerceptionMemory) -> dict[str, np.ndarray]:
-    """Per user and modulation (3 copies, or 1 = none): after three happy dialogues, the mood
-    after a fourth that is happy, mixed or happy but for one angry window."""
-    out: dict[str, list[object]] = {}
-    for copies in (1, 3):
-        for user in USERS:
-            rng = np.random.default_rng(100 + user)
-            me = IntrinsicEmotions(perception, IntrinsicConfig(copies=copies), seed=user)
-            for _ in range(3):
-                state = me.interact(features.windows(HAPPY_DIALOGUE, user, rng))
-            out.setdefault(f"valence{copies}", []).append(state.valence)
-            for name, dialogue in (
-                ("happy", HAPPY_DIALOGUE),
-                ("mixed", MIXED_DIALOGUE),
-                ("outlier", OUTLIER_DIALOGUE),
-            ):
-                branch = copy.deepcopy(me, memo={id(perception): perception})
-                windows = features.windows(dialogue, user, np.random.default_rng(200 + user))
-                out.setdefault(f"{name}{copies}", []).append(branch.interact(windows).mood)
-    return {k: np.array(v) for k, v in out.items()}
+def outliers(features: Features, perception: PerceptionMemory) -> dict[str, np.ndarray]:
+    """Per story, modulation and user, the moods of the outlier story and its mirror."""
+    stories = {
+        "outlier": [HAPPY] * 5 + [SAD] + [HAPPY] * 4,
+        "mirror": [SAD] * 5 + [HAPPY] + [SAD] * 4,
+    }
+    return {
+        f"{name}-{mod}": np.array([_tell(features, perception, story, mod, u) for u in USERS])
+        for name, story in stories.items()
+        for mod in ("history", "none")
+    }
 
 
 @pytest.mark.slow
-def test_positive_memory_pulls_the_mood_toward_positive(stories: dict[str, np.ndarray]) -> None:
-    assert (stories["valence3"] == 1).all()  # the memory of a happy user is positive
-    modulated = stories["mixed3"] @ VALENCE
-    plain = stories["mixed1"] @ VALENCE
-    assert modulated.mean() > plain.mean() + 0.1, (modulated, plain)
-    assert (modulated > plain).sum() > len(USERS) // 2, (modulated, plain)
+@pytest.mark.parametrize(("story", "outlier"), [("outlier", SAD), ("mirror", HAPPY)])
+def test_the_memory_lowers_an_outlier_dialogue(
+    outliers: dict[str, np.ndarray], story: str, outlier: int
+) -> None:
+    """With the memory (a positive user's sad dialogue, or its mirror), the mood holds less of
+    the outlier's emotion at the outlier than without it, and lets go of it sooner."""
+    full, plain = outliers[f"{story}-history"], outliers[f"{story}-none"]
+    at_full, at_plain = full[:, OUTLIER_AT, outlier], plain[:, OUTLIER_AT, outlier]
+    assert (at_plain > 0.2).all(), at_plain  # without the memory, the outlier shows
+    assert (at_full < at_plain).all(), (at_full, at_plain)
+
+    def returns(moods: np.ndarray) -> np.ndarray:
+        """Dialogues after the outlier until its emotion holds under 0.1 of the mood."""
+        after = moods[:, OUTLIER_AT:, outlier] < 0.1
+        return np.where(after.any(axis=1), after.argmax(axis=1), after.shape[1])
+
+    assert (returns(full) <= returns(plain)).all(), (returns(full), returns(plain))
+    assert returns(full).mean() < returns(plain).mean(), (returns(full), returns(plain))
 
 
 @pytest.mark.slow
-def test_outlier_window_changes_the_mood_less(stories: dict[str, np.ndarray]) -> None:
-    modulated = np.abs(stories["outlier3"] - stories["happy3"]).sum(axis=1)
-    plain = np.abs(stories["outlier1"] - stories["happy1"]).sum(axis=1)
-    assert plain.mean() > 0.1, plain  # without modulation the outlier does show
-    assert modulated.mean() < 0.6 * plain.mean(), (modulated, plain)
+def test_the_previous_dialogue_keeps_a_share_that_decays(
+    features: Features, perception: PerceptionMemory
+) -> None:
+    """After a switch from happiness to sadness the happy share decays over the following
+    dialogues (without the memory, which would recall it while happiness still dominates it):
+    it only falls, and a happy node that no sad dialogue refreshes is gone ``MOOD_RETENTION``
+    dialogues after the last happy one, so the share has at least halved by the end."""
+    story = [HAPPY] * 3 + [SAD] * 5
+    for user in USERS:
+        moods = _tell(features, perception, story, "none", user)
+        happy = moods[3:, HAPPY]
+        assert happy[0] > 0.1, happy  # a new dialogue shifts the mood, it does not replace it
+        assert (np.diff(happy) <= 1e-9).all(), happy  # it only decays
+        assert happy[-1] <= happy[0] / 2, happy
+        assert moods[3].max() <= 0.9  # the switch makes a mixed mood
 
 
 # ---------------------------------------------------------------- one user, step by step
@@ -253,6 +316,8 @@ def test_bad_configs() -> None:
         AffectiveMemory(DIM, ten)
     with pytest.raises(ValueError, match=r"Mood copies = 0"):
         Mood(DIM, copies=0)
+    with pytest.raises(ValueError, match=r"IntrinsicConfig.modulation = 'copy': expected one"):
+        IntrinsicConfig(modulation="copy")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=r"IntrinsicConfig.dominance_margin = 2"):
         IntrinsicConfig(dominance_margin=2)
     with pytest.raises(ValueError, match=r"PerceptionConfig.winners = 0"):

@@ -46,9 +46,12 @@ class GWRConfig:
     """Present each epoch's samples in a fresh random (seeded) order."""
     dtype: Literal["float32", "float64"] = "float32"
     """Floating type of weights and counters: float32 is fast, float64 exact."""
-    edge_aging: Literal["winner", "all"] = "winner"
+    edge_aging: Literal["winner", "all", "interaction"] = "winner"
     """'winner': the winner's edges age each step, pruned at once (Marsland et al., 2002);
-    'all': every edge ages each step, pruned after each epoch (Parisi's gwr-tb)."""
+    'all': every edge ages each step, pruned after each epoch (Parisi's gwr-tb);
+    'interaction': every edge ages once per :meth:`~affect.gwr.GWR.partial_fit` call (one
+    interaction, however many epochs it trains), pruned after it: ``max_age`` then counts
+    interactions, and the network keeps what the last ``max_age`` interactions refreshed."""
 
     def __post_init__(self) -> None:
         def check(ok: bool, name: str, expected: str) -> None:
@@ -79,4 +82,8 @@ class GWRConfig:
         check(isinstance(self.normalize, bool), "normalize", "a bool")
         check(isinstance(self.shuffle, bool), "shuffle", "a bool")
         check(self.dtype in ("float32", "float64"), "dtype", "'float32' or 'float64'")
-        check(self.edge_aging in ("winner", "all"), "edge_aging", "'winner' or 'all'")
+        check(
+            self.edge_aging in ("winner", "all", "interaction"),
+            "edge_aging",
+            "'winner', 'all' or 'interaction'",
+        )

@@ -5,7 +5,8 @@ takes one dot product per node: ``w.x - |w|^2 / 2`` is largest at the nearest no
 ``|x - w_b|^2 = |x|^2 - 2 (w_b.x - |w_b|^2 / 2)``.
 Edge ages are stamps: node ``i`` counts its wins ``c_i`` and edge ``i-j`` stores ``c_i + c_j``
 at its last refresh, so its age is ``c_i + c_j - stamp_ij`` and ageing the winner's edges is one
-counter increment (with ``edge_aging='all'`` the stamp is the step count and ageing is free).
+counter increment (with ``edge_aging='all'`` the stamp is the step count and ageing is free;
+with ``'interaction'`` it is the count of :meth:`~affect.gwr.GWR.partial_fit` calls).
 Every node is marked as its own neighbour, so one pass over the winner's adjacency row visits the
 winner and its neighbours. All arrays grow by capacity doubling.
 
@@ -48,7 +49,7 @@ class GWRGraph:
         self._dtype = np.dtype(self.config.dtype)
         # Per-node storage, preallocated to a capacity that doubles (see _allocate).
         self._n: int = 0
-        self._t: int = 0  # steps taken, the clock of edge_aging='all'
+        self._t: int = 0  # the clock of edge_aging 'all' (steps) and 'interaction' (calls)
         self._W: np.ndarray  # (cap, dim + 1): weights, then |w|^2
         self._h: np.ndarray  # (cap,): firing counters
         self._c: np.ndarray  # (cap,) int32: wins, for edge ages
@@ -103,7 +104,8 @@ class GWRGraph:
         return self._W, self._h, self._c, self._adj, self._stamp, self._hist
 
     def _prune_all(self) -> None:
-        """edge_aging='all', after an epoch: drop old edges, then lonely nodes (see
+        """edge_aging 'all' after an epoch, 'interaction' after a call: drop old edges, then
+        lonely nodes (see
         :func:`affect.gwr.kernels.prune_all`; training runs it itself)."""
         self._n, self._t = prune_all(self._graph(), self._n, self._t, self.config.max_age)
 
@@ -138,7 +140,7 @@ class GWRGraph:
         """Edges as ``(pairs, ages)``: pairs ``(E, 2)`` with ``i < j``, sorted; ages ``(E,)``."""
         n = self._n
         i, j = np.triu(self._adj[:n, :n], k=1).nonzero()
-        if self.config.edge_aging == "all":
+        if self.config.edge_aging != "winner":  # stamped with the clock (steps, interactions)
             ages = self._t - self._stamp[i, j].astype(np.int64)
         else:
             c = self._c.astype(np.int64)

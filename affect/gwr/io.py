@@ -134,7 +134,7 @@ class GWRState(GWRGraph):
         net._adj[np.arange(n), np.arange(n)] = True
         net._stamp[np.arange(n), np.arange(n)] = SELF_STAMP
         net._adj[i, j] = net._adj[j, i] = True
-        if net.config.edge_aging == "all":  # the clock restarts at 0: stamps are -age
+        if net.config.edge_aging != "winner":  # the clock restarts at 0: stamps are -age
             net._stamp[i, j] = net._stamp[j, i] = -ages
         else:
             net._stamp[i, j] = net._stamp[j, i] = wins[i] + wins[j] - ages

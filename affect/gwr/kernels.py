@@ -41,7 +41,15 @@ from affect.types import Float64Array
 from affect.types import Int32Array as Ints
 from affect.types import Int64Array as Idx
 
-__all__ = ["REBASE_AT", "SELF_STAMP", "kernel_params", "prune_all", "rebase_node", "train_epoch"]
+__all__ = [
+    "AGING_CODES",
+    "REBASE_AT",
+    "SELF_STAMP",
+    "kernel_params",
+    "prune_all",
+    "rebase_node",
+    "train_epoch",
+]
 
 SELF_STAMP = 2**30
 """Stamp of the self-loop marker: its "age" stays negative, so it is never pruned."""
@@ -50,6 +58,9 @@ REBASE_AT = 2**28
 
 Graph = tuple[Floats, Floats, Ints, Bools, Ints, Float64Array]
 """``(W, h, c, adj, stamp, hist)``, see the module docstring."""
+
+AGING_CODES = {"winner": 0.0, "all": 1.0, "interaction": 2.0}
+"""``params[11]`` of :func:`train_epoch` for each :attr:`GWRConfig.edge_aging`."""
 
 
 def kernel_params(config: GWRConfig) -> Float64Array:
@@ -66,7 +77,7 @@ def kernel_params(config: GWRConfig) -> Float64Array:
     add_n = float(f(cfg.tau_n * (cfg.kappa - 1.0)))
     values = [cfg.activity_threshold, cfg.firing_threshold, cfg.epsilon_b, mul_b, add_b]
     values += [eps_n, mul_n, add_n, cfg.label_increment]
-    values += [cfg.max_nodes, cfg.max_age, cfg.edge_aging == "all"]
+    values += [cfg.max_nodes, cfg.max_age, AGING_CODES[cfg.edge_aging]]
     return np.array(values, dtype=np.float64)
 
 
@@ -160,9 +171,11 @@ def _age_winner(g: Graph, b: int, n: int, max_age: int, old: Idx) -> int:  # pra
 
 @numba.njit(cache=True)
 def prune_all(g: Graph, n: int, t: int, max_age: int) -> tuple[int, int]:  # pragma: no cover
-    """``edge_aging='all'``, after an epoch: drop edges older than ``max_age``, then lonely nodes.
+    """``edge_aging='all'`` after an epoch (``'interaction'`` after an interaction): drop edges
+    older than ``max_age``, then lonely nodes.
 
-    Edge ``i-j`` is stamped with the step clock ``t`` at its last refresh, so its age is
+    Edge ``i-j`` is stamped with the clock ``t`` (steps, or interactions) at its last refresh,
+    so its age is
     ``t - stamp``. A clock that has reached :data:`REBASE_AT` is then subtracted from it and
     from every edge's stamp (ages unchanged). Returns ``(n, t)``, the new count and clock.
     """
@@ -219,7 +232,9 @@ def train_epoch(
     W, h, c, adj, stamp, hist = g
     a_t, h_t, eps_b, mul_b, add_b = params[0], params[1], params[2], params[3], params[4]
     eps_n, mul_n, add_n, inc = params[5], params[6], params[7], params[8]
-    max_nodes, max_age, age_all = int(params[9]), int(params[10]), params[11] != 0.0
+    max_nodes, max_age, aging = int(params[9]), int(params[10]), params[11]
+    age_all = aging == 1.0
+    clocked = aging != 0.0  # 'all' and 'interaction' stamp edges with the clock t
     d = x.shape[1]
     cap = h.shape[0]
     labelled = labs.shape[0] > 0
@@ -254,7 +269,7 @@ def train_epoch(
                 hist[r, labs[i]] = inc
             adj[b, s] = adj[s, b] = False
             adj[b, r] = adj[r, b] = adj[s, r] = adj[r, s] = adj[r, r] = True
-            if age_all:
+            if clocked:
                 stamp[b, r] = stamp[r, b] = stamp[s, r] = stamp[r, s] = t
             else:
                 stamp[b, r] = stamp[r, b] = c[b]
@@ -264,7 +279,7 @@ def train_epoch(
         else:
             # 3. Refresh the edge b-s; move b and its neighbours toward x; habituate them.
             adj[b, s] = adj[s, b] = True
-            stamp[b, s] = stamp[s, b] = t if age_all else c[b] + c[s]
+            stamp[b, s] = stamp[s, b] = t if clocked else c[b] + c[s]
             for j in range(n):
                 if not adj[b, j]:
                     continue
@@ -284,10 +299,11 @@ def train_epoch(
                 row = steps[labs[i]]
                 for k in range(hist.shape[1]):
                     hist[b, k] = max(hist[b, k] + row[k], 0.0)
-        # 4. Age the edges: all of them (pruned after the epoch), or b's (pruned now).
+        # 4. Age the edges: all of them (pruned after the epoch), b's (pruned now), or none
+        # ('interaction': the caller ages them all once the interaction's epochs are done).
         if age_all:
             t += 1
-        else:
+        elif not clocked:
             n = _age_winner(g, b, n, max_age, old)
     if age_all:
         n, t = prune_all(g, n, t, max_age)

@@ -96,6 +96,10 @@ class GWR(GWRState):
             else:
                 order = np.arange(len(x), dtype=np.int64)
             self._train(x, xx, labs, order)
+        if self.config.edge_aging == "interaction" and epochs:
+            # The call was one interaction: every edge ages once, and the old ones go.
+            self._t += 1
+            self._prune_all()
         return self
 
     def _train(self, x: np.ndarray, xx: np.ndarray, labs: np.ndarray, order: np.ndarray) -> None:

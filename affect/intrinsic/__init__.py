@@ -18,21 +18,32 @@ The parts live in their own modules and are re-exported here: the perception in
 from __future__ import annotations
 
 from affect.intrinsic.mood import (
+    MOOD_RETENTION,
     AffectiveMemory,
     Mood,
     default_memory_config,
     default_mood_config,
     dominant_valence,
     modulate,
+    recall,
 )
 from affect.intrinsic.perception import PerceptionConfig, PerceptionMemory, Winners, emotion_labels
-from affect.intrinsic.user import AffectState, IntrinsicConfig, IntrinsicEmotions
+from affect.intrinsic.user import (
+    MODULATIONS,
+    AffectState,
+    IntrinsicConfig,
+    IntrinsicEmotions,
+    Modulation,
+)
 
 __all__ = [
+    "MODULATIONS",
+    "MOOD_RETENTION",
     "AffectState",
     "AffectiveMemory",
     "IntrinsicConfig",
     "IntrinsicEmotions",
+    "Modulation",
     "Mood",
     "PerceptionConfig",
     "PerceptionMemory",
@@ -42,4 +53,5 @@ __all__ = [
     "dominant_valence",
     "emotion_labels",
     "modulate",
+    "recall",
 ]

@@ -25,16 +25,26 @@ import numpy.typing as npt
 
 from affect.emotions import NUM_EMOTIONS, VALENCE
 from affect.gwr import GWR, GWRConfig
-from affect.intrinsic.perception import check_count, check_emotion_gwr, emotion_labels
+from affect.intrinsic.perception import (
+    PerceptionMemory,
+    check_count,
+    check_emotion_gwr,
+    emotion_labels,
+)
 
 __all__ = [
+    "MOOD_RETENTION",
     "AffectiveMemory",
     "Mood",
     "default_memory_config",
     "default_mood_config",
     "dominant_valence",
     "modulate",
+    "recall",
 ]
+
+MOOD_RETENTION = 5
+"""Dialogues the mood keeps what it was not shown again (its ``max_age``, in interactions)."""
 
 
 def dominant_valence(memory_vector: npt.ArrayLike, margin: float) -> int:
@@ -55,30 +65,81 @@ def dominant_valence(memory_vector: npt.ArrayLike, margin: float) -> int:
 def modulate(
     prototypes: npt.ArrayLike,
     labels: npt.ArrayLike,
-    memory_vector: npt.ArrayLike,
+    valence: int,
     copies: int,
-    margin: float,
+    recalled: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The mood's training set: winners of the memory's dominant valence given ``copies`` times.
+    """The mood's training set for one interaction, enforced toward the memory's ``valence``.
+
+    Each winner of ``valence`` (the memory's dominant one, 0 for none) is given ``copies``
+    times (the paper's literal reading); ``recalled``, the user's previous behaviour of that
+    valence (:func:`recall`), follows them, each ``copies`` times (the history reading).
 
     Args:
-        prototypes: winners' prototypes ``(n, dim)``.
+        prototypes: this interaction's winners' prototypes ``(n, dim)``.
         labels: their emotions ``(n,)``.
-        memory_vector: the memory affect vector (5 fractions).
-        copies: presentations of each winner of the dominant valence (1: no modulation).
-        margin: see :func:`dominant_valence`.
+        valence: +1, -1 or 0 (see :func:`dominant_valence`).
+        copies: presentations of each enforced prototype (1: winners only once).
+        recalled: ``(prototypes (r, dim), labels (r,))`` to enforce as well, or None.
 
     Returns:
-        ``(prototypes, labels)`` with the copies following their originals.
+        ``(prototypes, labels)``: the winners with their copies, then the recalled ones.
     """
     x = np.asarray(prototypes)
     lab = emotion_labels(labels, "winner labels")
     if x.ndim != 2 or len(x) != len(lab):
         raise ValueError(f"modulate: prototypes {x.shape} and labels {lab.shape} do not match")
     check_count(copies, "copies", 1)
-    valence = dominant_valence(memory_vector, margin)
+    if valence not in (-1, 0, 1):
+        raise ValueError(f"modulate: valence = {valence!r}: expected -1, 0 or 1")
     repeats = np.where((VALENCE[lab] == valence) & (valence != 0), copies, 1)
-    return np.repeat(x, repeats, axis=0), np.repeat(lab, repeats)
+    xs, labs = [np.repeat(x, repeats, axis=0)], [np.repeat(lab, repeats)]
+    if recalled is not None and valence != 0:
+        rx, rl = np.asarray(recalled[0]), emotion_labels(recalled[1], "recalled labels")
+        if rx.ndim != 2 or rx.shape[1:] != x.shape[1:] or len(rx) != len(rl):
+            raise ValueError(
+                f"modulate: recalled prototypes {rx.shape} and labels {rl.shape} do not match "
+                f"the winners' dimension {x.shape[1:]}"
+            )
+        xs.append(np.repeat(rx.astype(x.dtype, copy=False), copies, axis=0))
+        labs.append(np.repeat(rl, copies))
+    return np.concatenate(xs), np.concatenate(labs)
+
+
+def recall(
+    memory: GWR, perception: PerceptionMemory, valence: int, limit: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The user's previous behaviour of ``valence``, as the perception knows it.
+
+    Every node of the user's memory labelled with an emotion of that valence recalls its
+    best-matching Perception GWR node. The memory learns from perception winners, so its nodes
+    lie among the prototypes of the behaviour the user showed. The perception nodes recalled
+    by most memory nodes come first (ties: lower node first); at most ``limit`` of them whose
+    own label has that valence are returned, so the history never outweighs the present.
+
+    Returns:
+        ``(prototypes (r, dim), labels (r,))``, ``r <= limit``; empty for valence 0 or a memory
+        with no node of that valence.
+    """
+    check_count(limit, "recall limit", 0)
+    empty = (
+        np.zeros((0, perception.dim), dtype=perception.gwr.weights.dtype),
+        np.zeros(0, dtype=np.int64),
+    )
+    own = memory.node_labels() if memory.num_nodes else np.zeros(0, dtype=np.int64)
+    mine = (own >= 0) & (VALENCE[np.maximum(own, 0)] == valence)
+    if valence == 0 or limit == 0 or not mine.any():
+        return empty
+    # Nearest in the space both live in (the winners' prototypes): no rescaling of the query.
+    w = perception.gwr.weights.astype(np.float64)
+    m = memory.weights[mine].astype(np.float64)
+    d2 = (w * w).sum(axis=1)[None, :] - 2.0 * (m @ w.T)
+    picked, counts = np.unique(d2.argmin(axis=1), return_counts=True)
+    labels = perception.gwr.node_labels()[picked]
+    keep = (labels >= 0) & (VALENCE[np.maximum(labels, 0)] == valence)
+    picked, counts, labels = picked[keep], counts[keep], labels[keep]
+    order = np.argsort(-counts, kind="stable")[:limit]
+    return perception.gwr.weights[picked[order]], labels[order].astype(np.int64)
 
 
 class AffectiveMemory:
@@ -119,10 +180,9 @@ class Mood:
 
     Args:
         dim: prototype dimension (the perception's).
-        config: its network (default: maximum age 20, the paper's; inputs already normalised).
+        config: its network (default: :func:`default_mood_config`).
         epochs: epochs per interaction (the paper: 50).
-        copies: presentations of each winner of the memory's dominant valence.
-        dominance_margin: see :func:`dominant_valence`.
+        copies: presentations of each prototype the memory enforces (see :func:`modulate`).
         seed: seed or generator.
     """
 
@@ -132,23 +192,25 @@ class Mood:
         config: GWRConfig | None = None,
         epochs: int = 50,
         copies: int = 3,
-        dominance_margin: float = 0.1,
         seed: int | np.random.Generator = 0,
     ) -> None:
         cfg = config if config is not None else default_mood_config()
         check_emotion_gwr(cfg, "Mood config")
         check_count(epochs, "Mood epochs", 1)
         check_count(copies, "Mood copies", 1)
-        if not 0.0 <= dominance_margin <= 1.0:
-            raise ValueError(f"Mood dominance_margin = {dominance_margin!r}: expected [0, 1]")
-        self.epochs, self.copies, self.dominance_margin = int(epochs), int(copies), dominance_margin
+        self.epochs, self.copies = int(epochs), int(copies)
         self.gwr = GWR(dim, cfg, seed=seed)
 
     def update(
-        self, prototypes: npt.ArrayLike, labels: npt.ArrayLike, memory_vector: npt.ArrayLike
+        self,
+        prototypes: npt.ArrayLike,
+        labels: npt.ArrayLike,
+        valence: int = 0,
+        recalled: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
     ) -> np.ndarray:
-        """Train on one interaction's winners, modulated by ``memory_vector``; return the mood."""
-        x, lab = modulate(prototypes, labels, memory_vector, self.copies, self.dominance_margin)
+        """Train on one interaction's winners, enforced toward the memory's dominant
+        ``valence`` (and its ``recalled`` behaviour, see :func:`modulate`); return the mood."""
+        x, lab = modulate(prototypes, labels, valence, self.copies, recalled)
         self.gwr.partial_fit(x, lab, self.epochs)
         return self.affect_vector()
 
@@ -165,16 +227,23 @@ def default_memory_config() -> GWRConfig:
     return GWRConfig(max_age=30, normalize=False, max_nodes=1000)
 
 
-def default_mood_config() -> GWRConfig:
-    """The mood's network: maximum age 20 (the paper); every edge ages at every step.
+def default_mood_config(retention: int = MOOD_RETENTION) -> GWRConfig:
+    """The mood's network: its edges age once per interaction and go after ``retention``.
 
-    With ``edge_aging='all'`` only edges refreshed in the last 20 presentations of an epoch
-    survive it, so the mood holds what the recent input holds, in the proportions it holds it:
-    this is what lets copies tilt it. A finer insertion threshold (0.9) than the memory's keeps
-    enough nodes (about 10-20) for graded fractions.
+    ``edge_aging='interaction'``: during a dialogue's epochs no edge ages; at its end every
+    edge ages by one, and those not refreshed in the last ``retention`` dialogues go, with the
+    nodes they leave alone. So the mood keeps what the last few dialogues taught it and lets
+    go of an emotion the user stopped showing ``retention`` dialogues after they last showed it
+    (unless the memory's modulation keeps recalling it). A finer insertion threshold (0.9) than
+    the memory's keeps enough nodes for graded fractions. Inputs are perception prototypes,
+    already in the unit ball, so they are not rescaled.
     """
     return GWRConfig(
-        max_age=20, normalize=False, max_nodes=200, activity_threshold=0.9, edge_aging="all"
+        max_age=retention,
+        normalize=False,
+        max_nodes=400,
+        activity_threshold=0.9,
+        edge_aging="interaction",
     )
 
 

@@ -2,7 +2,7 @@
 
 :class:`IntrinsicEmotions` takes one interaction (the windows of a 5-6 s dialogue), updates the
 user's affective memory and then the mood (see :mod:`affect.intrinsic`), and saves and resumes
-the whole per-user state (format ``nicosim.intrinsic``, version 1: the config, the interaction
+the whole per-user state (format ``nicosim.intrinsic``, version 2: the config, the interaction
 count, the perception network's fingerprint and each network's arrays under ``memory.`` and
 ``mood.``), so an interrupted session resumes where it stopped.
 """
@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import asdict, dataclass, field
+from typing import Final, Literal, get_args
 
 import numpy as np
 import numpy.typing as npt
@@ -23,11 +24,16 @@ from affect.intrinsic.mood import (
     default_memory_config,
     default_mood_config,
     dominant_valence,
+    recall,
 )
 from affect.intrinsic.perception import PerceptionMemory, check_count, check_emotion_gwr
 from affect.io import SaveFileError, load_npz, save_npz
 
-__all__ = ["AffectState", "IntrinsicConfig", "IntrinsicEmotions"]
+__all__ = ["MODULATIONS", "AffectState", "IntrinsicConfig", "IntrinsicEmotions", "Modulation"]
+
+Modulation = Literal["history", "literal", "none"]
+"""How the affective memory modulates the mood (:attr:`IntrinsicConfig.modulation`)."""
+MODULATIONS: Final[tuple[Modulation, ...]] = get_args(Modulation)
 
 
 @dataclass(frozen=True)
@@ -42,8 +48,13 @@ class IntrinsicConfig:
     """Memory epochs per interaction (the paper: 50)."""
     mood_epochs: int = 50
     """Mood epochs per interaction (the paper: 50)."""
+    modulation: Modulation = "history"
+    """How the memory modulates the mood (see :mod:`affect.intrinsic`): ``history`` (the
+    default) enforces this dialogue's winners of the memory's dominant valence and the user's
+    previous behaviour of it (:func:`~affect.intrinsic.mood.recall`); ``literal`` only the
+    winners; ``none`` gives the mood each winner once."""
     copies: int = 3
-    """Presentations of each winner of the memory's dominant valence (1 turns modulation off)."""
+    """Presentations of each prototype the memory enforces."""
     dominance_margin: float = 0.1
     """Lead one valence's node fraction needs over the other's to dominate the memory."""
 
@@ -53,6 +64,11 @@ class IntrinsicConfig:
         check_count(self.memory_epochs, "IntrinsicConfig.memory_epochs", 1)
         check_count(self.mood_epochs, "IntrinsicConfig.mood_epochs", 1)
         check_count(self.copies, "IntrinsicConfig.copies", 1)
+        if self.modulation not in MODULATIONS:
+            raise ValueError(
+                f"IntrinsicConfig.modulation = {self.modulation!r}: expected one of "
+                f"{', '.join(MODULATIONS)}"
+            )
         if not 0.0 <= self.dominance_margin <= 1.0:
             raise ValueError(
                 f"IntrinsicConfig.dominance_margin = {self.dominance_margin!r}: expected [0, 1]"
@@ -68,7 +84,8 @@ class AffectState:
     mood: np.ndarray
     """Mood affect vector: the robot's intrinsic state, the input of expression learning."""
     valence: int
-    """The memory's dominant valence that modulated the mood (+1, -1, or 0 for none)."""
+    """The memory's dominant valence that modulated the mood (+1, -1, or 0 for none; always 0
+    without modulation)."""
 
 
 class IntrinsicEmotions:
@@ -81,7 +98,7 @@ class IntrinsicEmotions:
     """
 
     FORMAT = "nicosim.intrinsic"
-    VERSION = 1
+    VERSION = 2  # 2: the mood ages per interaction; the config's modulation
 
     def __init__(
         self,
@@ -94,7 +111,7 @@ class IntrinsicEmotions:
         rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
         dim = perception.dim
         self.memory = AffectiveMemory(dim, cfg.memory, cfg.memory_epochs, seed=rng)
-        self.mood = Mood(dim, cfg.mood, cfg.mood_epochs, cfg.copies, cfg.dominance_margin, seed=rng)
+        self.mood = Mood(dim, cfg.mood, cfg.mood_epochs, cfg.copies, seed=rng)
         self.interactions = 0
 
     def interact(self, features: npt.ArrayLike) -> AffectState:
@@ -112,11 +129,18 @@ class IntrinsicEmotions:
                 f"interact: expected features of shape (windows >= 1, {self.perception.dim}), "
                 f"got {f.shape}"
             )
-        x, labels = self.perception.winners(f).flat()
+        winners = self.perception.winners(f)
+        x, labels = winners.flat()
         memory = self.memory.update(x, labels)
-        mood = self.mood.update(x, labels, memory)
+        cfg = self.config
+        valence = 0 if cfg.modulation == "none" else dominant_valence(memory, cfg.dominance_margin)
+        recalled = None
+        if cfg.modulation == "history" and valence:
+            present = len(np.unique(winners.nodes))  # the history never outweighs it
+            recalled = recall(self.memory.gwr, self.perception, valence, present)
+        mood = self.mood.update(x, labels, valence, recalled)
         self.interactions += 1
-        return AffectState(memory, mood, dominant_valence(memory, self.config.dominance_margin))
+        return AffectState(memory, mood, valence)
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Atomically write this user's state (memory, mood, random streams) to one ``.npz``."""

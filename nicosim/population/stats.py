@@ -17,9 +17,17 @@ from typing import Any
 import numpy as np
 
 from nicosim.replay.log import DialogueRow
-from nicosim.replay.summary import cohen_kappa, mean_annotator_votes
+from nicosim.replay.summary import cohen_kappa, mean_annotator_votes, mood_summary
 
-__all__ = ["MEASURES", "bootstrap_ci", "paired_test", "run_measures", "study_statistics"]
+__all__ = [
+    "MEASURES",
+    "MOOD_L1",
+    "bootstrap_ci",
+    "mood_statistics",
+    "paired_test",
+    "run_measures",
+    "study_statistics",
+]
 
 MEASURES = ("appropriateness", "annotator_appropriateness")
 """Participant's and mean annotator's appropriateness on the evaluation story."""
@@ -135,5 +143,30 @@ def study_statistics(
                     by_pid.append(v)
             curve.append({"mean": _mean(by_pid), "ci95": bootstrap_ci(by_pid, seed=i)})
         entry["learning_curve"] = curve
+        entry["mood"] = mood_statistics(rows, cond, reference)
         result["conditions"][cond] = entry
     return result
+
+
+MOOD_L1 = 0.1
+"""Two moods of one dialogue *differ* when their L1 distance exceeds this."""
+
+
+def mood_statistics(
+    rows: Mapping[tuple[str, int, str], Sequence[DialogueRow]], cond: str, reference: str
+) -> dict[str, Any]:
+    """A condition's moods: :func:`~nicosim.replay.summary.mood_summary` over its runs and, for
+    every dialogue both ran (same seed, participant and step, both perceived), the fraction
+    whose mood differs from ``reference``'s by an L1 distance above :data:`MOOD_L1`."""
+    mine = {(s, p): r for (c, s, p), r in rows.items() if c == cond}
+    out = mood_summary({f"{s}/{p}": r for (s, p), r in mine.items()})
+    differs: list[bool] = []
+    for (s, p), own in mine.items():
+        ref = {r["step"]: r for r in rows.get((reference, s, p), ()) if r["status"] == "ok"}
+        for r in own:
+            other = ref.get(r["step"])
+            if r["status"] == "ok" and other is not None:
+                gap = np.abs(np.subtract(r["mood"], other["mood"])).sum()
+                differs.append(bool(gap > MOOD_L1))
+    out[f"differs_from_{reference}"] = _mean(differs) if cond != reference else None
+    return out

@@ -3,10 +3,13 @@
 ``full`` is the paper's model and the replay's default; the others each take one mechanism
 away, so a study can ask whether it matters (:mod:`nicosim.population`):
 
-* ``full``: the mood modulated by the affective memory, the actor learning online from the
-  participant's ratings (exploration noise in the training story);
+* ``full``: the mood modulated by the affective memory (the history reading,
+  ``IntrinsicConfig(modulation="history")``: see :mod:`affect.intrinsic`), the actor learning
+  online from the participant's ratings (exploration noise in the training story);
+* ``literal``: as ``full``, with the paper's literal reading of the modulation (only this
+  dialogue's winners of the memory's dominant valence are enforced: ``modulation="literal"``);
 * ``no-memory``: the same, but the mood without the memory's modulation (each winner is given
-  to the mood once, whatever valence dominates the memory: ``IntrinsicConfig(copies=1)``);
+  to the mood once, whatever valence dominates the memory: ``modulation="none"``);
 * ``mimicry``: no memory or mood: NICO shows the preset face of the emotion it perceives most
   often in the current dialogue's windows (the behaviour the paper argues against); the row's
   ``mood`` is then the perceived distribution of that dialogue, its ``memory`` zero;
@@ -23,9 +26,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Final, Literal, get_args
 
+from affect.intrinsic import Modulation
+
 __all__ = ["CONDITIONS", "Behaviour", "Condition", "behaviour", "check_condition"]
 
-Condition = Literal["full", "no-memory", "mimicry", "pretrained", "random"]
+Condition = Literal["full", "no-memory", "literal", "mimicry", "pretrained", "random"]
 CONDITIONS: Final[tuple[Condition, ...]] = get_args(Condition)
 
 
@@ -35,18 +40,19 @@ class Behaviour:
 
     face: Literal["actor", "mimic", "random"]
     """Where the face comes from: the actor (from the mood), the perceived emotion, or chance."""
-    modulation: bool
-    """The memory modulates the mood (``copies`` > 1)."""
+    modulation: Modulation
+    """How the memory modulates the mood (:attr:`affect.intrinsic.IntrinsicConfig.modulation`)."""
     learns: bool
     """The actor learns online from the ratings (and explores in the training story)."""
 
 
 _BEHAVIOURS: Final[dict[str, Behaviour]] = {
-    "full": Behaviour("actor", True, True),
-    "no-memory": Behaviour("actor", False, True),
-    "mimicry": Behaviour("mimic", False, False),
-    "pretrained": Behaviour("actor", True, False),
-    "random": Behaviour("random", True, False),
+    "full": Behaviour("actor", "history", True),
+    "no-memory": Behaviour("actor", "none", True),
+    "literal": Behaviour("actor", "literal", True),
+    "mimicry": Behaviour("mimic", "none", False),
+    "pretrained": Behaviour("actor", "history", False),
+    "random": Behaviour("random", "history", False),
 }
 
 

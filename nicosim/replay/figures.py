@@ -60,16 +60,13 @@ def _save(fig: Any, path: str | os.PathLike[str]) -> None:
 
 
 def _mood_axes(ax: Any, rows: Sequence[DialogueRow], title: str) -> None:
-    """Stacked mood fractions per interaction, evaluation shaded."""
+    """The mood's fractions as stacked areas over the interactions (as the paper's Fig. 7
+    draws them: each emotion's band is its fraction of the mood's nodes), evaluation marked."""
     x = np.array([int(r["step"]) + 1 for r in rows])
     mood = np.array([r["mood"] for r in rows], dtype=float).reshape(len(rows), len(EMOTIONS))
-    # The mood holds from one dialogue to the next: one stacked column per interaction
-    # (a line between interactions would draw moods the robot never had).
-    bottom = np.zeros(len(rows))
-    for k, e in enumerate(EMOTIONS):
-        ax.bar(x, mood[:, k], width=1.0, bottom=bottom, color=EMOTION_COLOURS[e], label=e,
-               alpha=0.9, linewidth=0)  # fmt: skip
-        bottom += mood[:, k]
+    if len(rows):
+        ax.stackplot(x, mood.T, colors=[EMOTION_COLOURS[e] for e in EMOTIONS],
+                     labels=list(EMOTIONS), alpha=0.9, linewidth=0)  # fmt: skip
     evaluation = [int(r["step"]) + 1 for r in rows if r["phase"] == "evaluation"]
     if evaluation:
         # A light veil keeps the colours readable; the line and labels mark the phases.

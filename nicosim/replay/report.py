@@ -41,7 +41,7 @@ from nicosim.replay.log import (
 from nicosim.replay.models import Models
 from nicosim.replay.run import ReplayConfig
 from nicosim.replay.story import Story
-from nicosim.replay.summary import evaluation_summary, timing_summary
+from nicosim.replay.summary import evaluation_summary, mood_summary, timing_summary
 from nicosim.replay.users import SyntheticUser
 
 __all__ = ["provenance", "refresh_outputs", "write_outputs", "write_summary_page"]
@@ -272,6 +272,7 @@ def write_outputs(
     }
     doc = {
         "evaluation": summary,
+        "mood": mood_summary(rows_by),
         "timing": timing,
         "seconds": seconds,
         "oracle": oracle.to_json(),
@@ -282,6 +283,14 @@ def write_outputs(
         "run": extra,
     }
     page = _write_pages(out, rows_by, doc)
+    mood = doc["mood"]
+    if mood["mixed_share"] is not None:
+        carry = "n/a" if mood["carry"] is None else f"{mood['carry']:.2f}"
+        print(
+            f"mood: mixed in {mood['mixed_share']:.2f} of the dialogues after the first; the "
+            f"previous dialogue's emotion keeps {carry} of the next mood",
+            file=sys.stderr,
+        )
     overall = summary.get("overall", {})
     print(
         "evaluation appropriateness (participants): pre-trained "

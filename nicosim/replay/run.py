@@ -31,6 +31,7 @@ from typing import Any, Final
 
 from affect.data.synthetic import SyntheticConfig
 from affect.expression.appropriateness import AppropriatenessOracle
+from affect.intrinsic import IntrinsicEmotions
 from affect.io import SaveFileError, read_json, write_json
 from nicosim.display import ExpressionDisplay
 from nicosim.errors import InvalidInput
@@ -124,6 +125,9 @@ def run_key(
         "models": [str(models.perception), str(models.perception_gwr), str(models.agent)],
         "config": config,
         "oracle": oracle.to_json(),
+        # The mood's model (its ageing, the modulation's reading): a replay made with an older
+        # one is refused on resume, never continued with the new one.
+        "intrinsic": IntrinsicEmotions.VERSION,
     }
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
 

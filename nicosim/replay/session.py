@@ -106,8 +106,7 @@ class Session:
             done, self.rows = 0, []
             agent = DDPG.load(self.pretrained)
             seed = [self.user.seed, int(self.user.pid.lstrip("P") or 0)]
-            # No modulation: each winner reaches the mood once, whatever the memory holds.
-            config = None if behaviour(self.condition).modulation else IntrinsicConfig(copies=1)
+            config = IntrinsicConfig(modulation=behaviour(self.condition).modulation)
             intrinsic = EmpathyChain(self.perception, self.perception_gwr, agent, config).new_user(
                 np.random.default_rng(seed)
             )

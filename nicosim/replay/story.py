@@ -45,7 +45,7 @@ FORMAT: Final = 1
 MIN_DURATION_S: Final = 5.0
 MAX_DURATION_S: Final = 6.0
 MAX_TEXT: Final = 200
-BUILTIN_STORIES: Final = ("training", "evaluation")
+BUILTIN_STORIES: Final = ("training", "evaluation", "outlier", "outlier-mirror")
 """Names of the stories shipped in ``assets/stories/``."""
 
 
@@ -175,7 +175,8 @@ def load_story(path: str | os.PathLike[str]) -> Story:
 
 
 def builtin_story(name: str) -> Story:
-    """One of the project's stories, ``training`` (21 dialogues) or ``evaluation`` (10)."""
+    """One of the project's stories: ``training`` (21 dialogues), ``evaluation`` (10), or the
+    outlier stories ``outlier`` and ``outlier-mirror`` (10 each, :mod:`affect.intrinsic`)."""
     if name not in BUILTIN_STORIES:
         raise StoryError(f"unknown built-in story {name!r}; expected one of {BUILTIN_STORIES}")
     return load_story(assets_dir() / "stories" / f"{name}.toml")

@@ -3,7 +3,9 @@
 :func:`evaluation_summary` turns the participants' logs into the paper's measures: the
 appropriateness of the faces on the evaluation story (participant and mean annotator),
 before online training (the pre-trained actor, logged as ``baseline``) and after, and
-Cohen's kappa between participant and mean annotator. :func:`timing_summary` gives, from the
+Cohen's kappa between participant and mean annotator. :func:`mood_summary` measures how the
+mood carries the user's history (mixed moods, the previous dialogue's share in the next).
+:func:`timing_summary` gives, from the
 per-stage seconds every row carries, the processing seconds per second of dialogue for each
 stage and in total (``realtime_factor`` is dialogue seconds over processing seconds), and the
 face latency (memory, mood, actor and render: everything after the clip's last window).
@@ -16,9 +18,22 @@ from typing import Any
 
 import numpy as np
 
+from affect.emotions import EMOTIONS
 from nicosim.replay.log import Baseline, DialogueRow
 
-__all__ = ["STAGES", "cohen_kappa", "evaluation_summary", "mean_annotator_votes", "timing_summary"]
+__all__ = [
+    "MIXED_AT",
+    "STAGES",
+    "cohen_kappa",
+    "dominant_perceived",
+    "evaluation_summary",
+    "mean_annotator_votes",
+    "mood_summary",
+    "timing_summary",
+]
+
+MIXED_AT = 0.9
+"""A mood is *mixed* when no emotion holds more than this fraction of it."""
 
 
 def cohen_kappa(a: Sequence[bool], b: Sequence[bool]) -> float | None:
@@ -114,6 +129,44 @@ def evaluation_summary(rows_by_participant: Mapping[str, Sequence[DialogueRow]])
     after, before = overall.get("appropriateness"), overall.get("baseline_appropriateness")
     overall["improvement"] = None if after is None or before is None else after - before
     return {"participants": per, "overall": overall}
+
+
+def dominant_perceived(row: DialogueRow) -> int | None:
+    """Index of the emotion most of a dialogue's windows were perceived as (ties: the first in
+    :data:`~affect.emotions.EMOTIONS`), or None for a skipped dialogue."""
+    if row["status"] != "ok" or not row["perceived"]:
+        return None
+    idx = [EMOTIONS.index(e) for e in row["perceived"]]
+    return int(np.bincount(idx, minlength=len(EMOTIONS)).argmax())
+
+
+def mood_summary(rows_by_participant: Mapping[str, Sequence[DialogueRow]]) -> dict[str, Any]:
+    """How the mood carries the user's history, as plain JSON types (None: nothing to count).
+
+    ``mixed_share``: the fraction of each participant's dialogues after their first whose mood
+    is mixed (no emotion above :data:`MIXED_AT`). ``carry``: over consecutive dialogues whose
+    perceived emotion (:func:`dominant_perceived`) changes, the mean share the previous
+    dialogue's emotion keeps in the next dialogue's mood (``carry_pairs`` of them).
+    ``largest_share_median``: the median of each mood's largest fraction.
+    """
+    mixed: list[bool] = []
+    carry: list[float] = []
+    largest: list[float] = []
+    for rows in rows_by_participant.values():
+        ok = [r for r in rows if r["status"] == "ok"]
+        moods = [np.asarray(r["mood"], dtype=float) for r in ok]
+        largest += [float(m.max()) for m in moods]
+        mixed += [bool(m.max() <= MIXED_AT) for m in moods[1:]]
+        for prev, nxt, mood in zip(ok, ok[1:], moods[1:], strict=False):
+            a, b = dominant_perceived(prev), dominant_perceived(nxt)
+            if a is not None and b is not None and a != b:
+                carry.append(float(mood[a]))
+    return {
+        "mixed_share": _mean(mixed),
+        "carry": _mean(carry),
+        "carry_pairs": len(carry),
+        "largest_share_median": float(np.median(largest)) if largest else None,
+    }
 
 
 STAGES = ("perception", "affect", "actor", "render", "reward", "learn")
