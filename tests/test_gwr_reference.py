@@ -25,6 +25,7 @@ class ReferenceGWR:
         self.h = [1.0 for _ in w0]
         self.hist = [list(map(float, row)) for row in hist0]
         self.ages: dict[tuple[int, int], int] = {(0, 1): 0}
+        self.idle = [0 for _ in w0]  # 'interaction': interactions since each node last won
         self.events = {"insert": 0, "edge_drop": 0, "node_drop": 0}
 
     @staticmethod
@@ -52,12 +53,14 @@ class ReferenceGWR:
             if label is not None:
                 new_hist[label] = cfg.label_increment
             self.hist.append(new_hist)
+            self.idle.append(0)
             self.ages[self.key(b, r)] = 0
             self.ages[self.key(s, r)] = 0
             self.ages.pop(self.key(b, s), None)
             self.events["insert"] += 1
         else:
             self.ages[self.key(b, s)] = 0
+            self.idle[b] = 0
             self.w[b] = self.w[b] + cfg.epsilon_b * self.h[b] * (x - self.w[b])
             for n in self.neighbours(b):
                 self.w[n] = self.w[n] + cfg.epsilon_n * self.h[n] * (x - self.w[n])
@@ -84,6 +87,12 @@ class ReferenceGWR:
         if self.cfg.edge_aging == "interaction":
             for e in self.ages:
                 self.ages[e] += 1
+            self.idle = [k + 1 for k in self.idle]
+            for j, k in enumerate(self.idle):  # a node that has not won for max_age goes
+                if k > self.cfg.max_age:
+                    for e in [e for e in self.ages if j in e]:
+                        del self.ages[e]
+                        self.events["edge_drop"] += 1
             self.prune()
 
     def prune(self) -> None:
@@ -102,9 +111,11 @@ class ReferenceGWR:
         """Remove isolated node j; the last node takes its index."""
         last = len(self.w) - 1
         self.w[j], self.h[j], self.hist[j] = self.w[last], self.h[last], self.hist[last]
+        self.idle[j] = self.idle[last]
         self.w.pop()
         self.h.pop()
         self.hist.pop()
+        self.idle.pop()
         renamed = {}
         for (a, b), age in self.ages.items():
             a, b = (j if a == last else a), (j if b == last else b)
@@ -184,7 +195,8 @@ def test_matches_reference_epoch_by_epoch_with_global_aging() -> None:
 
 def test_matches_reference_interaction_by_interaction_with_per_call_aging() -> None:
     """edge_aging='interaction': no edge ages during a call of several epochs; all age once at
-    its end, and those not refreshed in the last max_age calls go, with their lonely nodes."""
+    its end, and those not refreshed in the last max_age calls go, with their lonely nodes; so
+    does a node that won in none of the last max_age calls, with its edges."""
     cfg = GWRConfig(
         max_age=3,
         max_nodes=80,

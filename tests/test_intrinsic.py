@@ -16,6 +16,7 @@ import pytest
 from affect.emotions import VALENCE, Emotion
 from affect.gwr import GWRConfig
 from affect.intrinsic import (
+    MOOD_RETENTION,
     AffectiveMemory,
     IntrinsicConfig,
     IntrinsicEmotions,
@@ -180,7 +181,8 @@ def test_the_memory_lowers_an_outlier_dialogue(
     outliers: dict[str, np.ndarray], story: str, outlier: int
 ) -> None:
     """With the memory (a positive user's sad dialogue, or its mirror), the mood holds less of
-    the outlier's emotion at the outlier than without it, and lets go of it sooner."""
+    the outlier's emotion at the outlier than without it, and lets go of it no later: in both
+    it is gone when its nodes have won in none of the last ``MOOD_RETENTION`` dialogues."""
     full, plain = outliers[f"{story}-history"], outliers[f"{story}-none"]
     at_full, at_plain = full[:, OUTLIER_AT, outlier], plain[:, OUTLIER_AT, outlier]
     assert (at_plain > 0.2).all(), at_plain  # without the memory, the outlier shows
@@ -192,7 +194,7 @@ def test_the_memory_lowers_an_outlier_dialogue(
         return np.where(after.any(axis=1), after.argmax(axis=1), after.shape[1])
 
     assert (returns(full) <= returns(plain)).all(), (returns(full), returns(plain))
-    assert returns(full).mean() < returns(plain).mean(), (returns(full), returns(plain))
+    assert (returns(plain) <= MOOD_RETENTION).all(), returns(plain)
 
 
 @pytest.mark.slow
@@ -228,7 +230,9 @@ def test_interaction_returns_both_affect_vectors(
         assert vector.shape == (5,) and (vector >= 0).all()
         assert vector.sum() == pytest.approx(1.0)
     assert state.memory[SAD] > 0.5 and state.mood[SAD] > 0.5
-    assert state.valence == -1 and me.interactions == 1
+    assert state.valence == 0 and me.interactions == 1  # an empty memory modulates nothing
+    state = me.interact(features.windows([SAD] * 12, 1, rng))
+    assert state.valence == -1  # the memory of a sad first dialogue is negative
     assert me.memory.gwr.num_nodes >= 2 and me.mood.gwr.num_nodes >= 2
 
 

@@ -54,7 +54,10 @@ class GWRState(GWRGraph):
             "dim": np.array(self.dim, dtype=np.int64),
             "weights": self._W[:n, : self.dim].copy(),
             "firing": self._h[:n].copy(),
-            "wins": self._c[:n].astype(np.int64),
+            # 'interaction' keeps each node's last winning interaction: saved as its age.
+            "wins": (self._t - self._c[:n].astype(np.int64))
+            if self.config.edge_aging == "interaction"
+            else self._c[:n].astype(np.int64),
             "edges": pairs,
             "ages": ages,
             "histograms": self._hist[:n].copy(),
@@ -130,7 +133,8 @@ class GWRState(GWRGraph):
         net._n = n
         net._W[:n, :d] = w
         net._W[:n, d] = np.einsum("ij,ij->i", net._W[:n, :d], net._W[:n, :d])
-        net._h[:n], net._c[:n], net._hist[:n] = h, wins, hist
+        per_call = net.config.edge_aging == "interaction"  # the clock restarts at 0
+        net._h[:n], net._c[:n], net._hist[:n] = h, -wins if per_call else wins, hist
         net._adj[np.arange(n), np.arange(n)] = True
         net._stamp[np.arange(n), np.arange(n)] = SELF_STAMP
         net._adj[i, j] = net._adj[j, i] = True

@@ -47,6 +47,7 @@ __all__ = [
     "SELF_STAMP",
     "kernel_params",
     "prune_all",
+    "prune_interaction",
     "rebase_node",
     "train_epoch",
 ]
@@ -199,6 +200,31 @@ def prune_all(g: Graph, n: int, t: int, max_age: int) -> tuple[int, int]:  # pra
 
 
 @numba.njit(cache=True)
+def prune_interaction(g: Graph, n: int, t: int, max_age: int) -> int:  # pragma: no cover
+    """``edge_aging='interaction'``, after a call: drop the nodes that won in none of the last
+    ``max_age`` interactions (``c`` holds each node's last winning interaction) with their
+    edges, then the edges older than ``max_age``, then the nodes left without edges.
+
+    A node's edges alone do not keep it: an edge is refreshed whenever the node is the
+    second-best match, so without the win rule a node next to what the network is shown now
+    would never go. Returns the new node count.
+    """
+    c, adj = g[2], g[3]
+    dropped = False
+    for j in range(n):
+        if t - c[j] > max_age:
+            for k in range(n):
+                if k != j and adj[j, k]:
+                    adj[j, k] = False
+                    adj[k, j] = False
+                    dropped = True
+    n, _ = prune_all(g, n, t, max_age)
+    if dropped:
+        n = _remove_lonely(g, np.arange(n), n, n)
+    return n
+
+
+@numba.njit(cache=True)
 def train_epoch(
     g: Graph,
     x: Floats,
@@ -234,6 +260,7 @@ def train_epoch(
     eps_n, mul_n, add_n, inc = params[5], params[6], params[7], params[8]
     max_nodes, max_age, aging = int(params[9]), int(params[10]), params[11]
     age_all = aging == 1.0
+    per_call = aging == 2.0
     clocked = aging != 0.0  # 'all' and 'interaction' stamp edges with the clock t
     d = x.shape[1]
     cap = h.shape[0]
@@ -263,7 +290,7 @@ def train_epoch(
                 W[r, k] = (W[b, k] + xi[k]) * 0.5
             W[r, d] = _row_dot(W, r, W[r], d)
             h[r] = 1.0
-            c[r] = 0
+            c[r] = t if per_call else 0  # 'interaction': the clock of the node's last win
             hist[r] = 0.0
             if labelled:
                 hist[r, labs[i]] = inc
@@ -280,6 +307,8 @@ def train_epoch(
             # 3. Refresh the edge b-s; move b and its neighbours toward x; habituate them.
             adj[b, s] = adj[s, b] = True
             stamp[b, s] = stamp[s, b] = t if clocked else c[b] + c[s]
+            if per_call:
+                c[b] = t
             for j in range(n):
                 if not adj[b, j]:
                     continue

@@ -12,7 +12,7 @@ from threadpoolctl import ThreadpoolController
 from affect.gwr.config import GWRConfig
 from affect.gwr.inputs import check_labels, preprocess
 from affect.gwr.io import FORMAT, VERSION, GWRState
-from affect.gwr.kernels import kernel_params, train_epoch
+from affect.gwr.kernels import kernel_params, prune_interaction, train_epoch
 
 __all__ = ["FORMAT", "GWR", "VERSION", "GWRConfig"]
 
@@ -97,9 +97,9 @@ class GWR(GWRState):
                 order = np.arange(len(x), dtype=np.int64)
             self._train(x, xx, labs, order)
         if self.config.edge_aging == "interaction" and epochs:
-            # The call was one interaction: every edge ages once, and the old ones go.
+            # The call was one interaction: everything ages once, and what is old goes.
             self._t += 1
-            self._prune_all()
+            self._n = prune_interaction(self._graph(), self._n, self._t, self.config.max_age)
         return self
 
     def _train(self, x: np.ndarray, xx: np.ndarray, labs: np.ndarray, order: np.ndarray) -> None:

@@ -4,12 +4,16 @@ Data flow for one interaction (the 0.5 s windows of a 5-6 s dialogue):
 
 1. :class:`PerceptionMemory` (the Perception GWR, trained once on 300-d MCCNN features) gives the
    two best-matching units of each window: their prototypes and their emotion labels.
-2. The user's :class:`AffectiveMemory` trains on those prototypes (50 epochs, maximum age 30).
-   Its *memory affect vector* is the fraction of its nodes per emotion.
-3. :func:`modulate` reads the memory affect vector: if the memory is dominated by one valence,
-   every winner of that valence is given ``copies`` times. The :class:`Mood` trains on the result
-   (50 epochs, maximum age 20); its *mood affect vector* is the robot's intrinsic state.
+2. :func:`modulate` reads the user's memory affect vector as it was before this dialogue: if it
+   is dominated by one valence, that valence's winners are given ``copies`` times and (the
+   ``history`` reading) the prototypes the memory recalls of it (:func:`recall`) join them. The
+   :class:`Mood` trains on the result (50 epochs); it ages once per dialogue and keeps a node
+   for :data:`MOOD_RETENTION` dialogues after it last won, so it evolves over the interaction.
+   Its *mood affect vector* (the fraction of its nodes per emotion) is the robot's state.
+3. The user's :class:`AffectiveMemory` trains on the winners (50 epochs, maximum age 30). Its
+   *memory affect vector* is the fraction of its nodes per emotion.
 
+The reading of the paper behind these steps is ``docs/affect.md``.
 The parts live in their own modules and are re-exported here: the perception in
 :mod:`affect.intrinsic.perception`, the memory, the mood and the modulation in
 :mod:`affect.intrinsic.mood`, the per-user state with its save/load in :mod:`affect.intrinsic.user`.

@@ -1,17 +1,28 @@
 """Each user's affective memory and the robot's mood toward them, and the modulation between them.
 
-Why copies work: a GWR's node count follows the geometry of its input, not how often each input
-comes, so repeating inputs alone barely moves a fraction of nodes. What makes frequency count is
-the mood's edge ageing (``edge_aging='all'``, as in Parisi's gwr-tb): every edge ages at every
-presentation, and after each epoch the edges not refreshed in the last ``max_age`` (20)
-presentations go, with the nodes they leave alone. The mood thus keeps the nodes of its recent
-input in proportion to how often they came; copies raise the dominant valence's share of that
-input, pulling the mood toward the user's long-term behaviour, and a single outlier window, one
-presentation in many, seldom keeps its node. The memory ages only the winner's edges (Marsland
-et al., 2002), so it keeps what it has learnt of the user across interactions. A consequence:
-the mood lets go of the previous dialogue within the first epoch of the next; its continuity
-across dialogues comes through the memory's modulation (as in the paper's conclusion, the mood
-takes the long view only through "the resultant affective memory").
+The reading of the paper's section II-B that this module implements, with the sentences it
+follows and where it had to choose, is ``docs/affect.md``. In short:
+
+* **The mood evolves over the interaction.** Its network ages once per dialogue, not per
+  presentation (``edge_aging='interaction'``): during a dialogue's 50 epochs nothing ages; at
+  its end a node that won in none of the last :data:`MOOD_RETENTION` dialogues goes, with its
+  edges. So a new dialogue adds its nodes beside those of the last few and the mood *shifts*
+  rather than being replaced; an emotion the user stopped showing fades as the following
+  dialogues add their own nodes and is gone :data:`MOOD_RETENTION` dialogues after it last won.
+* **The memory modulates the mood with the user's history.** The memory's affect vector as it
+  stood *before* the dialogue (the user's previous behaviour) decides the dominant valence.
+  The ``history`` reading (the default) gives the mood, besides this dialogue's winners, each
+  winner of that valence ``copies`` times (the paper's literal sentence) and the perception
+  prototypes that the memory's nodes of that valence recall (:func:`recall`), ``copies``
+  times each, never more of them than the dialogue has distinct winners. The ``literal``
+  reading gives only the copies of this dialogue's winners; ``none`` no modulation.
+* **The memory keeps the user.** It ages only the winner's edges (Marsland et al., 2002), so
+  it keeps what it learnt of the user across interactions.
+
+A GWR's node count follows the geometry of its input, not how often each input comes: copies
+of a prototype the mood already holds change its fractions little. The modulation reaches
+the mood through the recalled prototypes the mood does not hold (a history older than the
+mood's retention, or a behaviour this dialogue lacks).
 
 Valence comes from :data:`affect.emotions.VALENCE` (anger, sadness -1; happiness +1; surprise,
 neutral 0). "Dominated" means the fraction of memory nodes of one valence exceeds that of the
@@ -34,6 +45,7 @@ from affect.intrinsic.perception import (
 
 __all__ = [
     "MOOD_RETENTION",
+    "RECALL_K",
     "AffectiveMemory",
     "Mood",
     "default_memory_config",
@@ -43,8 +55,10 @@ __all__ = [
     "recall",
 ]
 
-MOOD_RETENTION = 5
-"""Dialogues the mood keeps what it was not shown again (its ``max_age``, in interactions)."""
+MOOD_RETENTION = 3
+"""Dialogues the mood keeps a node that wins no more (its ``max_age``, in interactions)."""
+RECALL_K = 2
+"""Perception nodes each memory node recalls (the memory learns from two winners a window)."""
 
 
 def dominant_valence(memory_vector: npt.ArrayLike, margin: float) -> int:
@@ -112,10 +126,10 @@ def recall(
     """The user's previous behaviour of ``valence``, as the perception knows it.
 
     Every node of the user's memory labelled with an emotion of that valence recalls its
-    best-matching Perception GWR node. The memory learns from perception winners, so its nodes
-    lie among the prototypes of the behaviour the user showed. The perception nodes recalled
-    by most memory nodes come first (ties: lower node first); at most ``limit`` of them whose
-    own label has that valence are returned, so the history never outweighs the present.
+    :data:`RECALL_K` nearest Perception GWR nodes of that valence (the memory learns from the
+    two winners of each window, so its nodes lie among the prototypes of the behaviour the
+    user showed). The perception nodes recalled most often come first (ties: lower node
+    first); at most ``limit`` are returned, so the history never outweighs the present.
 
     Returns:
         ``(prototypes (r, dim), labels (r,))``, ``r <= limit``; empty for valence 0 or a memory
@@ -134,10 +148,15 @@ def recall(
     w = perception.gwr.weights.astype(np.float64)
     m = memory.weights[mine].astype(np.float64)
     d2 = (w * w).sum(axis=1)[None, :] - 2.0 * (m @ w.T)
-    picked, counts = np.unique(d2.argmin(axis=1), return_counts=True)
-    labels = perception.gwr.node_labels()[picked]
-    keep = (labels >= 0) & (VALENCE[np.maximum(labels, 0)] == valence)
-    picked, counts, labels = picked[keep], counts[keep], labels[keep]
+    labels_all = perception.gwr.node_labels()
+    of_valence = (labels_all >= 0) & (VALENCE[np.maximum(labels_all, 0)] == valence)
+    d2[:, ~of_valence] = np.inf
+    k = min(RECALL_K, int(of_valence.sum()))
+    if k == 0:
+        return empty
+    near = np.argsort(d2, axis=1, kind="stable")[:, :k].ravel()
+    picked, counts = np.unique(near, return_counts=True)
+    labels = labels_all[picked]
     order = np.argsort(-counts, kind="stable")[:limit]
     return perception.gwr.weights[picked[order]], labels[order].astype(np.int64)
 
@@ -228,14 +247,14 @@ def default_memory_config() -> GWRConfig:
 
 
 def default_mood_config(retention: int = MOOD_RETENTION) -> GWRConfig:
-    """The mood's network: its edges age once per interaction and go after ``retention``.
+    """The mood's network: it ages once per interaction and lets go after ``retention``.
 
-    ``edge_aging='interaction'``: during a dialogue's epochs no edge ages; at its end every
-    edge ages by one, and those not refreshed in the last ``retention`` dialogues go, with the
-    nodes they leave alone. So the mood keeps what the last few dialogues taught it and lets
-    go of an emotion the user stopped showing ``retention`` dialogues after they last showed it
-    (unless the memory's modulation keeps recalling it). A finer insertion threshold (0.9) than
-    the memory's keeps enough nodes for graded fractions. Inputs are perception prototypes,
+    ``edge_aging='interaction'``: during a dialogue's epochs nothing ages; at its end a node
+    that won in none of the last ``retention`` dialogues goes with its edges (as do edges not
+    refreshed in as many). So the mood keeps what the last few dialogues taught it and lets go
+    of an emotion the user stopped showing ``retention`` dialogues after it last won (unless
+    the memory's modulation keeps recalling it). A finer insertion threshold (0.9) than the
+    memory's keeps enough nodes for graded fractions. Inputs are perception prototypes,
     already in the unit ball, so they are not rescaled.
     """
     return GWRConfig(

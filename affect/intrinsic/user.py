@@ -131,14 +131,17 @@ class IntrinsicEmotions:
             )
         winners = self.perception.winners(f)
         x, labels = winners.flat()
-        memory = self.memory.update(x, labels)
         cfg = self.config
-        valence = 0 if cfg.modulation == "none" else dominant_valence(memory, cfg.dominance_margin)
+        # The memory as it was before this dialogue (the user's previous behaviour) modulates
+        # it: a dialogue unlike the user's history cannot outvote that history by itself.
+        before = self.memory.affect_vector()
+        valence = 0 if cfg.modulation == "none" else dominant_valence(before, cfg.dominance_margin)
         recalled = None
         if cfg.modulation == "history" and valence:
             present = len(np.unique(winners.nodes))  # the history never outweighs it
             recalled = recall(self.memory.gwr, self.perception, valence, present)
         mood = self.mood.update(x, labels, valence, recalled)
+        memory = self.memory.update(x, labels)
         self.interactions += 1
         return AffectState(memory, mood, valence)
 
