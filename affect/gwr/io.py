@@ -54,7 +54,10 @@ class GWRState(GWRGraph):
             "dim": np.array(self.dim, dtype=np.int64),
             "weights": self._W[:n, : self.dim].copy(),
             "firing": self._h[:n].copy(),
-            "wins": self._c[:n].astype(np.int64),
+            # 'interaction' keeps each node's last winning interaction: saved as its age.
+            "wins": (self._t - self._c[:n].astype(np.int64))
+            if self.config.edge_aging == "interaction"
+            else self._c[:n].astype(np.int64),
             "edges": pairs,
             "ages": ages,
             "histograms": self._hist[:n].copy(),
@@ -130,11 +133,12 @@ class GWRState(GWRGraph):
         net._n = n
         net._W[:n, :d] = w
         net._W[:n, d] = np.einsum("ij,ij->i", net._W[:n, :d], net._W[:n, :d])
-        net._h[:n], net._c[:n], net._hist[:n] = h, wins, hist
+        per_call = net.config.edge_aging == "interaction"  # the clock restarts at 0
+        net._h[:n], net._c[:n], net._hist[:n] = h, -wins if per_call else wins, hist
         net._adj[np.arange(n), np.arange(n)] = True
         net._stamp[np.arange(n), np.arange(n)] = SELF_STAMP
         net._adj[i, j] = net._adj[j, i] = True
-        if net.config.edge_aging == "all":  # the clock restarts at 0: stamps are -age
+        if net.config.edge_aging != "winner":  # the clock restarts at 0: stamps are -age
             net._stamp[i, j] = net._stamp[j, i] = -ages
         else:
             net._stamp[i, j] = net._stamp[j, i] = wins[i] + wins[j] - ages

@@ -3,10 +3,13 @@
 ``full`` is the paper's model and the replay's default; the others each take one mechanism
 away, so a study can ask whether it matters (:mod:`nicosim.population`):
 
-* ``full``: the mood modulated by the affective memory, the actor learning online from the
-  participant's ratings (exploration noise in the training story);
+* ``full``: the mood modulated by the affective memory (the history reading,
+  ``IntrinsicConfig(modulation="history")``: see :mod:`affect.intrinsic`), the actor learning
+  online from the participant's ratings (exploration noise in the training story);
+* ``literal``: as ``full``, with the paper's literal reading of the modulation (only this
+  dialogue's winners of the memory's dominant valence are enforced: ``modulation="literal"``);
 * ``no-memory``: the same, but the mood without the memory's modulation (each winner is given
-  to the mood once, whatever valence dominates the memory: ``IntrinsicConfig(copies=1)``);
+  to the mood once, whatever valence dominates the memory: ``modulation="none"``);
 * ``mimicry``: no memory or mood: NICO shows the preset face of the emotion it perceives most
   often in the current dialogue's windows (the behaviour the paper argues against); the row's
   ``mood`` is then the perceived distribution of that dialogue, its ``memory`` zero;
@@ -34,7 +37,7 @@ import numpy as np
 import numpy.typing as npt
 
 if TYPE_CHECKING:
-    from affect.intrinsic import AffectState, IntrinsicConfig
+    from affect.intrinsic import AffectState, IntrinsicConfig, Modulation
     from affect.perception.encoder import Encoding
 
 __all__ = [
@@ -52,7 +55,7 @@ __all__ = [
     "check_condition",
 ]
 
-Condition = Literal["full", "no-memory", "mimicry", "pretrained", "random"]
+Condition = Literal["full", "no-memory", "literal", "mimicry", "pretrained", "random"]
 CONDITIONS: Final[tuple[Condition, ...]] = get_args(Condition)
 
 Code = npt.NDArray[np.float32]
@@ -144,8 +147,8 @@ class Behaviour:
 
     face: FacePolicy
     """Where the face comes from."""
-    modulation: bool
-    """The memory modulates the mood (``copies`` > 1)."""
+    modulation: Modulation
+    """How the memory modulates the mood (:attr:`affect.intrinsic.IntrinsicConfig.modulation`)."""
     learns: bool
     """The actor learns online from the ratings (and explores in the training story)."""
     feels: bool = True
@@ -154,19 +157,20 @@ class Behaviour:
     def intrinsic(self) -> IntrinsicConfig | None:
         """The memory's and the mood's settings (None: the model's own).
 
-        Without modulation each winner reaches the mood once, whatever the memory holds.
+        ``history`` is the model's own; ``literal`` and ``none`` the other readings.
         """
         from affect.intrinsic import IntrinsicConfig
 
-        return None if self.modulation else IntrinsicConfig(copies=1)
+        return None if self.modulation == "history" else IntrinsicConfig(modulation=self.modulation)
 
 
 BEHAVIOURS: Final[dict[Condition, Behaviour]] = {
-    "full": Behaviour(ActorFace(), modulation=True, learns=True),
-    "no-memory": Behaviour(ActorFace(), modulation=False, learns=True),
-    "mimicry": Behaviour(MimicFace(), modulation=False, learns=False, feels=False),
-    "pretrained": Behaviour(ActorFace(), modulation=True, learns=False),
-    "random": Behaviour(RandomFace(), modulation=True, learns=False),
+    "full": Behaviour(ActorFace(), modulation="history", learns=True),
+    "no-memory": Behaviour(ActorFace(), modulation="none", learns=True),
+    "literal": Behaviour(ActorFace(), modulation="literal", learns=True),
+    "mimicry": Behaviour(MimicFace(), modulation="none", learns=False, feels=False),
+    "pretrained": Behaviour(ActorFace(), modulation="history", learns=False),
+    "random": Behaviour(RandomFace(), modulation="history", learns=False),
 }
 """Each condition's behaviour: a new condition is a name in :data:`Condition` and a line here."""
 

@@ -41,7 +41,7 @@ from nicosim.replay.log import (
 )
 from nicosim.replay.models import Models
 from nicosim.replay.story import Story
-from nicosim.replay.summary import evaluation_summary, timing_summary
+from nicosim.replay.summary import evaluation_summary, mood_summary, timing_summary
 from nicosim.replay.users import SyntheticUser
 
 __all__ = ["provenance", "refresh_outputs", "rounded", "write_outputs", "write_summary_page"]
@@ -281,6 +281,7 @@ def write_outputs(
     }
     doc = {
         "evaluation": summary,
+        "mood": mood_summary(rows_by),
         "timing": timing,
         "seconds": seconds,
         "oracle": oracle.to_json(),
@@ -291,11 +292,19 @@ def write_outputs(
         "run": extra,
     }
     page = _write_pages(out, rows_by, doc)
-    _print_headline(summary, timing)
+    _print_headline(summary, doc["mood"], timing)
     return page
 
 
-def _print_headline(summary: Mapping[str, Any], timing: Mapping[str, Any]) -> None:
+def _print_headline(
+    summary: Mapping[str, Any], mood: Mapping[str, Any], timing: Mapping[str, Any]
+) -> None:
+    if mood["mixed_share"] is not None:
+        print(
+            f"mood: mixed in {rounded(mood['mixed_share'])} of the dialogues after the first; "
+            f"the previous dialogue's emotion keeps {rounded(mood['carry'])} of the next mood",
+            file=sys.stderr,
+        )
     overall = summary.get("overall", {})
     print(
         "evaluation appropriateness (participants): pre-trained "

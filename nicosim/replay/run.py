@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Protocol
 
 from affect.data.synthetic import SyntheticConfig
 from affect.expression.appropriateness import AppropriatenessOracle
+from affect.intrinsic import IntrinsicEmotions
 from nicosim.display import ExpressionDisplay
 from nicosim.errors import InvalidInput
 from nicosim.replay.conditions import Behaviour, FacePolicy, behaviour
@@ -125,6 +126,9 @@ def run_key(
         "models": [str(models.perception), str(models.perception_gwr), str(models.agent)],
         "config": config | {"learner": asdict(cfg.learner), "face_size": list(cfg.face_size)},
         "oracle": oracle.to_json(),
+        # The mood's model (its ageing, the modulation's reading): a replay made with an older
+        # one is refused on resume, never continued with the new one.
+        "intrinsic": IntrinsicEmotions.VERSION,
     }
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
 
