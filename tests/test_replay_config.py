@@ -163,8 +163,10 @@ def test_a_skipped_dialogue_is_a_record_too() -> None:
 
 def test_every_condition_is_a_strategy_and_random_faces_are_keyed() -> None:
     assert set(BEHAVIOURS) == set(CONDITIONS)
-    assert not BEHAVIOURS["mimicry"].feels and not BEHAVIOURS["no-memory"].modulation
-    assert [c for c in CONDITIONS if BEHAVIOURS[c].learns] == ["full", "no-memory"]
+    assert not BEHAVIOURS["mimicry"].feels and BEHAVIOURS["no-memory"].modulation == "none"
+    assert BEHAVIOURS["literal"].modulation == "literal"
+    assert BEHAVIOURS["full"].intrinsic() is None  # the model's own: the history reading
+    assert [c for c in CONDITIONS if BEHAVIOURS[c].learns] == ["full", "no-memory", "literal"]
     x = FaceInput(None, None, None, False, "P1", 0, 4)  # type: ignore[arg-type]
     a, b = RandomFace().face(x), RandomFace().face(x)
     assert np.array_equal(a, b) and a.shape == (16,) and np.abs(a).max() <= 1.0
