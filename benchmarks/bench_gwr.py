@@ -8,7 +8,8 @@ Keys:
     interaction_update_ms: one IntrinsicEmotions.interact on a 6 s dialogue (12 windows of
         0.5 s): perception winners, then the affective memory and the mood, 50 epochs each
         (the paper's), for a user whose memory is positive after three happy dialogues, so
-        every winner of the (happy) dialogue is copied: the largest mood input. Best of runs;
+        every winner of the (happy) dialogue is copied and the memory's happy history recalled
+        (the default reading): the largest mood input. Best of runs;
         interaction_update_ms_median is their median (what a busy machine gives).
     memory_nodes, mood_nodes, mood_samples: sizes in that update.
     cpu_*: the same timings in this process's CPU time, which waits for a busy core do not
@@ -39,7 +40,13 @@ import numpy as np
 
 from affect.emotions import Emotion
 from affect.gwr import GWR
-from affect.intrinsic import IntrinsicEmotions, PerceptionConfig, PerceptionMemory
+from affect.intrinsic import (
+    IntrinsicEmotions,
+    PerceptionConfig,
+    PerceptionMemory,
+    modulate,
+    recall,
+)
 
 DIM = 300
 
@@ -88,6 +95,18 @@ def time_epoch(features: Features, m: int, repeats: int) -> tuple[float, float, 
     return wall, cpu, nodes
 
 
+def _mood_samples(
+    user: IntrinsicEmotions, perception: PerceptionMemory, dialogue: np.ndarray
+) -> int:
+    """The mood's training set of one more such dialogue: the winners, their copies and the
+    history the memory recalls (the default reading)."""
+    winners = perception.winners(dialogue)
+    x, labels = winners.flat()
+    cfg = user.config
+    history = recall(user.memory.gwr, perception, 1, len(np.unique(winners.nodes)))
+    return len(modulate(x, labels, 1, cfg.copies, history)[0])
+
+
 def time_interaction(features: Features, repeats: int) -> dict[str, float]:
     rng = np.random.default_rng(7)
     x, y = features.sample(400, rng)
@@ -111,7 +130,7 @@ def time_interaction(features: Features, repeats: int) -> dict[str, float]:
         "cpu_interaction_update_ms": round(float(np.min(cpu)), 1),
         "memory_nodes": branch.memory.gwr.num_nodes,
         "mood_nodes": branch.mood.gwr.num_nodes,
-        "mood_samples": 24 * branch.config.copies,
+        "mood_samples": _mood_samples(branch, perception, dialogue),
     }
 
 

@@ -196,3 +196,40 @@ def test_human_participant_reads_answers_and_stops_at_end_of_input() -> None:
 
     with pytest.raises(RatingStopped):
         HumanParticipant(eof, out).rate("happiness", preset("anger"), **context)
+
+
+@pytest.mark.parametrize(("a", "b"), [("anger", "sadness"), ("happiness", "surprise")])
+@pytest.mark.parametrize("weight", [0.3, 0.5, 0.7])
+def test_a_face_from_a_mixed_mood_is_judged_by_the_one_emotion_it_reads_as(
+    a: str, b: str, weight: float
+) -> None:
+    """docs/affect.md: a face made from a mixed mood is read as the one pure emotion it best
+    resembles; the participant calls it appropriate when the table's entry of the dialogue's
+    portrayed emotion and that shown emotion reaches the threshold, and their graded reward is
+    the table's row weighted by the face's shares; the annotators judge the shown emotion
+    against what they saw expressed. Neither sees the mood itself."""
+    from nicosim.training.expression_outputs import GALLERY_MOODS
+
+    assert f"{a}+{b}" in GALLERY_MOODS  # the gallery shows such faces
+    oracle = AppropriatenessOracle()
+    code = (weight * preset(a) + (1 - weight) * preset(b)).astype(np.float32)
+    reading = read_face(code)
+    assert reading.shares.sum() == pytest.approx(1.0)
+    for portrayed in EMOTIONS:
+        ok, score, shown = oracle.judge(portrayed, code)
+        row = oracle.matrix[EMOTIONS.index(portrayed)]
+        assert shown == reading.shown
+        assert ok == (row[EMOTIONS.index(shown)] >= oracle.threshold)
+        assert score == pytest.approx(float(row @ reading.shares))
+    # A perfect annotator agrees with the table on the shown emotion for what they saw.
+    panel = AnnotatorPanel(3, accuracy=(1.0, 1.0), lapse=0.0, seed=0)
+    votes = panel.rate(oracle, a, reading.shown, "P1", "evaluation", 0)
+    assert votes == [oracle.appropriate(a, reading.shown)] * 3
+
+
+def test_an_anger_and_sadness_blend_reads_as_neutral() -> None:
+    """The even blend of the anger and sadness presets reads as neutral (their brows cancel):
+    appropriate for an angry or a sad dialogue by the table, but not the sadness the mood
+    holds half of."""
+    reading = read_face((0.5 * preset("anger") + 0.5 * preset("sadness")).astype(np.float32))
+    assert reading.shown == "neutral"
