@@ -144,6 +144,19 @@ def _row(condition: str, entry: dict[str, Any]) -> list[str]:
     return cells
 
 
+def _mood_row(condition: str, entry: dict[str, Any]) -> list[str]:
+    """A condition's row of the mood and learning table."""
+    mood = entry["mood"]
+    return [
+        condition,
+        _fmt(mood["mixed_share"]),
+        _fmt(mood["carry"]),
+        _fmt(mood["differs_from_full"]),
+        _interval(entry["actor_shift"]["mean"], entry["actor_shift"]["ci95"]),
+        _fmt(entry["shown_changed"]["mean"]),
+    ]
+
+
 def write_study_report(out: Path, study: StudyConfig, result: StudyResult) -> Path:
     """Write the summary, the figures and the page; return the page's path."""
     stats = study_statistics(result.rows, study.conditions)
@@ -180,6 +193,7 @@ def write_study_report(out: Path, study: StudyConfig, result: StudyResult) -> Pa
         runs=len(result.rows),
         ran=result.ran,
         rows=[_row(c, entry) for c, entry in stats["conditions"].items()],
+        mood_rows=[_mood_row(c, entry) for c, entry in stats["conditions"].items()],
         figures=figs,
         people=[(pid, v["actor"], v["profile"]) for pid, v in summary["participants"].items()],
     )

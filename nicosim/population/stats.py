@@ -62,7 +62,10 @@ def _mean(values: Sequence[float | None]) -> float | None:
 
 
 def run_measures(rows: Sequence[DialogueRow]) -> dict[str, Any]:
-    """One run's measures: appropriateness (participant, annotators), kappa, training ratings."""
+    """One run's measures: appropriateness (participant, annotators), kappa, training ratings,
+    and how far online learning moved the actor: ``actor_shift``, the RMS difference of the 16
+    parameters between its evaluation faces and the pre-trained actor's for the same moods, and
+    ``shown_changed``, the fraction of those faces that read as another emotion."""
     ev = [r for r in rows if r["phase"] == "evaluation"]
     rated = [
         r
@@ -70,7 +73,12 @@ def run_measures(rows: Sequence[DialogueRow]) -> dict[str, Any]:
         if r.get("participant_rating") is not None and r.get("annotator_mean") is not None
     ]
     train = [r for r in rows if r["phase"] == "training"]
+    pairs = [(r, b) for r in ev if r["status"] == "ok" and (b := r.get("baseline")) is not None]
     return {
+        "actor_shift": _mean(
+            [float(np.sqrt(np.mean(np.subtract(r["code"], b["code"]) ** 2))) for r, b in pairs]
+        ),
+        "shown_changed": _mean([float(r.get("shown") != b.get("shown")) for r, b in pairs]),
         "appropriateness": _mean([r.get("participant_rating") for r in ev]),
         "annotator_appropriateness": _mean([r.get("annotator_mean") for r in ev]),
         "kappa": cohen_kappa(
@@ -130,6 +138,9 @@ def study_statistics(
             "quartiles": [float(q) for q in np.percentile(known, [25, 75])] if known else None,
             "undefined": len(kappas) - len(known),
         }
+        for measure in ("actor_shift", "shown_changed"):
+            vals = [runs[k][measure] for k in runs if k[0] == cond and runs[k][measure] is not None]
+            entry[measure] = {"mean": _mean(vals), "ci95": bootstrap_ci(vals)}
         curves = [runs[k]["training_ratings"] for k in runs if k[0] == cond]
         length = max((len(c) for c in curves), default=0)
         curve = []
