@@ -46,7 +46,9 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--out", type=Path, required=True, help="the study's folder")
     p.add_argument("--config", type=Path, help="study TOML file (options below override it)")
-    p.add_argument("--conditions", type=_csv, help="comma-separated (default: all of them, full first)")
+    p.add_argument(
+        "--conditions", type=_csv, help="comma-separated (default: all of them, full first)"
+    )
     p.add_argument("--participants", type=int, help="participants drawn (default 12)")
     p.add_argument("--seeds", type=_seeds, help="comma-separated run seeds (default 0,1)")
     p.add_argument("--population", choices=("drawn", "paper"), help="default drawn")
