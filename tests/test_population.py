@@ -23,7 +23,7 @@ import pytest
 from nicosim.cli import main
 from nicosim.population.config import StudyError, load_study
 from nicosim.population.population import PopulationConfig, draw_participants
-from nicosim.population.stats import bootstrap_ci, paired_test
+from nicosim.population.stats import bootstrap_ci, paired_test, power
 
 TRAIN = [("happiness", "I won the garden prize!"), ("anger", "They cut down my tree!")]
 EVAL = [("sadness", "I miss my grandmother.")]
@@ -245,3 +245,12 @@ def test_separate_scheduler_and_a_killed_worker(tiny: dict[str, Any], dask_clust
     assert _numbers(study) == tiny["local_numbers"]
     log = (tiny["root"] / "scheduler.log").read_text()
     assert re.search(rf"Scheduler at:\s+{re.escape(dask_cluster)}", log)  # bound to loopback
+
+
+def test_power_says_how_many_participants_an_interval_needs() -> None:
+    d = [0.1, -0.1] * 10  # sd 0.1026 (ddof 1)
+    got = power(d, half_width=0.03)
+    assert got["sd"] == pytest.approx(0.10259783520851541)
+    # (1.96 * 0.1026 / 0.03)^2 = 44.9: 45 participants for +-0.03.
+    assert got["participants_for_half_width"] == {"0.03": 45}
+    assert power([0.2])["sd"] is None  # one difference has no spread

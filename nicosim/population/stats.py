@@ -6,7 +6,8 @@ participant's estimate without counting as more people. Intervals are percentile
 intervals over participants (10 000 resamples, seeded: the same study gives the same
 intervals). A condition is compared with ``full`` on the same participants: the paired
 difference per participant, its bootstrap interval, and the Wilcoxon signed-rank test
-(two-sided; p = 1 when every difference is zero).
+(two-sided; p = 1 when every difference is zero); with the spread of the differences, the
+participants an interval of ``± HALF_WIDTH`` would need (:func:`power`).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ __all__ = [
     "bootstrap_ci",
     "mood_statistics",
     "paired_test",
+    "power",
     "run_measures",
     "study_statistics",
 ]
@@ -33,6 +35,8 @@ MEASURES = ("appropriateness", "annotator_appropriateness")
 """Participant's and mean annotator's appropriateness on the evaluation story."""
 
 RESAMPLES = 10_000
+HALF_WIDTH = 0.03
+"""The interval half-width a study is sized for (:func:`power`)."""
 
 
 def bootstrap_ci(values: Sequence[float], level: float = 0.95, seed: int = 0) -> list[float]:
@@ -44,6 +48,22 @@ def bootstrap_ci(values: Sequence[float], level: float = 0.95, seed: int = 0) ->
     means = x[rng.integers(len(x), size=(RESAMPLES, len(x)))].mean(axis=1)
     lo, hi = np.percentile(means, [100 * (1 - level) / 2, 100 * (1 + level) / 2])
     return [float(lo), float(hi)]
+
+
+def power(differences: Sequence[float], half_width: float = HALF_WIDTH) -> dict[str, Any]:
+    """The paired differences' standard deviation and the participants a 95 % interval of
+    their mean no wider than ``± half_width`` needs at that spread (normal approximation,
+    ``n = (1.96 sd / half_width)^2``); None for fewer than two differences."""
+    d = np.asarray(differences, dtype=float)
+    if len(d) < 2:
+        return {"sd": None, "participants_for_half_width": None}
+    sd = float(np.std(d, ddof=1))
+    return {
+        "sd": sd,
+        "participants_for_half_width": {
+            str(half_width): int(np.ceil((1.96 * sd / half_width) ** 2))
+        },
+    }
 
 
 def paired_test(differences: Sequence[float]) -> float:
@@ -129,6 +149,7 @@ def study_statistics(
                     "ci95": bootstrap_ci(diff),
                     "wilcoxon_p": paired_test(diff),
                     "participants": len(common),
+                    **power(diff),
                 }
         kappas = [runs[k]["kappa"] for k in runs if k[0] == cond]
         known = [k for k in kappas if k is not None]
