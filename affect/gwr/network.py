@@ -14,7 +14,7 @@ from affect.gwr.inputs import check_labels, preprocess
 from affect.gwr.io import FORMAT, VERSION, GWRState
 from affect.gwr.kernels import kernel_params, prune_interaction, train_epoch
 
-__all__ = ["FORMAT", "GWR", "VERSION", "GWRConfig"]
+__all__ = ["FORMAT", "GWR", "VERSION", "GWRConfig", "small_product"]
 
 _QUERY_BLOCK = 2048  # samples per block in batch queries, bounding their temporary memory
 # Queries of fewer multiply-adds (a few milliseconds on one core) run BLAS on one thread: handing
@@ -26,6 +26,14 @@ _ONE_THREAD_WORK = 1 << 24
 def _blas_threads() -> ThreadpoolController:
     """The BLAS thread controller, found once (finding the libraries takes about a millisecond)."""
     return ThreadpoolController()
+
+
+def small_product(work: int) -> contextlib.AbstractContextManager[object]:
+    """BLAS held to one thread while a product of ``work`` multiply-adds runs, if it is small
+    (see ``_ONE_THREAD_WORK``); otherwise nothing changes."""
+    if work < _ONE_THREAD_WORK:
+        return _blas_threads().limit(limits=1, user_api="blas")
+    return contextlib.nullcontext()
 
 
 class GWR(GWRState):
@@ -160,9 +168,7 @@ class GWR(GWRState):
         ww = np.einsum("ij,ij->i", w, w)
         index = np.empty((len(x), k), dtype=np.int64)
         dist = np.empty((len(x), k), dtype=np.float64)
-        small = len(x) * self._n * self.dim < _ONE_THREAD_WORK
-        threads = _blas_threads().limit(limits=1, user_api="blas") if small else None
-        with threads or contextlib.nullcontext():
+        with small_product(len(x) * self._n * self.dim):
             for lo in range(0, len(x), _QUERY_BLOCK):
                 self._query_block(x[lo : lo + _QUERY_BLOCK], w, ww, index[lo:], dist[lo:])
         return index, dist

@@ -36,6 +36,7 @@ import numpy.typing as npt
 
 from affect.emotions import NUM_EMOTIONS, VALENCE
 from affect.gwr import GWR, GWRConfig
+from affect.gwr.network import small_product
 from affect.intrinsic.perception import (
     PerceptionMemory,
     check_count,
@@ -147,7 +148,8 @@ def recall(
     # Nearest in the space both live in (the winners' prototypes): no rescaling of the query.
     w = perception.gwr.weights.astype(np.float64)
     m = memory.weights[mine].astype(np.float64)
-    d2 = (w * w).sum(axis=1)[None, :] - 2.0 * (m @ w.T)
+    with small_product(m.size * len(w)):  # a second BLAS thread costs more than it saves
+        d2 = (w * w).sum(axis=1)[None, :] - 2.0 * (m @ w.T)
     labels_all = perception.gwr.node_labels()
     of_valence = (labels_all >= 0) & (VALENCE[np.maximum(labels_all, 0)] == valence)
     d2[:, ~of_valence] = np.inf
