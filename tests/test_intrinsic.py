@@ -328,3 +328,16 @@ def test_bad_configs() -> None:
         PerceptionConfig(winners=0)
     with pytest.raises(ValueError, match=r"memory labels\[0\] = 5"):
         AffectiveMemory(DIM).update(np.zeros((2, DIM)), [5, 0])
+
+
+def test_a_state_saved_before_the_evolving_mood_is_refused_by_name(
+    features: Features, perception: PerceptionMemory, tmp_path: Path
+) -> None:
+    """Version 1 (the mood aged per presentation, no modulation reading) is not resumed."""
+    me = IntrinsicEmotions(perception, seed=1)
+    me.interact(features.windows(HAPPY_DIALOGUE, 0, np.random.default_rng(0)))
+    me.save(tmp_path / "user.npz")
+    arrays = load_npz(tmp_path / "user.npz", IntrinsicEmotions.FORMAT, IntrinsicEmotions.VERSION)
+    save_npz(tmp_path / "old.npz", IntrinsicEmotions.FORMAT, 1, arrays)
+    with pytest.raises(SaveFileError, match=r"old\.npz: nicosim\.intrinsic version 1, this code"):
+        IntrinsicEmotions.load(tmp_path / "old.npz", perception)
