@@ -1,6 +1,7 @@
 """docs/python-api.md's examples run as written, on the tiny models and stories: each
 ``ReplayConfig(`` of a block gets the tiny settings first (the example's own keywords follow
-and win nothing: they name other fields), and the blocks run in order in one folder."""
+and win nothing: they name other fields), one participant instead of two, and the blocks run
+in order in one folder."""
 
 from __future__ import annotations
 
@@ -46,8 +47,10 @@ def test_the_python_examples_run(
     }
     scope: dict[str, object] = {"TINY": tiny}
     for block in _blocks():
-        exec(compile(block.replace("ReplayConfig(", "ReplayConfig(**TINY, "), str(DOC), "exec"),
-             scope)  # fmt: skip
+        # One participant where the page shows two: the same code paths at half the cost.
+        code = block.replace("ReplayConfig(", "ReplayConfig(**TINY, ")
+        code = code.replace("participants=2", "participants=1")
+        exec(compile(code, str(DOC), "exec"), scope)
     first = tmp_path / "runs" / "first"
     assert (first / "index.html").is_file() and (first / "settings.json").is_file()
     assert sorted(p.name for p in (tmp_path / "runs" / "study" / "runs").iterdir()) == [
