@@ -18,8 +18,9 @@ plainly written reference in ``tests/test_gwr_reference.py`` follows it line by 
    then remove edges older than ``max_age`` and the nodes they leave without edges (highest
    index first; the last node moves into a removed node's slot). With ``edge_aging='all'``
    (Parisi's gwr-tb) every edge by one, and that removal waits for the end of each epoch. With
-   ``edge_aging='interaction'`` no edge ages during a :meth:`GWR.partial_fit` call (one
-   interaction, all its epochs); every edge ages by one when it ends, and the removal follows.
+   ``edge_aging='interaction'`` nothing ages during a :meth:`GWR.partial_fit` call (one
+   interaction, all its epochs); when it ends every edge ages by one, a node that won in none
+   of the last ``max_age`` calls loses its edges, and the removal follows.
 
 The label histograms never steer training; they only name the nodes (:meth:`GWR.node_labels`).
 

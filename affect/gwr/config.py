@@ -49,9 +49,10 @@ class GWRConfig:
     edge_aging: Literal["winner", "all", "interaction"] = "winner"
     """'winner': the winner's edges age each step, pruned at once (Marsland et al., 2002);
     'all': every edge ages each step, pruned after each epoch (Parisi's gwr-tb);
-    'interaction': every edge ages once per :meth:`~affect.gwr.GWR.partial_fit` call (one
-    interaction, however many epochs it trains), pruned after it: ``max_age`` then counts
-    interactions, and the network keeps what the last ``max_age`` interactions refreshed."""
+    'interaction': nothing ages during a :meth:`~affect.gwr.GWR.partial_fit` call (one
+    interaction, however many epochs it trains); when it ends every edge ages by one, a node
+    that won in none of the last ``max_age`` calls goes with its edges, then the edges older
+    than ``max_age`` and the nodes left alone: ``max_age`` counts interactions."""
 
     def __post_init__(self) -> None:
         def check(ok: bool, name: str, expected: str) -> None:

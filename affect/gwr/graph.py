@@ -104,8 +104,7 @@ class GWRGraph:
         return self._W, self._h, self._c, self._adj, self._stamp, self._hist
 
     def _prune_all(self) -> None:
-        """edge_aging 'all' after an epoch, 'interaction' after a call: drop old edges, then
-        lonely nodes (see
+        """edge_aging='all', after an epoch: drop old edges, then lonely nodes (see
         :func:`affect.gwr.kernels.prune_all`; training runs it itself)."""
         self._n, self._t = prune_all(self._graph(), self._n, self._t, self.config.max_age)
 
