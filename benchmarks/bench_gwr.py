@@ -40,13 +40,7 @@ import numpy as np
 
 from affect.emotions import Emotion
 from affect.gwr import GWR
-from affect.intrinsic import (
-    IntrinsicEmotions,
-    PerceptionConfig,
-    PerceptionMemory,
-    modulate,
-    recall,
-)
+from affect.intrinsic import IntrinsicEmotions, PerceptionConfig, PerceptionMemory
 
 DIM = 300
 
@@ -95,18 +89,6 @@ def time_epoch(features: Features, m: int, repeats: int) -> tuple[float, float, 
     return wall, cpu, nodes
 
 
-def _mood_samples(
-    user: IntrinsicEmotions, perception: PerceptionMemory, dialogue: np.ndarray
-) -> int:
-    """The mood's training set of one more such dialogue: the winners, their copies and the
-    history the memory recalls (the default reading)."""
-    winners = perception.winners(dialogue)
-    x, labels = winners.flat()
-    cfg = user.config
-    history = recall(user.memory.gwr, perception, 1, len(np.unique(winners.nodes)))
-    return len(modulate(x, labels, 1, cfg.copies, history)[0])
-
-
 def time_interaction(features: Features, repeats: int) -> dict[str, float]:
     rng = np.random.default_rng(7)
     x, y = features.sample(400, rng)
@@ -130,7 +112,7 @@ def time_interaction(features: Features, repeats: int) -> dict[str, float]:
         "cpu_interaction_update_ms": round(float(np.min(cpu)), 1),
         "memory_nodes": branch.memory.gwr.num_nodes,
         "mood_nodes": branch.mood.gwr.num_nodes,
-        "mood_samples": _mood_samples(branch, perception, dialogue),
+        "mood_samples": len(user.mood_input(dialogue)[0]),
     }
 
 

@@ -341,3 +341,22 @@ def test_a_state_saved_before_the_evolving_mood_is_refused_by_name(
     save_npz(tmp_path / "old.npz", IntrinsicEmotions.FORMAT, 1, arrays)
     with pytest.raises(SaveFileError, match=r"old\.npz: nicosim\.intrinsic version 1, this code"):
         IntrinsicEmotions.load(tmp_path / "old.npz", perception)
+
+
+def test_mood_input_is_what_the_next_interaction_trains_the_mood_on(
+    features: Features, perception: PerceptionMemory
+) -> None:
+    me = IntrinsicEmotions(perception, seed=2)
+    rng = np.random.default_rng(3)
+    for _ in range(2):
+        me.interact(features.windows(HAPPY_DIALOGUE, 1, rng))
+    dialogue = features.windows(HAPPY_DIALOGUE, 1, rng)
+    x, labels, valence = me.mood_input(dialogue)
+    assert me.interactions == 2  # nothing changed
+    winners = perception.winners(dialogue)
+    n = winners.labels.size
+    history = len(x) - me.config.copies * n  # every happy winner is copied
+    assert valence == 1 and 0 < history <= me.config.copies * len(np.unique(winners.nodes))
+    np.testing.assert_array_equal(x[: me.config.copies], np.repeat(winners.flat()[0][:1], 3, 0))
+    assert (VALENCE[labels] == 1).all()
+    assert me.interact(dialogue).valence == valence

@@ -24,9 +24,15 @@ from affect.intrinsic.mood import (
     default_memory_config,
     default_mood_config,
     dominant_valence,
+    modulate,
     recall,
 )
-from affect.intrinsic.perception import PerceptionMemory, check_count, check_emotion_gwr
+from affect.intrinsic.perception import (
+    PerceptionMemory,
+    Winners,
+    check_count,
+    check_emotion_gwr,
+)
 from affect.io import SaveFileError, load_npz, save_npz
 
 __all__ = ["MODULATIONS", "AffectState", "IntrinsicConfig", "IntrinsicEmotions", "Modulation"]
@@ -131,19 +137,31 @@ class IntrinsicEmotions:
             )
         winners = self.perception.winners(f)
         x, labels = winners.flat()
+        valence, recalled = self._modulation(winners)
+        mood = self.mood.update(x, labels, valence, recalled)
+        memory = self.memory.update(x, labels)
+        self.interactions += 1
+        return AffectState(memory, mood, valence)
+
+    def mood_input(self, features: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, int]:
+        """The mood's training set that :meth:`interact` would give it for ``features``, and
+        the valence that modulated it (nothing is changed): ``(prototypes, labels, valence)``."""
+        winners = self.perception.winners(features)
+        x, labels = winners.flat()
+        valence, recalled = self._modulation(winners)
+        return (*modulate(x, labels, valence, self.mood.copies, recalled), valence)
+
+    def _modulation(self, winners: Winners) -> tuple[int, tuple[np.ndarray, np.ndarray] | None]:
+        """The dominant valence that modulates this dialogue, and the history it recalls."""
         cfg = self.config
         # The memory as it was before this dialogue (the user's previous behaviour) modulates
         # it: a dialogue unlike the user's history cannot outvote that history by itself.
         before = self.memory.affect_vector()
         valence = 0 if cfg.modulation == "none" else dominant_valence(before, cfg.dominance_margin)
-        recalled = None
-        if cfg.modulation == "history" and valence:
-            present = len(np.unique(winners.nodes))  # the history never outweighs it
-            recalled = recall(self.memory.gwr, self.perception, valence, present)
-        mood = self.mood.update(x, labels, valence, recalled)
-        memory = self.memory.update(x, labels)
-        self.interactions += 1
-        return AffectState(memory, mood, valence)
+        if cfg.modulation != "history" or not valence:
+            return valence, None
+        present = len(np.unique(winners.nodes))  # the history never outweighs it
+        return valence, recall(self.memory.gwr, self.perception, valence, present)
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Atomically write this user's state (memory, mood, random streams) to one ``.npz``."""
