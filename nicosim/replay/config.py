@@ -220,8 +220,8 @@ OPTIONS: Final[tuple[Option, ...]] = (
     Option(
         "--condition",
         "condition",
-        "what NICO runs with: full (the paper's model, default), "
-        "no-memory, mimicry, pretrained or random (see nicosim.replay.conditions)",
+        "what NICO runs with: full (the paper's model, default) or one that takes a "
+        f"mechanism away: {', '.join(CONDITIONS[1:])} (see nicosim.replay.conditions)",
         str,
         CONDITIONS,
     ),
