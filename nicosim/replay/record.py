@@ -12,7 +12,7 @@ line.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Literal
 
 from nicosim.replay.log import Baseline as BaselineRow
@@ -46,18 +46,7 @@ class Take:
     duration_s: float
 
     def to_json(self) -> dict[str, object]:
-        return {
-            "participant": self.participant,
-            "phase": self.phase,
-            "index": self.index,
-            "step": self.step,
-            "text": self.text,
-            "portrayed": self.portrayed,
-            "expressed": self.expressed,
-            "clip": self.clip,
-            "audio": self.audio,
-            "duration_s": self.duration_s,
-        }
+        return asdict(self)  # the fields, in the logs' key order
 
 
 @dataclass(frozen=True)
