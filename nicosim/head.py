@@ -30,10 +30,26 @@ from nicosim.wavelet import LedFace, rasterize, rasterize_valid
 if TYPE_CHECKING:
     from dm_control.mujoco import Physics
 
-__all__ = ["MAX_SIZE", "MIN_SIZE", "NeckPose", "NicoHead"]
+__all__ = [
+    "EYE_CAMERAS",
+    "MAX_SIZE",
+    "MIN_SIZE",
+    "PARTICIPANT_GROUP",
+    "CameraPose",
+    "NeckPose",
+    "NicoHead",
+    "Region",
+]
 
 MIN_SIZE = 16
 MAX_SIZE = 4096
+EYE_CAMERAS: tuple[str, ...] = ("left_eye", "right_eye")
+"""The robot's own cameras: they see the participant and the table (``scene.xml``)."""
+PARTICIPANT_GROUP = 4
+"""Geom group of what only the eye cameras draw: the participant and their table, so the
+viewing cameras' renders of NICO's face are those of a scene without them."""
+Region = tuple[int, int, int, int]
+"""A pixel rectangle of an image: (left, top, width, height), rows counted from the top."""
 
 _OPEN_HEADS: weakref.WeakSet[NicoHead] = weakref.WeakSet()
 
@@ -84,21 +100,79 @@ class _View:
         if self._egl is None or self._egl != _egl_current():
             self.renderer._gl_context.make_current()
 
-    def draw(self, data: mujoco.MjData, camera: str) -> npt.NDArray[np.uint8]:
-        """Render ``camera`` (its context current): a new (height, width, 3) RGB array."""
-        self.renderer.update_scene(data, camera)
-        if self.context.offSamples:
+    def draw(
+        self,
+        data: mujoco.MjData,
+        camera: str,
+        option: mujoco.MjvOption,
+        region: Region | None = None,
+        pose: CameraPose | None = None,
+    ) -> npt.NDArray[np.uint8]:
+        """Render ``camera`` (its context current): a new (height, width, 3) RGB array, or
+        only the pixels of ``region`` of it, seen from ``pose`` when one is given."""
+        self.renderer.update_scene(data, camera, scene_option=option)
+        scene = self.renderer.scene
+        if pose is not None:
+            pose.apply(scene)
+        if region is None and self.context.offSamples:
             return np.asarray(self.renderer.render(), dtype=np.uint8)
         import cv2
 
-        (h, w), u, i = self._rgb.shape[:2], ctypes.c_uint, ctypes.c_int
-        mujoco.mjr_render(self._rect, self.renderer.scene, self.context)
+        h, w = self._rgb.shape[:2]
+        rect, rgba, rgb = self._rect, self._rgba, self._rgb
+        if region is not None:
+            _frame_region(scene, w, h, region)
+            w, h = region[2], region[3]
+            rect = mujoco.MjrRect(0, 0, w, h)
+            rgba, rgb = np.empty((h, w, 4), np.uint8), np.empty((h, w, 3), np.uint8)
+        u, i = ctypes.c_uint, ctypes.c_int
+        mujoco.mjr_render(rect, scene, self.context)
         bare_gl("glBindFramebuffer", u, u)(0x8CA8, self.context.offFBO)  # GL_READ_FRAMEBUFFER
         bare_gl("glReadBuffer", u)(0x8CE0)  # GL_COLOR_ATTACHMENT0, as mjr_readPixels reads
         read = bare_gl("glReadPixels", i, i, i, i, u, u, ctypes.c_void_p)
-        read(0, 0, w, h, 0x1908, 0x1401, self._rgba.ctypes.data)  # GL_RGBA, GL_UNSIGNED_BYTE
-        cv2.cvtColor(self._rgba, cv2.COLOR_RGBA2RGB, dst=self._rgb)
-        return np.asarray(cv2.flip(self._rgb, 0), dtype=np.uint8)  # GL's rows run bottom-up
+        read(0, 0, w, h, 0x1908, 0x1401, rgba.ctypes.data)  # GL_RGBA, GL_UNSIGNED_BYTE
+        cv2.cvtColor(rgba, cv2.COLOR_RGBA2RGB, dst=rgb)
+        return np.asarray(cv2.flip(rgb, 0), dtype=np.uint8)  # GL's rows run bottom-up
+
+
+def _frame_region(scene: mujoco.MjvScene, width: int, height: int, region: Region) -> None:
+    """Narrow the scene's frustum to ``region`` of a ``width`` x ``height`` image, so that a
+    viewport of the region's size shows exactly those pixels of the whole image (an
+    off-axis projection, as a camera's region-of-interest read-out)."""
+    left, top, w, h = region
+    for cam in scene.camera[:2]:  # a mono render averages the two
+        half = cam.frustum_top  # the whole image's half-height on the near plane
+        pixel = 2.0 * half / height
+        x0 = -half * width / height + left * pixel
+        cam.frustum_center = x0 + 0.5 * w * pixel
+        cam.frustum_width = 0.5 * w * pixel
+        cam.frustum_top = half - top * pixel
+        cam.frustum_bottom = half - (top + h) * pixel
+
+
+@dataclass(frozen=True)
+class CameraPose:
+    """Where a rendered camera stood (its two GL cameras' positions and axes), to render
+    more of the same view later from exactly there."""
+
+    pos: tuple[tuple[float, ...], ...]
+    forward: tuple[tuple[float, ...], ...]
+    up: tuple[tuple[float, ...], ...]
+
+    @classmethod
+    def of(cls, scene: mujoco.MjvScene) -> CameraPose:
+        """The pose of the scene's cameras as :meth:`mujoco.Renderer.update_scene` set them."""
+        cams = scene.camera[:2]
+        return cls(
+            tuple(tuple(map(float, c.pos)) for c in cams),
+            tuple(tuple(map(float, c.forward)) for c in cams),
+            tuple(tuple(map(float, c.up)) for c in cams),
+        )
+
+    def apply(self, scene: mujoco.MjvScene) -> None:
+        """Put the scene's cameras back where this pose was taken."""
+        for c, pos, fwd, up in zip(scene.camera[:2], self.pos, self.forward, self.up, strict=True):
+            c.pos, c.forward, c.up = pos, fwd, up
 
 
 @dataclass(frozen=True)
@@ -131,6 +205,7 @@ class NicoHead:
             self.model.cam(i).name for i in range(self.model.ncam)
         )
         self._textures = LedTextures(self.model)
+        self._options = {name: self._option(name) for name in self.cameras}
         self._views: dict[tuple[int, int], _View] = {}
         self._seen: dict[int, int] = {}  # id(physics contexts) -> texture version they hold
         self._joint = {n: self.model.joint(n) for n in ("head_pan", "head_tilt")}
@@ -219,6 +294,16 @@ class NicoHead:
                 f"unknown camera {camera!r}; valid cameras: {', '.join(self.cameras)}"
             )
 
+    def scene_option(self, camera: str) -> mujoco.MjvOption:
+        """What a render of ``camera`` draws: the eye cameras draw the participant's group."""
+        return self._options[camera]
+
+    @staticmethod
+    def _option(camera: str) -> mujoco.MjvOption:
+        option = mujoco.MjvOption()
+        option.geomgroup[PARTICIPANT_GROUP] = camera in EYE_CAMERAS
+        return option
+
     @staticmethod
     def check_size(width: int, height: int) -> None:
         """Raise a InvalidInput for an image size outside [16, 4096] pixels."""
@@ -231,7 +316,7 @@ class NicoHead:
     def render(
         self, camera: str = "front", width: int = 320, height: int = 240
     ) -> npt.NDArray[np.uint8]:
-        """Render one camera off-screen.
+        """Render one camera off-screen (an eye camera sees the participant too).
 
         Returns:
             (height, width, 3) RGB uint8 image.
@@ -240,12 +325,40 @@ class NicoHead:
         self.check_size(width, height)
         if self._physics is not None:
             return self._render_physics(camera, width, height)
+        return self.current_view(width, height).draw(self.data, camera, self._options[camera])
+
+    def render_region(
+        self, camera: str, width: int, height: int, region: Region, pose: CameraPose | None
+    ) -> npt.NDArray[np.uint8]:
+        """The pixels of ``region`` of :meth:`render`'s image (seen from ``pose``, when
+        given), rendered alone: what changed in a view whose camera has not moved.
+
+        Raises:
+            InvalidInput: a region not inside the image.
+        """
+        self.check_camera(camera)
+        self.check_size(width, height)
+        left, top, w, h = region
+        if not (0 <= left and 0 <= top and 0 < w and 0 < h and left + w <= width
+                and top + h <= height):  # fmt: skip
+            raise InvalidInput(f"region {region} is not inside the {width}x{height} image")
+        view = self.current_view(width, height)
+        return view.draw(self.data, camera, self._options[camera], region, pose)
+
+    def camera_pose(self, camera: str, width: int, height: int) -> CameraPose:
+        """Where ``camera`` stands now, as a render of it would use."""
+        view = self.current_view(width, height)
+        view.renderer.update_scene(self.data, camera, scene_option=self._options[camera])
+        return CameraPose.of(view.renderer.scene)
+
+    def current_view(self, width: int, height: int) -> _View:
+        """The renderer of this size, its context current and holding the LEDs as they are."""
         view = self._view(width, height)
         view.make_current()
         if view.seen != self._textures.version:
             self._textures.upload(view.context, since=view.seen)
             view.seen = self._textures.version
-        return view.draw(self.data, camera)
+        return view
 
     def _view(self, width: int, height: int) -> _View:
         key = (width, height)
@@ -293,7 +406,15 @@ class NicoHead:
                 # dm_control may render on its own thread: a direct call would do nothing.
                 ctx.call(self._textures.upload, contexts.mujoco.ptr, seen)
         self._seen[id(contexts)] = self._textures.version
-        return np.asarray(physics.render(height=height, width=width, camera_id=camera))
+        option = None
+        if camera in EYE_CAMERAS:
+            from dm_control.mujoco.wrapper.core import MjvOption
+
+            option = MjvOption()  # dm_control's wrapper of mujoco.MjvOption
+            option.geomgroup[PARTICIPANT_GROUP] = 1
+        return np.asarray(
+            physics.render(height=height, width=width, camera_id=camera, scene_option=option)
+        )
 
     def close(self) -> None:
         """Free the renderers' GL contexts."""

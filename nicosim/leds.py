@@ -42,6 +42,8 @@ __all__ = [
     "LedTextures",
     "bare_gl",
     "panel_image",
+    "respecify",
+    "upload_rows",
 ]
 
 TEXELS: Final = 8
@@ -205,7 +207,7 @@ class LedTextures:
     def prepare(self, context: mujoco.MjrContext) -> None:
         """Give a new context its own RGBA8 copy of the atlas, sampled without mipmaps (needs
         its GL context current), so that updates are cheap and every context shows it alike."""
-        _respecify(int(context.texture[self.tex_id]), self._rgba)
+        respecify(int(context.texture[self.tex_id]), self._rgba)
 
     def upload(self, context: mujoco.MjrContext, since: int = -1) -> None:
         """Upload what changed after version ``since``; needs ``context``'s GL context current.
@@ -217,10 +219,12 @@ class LedTextures:
             return
         region = self._region(since)
         if region is not None:
-            _sub_upload(int(context.texture[self.tex_id]), self._rgba, *region)
+            upload_rows(int(context.texture[self.tex_id]), self._rgba, *region)
 
 
-def _respecify(gl_name: int, rgba: UInt8Array) -> None:
+def respecify(gl_name: int, rgba: UInt8Array) -> None:
+    """Give GL texture ``gl_name`` (its context current) the RGBA8 image ``rgba``, sampled
+    without mipmaps, so that later row uploads are cheap."""
     from OpenGL import GL
 
     GL.glBindTexture(GL.GL_TEXTURE_2D, gl_name)
@@ -256,7 +260,7 @@ def bare_gl(name: str, *argtypes: type, restype: type | None = None) -> Callable
     return ctypes.CFUNCTYPE(restype, *argtypes)((name, lib))
 
 
-def _sub_upload(gl_name: int, rgba: UInt8Array, top: int, bottom: int) -> None:
+def upload_rows(gl_name: int, rgba: UInt8Array, top: int, bottom: int) -> None:
     """Upload texel rows [top, bottom) of the C-contiguous RGBA atlas to texture ``gl_name``."""
     bare_gl("glBindTexture", _U, _U)(_GL_TEXTURE_2D, gl_name)
     bare_gl("glPixelStorei", _U, _I)(_GL_UNPACK_ALIGNMENT, 1)

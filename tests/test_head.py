@@ -65,13 +65,13 @@ def test_textures_change_only_when_leds_change(
     from nicosim import leds
 
     uploads: list[tuple[int, int]] = []
-    real_upload = leds._sub_upload
+    real_upload = leds.upload_rows
 
     def counting_upload(gl_name: int, atlas: np.ndarray, top: int, bottom: int) -> None:
         uploads.append((top, bottom))
         real_upload(gl_name, atlas, top, bottom)
 
-    monkeypatch.setattr(leds, "_sub_upload", counting_upload)
+    monkeypatch.setattr(leds, "upload_rows", counting_upload)
     neutral.render("front", 320, 240)
     uploads.clear()
     version = neutral.texture_version
@@ -107,7 +107,7 @@ def test_read_back_is_exactly_mujocos(neutral: NicoHead) -> None:
     for camera in ("front", "left_eye"):
         img = neutral.render(camera, 200, 150)
         renderer = neutral._views[(200, 150)].renderer
-        renderer.update_scene(neutral.data, camera)
+        renderer.update_scene(neutral.data, camera, scene_option=neutral.scene_option(camera))
         np.testing.assert_array_equal(img, renderer.render())
         assert img.flags.c_contiguous and img is not neutral.render(camera, 200, 150)
 

@@ -26,6 +26,7 @@ from typing import Any, Final, Literal, get_args
 
 from affect.io import SaveFileError, read_json, write_json
 from nicosim.errors import InvalidInput
+from nicosim.eyes.config import SENSINGS, SensingConfig, parse_resolution
 from nicosim.replay.conditions import CONDITIONS, Condition, check_condition
 from nicosim.replay.log import SETTINGS_JSON
 from nicosim.replay.models import VISION_CHANNELS, ModelsConfig
@@ -105,6 +106,9 @@ class ReplayConfig:
     """Write each participant's story video."""
     face_size: tuple[int, int] = (320, 240)
     """Size of the face images (width, height)."""
+    sensing: SensingConfig = field(default_factory=SensingConfig)
+    """Where the perception's pixels come from (the clip, or NICO's eye) and where the
+    participant sits (:mod:`nicosim.eyes`)."""
     cache: str | None = None
     """The models cache (None: :func:`~nicosim.replay.models.default_cache`); it does not
     change the results, so a resume may give another."""
@@ -207,7 +211,7 @@ class Option:
         return (not got) if self.negated else got
 
 
-_M, _L = ModelsConfig(), Learner()
+_M, _L, _S = ModelsConfig(), Learner(), SensingConfig()
 OPTIONS: Final[tuple[Option, ...]] = (
     Option("--participants", "participants", "participants (default 6)", least=1),
     Option("--seed", "seed", "seeds everything (default 0)", least=0),
@@ -332,6 +336,47 @@ OPTIONS: Final[tuple[Option, ...]] = (
         f"DDPG pre-training episodes of the face (default {_M.expression_episodes})",
         least=1,
     ),
+    Option(
+        "--sensing",
+        "sensing.sensing",
+        "what the perception sees: direct (the clip's own frames, default) or eyes (the "
+        "participant seated in the scene, seen through NICO's left eye camera while the neck "
+        "keeps their face in view; the sound still comes from the clip)",
+        str,
+        SENSINGS,
+    ),
+    Option(
+        "--participant-distance",
+        "sensing.distance_m",
+        f"metres from NICO's left eye to the participant's face (default {_S.distance_m:g}; "
+        "with --sensing eyes)",
+        float,
+    ),
+    Option(
+        "--participant-offset",
+        "sensing.offset_m",
+        "metres the participant sits to the side, positive to the robot's left (default 0)",
+        float,
+    ),
+    Option(
+        "--participant-height",
+        "sensing.height_m",
+        "metres the participant's face is above NICO's eyes (default 0)",
+        float,
+    ),
+    Option(
+        "--participant-sway",
+        "sensing.sway_m",
+        "metres the participant moves about their seat while they speak (default 0: still)",
+        float,
+    ),
+    Option(
+        "--eye-resolution",
+        "sensing.resolution",
+        f"the eye camera's image, WIDTHxHEIGHT (default {'x'.join(map(str, _S.resolution))}, "
+        "NICO's 2 MP cameras)",
+        parse_resolution,
+    ),
 )
 """Every setting's option, in the order of the command's help."""
 OPTION: Final[dict[str, Option]] = {o.name: o for o in OPTIONS}
@@ -399,6 +444,11 @@ def _validate(c: ReplayConfig) -> None:
                 )
         if c.video:
             raise InvalidInput("--live: no story video (the recordings are not constant-rate)")
+        if c.sensing.eyes:
+            raise InvalidInput(
+                "--live: a live participant is perceived from their own camera as they upload; "
+                "--sensing eyes replays recorded clips in the scene"
+            )
     for o in OPTIONS:
         value = _get(c, o.field)
         if o.least is not None and value is not None and value < o.least:
@@ -439,7 +489,7 @@ def _build(cls: type, doc: Any, where: str) -> Any:
     unknown = sorted(set(doc) - set(fields))
     if unknown:
         raise InvalidInput(f"{where}.{unknown[0]}: unknown key; expected one of {sorted(fields)}")
-    nested = {"learner": Learner, "models": ModelsConfig}
+    nested = {"learner": Learner, "models": ModelsConfig, "sensing": SensingConfig}
     kwargs = {}
     for k, v in doc.items():
         if k in nested and cls is ReplayConfig:

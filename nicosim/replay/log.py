@@ -93,6 +93,17 @@ class Baseline(TypedDict, total=False):
     """Fraction of annotators who rated it appropriate."""
 
 
+class EyesRow(TypedDict):
+    """What NICO's eye saw of a dialogue's clip (``--sensing eyes``)."""
+
+    frames: int
+    faces_found: int
+    pan_deg: list[float]
+    tilt_deg: list[float]
+    final: list[float]
+    sight: str
+
+
 class DialogueRow(TypedDict, total=False):
     """One dialogue of one participant (a line of ``log.jsonl``).
 
@@ -145,6 +156,8 @@ class DialogueRow(TypedDict, total=False):
     participant_answer: str | None
     annotator_ratings: list[bool] | None
     annotator_mean: float | None
+    eyes: EyesRow
+    """What NICO's eye saw (``--sensing eyes`` only)."""
 
 
 def face_path(step: int, phase: Phase, index: int, pretrained: bool = False) -> Path:

@@ -25,6 +25,7 @@ __all__ = [
     "Felt",
     "Perceived",
     "Ratings",
+    "Seen",
     "SkippedDialogue",
     "Take",
 ]
@@ -59,6 +60,26 @@ class Perceived:
 
     def to_json(self) -> dict[str, object]:
         return {"windows": self.windows, "perceived": list(self.perceived)}
+
+
+@dataclass(frozen=True)
+class Seen:
+    """What NICO's eye saw of the clip (``--sensing eyes``)."""
+
+    frames: int
+    faces_found: int
+    """Frames in which the detector found the face."""
+    pan_deg: tuple[float, ...]
+    """The neck's mean pan in each 12-frame window (degrees, positive to the robot's left)."""
+    tilt_deg: tuple[float, ...]
+    """The neck's mean tilt in each window (degrees, positive down)."""
+    final: tuple[float, float]
+    """Pan and tilt at the clip's last frame (degrees): the pose NICO's face is shown in."""
+    sight: str
+    """The frame-by-frame neck angles and face boxes, relative to the participant's folder."""
+
+    def to_json(self) -> dict[str, object]:
+        return {"eyes": asdict(self) | {"final": list(self.final)}}
 
 
 @dataclass(frozen=True)
@@ -139,6 +160,8 @@ class DialogueRecord:
     baseline: Baseline | None
     seconds: dict[str, float] = field(default_factory=dict)
     """Processing time per stage (perception, affect, actor, render, reward, learn)."""
+    seen: Seen | None = None
+    """What the eye saw (``--sensing eyes``; the key is absent from ``direct`` rows)."""
 
     @property
     def face_latency_s(self) -> float:
@@ -155,6 +178,8 @@ class DialogueRecord:
         # The key order of the first logs: the baseline's face came before the ratings.
         tail = base | rated if self.take.phase == "evaluation" else rated | base
         row = head | self.perceived.to_json() | self.felt.to_json() | face | timing | tail
+        if self.seen is not None:
+            row |= self.seen.to_json()
         return row  # type: ignore[return-value]  # the keys of DialogueRow, built above
 
 

@@ -130,6 +130,8 @@ def run_key(
         # one is refused on resume, never continued with the new one.
         "intrinsic": IntrinsicEmotions.VERSION,
     }
+    if cfg.sensing.eyes:  # a direct replay's key is what it always was
+        doc["sensing"] = asdict(cfg.sensing)
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -160,8 +162,16 @@ def run_job(job: Job) -> list[DialogueRow]:
     folder = job.out / job.user.pid
     perception = _perception(job.models.perception)
     encoder = job.encoder
+    sensing = job.config.sensing
     if job.perception_cache is not None:
-        encoder = PerceptionCache(job.perception_cache, perception, job.models.perception)
+        encoder = PerceptionCache(job.perception_cache, perception, job.models.perception, sensing)
+    elif encoder is not None and sensing.eyes:
+        raise InvalidInput("--sensing eyes sees recorded clips: it cannot see a live encoder's")
+    eyes = None
+    if sensing.eyes:
+        from nicosim.eyes.sensing import EyeSensing
+
+        eyes = EyeSensing(perception, sensing)
     session = Session(
         user=job.user,
         stories=job.stories,
@@ -180,11 +190,16 @@ def run_job(job: Job) -> list[DialogueRow]:
         behaviour=job.behaviour(),
         perception_cache=encoder,
         mirror=job.mirror or Mirror(None),
+        eyes=eyes,
     )
     # One decoder thread too: a replay runs on one core, beside other workers on the others.
-    with decoder_threads(1):
-        rows = session.run(job.resume)
-        _figures(job, folder, rows)
+    try:
+        with decoder_threads(1):
+            rows = session.run(job.resume)
+            _figures(job, folder, rows)
+    finally:
+        if eyes is not None:
+            eyes.close()
     return rows
 
 

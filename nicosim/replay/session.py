@@ -34,9 +34,11 @@ from affect.expression.ddpg import DDPG
 from affect.expression.layout import preset
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.intrinsic import AffectState, IntrinsicEmotions, PerceptionMemory
+from affect.io import save_npz
 from affect.media import MediaError
 from affect.perception.encoder import Encoding, Perception
 from affect.perception.faces import NoFaceError
+from nicosim.eyes.sensing import SIGHT_FORMAT, SIGHT_VERSION, EyeSensing, Sight
 from nicosim.head import NicoHead
 from nicosim.render import write_png
 from nicosim.replay.conditions import BEHAVIOURS, Behaviour, FaceInput
@@ -52,15 +54,26 @@ from nicosim.replay.log import (
     write_log,
 )
 from nicosim.replay.mirror import Mirror
-from nicosim.replay.perception_cache import ClipEncoder
+from nicosim.replay.perception_cache import ClipEncoder, PerceptionCache
 from nicosim.replay.raters import AnnotatorPanel, Rater
 from nicosim.replay.rating import learn, rate
-from nicosim.replay.record import DialogueRecord, Face, Felt, Perceived, SkippedDialogue, Take
+from nicosim.replay.record import (
+    DialogueRecord,
+    Face,
+    Felt,
+    Perceived,
+    Seen,
+    SkippedDialogue,
+    Take,
+)
 from nicosim.replay.state import ParticipantState
 from nicosim.replay.story import Dialogue, Story
 from nicosim.replay.users import Recording, Recordings, SyntheticUser
 
-__all__ = ["Learner", "Session"]
+__all__ = ["SIGHTS_DIR", "Learner", "Session"]
+
+SIGHTS_DIR = "sights"
+"""A participant's folder's record of what the eye saw, one file per dialogue (eye sensing)."""
 
 
 @dataclass
@@ -100,6 +113,9 @@ class Session:
     upload) are found, or None."""
     mirror: Mirror = field(default_factory=lambda: Mirror(None))
     """Shows each face on NICO's physical face too (see :mod:`nicosim.replay.mirror`)."""
+    eyes: EyeSensing | None = None
+    """With ``--sensing eyes``: the eye that sees the clips (through :attr:`perception_cache`
+    when it is a :class:`PerceptionCache`), else None (the clips' own frames)."""
     rows: list[DialogueRow] = field(default_factory=list)
 
     def plan(self) -> list[tuple[Phase, int, Dialogue]]:
@@ -113,6 +129,8 @@ class Session:
         chain = EmpathyChain(self.perception, self.perception_gwr, agent, intrinsic.config)
         journal = self.state.ratings()
         (self.folder / FACES_DIR).mkdir(parents=True, exist_ok=True)
+        if self.eyes is not None:
+            (self.folder / SIGHTS_DIR).mkdir(exist_ok=True)
         with NicoHead() as head:
             m = _Models(chain, intrinsic, agent, buffer, DDPG.load(self.pretrained), head)
             self._warm_up(head, intrinsic)
@@ -167,11 +185,38 @@ class Session:
                     str(clip.video), audio, dialogue.duration_s)  # fmt: skip
         return take, clip
 
-    def _perceive(self, clip: Recording, chain: EmpathyChain) -> Encoding:
-        """The clip's encoding (raises MediaError, NoFaceError or OSError for a bad clip)."""
-        if self.perception_cache is not None:
-            return self.perception_cache.encode(clip.video, clip.audio)
-        return chain.perceive(clip.video, clip.audio)
+    def _perceive(self, clip: Recording, chain: EmpathyChain) -> tuple[Encoding, Sight | None]:
+        """The clip's encoding, and what the eye saw of it with eye sensing (raises
+        MediaError, NoFaceError or OSError for a bad clip)."""
+        cache = self.perception_cache
+        if self.eyes is not None:
+            if isinstance(cache, PerceptionCache):
+                sight = cache.sight(clip.video, clip.audio, self.eyes)
+            else:
+                sight = self.eyes.perceive(clip.video, clip.audio)
+            return sight.encoding, sight
+        if cache is not None:
+            return cache.encode(clip.video, clip.audio), None
+        return chain.perceive(clip.video, clip.audio), None
+
+    def _seen(self, take: Take, sight: Sight, head: NicoHead) -> Seen:
+        """Turn NICO's head as the eye left it (so the face is rendered in that pose), keep
+        the frame-by-frame record, and summarise it for the log."""
+        final = sight.final
+        head.set_neck(final.pan, final.tilt)
+        path = Path(SIGHTS_DIR) / f"step-{take.step:04d}.npz"
+        arrays = {"pan": sight.pan, "tilt": sight.tilt, "boxes": sight.boxes}
+        save_npz(self.folder / path, SIGHT_FORMAT, SIGHT_VERSION, arrays)
+        n = self.perception.face_config.frames_per_mean
+        neck = sight.window_neck_deg(n)
+        return Seen(
+            len(sight.pan),
+            sight.faces_found,
+            tuple(neck["pan_deg"]),
+            tuple(neck["tilt_deg"]),
+            (round(float(np.degrees(final.pan)), 2), round(float(np.degrees(final.tilt)), 2)),
+            str(path),
+        )
 
     def _feel(self, enc: Encoding, m: _Models) -> AffectState:
         """The memory and mood after the clip (a condition that does not feel: the dialogue's
@@ -223,10 +268,11 @@ class Session:
         seconds: dict[str, float] = {}
         t = time.perf_counter()
         try:
-            enc = self._perceive(clip, m.chain)
+            enc, sight = self._perceive(clip, m.chain)
         except (MediaError, NoFaceError, OSError) as exc:
             return self._skip(take, f"{clip.video.name}: {exc}")
         seconds["perception"] = time.perf_counter() - t
+        seen = None if sight is None else self._seen(take, sight, m.head)
         t = time.perf_counter()
         state = self._feel(enc, m)
         seconds["affect"] = time.perf_counter() - t
@@ -246,7 +292,7 @@ class Session:
             learn(m.agent, m.buffer, self.learner, felt, face, ratings.reward)
         seconds["learn"] = time.perf_counter() - t
         perceived = Perceived(len(enc.features), tuple(enc.emotions))
-        return DialogueRecord(take, perceived, felt, face, ratings, baseline, seconds)
+        return DialogueRecord(take, perceived, felt, face, ratings, baseline, seconds, seen)
 
     def _skip(self, take: Take, reason: str) -> SkippedDialogue:
         """A dialogue whose clip could not be used: the last face and mood, no ratings."""

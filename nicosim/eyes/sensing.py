@@ -1,0 +1,177 @@
+"""Perception through NICO's left eye: the clip played in the scene, seen by the eye camera.
+
+:meth:`EyeSensing.perceive` plays a participant's clip on the stand-in's screen
+(:mod:`nicosim.eyes.stand_in`) and, frame by frame, steps the physics by one frame's time with
+the neck steered toward the face seen in the frame before (:mod:`nicosim.eyes.neck`), renders
+the left eye (:mod:`nicosim.eyes.camera`) and hands the image to the unchanged face front-end
+(:func:`affect.perception.clip.decoded_inputs`): the same detector, crops, 12-frame means and
+network as ``direct`` sensing, only the pixels' origin changes. The audio still comes from the
+clip. Every clip starts with the head at rest, so its perception depends only on the clip and
+the scene (and is cached as such, :mod:`nicosim.replay.perception_cache`).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from affect.media import MediaError, iter_frames, probe, read_audio
+from affect.perception.clip import decoded_inputs
+from affect.perception.encoder import Encoding, Perception
+from affect.perception.faces import Box, FaceDetector
+from nicosim.eyes.camera import EyeView
+from nicosim.eyes.config import SensingConfig
+from nicosim.eyes.neck import NeckConfig, NeckTracker
+from nicosim.eyes.stand_in import ScreenVideo, Seat
+from nicosim.head import NeckPose, NicoHead
+
+__all__ = ["CAMERA", "SIGHT_FORMAT", "SIGHT_VERSION", "EyeSensing", "Sight"]
+
+CAMERA = "left_eye"
+"""The eye the perception sees through."""
+SIGHT_FORMAT = "nicosim.sight"
+"""A dialogue's frame-by-frame record of the eye (``pan``, ``tilt``, ``boxes``; npz)."""
+SIGHT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Sight:
+    """What the eye saw of one clip, besides the perception's encoding."""
+
+    encoding: Encoding
+    pan: npt.NDArray[np.float32]
+    """The neck's pan at each frame (radians, positive to the robot's left)."""
+    tilt: npt.NDArray[np.float32]
+    """The neck's tilt at each frame (radians, positive down)."""
+    boxes: npt.NDArray[np.int32]
+    """The face box found in each frame (left, top, right, bottom; -1s: none), eye pixels."""
+
+    @property
+    def final(self) -> NeckPose:
+        """The neck at the clip's last frame."""
+        return NeckPose(float(self.pan[-1]), float(self.tilt[-1]))
+
+    def window_neck_deg(self, frames_per_window: int) -> dict[str, list[float]]:
+        """Mean pan and tilt (degrees, 2 decimals) of each complete window of frames."""
+        n = len(self.pan) // frames_per_window * frames_per_window
+        out = {}
+        for name, angles in (("pan_deg", self.pan), ("tilt_deg", self.tilt)):
+            means = np.degrees(angles[:n].reshape(-1, frames_per_window).mean(axis=1))
+            out[name] = [round(float(v), 2) for v in means]
+        return out
+
+    @property
+    def faces_found(self) -> int:
+        """Frames in which the detector found a face."""
+        return int(np.sum(self.boxes[:, 0] >= 0))
+
+
+class _Remembering:
+    """The front-end's detector, remembering its last answer for the neck."""
+
+    def __init__(self, detector: FaceDetector) -> None:
+        self.detector = detector
+        self.last: Box | None = None
+        self.found: list[Box | None] = []
+
+    def detect(self, frame: npt.NDArray[np.uint8], previous: Box | None = None) -> Box | None:
+        self.last = self.detector.detect(frame, previous)
+        self.found.append(self.last)
+        return self.last
+
+
+@dataclass
+class EyeSensing:
+    """A head of its own in the scene, the participant seated, the eye looking.
+
+    Args:
+        perception: the perception network (and its face front-end settings).
+        config: where the participant sits and the eye camera's resolution.
+        neck: how the neck follows the face.
+    """
+
+    perception: Perception
+    config: SensingConfig
+    neck: NeckConfig = field(default_factory=NeckConfig)
+
+    def __post_init__(self) -> None:
+        self.head = NicoHead()
+        self.seat = Seat(self.head.model, self.head.data, self.config)
+        self.screen = ScreenVideo(self.head.model)
+        res = self.config.resolution
+        self.view = EyeView(self.head, CAMERA, res, self.seat.changing)
+        self.tracker = NeckTracker(self.head, CAMERA, res, self.neck)
+        self._context = self.head.current_view(*res).context
+        self.screen.prepare(self._context)
+        self._detector = FaceDetector(self.perception.face_config)  # dlib's is slow to build
+
+    def close(self) -> None:
+        """Free the GL context."""
+        self.head.close()
+
+    def perceive(
+        self, video: str | os.PathLike[str], audio: str | os.PathLike[str] | None = None
+    ) -> Sight:
+        """The clip seen through the eye (its audio track, or ``audio``).
+
+        Raises:
+            MediaError: unreadable clip or audio; NoFaceError: no face, or too short.
+        """
+        vpath = Path(video)
+        info = probe(vpath)
+        if info.fps is None:
+            raise MediaError(f"{vpath}: no video stream")
+        if audio is None and not info.has_audio:
+            raise MediaError(
+                f"{vpath}: the video has no audio track and no separate audio file was given"
+            )
+        acfg = self.perception.checkpoint.audio_config
+        samples = read_audio(audio if audio is not None else vpath, acfg.sample_rate)
+        detector = _Remembering(self._detector)
+        pans: list[float] = []
+        tilts: list[float] = []
+        frames = self._frames(vpath, info.fps, detector, pans, tilts)
+        ci = decoded_inputs(frames, samples, info.fps, self.perception.face_config, acfg,
+                            detector, str(vpath))  # fmt: skip
+        boxes = np.array(
+            [(-1, -1, -1, -1) if b is None else (b.left, b.top, b.right, b.bottom)
+             for b in detector.found], np.int32,
+        ).reshape(-1, 4)  # fmt: skip
+        return Sight(
+            self.perception.encode_inputs(ci),
+            np.array(pans, np.float32),
+            np.array(tilts, np.float32),
+            boxes,
+        )
+
+    def _frames(
+        self,
+        video: Path,
+        fps: float,
+        detector: _Remembering,
+        pans: list[float],
+        tilts: list[float],
+    ) -> Iterator[npt.NDArray[np.uint8]]:
+        """The eye's images, one per clip frame; the neck steered between them."""
+        self.tracker.reset()
+        self.view.invalidate()
+        for i, frame in enumerate(iter_frames(video)):
+            if i == 0:
+                self.screen.frame_on(frame.shape, self._detector.detect(frame))
+            else:
+                self.tracker.steer(detector.last)
+                self.tracker.advance(1.0 / fps)
+            self.seat.place(i / fps)
+            self.screen.write(frame)
+            self.head.current_view(*self.config.resolution)  # its context current
+            self.screen.upload(self._context)
+            image = self.view.frame()
+            pose = self.head.neck
+            pans.append(pose.pan)
+            tilts.append(pose.tilt)
+            yield image
