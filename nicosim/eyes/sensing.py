@@ -30,7 +30,7 @@ from nicosim.eyes.neck import NeckConfig, NeckTracker
 from nicosim.eyes.stand_in import ScreenVideo, Seat
 from nicosim.head import NeckPose, NicoHead
 
-__all__ = ["CAMERA", "SIGHT_FORMAT", "SIGHT_VERSION", "EyeSensing", "Sight"]
+__all__ = ["CAMERA", "SIGHT_FORMAT", "SIGHT_VERSION", "EyeSensing", "Sight", "box_of"]
 
 CAMERA = "left_eye"
 """The eye the perception sees through."""
@@ -50,6 +50,13 @@ class Sight:
     """The neck's tilt at each frame (radians, positive down)."""
     boxes: npt.NDArray[np.int32]
     """The face box found in each frame (left, top, right, bottom; -1s: none), eye pixels."""
+    framing: npt.NDArray[np.int32]
+    """The face box in the clip's first frame that placed the clip on the screen (clip
+    pixels; -1s: none found, the whole frame was shown)."""
+
+    def arrays(self) -> dict[str, npt.NDArray[np.generic]]:
+        """The eye's record as arrays (the sight files and the perception cache)."""
+        return {"pan": self.pan, "tilt": self.tilt, "boxes": self.boxes, "framing": self.framing}
 
     @property
     def final(self) -> NeckPose:
@@ -69,6 +76,19 @@ class Sight:
     def faces_found(self) -> int:
         """Frames in which the detector found a face."""
         return int(np.sum(self.boxes[:, 0] >= 0))
+
+
+def _box_array(box: Box | None) -> npt.NDArray[np.int32]:
+    if box is None:
+        return np.full(4, -1, np.int32)
+    return np.array([box.left, box.top, box.right, box.bottom], np.int32)
+
+
+def box_of(values: npt.NDArray[np.int32]) -> Box | None:
+    """The box of a row of :attr:`Sight.boxes` (None: -1s, no face)."""
+    if values[0] < 0:
+        return None
+    return Box(*(int(v) for v in values))
 
 
 class _Remembering:
@@ -135,18 +155,17 @@ class EyeSensing:
         detector = _Remembering(self._detector)
         pans: list[float] = []
         tilts: list[float] = []
-        frames = self._frames(vpath, info.fps, detector, pans, tilts)
+        framing: list[Box | None] = []
+        frames = self._frames(vpath, info.fps, detector, pans, tilts, framing)
         ci = decoded_inputs(frames, samples, info.fps, self.perception.face_config, acfg,
                             detector, str(vpath))  # fmt: skip
-        boxes = np.array(
-            [(-1, -1, -1, -1) if b is None else (b.left, b.top, b.right, b.bottom)
-             for b in detector.found], np.int32,
-        ).reshape(-1, 4)  # fmt: skip
+        boxes = np.array([_box_array(b) for b in detector.found], np.int32).reshape(-1, 4)
         return Sight(
             self.perception.encode_inputs(ci),
             np.array(pans, np.float32),
             np.array(tilts, np.float32),
             boxes,
+            _box_array(framing[0] if framing else None),
         )
 
     def _frames(
@@ -156,13 +175,15 @@ class EyeSensing:
         detector: _Remembering,
         pans: list[float],
         tilts: list[float],
+        framing: list[Box | None],
     ) -> Iterator[npt.NDArray[np.uint8]]:
         """The eye's images, one per clip frame; the neck steered between them."""
         self.tracker.reset()
         self.view.invalidate()
         for i, frame in enumerate(iter_frames(video)):
             if i == 0:
-                self.screen.frame_on(frame.shape, self._detector.detect(frame))
+                framing.append(self._detector.detect(frame))
+                self.screen.frame_on(frame.shape, framing[0])
             else:
                 self.tracker.steer(detector.last)
                 self.tracker.advance(1.0 / fps)

@@ -132,10 +132,10 @@ class PerceptionCache:
             raise ValueError(f"the cache is of {self.sensing}, the eyes of {eyes.config}")
 
         def arrays(s: Sight) -> dict[str, np.ndarray]:
-            return _arrays(s.encoding) | {"pan": s.pan, "tilt": s.tilt, "boxes": s.boxes}
+            return _arrays(s.encoding) | s.arrays()
 
         def sight(d: dict[str, np.ndarray]) -> Sight:
-            return Sight(_encoding(d), d["pan"], d["tilt"], d["boxes"])
+            return Sight(_encoding(d), d["pan"], d["tilt"], d["boxes"], d["framing"])
 
         return self._entry(video, audio, lambda: eyes.perceive(video, audio), arrays, sight)
 

@@ -208,9 +208,16 @@ def _figures(job: Job, folder: Path, rows: list[DialogueRow]) -> None:
     from nicosim.replay.figures import plot_mood_evolution
 
     log = folder / LOG_JSONL
+    from nicosim.eyes.video import EYES_MP4, write_eye_video
+
+    sensing, video = job.config.sensing, job.config.video
     for path, write in (
         (folder / MOOD_PNG, lambda p: plot_mood_evolution(rows, p)),
-        (folder / VIDEO_MP4, lambda p: _video(rows, p) if job.config.video else None),
+        (folder / VIDEO_MP4, lambda p: _video(rows, p) if video else None),
+        (
+            folder / EYES_MP4,
+            lambda p: write_eye_video(rows, folder, sensing, p) if video and sensing.eyes else None,
+        ),
     ):
         # A finished participant resumed again keeps what is already up to date.
         if not (path.is_file() and path.stat().st_mtime >= log.stat().st_mtime):

@@ -205,8 +205,7 @@ class Session:
         final = sight.final
         head.set_neck(final.pan, final.tilt)
         path = Path(SIGHTS_DIR) / f"step-{take.step:04d}.npz"
-        arrays = {"pan": sight.pan, "tilt": sight.tilt, "boxes": sight.boxes}
-        save_npz(self.folder / path, SIGHT_FORMAT, SIGHT_VERSION, arrays)
+        save_npz(self.folder / path, SIGHT_FORMAT, SIGHT_VERSION, sight.arrays())
         n = self.perception.face_config.frames_per_mean
         neck = sight.window_neck_deg(n)
         return Seen(

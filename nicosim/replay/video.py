@@ -49,20 +49,32 @@ SOUND_RATE = 16000
 
 
 class _Face:
-    """NICO's face panel, rendered only when the code changes."""
+    """NICO's face panel, rendered only when the code or the neck's pose changes."""
 
     def __init__(self, head: NicoHead, width: int, height: int) -> None:
         self.head, self.width, self.height = head, width, height
         self.code = np.full(16, np.nan, np.float32)
+        self.pose = (0.0, 0.0)
         self.image: Image = np.zeros((height, width, 3), np.uint8)
 
-    def show(self, code: npt.ArrayLike) -> Image:
+    def show(self, code: npt.ArrayLike, pose: tuple[float, float]) -> Image:
         c = np.asarray(code, np.float32)
-        if not np.array_equal(c, self.code):
+        if not np.array_equal(c, self.code) or pose != self.pose:
             self.head.set_expression(c, clip=True)
+            self.head.set_neck(*pose)
             self.image = self.head.render("front", self.width, self.height)
-            self.code = c
+            self.code, self.pose = c, pose
         return self.image
+
+
+def _pose(row: DialogueRow, before: tuple[float, float]) -> tuple[float, float]:
+    """The neck's pose (radians) after the dialogue: where the eye left it (eye sensing), or
+    the pose before (the head at rest)."""
+    eyes = row.get("eyes")
+    if eyes is None:
+        return before
+    pan, tilt = eyes["final"]
+    return math.radians(pan), math.radians(tilt)
 
 
 def _clip_frames(path: str, panel: Image, fps: int) -> Iterator[None]:
@@ -140,11 +152,12 @@ def _frames(
     for r in rows:  # dialogues per phase, for "training 3/21"
         totals[r["phase"]] = max(totals.get(r["phase"], 0), int(r["index"]) + 1)
     code: npt.NDArray[np.float32] = preset("neutral")
+    pose = (0.0, 0.0)
     mood: Sequence[float] | None = None
     n_resp, n_ease = round(RESPONSE_S * fps), max(1, round(EASE_S * fps))
     for row in rows:
         total = totals.get(row["phase"], 0)
-        face_panel[:] = face.show(code)
+        face_panel[:] = face.show(code, pose)
         draw_mood(mood_panel, mood, layout.scale)
         draw_caption(caption_panel, row, total, responded=False, scale=layout.scale)
         error = row.get("error") or "clip not played"
@@ -166,6 +179,7 @@ def _frames(
         # The response: new mood and ratings; the face eases in unless the dialogue was
         # skipped (NICO then keeps the face it had).
         new_code = code_of(row) if row["status"] == "ok" else code
+        pose = _pose(row, pose)  # the head turned while it looked at the participant
         mood = row["mood"]
         draw_mood(mood_panel, mood, layout.scale)
         draw_caption(caption_panel, row, total, responded=True, scale=layout.scale)
@@ -173,7 +187,8 @@ def _frames(
         for i in range(n_resp):
             u = 1.0 if still else min(1.0, (i + 1) / n_ease)
             w = u * u * (3.0 - 2.0 * u)  # smoothstep: the face starts and stops gently
-            face_panel[:] = face.show(new_code if w >= 1.0 else (1 - w) * code + w * new_code)
+            shown = new_code if w >= 1.0 else (1 - w) * code + w * new_code
+            face_panel[:] = face.show(shown, pose)
             yield canvas
         sound.silence(n_resp)
         code = new_code
