@@ -59,8 +59,10 @@ class EyeView:
         """Whole renders and region renders so far."""
 
     def invalidate(self) -> None:
-        """Render the next frame whole (the scene changed outside the moving geoms)."""
-        self._image = None
+        """Start afresh: render the next frame whole and forget the last frame's bounds (the
+        pixels at a region's edges may differ from a whole render's by the rasteriser's
+        rounding, so a clip's images depend on nothing that came before it)."""
+        self._image, self._pose, self._last = None, None, None
 
     def frame(self) -> npt.NDArray[np.uint8]:
         """The camera's image now: (height, width, 3) RGB, an array this view reuses (copy

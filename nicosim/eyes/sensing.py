@@ -17,6 +17,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import numpy.typing as npt
 
@@ -178,16 +179,18 @@ class EyeSensing:
         framing: list[Box | None],
     ) -> Iterator[npt.NDArray[np.uint8]]:
         """The eye's images, one per clip frame; the neck steered between them."""
+        mujoco.mj_resetData(self.head.model, self.head.data)  # the solver's warm start too
         self.tracker.reset()
         self.view.invalidate()
         for i, frame in enumerate(iter_frames(video)):
+            self.seat.place(i / fps)
             if i == 0:
                 framing.append(self._detector.detect(frame))
                 self.screen.frame_on(frame.shape, framing[0])
+                mujoco.mj_forward(self.head.model, self.head.data)
             else:
                 self.tracker.steer(detector.last)
-                self.tracker.advance(1.0 / fps)
-            self.seat.place(i / fps)
+                self.tracker.advance(1.0 / fps)  # its first step places the stand-in too
             self.screen.write(frame)
             self.head.current_view(*self.config.resolution)  # its context current
             self.screen.upload(self._context)

@@ -129,7 +129,9 @@ class PerceptionCache:
         from nicosim.eyes.sensing import Sight
 
         if eyes.config != self.sensing or not self.sensing.eyes:
-            raise ValueError(f"the cache is of {self.sensing}, the eyes of {eyes.config}")
+            raise ValueError(
+                f"the eyes see another scene ({eyes.config}) than the cache's ({self.sensing})"
+            )
 
         def arrays(s: Sight) -> dict[str, np.ndarray]:
             return _arrays(s.encoding) | s.arrays()
