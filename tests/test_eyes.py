@@ -69,7 +69,7 @@ def test_a_bad_scene_parameter_is_refused_by_name() -> None:
         SensingConfig(sensing="ears")  # type: ignore[arg-type]
     assert parse_resolution("1280x720") == (1280, 720)
     # On the replay's configuration, from its options and from a settings file alike.
-    with pytest.raises(InvalidInput, match="--participant-distance 9.0"):
+    with pytest.raises(InvalidInput, match=r"--participant-distance 9\.0"):
         ReplayConfig.from_options({"sensing": "eyes", "participant_distance": 9.0})
     with pytest.raises(InvalidInput, match=r"config.sensing: .*--eye-resolution 16x5"):
         ReplayConfig.from_json({"sensing": {"resolution": [16, 5]}})
