@@ -49,7 +49,8 @@ def test_a_good_file_round_trips(tmp_path: Path) -> None:
         (("format = 1", "format = 2"), "format must be 1"),
         (("duration = 5.5\n", ""), "dialogue 1: missing field(s) duration"),
         (('text = "Hello NICO."', 'text = "Hello NICO."\nmood = 1'), "unknown field(s) mood"),
-        (('"Hello NICO."', '"Hello \\u00e9"'), "printable ASCII"),
+        (('"Hello NICO."', '"Hello\\tNICO"'), "text must be printable"),
+        (('"Test"', '"Te\\u0007st"'), "title must be a non-empty string of printable"),
         (("[[dialogue]]", "[dialog]"), "unknown top-level field(s) dialog"),
         (("title", "= broken"), "not valid TOML"),
     ],
@@ -62,6 +63,21 @@ def test_bad_files_name_the_file_dialogue_and_field(
     with pytest.raises(StoryError) as info:
         load_story(path)
     assert str(path) in str(info.value) and message in str(info.value)
+
+
+def test_any_language_is_a_story_and_the_video_spells_it_in_ascii(tmp_path: Path) -> None:
+    """Titles and texts in any script are read as written (issue 25: "Grüße" was refused);
+    only the video's ASCII fonts get their closest ASCII spelling."""
+    from nicosim.replay.panels import ascii_text
+
+    path = tmp_path / "grüße.toml"
+    text = GOOD.replace('"Test"', '"Grüße"').replace("Hello NICO.", "„Ça va?“ — 日本語, naïve")
+    path.write_text(text, encoding="utf-8")
+    story = load_story(path)
+    assert story.title == "Grüße"
+    assert story.dialogues[0].text == "„Ça va?“ — 日本語, naïve"
+    assert ascii_text(story.title) == "Grusse"
+    assert ascii_text(story.dialogues[0].text) == '"Ca va?" - ???, naive'
 
 
 def test_missing_file() -> None:

@@ -1,13 +1,15 @@
 """The panels of the story video: layout, the mood bars, the caption and the grey panel.
 
-Everything draws into a view of one canvas with OpenCV's Hershey fonts (ASCII only), scaled
+Everything draws into a view of one canvas with OpenCV's Hershey fonts (ASCII only: :func:`ascii_text`), scaled
 with the frame height, so that a 640x360 and a 1280x720 video look alike.
 """
 
 from __future__ import annotations
 
+import unicodedata
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Final
 
 import numpy as np
 import numpy.typing as npt
@@ -17,7 +19,15 @@ from nicosim.errors import InvalidInput
 from nicosim.replay.figures import emotion_rgb
 from nicosim.replay.log import DialogueRow
 
-__all__ = ["Image", "Layout", "draw_caption", "draw_mood", "fit_size", "grey_panel"]
+__all__ = [
+    "Image",
+    "Layout",
+    "ascii_text",
+    "draw_caption",
+    "draw_mood",
+    "fit_size",
+    "grey_panel",
+]
 
 Image = npt.NDArray[np.uint8]
 
@@ -61,14 +71,27 @@ def fit_size(w: int, h: int, pw: int, ph: int) -> tuple[int, int]:
     return max(2, 2 * int(w * s / 2)), max(2, 2 * int(h * s / 2))
 
 
-def _ascii(text: object) -> str:
-    return str(text).encode("ascii", "replace").decode("ascii")  # Hershey fonts: ASCII only
+_SPELLED: Final = str.maketrans(
+    {"ß": "ss", "æ": "ae", "Æ": "AE", "œ": "oe", "Œ": "OE", "ø": "o", "Ø": "O", "ł": "l",
+     "Ł": "L", "đ": "d", "Đ": "D", "þ": "th", "Þ": "Th", "ı": "i", "‘": "'", "’": "'",
+     "‚": "'", "“": '"', "”": '"', "„": '"', "«": '"', "»": '"', "–": "-", "—": "-",
+     "…": "...", "\u00a0": " "}
+)  # fmt: skip
+"""Letters and marks that no Unicode decomposition takes to ASCII, as ASCII spells them."""
+
+
+def ascii_text(text: object) -> str:
+    """``text`` in its closest ASCII spelling, for the video's Hershey fonts (ASCII only):
+    accents dropped ("Grüße" -> "Grusse"), other letters kept as ``?``."""
+    spelled = unicodedata.normalize("NFKD", str(text).translate(_SPELLED))
+    bare = "".join(c for c in spelled if not unicodedata.combining(c))
+    return bare.encode("ascii", "replace").decode("ascii")
 
 
 def _text(img: Image, text: str, x: int, y: int, s: float, colour: tuple[int, ...]) -> None:
     import cv2
 
-    cv2.putText(img, _ascii(text), (x, y), _FONT, s, colour, 1, cv2.LINE_AA)
+    cv2.putText(img, ascii_text(text), (x, y), _FONT, s, colour, 1, cv2.LINE_AA)
 
 
 def _wrap(text: str, width_px: int, s: float, lines: int) -> list[str]:
@@ -79,7 +102,7 @@ def _wrap(text: str, width_px: int, s: float, lines: int) -> list[str]:
         return cv2.getTextSize(t, _FONT, s, 1)[0][0] <= width_px
 
     out: list[str] = []
-    words = _ascii(text).split()
+    words = ascii_text(text).split()
     while words and len(out) < lines:
         line = words.pop(0)
         while words and fits(f"{line} {words[0]}"):

@@ -8,9 +8,14 @@ File format (``format = 1``; UTF-8 TOML, read with the standard library's ``toml
     format = 1
     title = "The lost kite"            # shown in videos and the summary
     [[dialogue]]
-    text = "Guess what, I finally finished building my kite!"   # ASCII, 1-200 characters
+    text = "Guess what, I finally finished building my kite!"   # any language, 1-200 characters
     emotion = "happiness"              # anger, happiness, sadness, surprise or neutral
     duration = 5.5                     # seconds, 5.0 to 6.0
+
+Titles and texts may be in any language (printable Unicode: no tabs, newlines or control
+characters). The story video draws them with ASCII fonts, so it shows their closest ASCII
+spelling (:func:`nicosim.replay.panels.ascii_text`: "Grüße" reads "Grusse"); the pages, logs
+and summaries keep them as written. No file name is made from a story's title or text.
 
 Every field is checked before anything runs; an error names the file, the dialogue (1-based)
 and the field, and says what was expected. The project's own stories are
@@ -58,7 +63,7 @@ class Dialogue:
     """One interaction: what the participant says, the emotion it portrays, how long it lasts."""
 
     text: str
-    """The line the participant narrates (ASCII)."""
+    """The line the participant narrates (printable Unicode)."""
     emotion: str
     """The emotion the story asks the participant to portray (one of the five)."""
     duration_s: float
@@ -92,8 +97,11 @@ class Story:
 def _text(value: Any, where: str) -> str:
     if not isinstance(value, str) or not value.strip():
         raise StoryError(f"{where}, text must be a non-empty string, got {value!r}")
-    if not value.isascii() or not value.isprintable():
-        raise StoryError(f"{where}, text must be printable ASCII (it is drawn on the video)")
+    if not value.isprintable():
+        raise StoryError(
+            f"{where}, text must be printable: no tabs, newlines or control characters, "
+            f"got {value!r}"
+        )
     if len(value) > MAX_TEXT:
         raise StoryError(f"{where}, text has {len(value)} characters, at most {MAX_TEXT}")
     return value.strip()
@@ -130,8 +138,11 @@ def parse_story(data: dict[str, Any], source: str) -> Story:
     if unknown:
         raise StoryError(f"{source}: unknown top-level field(s) {', '.join(unknown)}")
     title = data.get("title")
-    if not isinstance(title, str) or not title.strip() or not title.isascii():
-        raise StoryError(f"{source}: title must be a non-empty ASCII string, got {title!r}")
+    if not isinstance(title, str) or not title.strip() or not title.isprintable():
+        raise StoryError(
+            f"{source}: title must be a non-empty string of printable characters (no tabs, "
+            f"newlines or control characters), got {title!r}"
+        )
     items = data.get("dialogue")
     if not isinstance(items, list) or not items:
         raise StoryError(f"{source}: no [[dialogue]] entries; a story needs at least one")
