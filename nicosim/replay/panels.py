@@ -1,7 +1,8 @@
 """The panels of the story video: layout, the mood bars, the caption and the grey panel.
 
-Everything draws into a view of one canvas with OpenCV's Hershey fonts (ASCII only: :func:`ascii_text`), scaled
-with the frame height, so that a 640x360 and a 1280x720 video look alike.
+Everything draws into a view of one canvas with OpenCV's Hershey fonts (ASCII only: text in
+other scripts is spelled by :func:`ascii_text`), scaled with the frame height, so that a
+640x360 and a 1280x720 video look alike.
 """
 
 from __future__ import annotations
