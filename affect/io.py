@@ -105,8 +105,8 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO[
         raise UnwritablePath(f"cannot write {target}: folder {folder} is not writable") from exc
     try:
         os.fchmod(fd, 0o666 & ~_umask())
-        text = {} if "b" in mode else {"encoding": "utf-8"}  # a story in any language
-        with os.fdopen(fd, mode, **text) as fh:
+        encoding = None if "b" in mode else "utf-8"  # text (a story) in any language
+        with os.fdopen(fd, mode, encoding=encoding) as fh:
             yield fh
             fh.flush()
             os.fsync(fh.fileno())

@@ -15,6 +15,7 @@ import sys
 from collections.abc import Sequence
 
 import nicosim.commands
+from nicosim.commands import HelpFormatter
 from nicosim.errors import NicosimError
 
 __all__ = ["build_parser", "main"]
@@ -46,17 +47,24 @@ examples:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every sub-command of :mod:`nicosim.commands`."""
-    parser = argparse.ArgumentParser(
-        prog="nicosim",
-        description=_DESCRIPTION,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    parser = argparse.ArgumentParser(prog="nicosim", description=_DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"nicosim {nicosim.__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", help="what to do")
     for info in sorted(pkgutil.iter_modules(nicosim.commands.__path__), key=lambda m: m.name):
         module = importlib.import_module(f"nicosim.commands.{info.name}")
         module.register(sub)
+    _format_all(parser)
     return parser
+
+
+def _format_all(parser: argparse.ArgumentParser) -> None:
+    """Give ``parser`` and every sub-command's parser the one help style
+    (:class:`nicosim.commands.HelpFormatter`)."""
+    parser.formatter_class = HelpFormatter
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in dict.fromkeys(action.choices.values()):
+                _format_all(child)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

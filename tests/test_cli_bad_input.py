@@ -160,7 +160,7 @@ def test_replay_help_gives_every_options_real_default() -> None:
     text = replay.format_help()
     assert "its own" not in text
     for action in replay._actions:
-        if action.dest == "help":
+        if action.dest == "help" or action.help == "==SUPPRESS==":  # a deprecated spelling
             continue
         assert action.help, action.dest
         takes_value = action.nargs != 0

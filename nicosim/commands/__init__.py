@@ -4,3 +4,41 @@ Each module here defines ``register(subparsers)``, which adds its sub-command(s)
 ``set_defaults(func=...)``; ``func(args)`` returns the exit code. The CLI discovers the modules
 itself, so a new command is a new file here and nothing else.
 """
+
+from __future__ import annotations
+
+import argparse
+import re
+import textwrap
+
+__all__ = ["HelpFormatter"]
+
+
+class HelpFormatter(argparse.HelpFormatter):
+    """The help of every command: prose paragraphs wrapped to the terminal, example blocks
+    (any block with an indented line) kept as written, and an option's default shown once,
+    where its help does not say it already and there is one to say."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        blocks = re.split(r"\n\s*\n", text.strip("\n"))
+        out = []
+        for block in blocks:
+            if any(line.startswith(" ") for line in block.splitlines()):
+                out.append("\n".join(indent + line for line in block.splitlines()))
+            else:
+                out.append(textwrap.fill(" ".join(block.split()), width, initial_indent=indent,
+                                         subsequent_indent=indent))  # fmt: skip
+        return "\n\n".join(out)
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if (
+            "default" in text
+            or action.required
+            or not action.option_strings
+            or any(default is nothing for nothing in (None, False, argparse.SUPPRESS))
+            or default == ()
+        ):
+            return text
+        return f"{text} (default %(default)s)"

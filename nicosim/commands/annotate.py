@@ -30,6 +30,8 @@ examples:
 
 def register(subparsers: Any) -> None:
     """Add ``nicosim annotate``."""
+    from nicosim.study.serve import DEFAULT_PORT
+
     p = subparsers.add_parser(
         "annotate",
         help="independent annotators rate a finished replay's interactions in a browser",
@@ -39,12 +41,14 @@ def register(subparsers: Any) -> None:
         "Ratings are stored in OUT/study/study.sqlite; the admin link shows progress and the\n"
         "export.",
         epilog=_EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("out", type=Path, help="the folder of a finished `nicosim replay`")
+    p.add_argument(
+        "out", type=Path, metavar="OUT", help="the folder of a finished `nicosim replay`"
+    )
     p.add_argument("--invite", type=int, default=0, metavar="N", help="print N new links")
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
-    p.add_argument("--port", type=int, default=8765, help="port (default 8765; 0: any free one)")
+    p.add_argument("--port", type=int, default=DEFAULT_PORT,
+                   help=f"port (default {DEFAULT_PORT}; 0: any free one)")  # fmt: skip
     p.add_argument("--no-serve", action="store_true", help="make the study and links, then stop")
     p.add_argument("--export", type=Path, metavar="FILE", help="write the ratings (.csv/.jsonl)")
     p.add_argument(

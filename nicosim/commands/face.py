@@ -157,11 +157,20 @@ def _golden(args: argparse.Namespace) -> int:
 
 
 def register(sub: Any) -> None:
-    """Add ``render``, ``video`` and ``demo`` to the CLI."""
+    """Add ``render``, ``video``, ``demo`` and ``golden`` to the CLI."""
     p = sub.add_parser(
         "render",
         help="render one expression to a PNG (or JPEG)",
-        description="Render NICO's face showing one expression to a PNG or JPEG image.",
+        description="Render NICO's face showing one expression, a learned preset or your own "
+        "16 parameters, to a PNG or JPEG image, from one of the head's cameras.",
+        epilog="""\
+examples:
+  nicosim render --emotion happiness --out face.png
+  nicosim render --emotion anger --camera three_quarter --size 1280x960 --out anger.jpg
+  nicosim render --code 1 0 1 0 1 0 1 0 -1 -.5 1 0 -1 -.5 1 0 --out mine.png
+  nicosim render --emotion surprise --neck 20 -10 --camera wide --out turned.png
+  nicosim render --emotion neutral --camera left_eye --out seen.png   what NICO's left eye sees
+""",
     )
     what = p.add_mutually_exclusive_group()
     what.add_argument(
@@ -187,6 +196,12 @@ def register(sub: Any) -> None:
         help="render an MP4 of smooth transitions between emotions",
         description="Render an H.264 MP4 of the face moving smoothly through "
         "key expressions (the 16 parameters are interpolated).",
+        epilog="""\
+examples:
+  nicosim video --out faces.mp4                     all five emotions, 1.5 s each
+  nicosim video --emotions anger,happiness,neutral --seconds-per 1.5 --out faces.mp4
+  nicosim video --emotions sadness,happiness --fps 50 --size 1280x720 --out smooth.mp4
+""",
     )
     p.add_argument(
         "--emotions",
@@ -205,6 +220,11 @@ def register(sub: Any) -> None:
         description="Render the five learned NICO emotions and a mixed one from "
         "several cameras, their LED matrices, a contact sheet and a "
         "transition video into one folder, with an index.md.",
+        epilog="""\
+examples:
+  nicosim demo --out out/                           the gallery and the video in out/
+  nicosim demo --out small/ --size 320x240 --seconds-per 1
+""",
     )
     p.add_argument("--out", default="out", help="output folder (default: out)")
     p.add_argument(
@@ -212,7 +232,7 @@ def register(sub: Any) -> None:
         type=_size,
         default=_size("640x480"),
         metavar="WxH",
-        help="image size (default: 640x480)",
+        help="image size in pixels (default: 640x480)",
     )
     p.add_argument(
         "--seconds-per",
@@ -228,6 +248,12 @@ def register(sub: Any) -> None:
         description="Compare the face rendered now with the reference renders "
         "(LED matrices exactly, images by pixel RMS); --update "
         "rewrites the references after an intended change.",
+        epilog="""\
+examples:
+  nicosim golden                                    compare with the project's renders/
+  nicosim golden --diff-dir diffs/                  and write an image of each difference
+  nicosim golden --update                           rewrite the references (look at them!)
+""",
     )
     p.add_argument("--update", action="store_true", help="rewrite the references")
     p.add_argument("--folder", help="reference folder (default: the project's renders/)")

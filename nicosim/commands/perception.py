@@ -1,5 +1,8 @@
 """``nicosim train perception`` and ``nicosim encode CLIP``: the perception on the command line.
 
+The help a user reads is :data:`TRAIN_DESCRIPTION`, the epilogs and the options' help, never
+this docstring.
+
 Training is :func:`nicosim.training.perception.train_perception` (what it writes is described
 there); encoding runs :class:`affect.perception.encoder.Perception` on one clip.
 """
@@ -16,12 +19,26 @@ from nicosim.errors import InvalidInput
 
 __all__ = ["add_train_arguments", "encode_command", "register", "train_command"]
 
-_EPILOG = """\
+TRAIN_DESCRIPTION = """\
+Train the audio-visual emotion perception (the paper's MCCNN: a vision channel, an audio
+channel and a joint stage) on synthetic actors generated in --data, or on RAVDESS or SAVEE.
+Writes OUT/mccnn.pt (the
+checkpoint `nicosim encode` reads), OUT/metrics.json (accuracies on held-out actors) and
+training curves.
+"""
+
+TRAIN_EPILOG = """\
 examples:
-  nicosim train perception --out runs/perception             # synthetic actors, generated
-  nicosim train perception --vision paper --audio-swap 0 --out runs/paper  # the paper's
+  nicosim train perception --out runs/perception          synthetic actors, generated
+  nicosim train perception --vision paper --audio-swap 0 --out runs/paper   as the paper
   nicosim train perception --dataset ravdess --data ~/RAVDESS --out runs/ravdess
+"""
+
+ENCODE_EPILOG = """\
+examples:
+  nicosim encode clip.mp4 --checkpoint runs/perception/mccnn.pt      a table per window
   nicosim encode clip.mp4 --checkpoint runs/perception/mccnn.pt --out clip_features.npz
+  nicosim encode face.avi --audio voice.wav --checkpoint mccnn.pt --out features.json
 """
 
 
@@ -31,17 +48,20 @@ def register(subparsers: Any) -> None:
         "encode",
         help="300-d features and emotions per 0.5 s of a clip",
         description="Run the trained perception network on a video clip with sound: one 300-d "
-        "feature vector and one emotion estimate per 0.48 s window.",
-        epilog=_EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        "feature vector and one emotion estimate per 0.48 s window. Prints a table of the "
+        "windows; --out saves the arrays.",
+        epilog=ENCODE_EPILOG,
     )
     p.add_argument("clip", type=Path, help="video with sound (mp4, avi, ...)")
-    p.add_argument("--checkpoint", type=Path, required=True, help="mccnn.pt from training")
+    p.add_argument(
+        "--checkpoint", type=Path, required=True, help="mccnn.pt of `nicosim train perception`"
+    )
     p.add_argument("--audio", type=Path, help="separate audio file (default: the clip's track)")
     p.add_argument(
         "--detector",
         choices=("dlib", "haar", "none"),
-        help="override the checkpoint's face detector (none: clip framed on the face)",
+        help="the face detector, instead of the checkpoint's (none: the clip is framed on the "
+        "face)",
     )
     p.add_argument(
         "--out", type=Path, help="save as .npz (features, probabilities, times) or .json"
@@ -54,12 +74,18 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     from nicosim.training.perception import DATASETS, DETECTORS, VISIONS, PerceptionTraining
 
     d = PerceptionTraining(out=Path())
-    p.epilog = _EPILOG
-    p.add_argument("--dataset", choices=DATASETS, default=d.dataset)
+    p.description = TRAIN_DESCRIPTION
+    p.epilog = TRAIN_EPILOG
+    p.add_argument(
+        "--dataset",
+        choices=DATASETS,
+        default=d.dataset,
+        help="what --data holds: synthetic actors, or RAVDESS or SAVEE file names",
+    )
     p.add_argument(
         "--data",
         type=Path,
-        help="data folder (synthetic: generated there if empty; default OUT/synthetic)",
+        help="the data set's folder (synthetic: generated there if empty; default: OUT/synthetic)",
     )
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--seed", type=int, default=d.seed, help="seeds data generation and training")
@@ -68,7 +94,12 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
         "--statements", type=int, default=d.statements, help="synthetic statements (1 or 2)"
     )
     p.add_argument("--difficulty", type=float, default=d.difficulty, help="synthetic difficulty")
-    p.add_argument("--detector", choices=DETECTORS, default=d.detector)
+    p.add_argument(
+        "--detector",
+        choices=DETECTORS,
+        default=d.detector,
+        help="how faces are found in the clips (none: the clips are framed on the face)",
+    )
     p.add_argument(
         "--min-face", type=int, default=d.min_face, help="smallest face side to find (px)"
     )
@@ -97,9 +128,15 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
         help="skip reading the astronaut clip after training (real_face_happiness in "
         "metrics.json: the one labelled real face available offline)",
     )
-    p.add_argument("--epochs-vision", type=int, default=d.epochs_vision)
-    p.add_argument("--epochs-audio", type=int, default=d.epochs_audio)
-    p.add_argument("--epochs-joint", type=int, default=d.epochs_joint)
+    for stage, what in (("vision", "the vision channel's pre-training"),
+                        ("audio", "the audio channel's pre-training"),
+                        ("joint", "the joint stage")):  # fmt: skip
+        p.add_argument(
+            f"--epochs-{stage}",
+            type=int,
+            default=getattr(d, f"epochs_{stage}"),
+            help=f"epochs of {what}",
+        )
     p.add_argument(
         "--val-fraction", type=float, default=d.val_fraction, help="fraction of actors held out"
     )

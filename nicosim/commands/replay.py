@@ -1,9 +1,9 @@
 """``nicosim replay``: the simulated user study, the project's main job (see :mod:`nicosim.replay`).
 
 Steps: check the stories and options (errors before anything runs), build or load the cached
-models, replay every participant's stories, then write the figures, ``summary.json`` and
-``index.md``. Interrupted (Ctrl-C or killed), it continues from the last completed dialogue
-with ``--resume``, to exactly the results of an uninterrupted run.
+models, replay every participant's stories, then write the figures, ``summary.json``,
+``index.html`` and ``index.md``. Interrupted (Ctrl-C or killed), it continues from the last
+completed dialogue with ``--resume``, to exactly the results of an uninterrupted run.
 """
 
 from __future__ import annotations
@@ -55,6 +55,7 @@ def register(subparsers: Any) -> None:
     (:data:`nicosim.replay.config.OPTIONS`), each absent unless given (None), so that
     ``--resume`` can tell a given option from a default."""
     from nicosim.replay.config import OPTIONS
+    from nicosim.study.serve import DEFAULT_PORT
 
     p = subparsers.add_parser(
         "replay",
@@ -62,10 +63,10 @@ def register(subparsers: Any) -> None:
         description="Replay the paper's user study in simulation: each participant tells a\n"
         "21-dialogue training story (NICO learns online from their ratings) and a 10-dialogue\n"
         "evaluation story rated by them and by simulated annotators. Writes videos, the mood\n"
-        "and appropriateness figures, logs and OUT/index.md. The settings are saved in OUT:\n"
+        "and appropriateness figures, logs, OUT/summary.json and the page to open,\n"
+        "OUT/index.html (OUT/index.md: the same in Markdown). The settings are saved in OUT:\n"
         "--resume continues with them, and refuses an option that contradicts one.",
         epilog=_EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
     p.add_argument("--resume", action="store_true",
@@ -78,7 +79,8 @@ def register(subparsers: Any) -> None:
     page.add_argument(
         "--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)"
     )
-    page.add_argument("--port", type=int, default=8766, help="port (default 8766; 0: any free one)")
+    page.add_argument("--port", type=int, default=DEFAULT_PORT,
+                      help=f"port (default {DEFAULT_PORT}; 0: any free one)")  # fmt: skip
     for o in OPTIONS:
         g = groups.get(_GROUPS.get(o.field.split(".")[0], ""), p)
         kind: dict[str, Any] = {"action": "store_true"}
@@ -93,9 +95,12 @@ def register(subparsers: Any) -> None:
         "the participants then take turns; if the robot goes away, the replay logs it and "
         "goes on in simulation (default: the simulator only)",
     )
-    robot.add_argument("--robot-panels", type=Path, metavar="FILE",
-                       help="panel file of `nicosim face --calibrate` (default: the documented "
-                       "routes)")  # fmt: skip
+    robot.add_argument("--panels", type=Path, metavar="FILE",
+                       help="panel file of the face's displays, as `nicosim face --panels` "
+                       "reads it (default: NICO's own)")  # fmt: skip
+    robot.add_argument(
+        "--robot-panels", type=Path, dest="old_panels", help=argparse.SUPPRESS
+    )  # the old name of --panels (deprecated)
     p.set_defaults(func=replay_command)
 
 
@@ -182,14 +187,20 @@ def _robot_face(
     args: argparse.Namespace,
 ) -> contextlib.AbstractContextManager[NicoFace | None]:
     """NICO's physical face for ``--robot-face`` (a context manager), else a null one."""
+    if args.old_panels is not None:
+        print("nicosim replay: --robot-panels is the old name of --panels; use --panels",
+              file=sys.stderr)  # fmt: skip
+        if args.panels is not None:
+            raise InvalidInput("give --panels once (--robot-panels is its old name)")
+        args.panels = args.old_panels
     if args.robot_face is None:
-        if args.robot_panels is not None:
-            raise InvalidInput("--robot-panels needs --robot-face")
+        if args.panels is not None:
+            raise InvalidInput("--panels needs --robot-face")
         return contextlib.nullcontext(None)
     from nicosim.robot.face import NicoFace
     from nicosim.robot.panels import DEFAULT_PANELS, load_panels
 
-    panels = load_panels(args.robot_panels) if args.robot_panels else DEFAULT_PANELS
+    panels = load_panels(args.panels) if args.panels else DEFAULT_PANELS
     face = NicoFace(None if args.robot_face == "auto" else args.robot_face, panels=panels)
     print(f"NICO's face on {face.port} shows the replay's faces", file=sys.stderr)
     return face

@@ -118,7 +118,6 @@ def register(sub: Any) -> None:
         "shows which panel; or run an emulator of the face's firmware on a "
         "pseudo-terminal, to try all this without a robot.",
         epilog=_EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     what = p.add_mutually_exclusive_group()
     what.add_argument("--emotion", help=f"a learned NICO preset: {', '.join(EMOTIONS)}")

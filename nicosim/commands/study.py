@@ -42,7 +42,6 @@ def register(subparsers: Any) -> None:
         "and seeds, each run a Dask task, and report each condition against full with 95 %\n"
         "bootstrap intervals and paired tests (STUDY/index.html, STUDY/summary.json).",
         epilog=_EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--out", type=Path, required=True, help="the study's folder")
     p.add_argument("--config", type=Path, help="study TOML file (options below override it)")
@@ -51,26 +50,48 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--participants", type=int, help="participants drawn (default 12)")
     p.add_argument("--seeds", type=_seeds, help="comma-separated run seeds (default 0,1)")
-    p.add_argument("--population", choices=("drawn", "paper"), help="default drawn")
+    p.add_argument(
+        "--population",
+        choices=("drawn", "paper"),
+        help="participants drawn from a population of expressivities, or the replay's six "
+        "profiles, in turn (default drawn)",
+    )
     p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
     p.add_argument("--scheduler", help="tcp://HOST:PORT of a running Dask scheduler")
     p.add_argument("--cache", type=Path, help="models cache (default ~/.cache/nicosim)")
     p.add_argument("--no-shared-perception", action="store_true", help="perceive in every run")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    g = p.add_argument_group("runs and models (default: the study file's, else the replay's)")
-    g.add_argument("--training-story", type=Path)
-    g.add_argument("--evaluation-story", type=Path)
-    g.add_argument("--updates-per-dialogue", type=int)
-    g.add_argument("--batch-size", type=int)
-    g.add_argument("--annotators", type=int)
-    g.add_argument("--model-seed", type=int)
-    g.add_argument("--actors", type=int)
-    g.add_argument("--statements", type=int)
-    g.add_argument("--vision", choices=VISION_CHANNELS, help="the perception's vision channel")
+    g = p.add_argument_group(
+        "runs and models",
+        "Each as `nicosim replay`'s option of the same name; by default the study file's, "
+        "else the replay's.",
+    )
+    g.add_argument("--training-story", type=Path, metavar="FILE",
+                   help="story file (TOML) every participant tells to train NICO")  # fmt: skip
+    g.add_argument("--evaluation-story", type=Path, metavar="FILE",
+                   help="story file (TOML) every participant tells to evaluate NICO")  # fmt: skip
+    g.add_argument("--updates-per-dialogue", type=int, metavar="N",
+                   help="DDPG updates after each rated training dialogue")  # fmt: skip
+    g.add_argument("--batch-size", type=int, metavar="N",
+                   help="DDPG batch size of the online updates")  # fmt: skip
+    g.add_argument("--annotators", type=int, metavar="N",
+                   help="simulated annotators who rate each evaluation dialogue")  # fmt: skip
+    g.add_argument("--model-seed", type=int, metavar="S",
+                   help="seeds the models every run shares (built once, cached)")  # fmt: skip
+    g.add_argument("--actors", type=int, metavar="N",
+                   help="synthetic actors the perception trains on")  # fmt: skip
+    g.add_argument("--statements", type=int, metavar="N",
+                   help="statements per synthetic actor, 1 or 2")  # fmt: skip
+    g.add_argument("--vision", choices=VISION_CHANNELS,
+                   help="the perception's vision channel: paper (its small CNN) or fer2013 "
+                   "(the real-face network, frozen)")  # fmt: skip
     for stage in ("vision", "audio", "joint"):
-        g.add_argument(f"--epochs-{stage}", type=int)
-    g.add_argument("--gwr-epochs", type=int)
-    g.add_argument("--expression-episodes", type=int)
+        g.add_argument(f"--epochs-{stage}", type=int, metavar="N",
+                       help=f"perception epochs of the {stage} stage")  # fmt: skip
+    g.add_argument("--gwr-epochs", type=int, metavar="N",
+                   help="epochs of the perception's GWR")  # fmt: skip
+    g.add_argument("--expression-episodes", type=int, metavar="N",
+                   help="DDPG pre-training episodes of the face")  # fmt: skip
     p.set_defaults(func=study_command)
 
 

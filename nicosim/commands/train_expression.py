@@ -1,5 +1,6 @@
 """``nicosim train expression``: :func:`nicosim.training.expression.train_expression` on the
-command line (what it writes is described there)."""
+command line (what it writes is described there). The help a user reads is
+:data:`DESCRIPTION`, :data:`EPILOG` and the options' help, never this docstring."""
 
 from __future__ import annotations
 
@@ -9,7 +10,22 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["add_train_arguments", "register", "train_command"]
+__all__ = ["DESCRIPTION", "EPILOG", "add_train_arguments", "register", "train_command"]
+
+DESCRIPTION = """\
+Pre-train the expression generator, the DDPG actor that turns a mood into NICO's 16 face
+parameters, with the paper's scripted reward (the face's symmetry with the mood's emotions);
+or go on training a checkpoint with your own ratings at the terminal (--reward human). Writes
+OUT/agent.pt, OUT/replay_buffer.npz, OUT/reward_curve.png and a gallery of faces; a run
+continues from its checkpoint with --resume.
+"""
+
+EPILOG = """\
+examples:
+  nicosim train expression --out runs/expression              1000 episodes, scripted reward
+  nicosim train expression --out runs/expression --episodes 2000 --resume   go on to 2000
+  nicosim train expression --out runs/expression --reward human --episodes 1050   rate 50
+"""
 
 
 def register(subparsers: Any) -> None:
@@ -22,6 +38,7 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     from nicosim.training.expression import ExpressionTraining
 
     d = ExpressionTraining(out=Path())
+    p.description, p.epilog = DESCRIPTION, EPILOG
     p.add_argument("--out", type=Path, required=True, help="output folder (checkpoint, plots)")
     p.add_argument(
         "--episodes",
@@ -29,7 +46,11 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
         default=d.episodes,
         help="total episodes to reach (with --reward human: faces to rate)",
     )
-    p.add_argument("--moods", type=Path, help="file of mood vectors (default: plausible moods)")
+    p.add_argument(
+        "--moods",
+        type=Path,
+        help="file of mood vectors to train on (default: the documented plausible moods)",
+    )
     p.add_argument("--seed", type=int, default=d.seed, help="seed of the agent and the task")
     p.add_argument(
         "--updates-per-episode",

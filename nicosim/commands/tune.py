@@ -40,14 +40,20 @@ def register(subparsers: Any) -> None:
         "task; the study is stored in OUT/tune.journal (or --storage URL) and resumes.\n"
         "Writes OUT/best.json, OUT/trials.csv and OUT/trials.png.",
         epilog=_EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    sub = parser.add_subparsers(dest="what", metavar="WHAT", required=True)
+    sub = parser.add_subparsers(dest="what", metavar="WHAT", required=True, help="what to tune")
     for kind, help_text, trials in (
         ("expression", "the DDPG: learning rates, noise, updates, network widths", 50),
         ("perception", "the MCCNN: learning rates, weight decay, batch, dropout, widths", 20),
     ):
-        p = sub.add_parser(kind, help=help_text, description=f"nicosim tune {kind}: {help_text}.")
+        examples = "\n".join(e for e in _EPILOG.splitlines() if f"tune {kind} " in e)
+        p = sub.add_parser(
+            kind,
+            help=help_text,
+            description=f"Search the hyper-parameters of {help_text}. Writes OUT/best.json, "
+            "OUT/trials.csv and OUT/trials.png; rerun the same command to continue.",
+            epilog=f"examples:\n{examples}\n",
+        )
         p.add_argument("--out", type=Path, required=True, help="the tuning's folder")
         p.add_argument("--trials", type=int, default=trials,
                        help=f"finished trials to reach (default {trials})")  # fmt: skip
@@ -71,7 +77,8 @@ def register(subparsers: Any) -> None:
                            help=f"synthetic actors (default {d.actors})")  # fmt: skip
             p.add_argument("--statements", type=int, default=d.statements,
                            help=f"per synthetic actor (default {d.statements})")  # fmt: skip
-            p.add_argument("--detector", choices=("dlib", "haar", "none"), default=d.detector)
+            p.add_argument("--detector", choices=("dlib", "haar", "none"), default=d.detector,
+                           help="how faces are found (none: clips framed on the face)")  # fmt: skip
             p.add_argument("--vision", choices=VISION_CHANNELS, default=d.vision,
                            help="the vision channel: fer2013 (the real-face network, frozen) "
                            f"or paper (its small CNN) (default {d.vision})")  # fmt: skip

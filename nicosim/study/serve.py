@@ -13,12 +13,16 @@ import sys
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Final
 
 from affect.errors import InvalidInput
 from nicosim.study.guard import is_loopback
 
-__all__ = ["Bound", "bind", "exposure_warning", "run", "start_in_thread"]
+__all__ = ["DEFAULT_PORT", "Bound", "bind", "exposure_warning", "run", "start_in_thread"]
+
+DEFAULT_PORT: Final = 8765
+"""The port of every page nicosim serves unless ``--port`` says otherwise (``replay --reward
+web``'s participant page, ``annotate``'s study); two at once: give one ``--port 0``."""
 
 
 @dataclass
