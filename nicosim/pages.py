@@ -16,6 +16,8 @@ from typing import Any
 
 import jinja2
 
+from nicosim.words import counted
+
 __all__ = ["Cell", "render"]
 
 
@@ -33,7 +35,7 @@ class Cell:
 
 @functools.cache
 def _environment() -> jinja2.Environment:
-    return jinja2.Environment(
+    env = jinja2.Environment(
         loader=jinja2.PackageLoader("nicosim", "templates"),
         autoescape=True,
         undefined=jinja2.StrictUndefined,  # a name the code forgot fails, not a blank
@@ -41,6 +43,8 @@ def _environment() -> jinja2.Environment:
         lstrip_blocks=True,
         keep_trailing_newline=True,
     )
+    env.globals["counted"] = counted  # "1 participant", "2 participants"
+    return env
 
 
 def render(name: str, **context: Any) -> str:

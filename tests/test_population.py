@@ -5,6 +5,7 @@ started separately (on 127.0.0.1), one of them SIGKILLed mid-run, give the very 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import os
 import re
@@ -254,3 +255,28 @@ def test_power_says_how_many_participants_an_interval_needs() -> None:
     # (1.96 * 0.1026 / 0.03)^2 = 44.9: 45 participants for +-0.03.
     assert got["participants_for_half_width"] == {"0.03": 45}
     assert power([0.2])["sd"] is None  # one difference has no spread
+
+
+def test_the_study_page_counts_in_english_and_says_what_was_run_and_what_appropriate_means(
+    tmp_path: Path,
+) -> None:
+    """Issue 25: "1 participants", "1 seeds"; the empathy table only in the replays'
+    summary.json; no "What was run" on the study's page."""
+    from nicosim.population.config import STUDY_REPLAY, StudyConfig
+    from nicosim.population.execute import StudyResult
+    from nicosim.population.report import write_study_report
+    from tests.test_replay_report import _story as _log
+
+    study = StudyConfig(conditions=("full",), seeds=(3,),
+                        replay=dataclasses.replace(STUDY_REPLAY, participants=1))  # fmt: skip
+    users = {u.pid: u for u in draw_participants(PopulationConfig(), 1, 0)}
+    rows = {("full", 3, pid): _log(pid) for pid in users}
+    result = StudyResult(rows, users, 1, {"runs": 1.0}, None)  # type: ignore[arg-type]
+    text = write_study_report(tmp_path, study, result).read_text()
+    words = " ".join(text.split())
+    assert "1 condition × 1 participant × 1 seed = 1 replay" in words
+    assert 'What "appropriate" means' in text and (tmp_path / "presets" / "anger.png").is_file()
+    assert "<td>seeds</td><td>3</td>" in text and "<td>--participants</td><td>1</td>" in text
+    assert "<td>--seed</td>" not in text  # each run's own
+    links = re.findall(r'(?:href|src)="([^"#]+)"', text)
+    assert links and all((tmp_path / link).is_file() for link in links)

@@ -120,9 +120,13 @@ def test_options_map_onto_fields_and_a_resume_refuses_a_contradiction_by_name() 
 
 
 def test_the_summary_describes_every_setting_by_option() -> None:
-    described = {option: (words, value) for option, words, value in ReplayConfig().described()}
-    assert described["--no-video"] == ("skip the story videos", False)
-    assert described["--actors"] == ("synthetic actors the perception trains on", 16)
+    """By its option, field and value; never by its help (issue 25: the help cut at its first
+    " (" read "--vision (the perception's vision channel: paper)" on the page)."""
+    config = ReplayConfig(models=ModelsConfig(vision="paper"))
+    described = {option: (field, value) for option, field, value in config.described()}
+    assert described["--no-video"] == ("video", False)
+    assert described["--actors"] == ("models.actors", 16)
+    assert described["--vision"] == ("models.vision", "paper")
     assert len(described) == len(OPTIONS)
 
 

@@ -350,3 +350,75 @@ def test_html_page_escapes_what_people_wrote(tmp_path: Path) -> None:
     assert '<img class="face" src="P1/faces/000.png"' in text  # the one face written
     links = re.findall(r'(?:href|src)="([^"#]+)"', text)
     assert links and all((tmp_path / link).is_file() for link in links)
+
+
+@pytest.mark.parametrize("participants", [1, 2, 4])
+def test_the_mood_legends_lie_inside_their_figures(participants: int) -> None:
+    """Issue 25: with one participant, moods.png's legend (five emotions in a row) was wider
+    than the figure and cut at both sides."""
+    from nicosim.replay.figures import _pyplot, mood_evolution_figure, mood_grid_figure
+
+    rows = {f"P{k}": _story(f"P{k}") for k in range(1, participants + 1)}
+    for fig in (mood_grid_figure(rows), mood_evolution_figure(rows["P1"])):
+        renderer = fig.canvas.get_renderer()
+        legends = [*fig.legends, *(ax.get_legend() for ax in fig.axes if ax.get_legend())]
+        assert legends
+        for legend in legends:
+            box, page = legend.get_window_extent(renderer), fig.bbox
+            assert page.x0 <= box.x0 and box.x1 <= page.x1, (box, page)
+            assert page.y0 <= box.y0 and box.y1 <= page.y1, (box, page)
+        _pyplot().close(fig)
+
+
+def test_what_was_run_names_each_setting_by_its_option_with_its_value(tmp_path: Path) -> None:
+    """Issue 25: the table's labels were the options' help cut at the first " (": it read
+    "--vision (the perception's vision channel: paper) | fer2013"."""
+    from nicosim.replay.config import OPTIONS, ReplayConfig
+    from nicosim.replay.models import ModelsConfig
+    from nicosim.replay.page import write_html_page
+    from nicosim.replay.report import settings_of
+
+    config = ReplayConfig(participants=1, models=ModelsConfig(vision="paper"))
+    settings = settings_of(config)
+    assert list(settings) == [o.option for o in OPTIONS]
+    assert settings["--vision"] == "paper" and settings["--participants"] == 1
+    rows = {"P1": _hand_made()["P1"]}
+    text = write_html_page(tmp_path, rows, evaluation_summary(rows), list(settings.items()))
+    assert "<td>--vision</td><td>paper</td>" in text.read_text()
+    assert "vision channel:" not in text.read_text()
+    assert "1 participant told NICO" in text.read_text()  # not "1 participants"
+    md = write_summary_page(tmp_path, rows, evaluation_summary(rows), settings).read_text()
+    assert "| --vision | paper |" in md and "1 synthetic participant told" in md
+
+
+def test_counts_read_as_english() -> None:
+    from nicosim.words import counted
+
+    assert counted(1, "participant") == "1 participant"
+    assert counted("1", "seed") == "1 seed"
+    assert counted(0, "seed") == "0 seeds" and counted(12, "participant") == "12 participants"
+    assert counted(2, "process") == "2 processes" and counted(2, "person") == "2 people"
+
+
+def test_the_pages_say_what_appropriate_means_with_the_preset_faces(tmp_path: Path) -> None:
+    """Issue 25: the oracle's empathy table was only in summary.json."""
+    from affect.expression.appropriateness import AppropriatenessOracle
+    from nicosim.replay.page import write_html_page
+
+    oracle = AppropriatenessOracle().to_json()
+    rows = _hand_made()
+    summary = evaluation_summary(rows)
+    text = write_html_page(tmp_path, rows, summary, [("seed", 7)], None, oracle).read_text()
+    assert 'What "appropriate" means' in text and 'href="#appropriate"' in text
+    assert (
+        "When the person shows anger, NICO&#39;s face is appropriate if it shows sadness or "
+        "neutral; anger, happiness or surprise is rated no." in text
+    )
+    for emotion in EMOTIONS:  # the preset faces, beside the page
+        assert f'<img class="face" src="presets/{emotion}.png"' in text
+        assert (tmp_path / "presets" / f"{emotion}.png").read_bytes().startswith(PNG_MAGIC)
+    assert "<td>anger</td><td>no (0)</td><td>no (0)</td><td>yes (1)</td>" in text
+    links = re.findall(r'(?:href|src)="([^"#]+)"', text)
+    assert all((tmp_path / link).is_file() for link in links)
+    md = write_summary_page(tmp_path, rows, summary, {}, None, oracle).read_text()
+    assert "- When the person shows sadness, NICO's face is appropriate if it shows sadness" in md

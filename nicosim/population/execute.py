@@ -39,6 +39,7 @@ from nicosim.replay.plan import cache_of, plan_replay
 from nicosim.replay.run import Job, run_job, run_key, synthetic_recordings
 from nicosim.replay.state import ParticipantState
 from nicosim.replay.users import SyntheticUser
+from nicosim.words import counted
 
 __all__ = ["RunSpec", "StudyResult", "plan_study", "run_study"]
 
@@ -215,7 +216,7 @@ def run_study(
                 bar.close()
     rows = {(s.condition, s.seed, s.job.user.pid): read_log(s.folder / LOG_JSONL) for s in specs}
     users = {u.pid: u for u in draw_participants(study.population, study.participants, 0)}
-    print(f"study: {len(todo)} runs done now, {len(specs) - len(todo)} before, in {out}",
+    print(f"study: {counted(len(todo), 'run')} done now, {len(specs) - len(todo)} before, in {out}",
           file=sys.stderr)  # fmt: skip
     return StudyResult(
         rows,

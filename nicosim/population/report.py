@@ -9,11 +9,14 @@
 * ``differences.png``: each condition minus ``full``, with intervals (a forest plot);
 * ``kappa.png``: kappa's distribution per condition; ``learning.png``: the learning curves;
 * ``moods-<condition>.png``: the mood over the dialogues of the first participants (seed
-  ``seeds[0]``), one grid per condition.
+  ``seeds[0]``), one grid per condition;
+* ``index.html``: the tables and figures, what "appropriate" means with the preset faces
+  (``presets/``, :mod:`nicosim.replay.empathy`) and what was run.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +27,9 @@ from nicosim.pages import render
 from nicosim.population.config import StudyConfig
 from nicosim.population.execute import StudyResult
 from nicosim.population.stats import MEASURES, study_statistics
+from nicosim.replay.empathy import empathy_section
 from nicosim.replay.figures import _pyplot, _save, plot_mood_grid
+from nicosim.words import counted
 
 __all__ = ["write_study_report"]
 
@@ -52,7 +57,8 @@ def _fig9(stats: dict[str, Any], path: Path) -> None:
     ax.set_xticks(np.arange(len(conds)), conds)
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("appropriate (fraction)")
-    ax.set_title(f"Evaluation appropriateness, 95 % CI over {stats['participants']} participants")
+    over = counted(stats["participants"], "participant")
+    ax.set_title(f"Evaluation appropriateness, 95 % CI over {over}")
     ax.legend(fontsize=8)
     fig.tight_layout()
     _save(fig, path)
@@ -157,6 +163,33 @@ def _mood_row(condition: str, entry: dict[str, Any]) -> list[str]:
     ]
 
 
+def _what_was_run(study: StudyConfig) -> list[tuple[str, str]]:
+    """The study's design, then every run's replay setting by its option with its value
+    (the condition and the seed are each run's own)."""
+    from nicosim.replay.config import OPTIONS
+
+    population = ", ".join(f"{k} {v}" for k, v in dataclasses.asdict(study.population).items())
+    rows = [
+        ("conditions", ", ".join(study.conditions)),
+        ("seeds", ", ".join(str(s) for s in study.seeds)),
+        ("population", population),
+    ]
+    per_run = {"--condition", "--seed"}
+    for o in OPTIONS:
+        if o.option not in per_run:
+            value = o.value(study.replay)
+            rows.append((o.option, "-" if value is None else str(value)))
+    return rows
+
+
+def _oracle(study: StudyConfig) -> dict[str, Any]:
+    """The document of the appropriateness oracle that every run of ``study`` rates with."""
+    from affect.expression.appropriateness import AppropriatenessOracle
+
+    path = study.replay.appropriateness
+    return (AppropriatenessOracle.from_json(path) if path else AppropriatenessOracle()).to_json()
+
+
 def write_study_report(out: Path, study: StudyConfig, result: StudyResult) -> Path:
     """Write the summary, the figures and the page; return the page's path."""
     stats = study_statistics(result.rows, study.conditions)
@@ -196,6 +229,8 @@ def write_study_report(out: Path, study: StudyConfig, result: StudyResult) -> Pa
         mood_rows=[_mood_row(c, entry) for c, entry in stats["conditions"].items()],
         figures=figs,
         people=[(pid, v["actor"], v["profile"]) for pid, v in summary["participants"].items()],
+        appropriate=empathy_section(out, _oracle(study)),
+        settings=_what_was_run(study),
     )
     with atomic_write(out / "index.html", "w") as fh:
         fh.write(page)

@@ -161,8 +161,9 @@ class ReplayConfig:
         return _replace(base, {OPTION[k].field: OPTION[k].to_field(v) for k, v in given.items()})
 
     def described(self) -> list[tuple[str, str, Any]]:
-        """Every setting as (option, what it is, value as the option): the summary's table."""
-        return [(o.option, o.words, o.value(self)) for o in OPTIONS]
+        """Every setting as (option, field, value as the option): the summary's "What was run"
+        table, built from the settings' names and values, never from their help."""
+        return [(o.option, o.field, o.value(self)) for o in OPTIONS]
 
 
 @dataclass(frozen=True)
@@ -174,7 +175,7 @@ class Option:
     field: str
     """The field, dotted into nested configs, e.g. ``learner.updates_per_dialogue``."""
     help: str
-    """The option's help (what it is, up to the first " (", is the summary's words)."""
+    """The option's help (the command's alone: the summary names a setting by its option)."""
     type: Callable[[str], Any] | None = int
     """How the command parses it (None: a flag)."""
     choices: tuple[str, ...] | None = None
@@ -189,11 +190,6 @@ class Option:
     def name(self) -> str:
         """The option's argparse dest (``updates_per_dialogue``)."""
         return self.option.lstrip("-").replace("-", "_")
-
-    @property
-    def words(self) -> str:
-        """What the setting is, in a few words."""
-        return self.help.split(" (")[0]
 
     def to_field(self, value: Any) -> Any:
         """The option's value as the field's."""

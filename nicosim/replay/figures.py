@@ -22,6 +22,8 @@ from nicosim.replay.log import DialogueRow
 __all__ = [
     "EMOTION_COLOURS",
     "emotion_rgb",
+    "mood_evolution_figure",
+    "mood_grid_figure",
     "plot_appropriateness",
     "plot_mood_evolution",
     "plot_mood_grid",
@@ -92,19 +94,31 @@ def plot_mood_evolution(rows: Sequence[DialogueRow], path: str | os.PathLike[str
         rows: the participant's log rows, in order.
         path: the PNG to write.
     """
+    _save(mood_evolution_figure(rows), path)
+
+
+def mood_evolution_figure(rows: Sequence[DialogueRow]) -> Any:
+    """The figure of :func:`plot_mood_evolution` (its legend inside the figure)."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 3.6))
     pid = rows[0]["participant"] if rows else "?"
     _mood_axes(ax, rows, f"{pid}: the robot's mood over the interactions")
     ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8, title="emotion")
     fig.tight_layout()
-    _save(fig, path)
+    return fig
 
 
 def plot_mood_grid(
     rows_by_participant: Mapping[str, Sequence[DialogueRow]], path: str | os.PathLike[str]
 ) -> None:
     """Every participant's mood evolution in one grid of panels (three per row), as a PNG."""
+    _save(mood_grid_figure(rows_by_participant), path)
+
+
+def mood_grid_figure(rows_by_participant: Mapping[str, Sequence[DialogueRow]]) -> Any:
+    """The figure of :func:`plot_mood_grid`; its legend, below the panels, takes as many rows
+    as it needs to fit the figure's width (one participant's panel is narrower than five
+    emotions in a row)."""
     plt = _pyplot()
     n = max(1, len(rows_by_participant))
     cols = min(3, n)
@@ -118,10 +132,17 @@ def plot_mood_grid(
     for ax in flat[len(rows_by_participant) :]:
         ax.set_visible(False)
     handles, labels = flat[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=len(EMOTIONS), fontsize=9)
+    renderer = fig.canvas.get_renderer()
+    for ncol in range(max(1, len(labels)), 0, -1):
+        legend = fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=9)
+        width = legend.get_window_extent(renderer).width
+        if width <= 0.98 * fig.bbox.width or ncol == 1:
+            break
+        legend.remove()
+    below = legend.get_window_extent(renderer).height / fig.bbox.height
     fig.suptitle("The robot's mood over the interactions")
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
-    _save(fig, path)
+    fig.tight_layout(rect=(0, below + 0.01, 1, 1))
+    return fig
 
 
 def _fraction(values: Sequence[bool | None]) -> float:

@@ -2,7 +2,8 @@
 
 One self-contained HTML file (its style inline, nothing fetched from anywhere): the headline
 numbers, the figures, the real annotators' results when a study has them
-(:mod:`nicosim.study.results`), what was run, and per participant the story video, the mood
+(:mod:`nicosim.study.results`), what "appropriate" means (:mod:`nicosim.replay.empathy`), what
+was run, and per participant the story video, the mood
 figure, the measures and every dialogue with links to its faces. Every link is relative and
 names a file that exists, so the page reads the same from the file system and from
 ``nicosim annotate`` or ``nicosim replay --reward web``, which serve it.
@@ -19,6 +20,7 @@ from typing import Any
 
 from affect.io import atomic_write
 from nicosim.pages import Cell, render
+from nicosim.replay.empathy import empathy_section
 from nicosim.replay.log import (
     APPROPRIATENESS_PNG,
     INDEX_HTML,
@@ -166,6 +168,7 @@ def write_html_page(
     summary: Mapping[str, Any],
     settings: Sequence[tuple[str, Any]],
     real: Mapping[str, Any] | None = None,
+    oracle: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write ``out_dir/index.html`` (atomically).
 
@@ -176,6 +179,9 @@ def write_html_page(
         settings: what was run, a (setting, value) row each.
         real: the real annotators' measures (:func:`nicosim.study.results.results_of`), or
             None when there are none.
+        oracle: the appropriateness oracle that rated the replay
+            (:meth:`~affect.expression.appropriateness.AppropriatenessOracle.to_json`): the
+            page says what "appropriate" means with it (None: it does not).
 
     Returns:
         The page's path.
@@ -208,6 +214,7 @@ def write_html_page(
             _file(out, MOOD_GRID_PNG, "the mood of every participant (Fig. 7)"),
         ],
         real=_real_section(real) if real is not None else None,
+        appropriate=empathy_section(out, oracle) if oracle is not None else None,
         settings=_table(["setting", "value"], settings),
         participants=[
             _participant(out, pid, rows, summary["participants"][pid], real)

@@ -26,6 +26,7 @@ from affect.errors import InvalidInput
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.io import atomic_write, write_json
 from nicosim.replay.config import ReplayConfig
+from nicosim.replay.empathy import empathy_sentences
 from nicosim.replay.figures import plot_appropriateness, plot_mood_grid
 from nicosim.replay.log import (
     APPROPRIATENESS_PNG,
@@ -43,8 +44,16 @@ from nicosim.replay.models import Models
 from nicosim.replay.story import Story
 from nicosim.replay.summary import evaluation_summary, mood_summary, timing_summary
 from nicosim.replay.users import SyntheticUser
+from nicosim.words import counted
 
-__all__ = ["provenance", "refresh_outputs", "rounded", "write_outputs", "write_summary_page"]
+__all__ = [
+    "provenance",
+    "refresh_outputs",
+    "rounded",
+    "settings_of",
+    "write_outputs",
+    "write_summary_page",
+]
 
 
 def provenance() -> dict[str, str | None]:
@@ -99,6 +108,12 @@ def _words(value: Any) -> str:
             return "; ".join(f"{k}: {v}" for k, v in parts)
         return ", ".join(f"{k} {v}" for k, v in parts)
     return _fmt(value)
+
+
+def settings_of(cfg: ReplayConfig) -> dict[str, Any]:
+    """Every setting of ``cfg`` by its option, with its value (:meth:`ReplayConfig.described`):
+    ``summary.json``'s ``settings`` and the first rows of the pages' "What was run"."""
+    return {option: value for option, _, value in cfg.described()}
 
 
 def _what_was_run(extra: Mapping[str, Any]) -> list[tuple[str, Any]]:
@@ -204,6 +219,7 @@ def write_summary_page(
     summary: Mapping[str, Any],
     extra: Mapping[str, Any],
     real: Mapping[str, Any] | None = None,
+    oracle: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write ``out_dir/index.md`` (atomically): provenance, headline numbers, figures, and a
     section per participant. Links and images are relative and name only files that exist.
@@ -215,6 +231,7 @@ def write_summary_page(
         extra: what was run (settings, seed, timings, model provenance), shown as a table
             of a row per key; nested mappings are written out in words.
         real: the real annotators' measures (:func:`nicosim.study.results.results_of`).
+        oracle: the appropriateness oracle's document: what "appropriate" means, in words.
 
     Returns:
         The page's path.
@@ -224,8 +241,8 @@ def write_summary_page(
     ro = real["overall"] if real is not None and "overall" in real else {}
     lines = ["# NICO story replay", ""]
     lines += [
-        f"{o['participants']} synthetic participants told NICO a training story (the robot "
-        "learned online from their ratings), then an evaluation story rated by the "
+        f"{counted(o['participants'], 'synthetic participant')} told NICO a training story "
+        "(the robot learned online from their ratings), then an evaluation story rated by the "
         "participant and by simulated annotators.",
         "",
     ]
@@ -233,6 +250,10 @@ def write_summary_page(
     lines += _headline(o, ro)
     lines += ["", _link(out, APPROPRIATENESS_PNG, "appropriateness", image=True), ""]
     lines += [_link(out, MOOD_GRID_PNG, "mood of every participant", image=True), ""]
+    if oracle is not None:
+        lines += ['## What "appropriate" means', ""]
+        lines += [f"- {s}" for s in empathy_sentences(oracle)]
+        lines += ["", f"(The faces and the table: {INDEX_HTML}.)", ""]
     lines += _skipped_section(rows_by_participant)
     for pid, rows in rows_by_participant.items():
         lines += _participant_section(out, pid, rows, summary["participants"][pid])
@@ -260,15 +281,15 @@ def write_outputs(
     """
     summary = evaluation_summary(rows_by)
     timing = timing_summary(rows_by)
-    settings = cfg.described()
+    settings = settings_of(cfg)
     plot_mood_grid(rows_by, out / MOOD_GRID_PNG)
     built = provenance()
     extra: dict[str, Any] = {
         "nicosim": f"version {built['version']}"
         + (f", git commit {built['git_commit']}" if built["git_commit"] else ""),
-        **{f"{option} ({words})": value for option, words, value in settings},
+        **settings,
         "participants": {u.pid: f"actor {u.actor}: {u.profile.description}" for u in users},
-        "stories": {s.title: f"{len(s)} dialogues, {s.seconds:.1f} s" for s in stories},
+        "stories": {s.title: f"{counted(len(s), 'dialogue')}, {s.seconds:.1f} s" for s in stories},
         "online learning": {k.replace("_", " "): v for k, v in asdict(cfg.learner).items()},
         "models": {
             "perception": str(models.perception),
@@ -286,7 +307,7 @@ def write_outputs(
         "seconds": seconds,
         "oracle": oracle.to_json(),
         "config": cfg.to_json(),
-        "settings": {option: value for option, _, value in settings},
+        "settings": settings,
         "nicosim": built,
         "models": {k: str(v) if isinstance(v, Path) else v for k, v in asdict(models).items()},
         "run": extra,
@@ -336,8 +357,9 @@ def _write_pages(
     else:
         plot_appropriateness(rows_by, out / APPROPRIATENESS_PNG, summary["overall"]["kappa"])
     write_json(out / SUMMARY_JSON, doc)
-    write_summary_page(out, rows_by, summary, extra, real)
-    return write_html_page(out, rows_by, summary, _what_was_run(extra), real)
+    oracle = doc.get("oracle")
+    write_summary_page(out, rows_by, summary, extra, real, oracle)
+    return write_html_page(out, rows_by, summary, _what_was_run(extra), real, oracle)
 
 
 def refresh_outputs(out: str | os.PathLike[str]) -> Path:

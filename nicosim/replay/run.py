@@ -46,6 +46,7 @@ from nicosim.replay.raters import AnnotatorPanel, Rater
 from nicosim.replay.state import ParticipantState
 from nicosim.replay.story import Story
 from nicosim.replay.users import Recordings, SyntheticRecordings, SyntheticUser
+from nicosim.words import counted
 
 if TYPE_CHECKING:
     from affect.perception.encoder import Perception
@@ -337,7 +338,8 @@ def run_participants(
                 results = _run_parallel(jobs, workers, bar)
         finally:
             bar.close()  # before any message: an interruption's note starts on its own line
-    print(f"replayed {total} dialogues of {len(users)} participants into {out}", file=sys.stderr)
+    print(f"replayed {counted(total, 'dialogue')} of {counted(len(users), 'participant')} into "
+          f"{out}", file=sys.stderr)  # fmt: skip
     return {u.pid: results[u.pid] for u in users}
 
 
