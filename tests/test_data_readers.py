@@ -1,4 +1,4 @@
-"""RAVDESS and SAVEE readers on hand-named files in their layouts."""
+"""RAVDESS and SAVEE readers on hand-named files in their layouts; CSV manifests of clips."""
 
 from __future__ import annotations
 
@@ -139,3 +139,82 @@ def test_actors_can_be_held_out(ravdess: Path) -> None:
     assert "excluded actor" not in index.skipped  # the original is untouched
     with pytest.raises(ValueError, match=r"no actor 07 in ravdess \(its actors: 05, 06\)"):
         index.without_actors(["07"])
+
+
+def _manifest(tmp_path: Path, text: str, files: tuple[str, ...] = ()) -> Path:
+    for name in files:
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_bytes(b"")
+    path = tmp_path / "clips.csv"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_a_manifest_lists_your_own_clips(tmp_path: Path) -> None:
+    """Issue 25: --data took only RAVDESS or SAVEE file names."""
+    elsewhere = tmp_path / "elsewhere" / "sad.mp4"
+    path = _manifest(
+        tmp_path,
+        "\ufeffClip, Emotion ,actor,audio\n"  # a spreadsheet's BOM, spaces and case
+        "me/happy.mp4,happiness,me,\n"
+        "\n"
+        f'"me/angry, take 2.mp4",ANGER,me,me/angry.wav\n{elsewhere},sadness,anna,\n',
+        ("me/happy.mp4", "me/angry, take 2.mp4", "me/angry.wav", "elsewhere/sad.mp4"),
+    )
+    index = read_dataset("manifest", path)
+    assert index.actors == ["anna", "me"] and len(index.items) == 3
+    by_name = {i.video.name: i for i in index.items}
+    assert by_name["happy.mp4"].emotion is Emotion.HAPPINESS
+    assert by_name["happy.mp4"].audio is None and by_name["happy.mp4"].actor == "me"
+    assert by_name["angry, take 2.mp4"].audio == tmp_path / "me" / "angry.wav"
+    assert by_name["sad.mp4"].video == elsewhere
+    _mp4(tmp_path / "me" / "happy.mp4")  # a real clip: the front-end takes it as listed
+    ci = clip_inputs(by_name["happy.mp4"].video, by_name["happy.mp4"].audio, FRAMED)
+    assert ci.faces.shape[0] == ci.mels.shape[0] > 0
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("", "empty; expected a header row clip,emotion,actor,audio"),
+        ("clip,emotion\n", "line 1: no column 'actor' in the header"),
+        ("clip,emotion,actor,mood\n", "line 1: unknown column 'mood'"),
+        ("clip,emotion,actor\n", "a header and no clips"),
+        ("clip,emotion,actor\na.mp4,happiness\n", "line 2: 2 fields, expected 3"),
+        ("clip,emotion,actor\n\na.mp4,joy,me\n", "line 3, emotion: 'joy' is not one of anger"),
+        ("clip,emotion,actor\na.mp4,happiness,\n", "line 2, actor: empty"),
+        ("clip,emotion,actor\nnone.mp4,happiness,me\n", "line 2, clip: no such file"),
+        ("clip,emotion,actor,audio\na.mp4,anger,me,no.wav\n", "line 2, audio: no such file"),
+        ("clip,emotion,actor\na.mp4,anger,me\na.mp4,sadness,me\n", "listed on line 2 too"),
+    ],
+)
+def test_a_bad_manifest_names_the_file_the_line_and_the_field(
+    tmp_path: Path, text: str, message: str
+) -> None:
+    path = _manifest(tmp_path, text, ("a.mp4",))
+    with pytest.raises(ValueError) as info:
+        read_dataset("manifest", path)
+    assert str(path) in str(info.value) and message in str(info.value)
+
+
+def test_replay_and_train_take_a_manifest_and_refuse_a_bad_one_before_anything(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from nicosim.cli import main
+    from nicosim.replay.config import ReplayConfig
+    from nicosim.replay.plan import plan_replay
+
+    pairs = [(a, e) for a in ("a1", "a2", "a3") for e in ("anger", "neutral")]
+    rows = "".join(f"{a}/{e}.mp4,{e},{a}\n" for a, e in pairs)
+    files = tuple(r.split(",")[0] for r in rows.splitlines())
+    path = _manifest(tmp_path, "clip,emotion,actor\n" + rows, files)
+    config = ReplayConfig.from_options({"data": path, "participants": 1})
+    assert config.dataset == "manifest"  # a .csv --data is a manifest
+    assert [u.actor for u in plan_replay(config).users] == ["a3"]  # the last actor
+    bad = _manifest(tmp_path / "bad", "clip,emotion,actor\nx.mp4,joy,me\n", ("x.mp4",))
+    for command in (["replay", "--participants", "1"], ["train", "perception"]):
+        out = tmp_path / "out"
+        assert main([*command, "--data", str(bad), "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert f"{bad}: line 2, emotion: 'joy' is not one of" in err, err
+        assert "Traceback" not in err and not out.exists()

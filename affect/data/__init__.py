@@ -1,4 +1,5 @@
-"""Clip data sets: RAVDESS and SAVEE readers and the synthetic actors generator."""
+"""Clip data sets: RAVDESS and SAVEE readers, CSV manifests of your own clips
+(:mod:`affect.data.manifest`) and the synthetic actors generator."""
 
 from __future__ import annotations
 
@@ -8,15 +9,16 @@ from affect.data.base import ClipItem, DatasetIndex
 
 __all__ = ["DATASETS", "ClipItem", "DatasetIndex", "read_dataset"]
 
-DATASETS = ("synthetic", "ravdess", "savee")
+DATASETS = ("synthetic", "ravdess", "savee", "manifest")
 
 
 def read_dataset(name: str, root: str | os.PathLike[str]) -> DatasetIndex:
-    """Index a data set folder; ``synthetic`` folders are in the RAVDESS layout.
+    """Index a data set folder (a manifest: its CSV file); ``synthetic`` folders are in the
+    RAVDESS layout.
 
     Raises:
-        ValueError: unknown data set name.
-        FileNotFoundError: missing folder.
+        ValueError: unknown data set name, or a bad manifest (naming its line and field).
+        FileNotFoundError: missing folder or manifest.
     """
     if name in ("ravdess", "synthetic"):
         from affect.data.ravdess import read_ravdess
@@ -28,4 +30,8 @@ def read_dataset(name: str, root: str | os.PathLike[str]) -> DatasetIndex:
         from affect.data.savee import read_savee
 
         return read_savee(root)
+    if name == "manifest":
+        from affect.data.manifest import read_manifest
+
+        return read_manifest(root)
     raise ValueError(f"unknown data set {name!r}; use one of {', '.join(DATASETS)}")

@@ -21,7 +21,8 @@ __all__ = ["add_train_arguments", "encode_command", "register", "train_command"]
 
 TRAIN_DESCRIPTION = """\
 Train the audio-visual emotion perception (the paper's MCCNN: a vision channel, an audio
-channel and a joint stage) on synthetic actors generated in --data, or on RAVDESS or SAVEE.
+channel and a joint stage) on synthetic actors generated in --data, on RAVDESS or SAVEE, or
+on your own clips listed in a CSV manifest (clip,emotion,actor[,audio]; docs/perception.md).
 Writes OUT/mccnn.pt (the
 checkpoint `nicosim encode` reads), OUT/metrics.json (accuracies on held-out actors) and
 training curves.
@@ -32,6 +33,7 @@ examples:
   nicosim train perception --out runs/perception          synthetic actors, generated
   nicosim train perception --vision paper --audio-swap 0 --out runs/paper   as the paper
   nicosim train perception --dataset ravdess --data ~/RAVDESS --out runs/ravdess
+  nicosim train perception --data clips.csv --out runs/mine      your own clips (a manifest)
 """
 
 ENCODE_EPILOG = """\
@@ -79,13 +81,14 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--dataset",
         choices=DATASETS,
-        default=d.dataset,
-        help="what --data holds: synthetic actors, or RAVDESS or SAVEE file names",
+        help="what --data holds: synthetic actors, RAVDESS or SAVEE file names, or a manifest "
+        f"(default: manifest for a .csv file, else {d.dataset})",
     )
     p.add_argument(
         "--data",
         type=Path,
-        help="the data set's folder (synthetic: generated there if empty; default: OUT/synthetic)",
+        help="the data set's folder, or the manifest (synthetic: generated there if empty; "
+        "default: OUT/synthetic)",
     )
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--seed", type=int, default=d.seed, help="seeds data generation and training")
@@ -168,11 +171,13 @@ def _actor_list(text: str) -> tuple[str, ...]:
 
 def train_command(args: argparse.Namespace) -> int:
     """Run :func:`nicosim.training.perception.train_perception` with the options given."""
+    from nicosim.replay.config import is_manifest
     from nicosim.training.perception import PerceptionTraining, train_perception
 
+    dataset = args.dataset or ("manifest" if is_manifest(args.data) else "synthetic")
     cfg = PerceptionTraining(
         out=args.out,
-        dataset=args.dataset,
+        dataset=dataset,
         data=args.data,
         seed=args.seed,
         actors=args.actors,

@@ -15,6 +15,7 @@ examples:
   nicosim tune expression --out tune/expr --storage sqlite:///tune.db --scheduler tcp://HOST:8786
   nicosim tune perception --out tune/perc --trials 20
   nicosim tune perception --out tune/perc --data ~/RAVDESS --dataset ravdess
+  nicosim tune perception --out tune/mine --data clips.csv     your own clips (a manifest)
 rerun the same command to continue: the study is kept in OUT/tune.journal (or --storage).
 """
 
@@ -24,6 +25,15 @@ def _seeds(text: str) -> tuple[int, ...]:
         return tuple(int(t) for t in text.split(",") if t.strip())
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r}: expected integers, e.g. 0,1") from None
+
+
+def _dataset(args: argparse.Namespace) -> str:
+    """``--dataset``, else what ``--data`` is: a manifest (``.csv``) or a RAVDESS folder."""
+    from nicosim.replay.config import is_manifest
+
+    if args.dataset is not None:
+        return str(args.dataset)
+    return "manifest" if is_manifest(args.data) else "ravdess"
 
 
 def register(subparsers: Any) -> None:
@@ -70,9 +80,12 @@ def register(subparsers: Any) -> None:
             p.add_argument("--episodes", type=int, default=d.episodes,
                            help=f"episodes per trial (default {d.episodes})")  # fmt: skip
         else:
-            p.add_argument("--data", type=Path, help="a data set folder (default: synthetic)")
-            p.add_argument("--dataset", choices=("ravdess", "savee"), default="ravdess",
-                           help="layout of --data (default ravdess)")  # fmt: skip
+            p.add_argument("--data", type=Path,
+                           help="a data set folder, or a CSV manifest of your own clips "
+                           "(default: synthetic actors)")  # fmt: skip
+            p.add_argument("--dataset", choices=("ravdess", "savee", "manifest"),
+                           help="layout of --data (default: manifest for a .csv file, else "
+                           "ravdess)")  # fmt: skip
             p.add_argument("--actors", type=int, default=d.actors,
                            help=f"synthetic actors (default {d.actors})")  # fmt: skip
             p.add_argument("--statements", type=int, default=d.statements,
@@ -108,7 +121,7 @@ def tune_command(args: argparse.Namespace) -> int:
         options["episodes"] = args.episodes
     else:
         options |= {
-            "dataset": "synthetic" if args.data is None else args.dataset,
+            "dataset": "synthetic" if args.data is None else _dataset(args),
             "data": None if args.data is None else str(args.data.expanduser().resolve()),
             "actors": args.actors,
             "statements": args.statements,

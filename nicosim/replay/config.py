@@ -38,13 +38,14 @@ __all__ = [
     "Option",
     "ReplayConfig",
     "Reward",
+    "is_manifest",
     "read_settings",
     "write_settings",
 ]
 
 Reward = Literal["scripted", "human", "web"]
 REWARDS: Final[tuple[Reward, ...]] = get_args(Reward)
-DatasetName = Literal["ravdess", "savee"]
+DatasetName = Literal["ravdess", "savee", "manifest"]
 DATASETS: Final[tuple[DatasetName, ...]] = get_args(DatasetName)
 MAX_ANNOTATORS: Final = 1000
 MAX_PARTICIPANTS: Final = 99
@@ -85,10 +86,11 @@ class ReplayConfig:
     """The person tells each dialogue to their camera on the page (``reward`` web, one
     participant, no story video)."""
     data: str | None = None
-    """A data set folder: its last actors are the participants, the others train the
-    perception (None: synthetic actors)."""
+    """A data set folder, or a manifest file: its last actors are the participants, the
+    others train the perception (None: synthetic actors)."""
     dataset: DatasetName = "ravdess"
-    """The layout of :attr:`data`."""
+    """The layout of :attr:`data` (``manifest``: :attr:`data` is a CSV file listing the clips,
+    :mod:`affect.data.manifest`)."""
     training_story: str | None = None
     """Story file (TOML; None: the built-in 21-dialogue story)."""
     evaluation_story: str | None = None
@@ -143,7 +145,8 @@ class ReplayConfig:
         replay's, from ``where``) or the defaults.
 
         A new replay's model seed is ``seed`` unless ``model_seed`` is given; ``live`` implies
-        the web reward, one participant and no video unless they are given.
+        the web reward, one participant and no video unless they are given; a ``data`` file
+        named ``*.csv`` is a manifest unless ``dataset`` is given.
 
         Raises:
             InvalidInput: a given option contradicts the saved one, or a bad value.
@@ -158,6 +161,8 @@ class ReplayConfig:
                 given = {"reward": "web", "participants": 1, "no_video": True} | given
             if "model_seed" not in given and "seed" in given:
                 given["model_seed"] = given["seed"]
+            if is_manifest(given.get("data")) and "dataset" not in given:
+                given["dataset"] = "manifest"
         return _replace(base, {OPTION[k].field: OPTION[k].to_field(v) for k, v in given.items()})
 
     def described(self) -> list[tuple[str, str, Any]]:
@@ -233,11 +238,19 @@ OPTIONS: Final[tuple[Option, ...]] = (
     Option(
         "--data",
         "data",
-        "a data set folder: its last actors are the participants, the "
-        "others train the perception (default: synthetic actors)",
+        "a data set folder, or a CSV manifest of your own clips (docs/perception.md): its "
+        "last actors are the participants, the others train the perception (default: "
+        "synthetic actors)",
         Path,
     ),
-    Option("--dataset", "dataset", "layout of --data (default ravdess)", str, DATASETS),
+    Option(
+        "--dataset",
+        "dataset",
+        "layout of --data: ravdess or savee file names, or a manifest (default: manifest for "
+        "a .csv file, else ravdess)",
+        str,
+        DATASETS,
+    ),
     Option(
         "--training-story", "training_story", "story file (TOML; default: the built-in one)", Path
     ),
@@ -331,6 +344,11 @@ OPTIONS: Final[tuple[Option, ...]] = (
 )
 """Every setting's option, in the order of the command's help."""
 OPTION: Final[dict[str, Option]] = {o.name: o for o in OPTIONS}
+
+
+def is_manifest(data: object) -> bool:
+    """Whether a ``--data`` value names a manifest (a ``.csv`` file) rather than a folder."""
+    return data is not None and Path(str(data)).suffix.lower() == ".csv"
 
 
 def _get(config: Any, path: str) -> Any:

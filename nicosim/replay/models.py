@@ -123,6 +123,9 @@ class ModelsConfig:
         picked["cache_version"] = CACHE_VERSION
         if self.dataset == "synthetic":
             picked["drawing"] = DRAWING
+        if self.dataset == "manifest" and self.data is not None and Path(self.data).is_file():
+            # A manifest edited in place lists other clips: its models are others.
+            picked["manifest"] = hashlib.sha256(Path(self.data).read_bytes()).hexdigest()
         return hashlib.sha256(json.dumps(picked, sort_keys=True).encode()).hexdigest()[:12]
 
 

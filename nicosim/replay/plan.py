@@ -81,6 +81,8 @@ def held_out_participants(
     assert config.data is not None
     index = read_dataset(config.dataset, Path(config.data))
     n, most, wanted = len(index.actors), len(index.actors) - 2, config.participants
+    if n == 0 and config.dataset == "manifest":
+        raise InvalidInput(f"--data {config.data}: the manifest lists no clip")
     if n == 0:
         raise InvalidInput(
             f"--data {config.data}: no {config.dataset.upper()}-named clip in it or its "

@@ -38,7 +38,7 @@ __all__ = [
     "train_perception",
 ]
 
-DATASETS = ("synthetic", "ravdess", "savee")
+DATASETS = ("synthetic", "ravdess", "savee", "manifest")
 DETECTORS = ("dlib", "haar", "none")
 
 _SYNTHETIC, _TRAIN = SyntheticConfig(), TrainConfig()
@@ -144,6 +144,13 @@ def _check(cfg: PerceptionTraining) -> None:
         check_synthetic(cfg.actors, cfg.statements, cfg.difficulty)
     elif cfg.data is None:
         raise InvalidInput(f"--data is required for --dataset {cfg.dataset}")
+    elif cfg.dataset == "manifest":
+        from affect.data.manifest import read_manifest
+
+        try:  # every row is checked before the output folder is made
+            read_manifest(cfg.data)
+        except (FileNotFoundError, ValueError) as exc:
+            raise InvalidInput(str(exc)) from None
     elif not Path(cfg.data).is_dir():
         raise InvalidInput(f"--data {cfg.data}: no such folder (a {cfg.dataset} data set)")
     if not 0 < cfg.val_fraction < 1:
