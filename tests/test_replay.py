@@ -176,6 +176,10 @@ def test_replay_writes_what_a_researcher_needs(uninterrupted: Path) -> None:
     assert "//" not in "".join(links)  # nothing from outside
     assert '<video controls preload="metadata" src="P1/story.mp4">' in html
     assert "participants" in summary["run"] and "real_annotators" not in summary
+    # What was run, by option and value; what "appropriate" means, under the preset faces.
+    assert summary["run"]["--participants"] == 2 and "<td>--participants</td><td>2</td>" in html
+    assert 'What "appropriate" means' in html and "presets/anger.png" in links
+    assert "2 participants told NICO" in html
 
 
 def _model_files(cache: Path) -> dict[str, bytes]:
