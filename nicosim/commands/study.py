@@ -12,7 +12,7 @@ __all__ = ["register", "study_command"]
 
 _EPILOG = """\
 examples:
-  nicosim study --out study                       five conditions, 12 participants, 2 seeds
+  nicosim study --out study                       every condition, 12 participants, 2 seeds
   nicosim study --config study.toml --out study   the design from a TOML file
   nicosim study --out study --conditions full,no-memory --participants 24 --seeds 0,1,2
   nicosim study --out study --scheduler tcp://10.0.0.5:8786   on a running Dask cluster
