@@ -277,6 +277,7 @@ def test_the_study_page_counts_in_english_and_says_what_was_run_and_what_appropr
     assert "1 condition × 1 participant × 1 seed = 1 replay" in words
     assert 'What "appropriate" means' in text and (tmp_path / "presets" / "anger.png").is_file()
     assert "<td>seeds</td><td>3</td>" in text and "<td>--participants</td><td>1</td>" in text
+    assert "<td>--no-video</td><td>yes</td>" in text  # a study's runs make no videos
     assert "<td>--seed</td>" not in text  # each run's own
     links = re.findall(r'(?:href|src)="([^"#]+)"', text)
     assert links and all((tmp_path / link).is_file() for link in links)

@@ -178,6 +178,8 @@ def _what_was_run(study: StudyConfig) -> list[tuple[str, str]]:
     for o in OPTIONS:
         if o.option not in per_run:
             value = o.value(study.replay)
+            if isinstance(value, bool):  # a flag: given or not, as on the replay's page
+                value = "yes" if value else "no"
             rows.append((o.option, "-" if value is None else str(value)))
     return rows
 
