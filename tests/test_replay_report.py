@@ -420,5 +420,10 @@ def test_the_pages_say_what_appropriate_means_with_the_preset_faces(tmp_path: Pa
     assert "<td>anger</td><td>no (0)</td><td>no (0)</td><td>yes (1)</td>" in text
     links = re.findall(r'(?:href|src)="([^"#]+)"', text)
     assert all((tmp_path / link).is_file() for link in links)
+    assert "concern (sadness) or calm (neutral)" in text  # the built-in table, explained
+    mirror = AppropriatenessOracle({e: {e: 1.0} for e in EMOTIONS}).to_json()
+    own = write_html_page(tmp_path, rows, summary, [], None, mirror).read_text()
+    assert "concern" not in own and "the table this run was given" in own
+    assert "When the person shows anger, NICO&#39;s face is appropriate if it shows anger;" in own
     md = write_summary_page(tmp_path, rows, summary, {}, None, oracle).read_text()
     assert "- When the person shows sadness, NICO's face is appropriate if it shows sadness" in md

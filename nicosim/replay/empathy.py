@@ -79,7 +79,8 @@ def preset_faces(out: Path) -> dict[str, str | None]:
 
 def empathy_section(out: Path, oracle: Mapping[str, Any]) -> dict[str, Any]:
     """The pages' "What appropriate means" section (the preset faces copied into ``out``):
-    its sentences, the threshold and the grid (header, rows of cells) for ``tables.html``."""
+    whether the table is the built-in one, its sentences, the threshold and the grid (header,
+    rows of cells) for ``tables.html``."""
     table, threshold = oracle["table"], float(oracle["threshold"])
     faces = preset_faces(out)
     header = ["the person shows", *(f"NICO shows {f}" for f in EMOTIONS)]
@@ -92,7 +93,13 @@ def empathy_section(out: Path, oracle: Mapping[str, Any]) -> dict[str, Any]:
             value = _entry(table, shown, face)
             cells.append(Cell(f"{'yes' if value >= threshold else 'no'} ({value:g})"))
         rows.append(cells)
+    from affect.expression.appropriateness import DEFAULT_TABLE
+
+    builtin = all(
+        _entry(table, s, f) == _entry(DEFAULT_TABLE, s, f) for s in EMOTIONS for f in EMOTIONS
+    )
     return {
+        "builtin": builtin,
         "sentences": empathy_sentences(oracle),
         "threshold": f"{threshold:g}",
         "grid": (header, rows),
