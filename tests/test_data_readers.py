@@ -212,7 +212,8 @@ def test_replay_and_train_take_a_manifest_and_refuse_a_bad_one_before_anything(
     assert config.dataset == "manifest"  # a .csv --data is a manifest
     assert [u.actor for u in plan_replay(config).users] == ["a3"]  # the last actor
     bad = _manifest(tmp_path / "bad", "clip,emotion,actor\nx.mp4,joy,me\n", ("x.mp4",))
-    for command in (["replay", "--participants", "1"], ["train", "perception"]):
+    commands = (["replay", "--participants", "1"], ["train", "perception"], ["tune", "perception"])
+    for command in commands:
         out = tmp_path / "out"
         assert main([*command, "--data", str(bad), "--out", str(out)]) == 2
         err = capsys.readouterr().err

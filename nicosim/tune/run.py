@@ -109,6 +109,13 @@ class TuneConfig:
                 raise ValueError(f"--difficulty must be a number >= 0, got {self.difficulty}")
             if self.dataset != "synthetic" and self.data is None:
                 raise ValueError(f"--data is required for --dataset {self.dataset}")
+            if self.dataset == "manifest" and self.data is not None:
+                from affect.data.manifest import read_manifest
+
+                try:  # every row, before the tuning's folder is made
+                    read_manifest(self.data)
+                except FileNotFoundError as exc:
+                    raise ValueError(str(exc)) from None
             if min(self.epochs_vision, self.epochs_audio, self.epochs_joint) < 0:
                 raise ValueError("--epochs-vision, --epochs-audio and --epochs-joint must be >= 0")
             if self.vision not in VISION_CHANNELS:
