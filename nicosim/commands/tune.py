@@ -15,6 +15,7 @@ examples:
   nicosim tune expression --out tune/expr --storage sqlite:///tune.db --scheduler tcp://HOST:8786
   nicosim tune perception --out tune/perc --trials 20
   nicosim tune perception --out tune/perc --data ~/RAVDESS --dataset ravdess
+  nicosim tune perception --out tune/mine --data clips.csv     your own clips (a manifest)
 rerun the same command to continue: the study is kept in OUT/tune.journal (or --storage).
 """
 
@@ -24,6 +25,15 @@ def _seeds(text: str) -> tuple[int, ...]:
         return tuple(int(t) for t in text.split(",") if t.strip())
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r}: expected integers, e.g. 0,1") from None
+
+
+def _dataset(args: argparse.Namespace) -> str:
+    """``--dataset``, else what ``--data`` is: a manifest (``.csv``) or a RAVDESS folder."""
+    from nicosim.replay.config import is_manifest
+
+    if args.dataset is not None:
+        return str(args.dataset)
+    return "manifest" if is_manifest(args.data) else "ravdess"
 
 
 def register(subparsers: Any) -> None:
@@ -40,14 +50,20 @@ def register(subparsers: Any) -> None:
         "task; the study is stored in OUT/tune.journal (or --storage URL) and resumes.\n"
         "Writes OUT/best.json, OUT/trials.csv and OUT/trials.png.",
         epilog=_EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    sub = parser.add_subparsers(dest="what", metavar="WHAT", required=True)
+    sub = parser.add_subparsers(dest="what", metavar="WHAT", required=True, help="what to tune")
     for kind, help_text, trials in (
         ("expression", "the DDPG: learning rates, noise, updates, network widths", 50),
         ("perception", "the MCCNN: learning rates, weight decay, batch, dropout, widths", 20),
     ):
-        p = sub.add_parser(kind, help=help_text, description=f"nicosim tune {kind}: {help_text}.")
+        examples = "\n".join(e for e in _EPILOG.splitlines() if f"tune {kind} " in e)
+        p = sub.add_parser(
+            kind,
+            help=help_text,
+            description=f"Search the hyper-parameters of {help_text}. Writes OUT/best.json, "
+            "OUT/trials.csv and OUT/trials.png; rerun the same command to continue.",
+            epilog=f"examples:\n{examples}\n",
+        )
         p.add_argument("--out", type=Path, required=True, help="the tuning's folder")
         p.add_argument("--trials", type=int, default=trials,
                        help=f"finished trials to reach (default {trials})")  # fmt: skip
@@ -64,14 +80,18 @@ def register(subparsers: Any) -> None:
             p.add_argument("--episodes", type=int, default=d.episodes,
                            help=f"episodes per trial (default {d.episodes})")  # fmt: skip
         else:
-            p.add_argument("--data", type=Path, help="a data set folder (default: synthetic)")
-            p.add_argument("--dataset", choices=("ravdess", "savee"), default="ravdess",
-                           help="layout of --data (default ravdess)")  # fmt: skip
+            p.add_argument("--data", type=Path,
+                           help="a data set folder, or a CSV manifest of your own clips "
+                           "(default: synthetic actors)")  # fmt: skip
+            p.add_argument("--dataset", choices=("ravdess", "savee", "manifest"),
+                           help="layout of --data (default: manifest for a .csv file, else "
+                           "ravdess)")  # fmt: skip
             p.add_argument("--actors", type=int, default=d.actors,
                            help=f"synthetic actors (default {d.actors})")  # fmt: skip
             p.add_argument("--statements", type=int, default=d.statements,
                            help=f"per synthetic actor (default {d.statements})")  # fmt: skip
-            p.add_argument("--detector", choices=("dlib", "haar", "none"), default=d.detector)
+            p.add_argument("--detector", choices=("dlib", "haar", "none"), default=d.detector,
+                           help="how faces are found (none: clips framed on the face)")  # fmt: skip
             p.add_argument("--vision", choices=VISION_CHANNELS, default=d.vision,
                            help="the vision channel: fer2013 (the real-face network, frozen) "
                            f"or paper (its small CNN) (default {d.vision})")  # fmt: skip
@@ -101,7 +121,7 @@ def tune_command(args: argparse.Namespace) -> int:
         options["episodes"] = args.episodes
     else:
         options |= {
-            "dataset": "synthetic" if args.data is None else args.dataset,
+            "dataset": "synthetic" if args.data is None else _dataset(args),
             "data": None if args.data is None else str(args.data.expanduser().resolve()),
             "actors": args.actors,
             "statements": args.statements,
