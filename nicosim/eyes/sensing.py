@@ -130,6 +130,8 @@ class EyeSensing:
         self._context = self.head.current_view(*res).context
         self.screen.prepare(self._context)
         self._detector = FaceDetector(self.perception.face_config)  # dlib's is slow to build
+        self.last_seen: list[Box | None] = []
+        """The face found in each frame of the last clip perceived (or tried)."""
 
     def close(self) -> None:
         """Free the GL context."""
@@ -154,6 +156,7 @@ class EyeSensing:
         acfg = self.perception.checkpoint.audio_config
         samples = read_audio(audio if audio is not None else vpath, acfg.sample_rate)
         detector = _Remembering(self._detector)
+        self.last_seen = detector.found  # kept when the clip turns out to have no face
         pans: list[float] = []
         tilts: list[float] = []
         framing: list[Box | None] = []
