@@ -33,7 +33,7 @@ import torch
 import nicosim  # noqa: F401  (chooses the GL back-end before MuJoCo loads)
 from affect.data import read_dataset
 from affect.data.real_face import astronaut_clip
-from affect.emotions import EMOTIONS
+from affect.emotions import EMOTIONS, emotion_index
 from affect.perception.encoder import Encoding, Perception
 from affect.perception.faces import NoFaceError
 from nicosim.eyes.config import EYE_RESOLUTION, SensingConfig
@@ -98,11 +98,11 @@ def _measure(
     happy = EMOTIONS.index("happiness")
     try:
         enc, real_frames, real_found = perceive(real)
-        fused, vision = _predictions(enc)
+        read_fused, read_vision = _predictions(enc)
         real_share: dict[str, Any] = {
-            "happiness": round(float(np.mean(np.array(fused) == happy)), 3),
-            "happiness_vision": round(float(np.mean(np.array(vision) == happy)), 3),
-            "windows": len(fused),
+            "happiness": round(float(np.mean(np.array(read_fused) == happy)), 3),
+            "happiness_vision": round(float(np.mean(np.array(read_vision) == happy)), 3),
+            "windows": len(read_fused),
         }
     except NoFaceError:
         real_frames, real_found = frames_of(real)
@@ -196,7 +196,7 @@ def main() -> None:
     items = [i for i in read_dataset("synthetic", folder / "synthetic").items if i.actor in val]
     if args.clips:
         items = items[:: max(1, len(items) // args.clips)][: args.clips]
-    clips = [(i.video, EMOTIONS.index(i.emotion)) for i in items]
+    clips = [(i.video, emotion_index(i.emotion)) for i in items]
     real = args.out / "astronaut.mp4"
     if not real.is_file():
         astronaut_clip(real)
