@@ -345,11 +345,9 @@ class NicoHead:
         view = self.current_view(width, height)
         return view.draw(self.data, camera, self._options[camera], region, pose)
 
-    def camera_pose(self, camera: str, width: int, height: int) -> CameraPose:
-        """Where ``camera`` stands now, as a render of it would use."""
-        view = self.current_view(width, height)
-        view.renderer.update_scene(self.data, camera, scene_option=self._options[camera])
-        return CameraPose.of(view.renderer.scene)
+    def rendered_pose(self, width: int, height: int) -> CameraPose:
+        """Where the camera of the last render of this size stood."""
+        return CameraPose.of(self._view(width, height).renderer.scene)
 
     def current_view(self, width: int, height: int) -> _View:
         """The renderer of this size, its context current and holding the LEDs as they are."""

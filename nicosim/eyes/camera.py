@@ -51,6 +51,7 @@ class EyeView:
         self._moving = moving
         self._image: npt.NDArray[np.uint8] | None = None
         self._pose: CameraPose | None = None
+        self._stood: npt.NDArray[np.float64] | None = None  # camera position and axes then
         self._last: Region | None = None
         fovy = math.radians(float(head.model.cam(camera).fovy[0]))
         self._focal = 0.5 * self.height / math.tan(0.5 * fovy)
@@ -62,18 +63,20 @@ class EyeView:
         """Start afresh: render the next frame whole and forget the last frame's bounds (the
         pixels at a region's edges may differ from a whole render's by the rasteriser's
         rounding, so a clip's images depend on nothing that came before it)."""
-        self._image, self._pose, self._last = None, None, None
+        self._image, self._pose, self._last, self._stood = None, None, None, None
 
     def frame(self) -> npt.NDArray[np.uint8]:
         """The camera's image now: (height, width, 3) RGB, an array this view reuses (copy
         it to keep it past the next frame)."""
         head, w, h = self.head, self.width, self.height
-        pose = head.camera_pose(self.camera, w, h)
+        cam = head.data.cam(self.camera)
+        stood = np.concatenate([cam.xpos, cam.xmat])
         now = self._bounds()
-        moved = self._pose is None or not _same(pose, self._pose, self._tolerance)
-        if self._image is None or moved:
+        moved = self._stood is None or np.max(np.abs(stood - self._stood)) > self._tolerance
+        if self._image is None or self._pose is None or moved:
             self._image = head.render(self.camera, w, h)
-            self._pose, self.whole = pose, self.whole + 1
+            self._pose, self._stood = head.rendered_pose(w, h), stood
+            self.whole += 1
         else:
             region = now if self._last is None else _union(now, self._last)
             if region is not None:
@@ -108,13 +111,6 @@ class EyeView:
         if x1 <= x0 or y1 <= y0:
             return None
         return (x0, y0, x1 - x0, y1 - y0)
-
-
-def _same(a: CameraPose, b: CameraPose, tolerance: float) -> bool:
-    for pa, pb in ((a.pos, b.pos), (a.forward, b.forward), (a.up, b.up)):
-        if np.max(np.abs(np.subtract(pa, pb))) > tolerance:
-            return False
-    return True
 
 
 def _union(a: Region | None, b: Region | None) -> Region | None:
