@@ -74,6 +74,22 @@ def _head(args: argparse.Namespace) -> Any:
     return head
 
 
+def _participant_frame(video: str | None) -> Any:
+    """The first frame of ``video``, or a synthetic actor's neutral face."""
+    if video is None:
+        from affect.data.synthetic import SyntheticConfig
+        from affect.data.synthetic.actors import render_clip
+
+        frames, _ = render_clip(SyntheticConfig(n_actors=1, duration_s=0.5), 1, "neutral", 1, 1, 1)
+        return frames[0]
+    from affect.media import MediaError, iter_frames
+
+    try:
+        return next(iter_frames(video, max_frames=1))
+    except (MediaError, StopIteration) as exc:
+        raise InvalidInput(f"--participant {video}: no video frame to show ({exc})") from None
+
+
 def _render(args: argparse.Namespace) -> int:
     from nicosim.render import check_image_path, write_image
 
@@ -85,8 +101,16 @@ def _render(args: argparse.Namespace) -> int:
             raise InvalidInput(str(exc)) from None
     else:
         code = _emotion_code(args.emotion)
+    from nicosim.head import EYE_CAMERAS
+
     with _head(args) as head:
         head.set_expression(code)
+        if args.camera in EYE_CAMERAS:
+            from nicosim.eyes.stand_in import seat_still
+
+            seat_still(head, _participant_frame(args.participant), args.size)
+        elif args.participant is not None:
+            raise InvalidInput(f"--participant: camera {args.camera} does not see the participant")
         image = head.render(args.camera, *args.size)
     write_image(args.out, image)
     print(f"wrote {args.out} ({args.size[0]}x{args.size[1]}, camera {args.camera})")
@@ -170,6 +194,7 @@ examples:
   nicosim render --code 1 0 1 0 1 0 1 0 -1 -.5 1 0 -1 -.5 1 0 --out mine.png
   nicosim render --emotion surprise --neck 20 -10 --camera wide --out turned.png
   nicosim render --emotion neutral --camera left_eye --out seen.png   what NICO's left eye sees
+  nicosim render --camera left_eye --participant clip.mp4 --size 1920x1080 --out you.png
 """,
     )
     what = p.add_mutually_exclusive_group()
@@ -188,6 +213,12 @@ examples:
     )
     p.add_argument("--clip", action="store_true", help="clip --code values into [-1, 1]")
     _add_view_options(p, "640x480")
+    p.add_argument(
+        "--participant",
+        metavar="VIDEO",
+        help="with an eye camera: the first frame of this clip on the seated participant's "
+        "face screen (default: a synthetic actor's neutral face)",
+    )
     p.add_argument("--out", required=True, help="output image file: .png or .jpg")
     p.set_defaults(func=_render)
 

@@ -25,9 +25,10 @@ import numpy.typing as npt
 
 from affect.perception.faces import Box
 from nicosim.eyes.config import SensingConfig
+from nicosim.head import NicoHead
 from nicosim.leds import respecify, upload_rows
 
-__all__ = ["FACE_BOX_M", "SCREEN_M", "ScreenVideo", "Seat", "sway"]
+__all__ = ["FACE_BOX_M", "SCREEN_M", "ScreenVideo", "Seat", "seat_still", "sway"]
 
 SCREEN_M: Final = (0.40, 0.30)
 """The face screen's width and height (``participant_screen`` in ``scene.xml``)."""
@@ -153,3 +154,22 @@ class ScreenVideo:
         if self._changed is not None:
             upload_rows(int(context.texture[self.tex_id]), self._rgba, *self._changed)
             self._changed = None
+
+
+def seat_still(
+    head: NicoHead,
+    frame: npt.NDArray[np.uint8],
+    size: tuple[int, int],
+    config: SensingConfig | None = None,
+) -> Seat:
+    """Seat the participant in ``head``'s scene showing ``frame`` on their screen, for renders
+    of ``size`` (a still picture: :mod:`nicosim.eyes.sensing` plays clips)."""
+    from affect.perception.faces import FaceDetector
+
+    seat = Seat(head.model, head.data, config or SensingConfig(sensing="eyes"))
+    mujoco.mj_forward(head.model, head.data)
+    screen = ScreenVideo(head.model)
+    screen.frame_on(frame.shape, FaceDetector().detect(frame))
+    screen.write(frame)
+    screen.prepare(head.current_view(*size).context)
+    return seat
