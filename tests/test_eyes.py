@@ -77,6 +77,14 @@ def test_a_bad_scene_parameter_is_refused_by_name() -> None:
         ReplayConfig.from_options({"live": True, "sensing": "eyes"})
 
 
+def test_the_eye_cameras_resolution_is_a_property_of_the_model() -> None:
+    """NICO's 2 MP eye cameras: ``nico_head.xml`` says 1920x1080, and so does the default."""
+    with NicoHead() as head:
+        for camera in ("left_eye", "right_eye"):
+            resolution = tuple(head.model.cam_resolution[head.model.camera(camera).id])
+            assert resolution == SensingConfig().resolution == (1920, 1080)
+
+
 def test_the_eye_sees_the_participants_face_and_dlib_finds_it() -> None:
     """The stand-in's screen shows a clip frame; the left eye's 1920x1080 render of the scene
     contains the face, which dlib (the perception's own detector) finds where the seat is."""

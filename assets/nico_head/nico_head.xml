@@ -23,7 +23,8 @@
         <geom group="3" contype="1" conaffinity="1" density="0" rgba="0.5 0.6 0.7 0.3"/>
       </default>
       <default class="eye_camera">
-        <camera fovy="60" mode="fixed"/>
+        <!-- NICO's eye cameras are 2 MP units: the image --sensing eyes renders by default. -->
+        <camera fovy="60" mode="fixed" resolution="1920 1080"/>
       </default>
     </default>
   </default>
