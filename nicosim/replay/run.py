@@ -209,7 +209,7 @@ def _figures(job: Job, folder: Path, rows: list[DialogueRow]) -> None:
     from nicosim.replay.figures import plot_mood_evolution
 
     log = folder / LOG_JSONL
-    from nicosim.eyes.video import EYES_MP4, write_eye_video
+    from nicosim.replay.eye_video import EYES_MP4, write_eye_video
 
     sensing, video = job.config.sensing, job.config.video
     for path, write in (
