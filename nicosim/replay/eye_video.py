@@ -27,10 +27,7 @@ from nicosim.eyes.stand_in import ScreenVideo, Seat
 from nicosim.head import NicoHead
 from nicosim.replay.log import DialogueRow
 
-__all__ = ["EYES_MP4", "write_eye_video"]
-
-EYES_MP4 = "eyes.mp4"
-"""A participant's folder's video of what the left eye saw (eye sensing)."""
+__all__ = ["write_eye_video"]
 _SOUND_RATE = 16000
 _HEIGHT = 360  # the video's height; its width follows the eye camera's aspect
 

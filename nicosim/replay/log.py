@@ -26,6 +26,7 @@ from affect.io import SaveFileError, atomic_write
 __all__ = [
     "APPROPRIATENESS_PNG",
     "BLIND_DIR",
+    "EYES_MP4",
     "FACES_DIR",
     "INDEX_HTML",
     "INDEX_MD",
@@ -36,6 +37,7 @@ __all__ = [
     "PROGRESS_JSON",
     "RATINGS_JSON",
     "SETTINGS_JSON",
+    "SIGHTS_DIR",
     "STATE_DIR",
     "SUMMARY_JSON",
     "VIDEO_MP4",
@@ -66,6 +68,10 @@ MOOD_GRID_PNG: Final = "moods.png"
 LOG_JSONL: Final = "log.jsonl"
 MOOD_PNG: Final = "mood.png"
 VIDEO_MP4: Final = "story.mp4"
+EYES_MP4: Final = "eyes.mp4"
+"""What the left eye saw (``--sensing eyes``)."""
+SIGHTS_DIR: Final = "sights"
+"""The eye's frame-by-frame record of each dialogue (``--sensing eyes``)."""
 FACES_DIR: Final = "faces"
 BLIND_DIR: Final = "blind"
 """Copies of the evaluation faces a person rates, named without the actor."""

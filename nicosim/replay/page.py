@@ -23,6 +23,7 @@ from nicosim.pages import Cell, render
 from nicosim.replay.empathy import empathy_section
 from nicosim.replay.log import (
     APPROPRIATENESS_PNG,
+    EYES_MP4,
     INDEX_HTML,
     LOG_JSONL,
     MOOD_GRID_PNG,
@@ -155,6 +156,7 @@ def _participant(
     return {
         "pid": pid,
         "video": _file(out, video, "story video"),
+        "eyes": _file(out, f"{pid}/{EYES_MP4}", "what NICO saw"),
         "log": _file(out, f"{pid}/{LOG_JSONL}", "log"),
         "measures": _table(["measure", "value"], list(s.items())),
         "mood": _file(out, f"{pid}/{MOOD_PNG}", f"{pid}: mood"),

@@ -38,7 +38,7 @@ from nicosim.errors import InvalidInput
 from nicosim.replay.conditions import Behaviour, FacePolicy, behaviour
 from nicosim.replay.config import ReplayConfig
 from nicosim.replay.lock import hold_folder
-from nicosim.replay.log import LOG_JSONL, MOOD_PNG, VIDEO_MP4, DialogueRow
+from nicosim.replay.log import EYES_MP4, LOG_JSONL, MOOD_PNG, VIDEO_MP4, DialogueRow
 from nicosim.replay.mirror import Mirror
 from nicosim.replay.models import CACHE_VERSION, Models, ModelsConfig
 from nicosim.replay.perception_cache import ClipEncoder
@@ -209,7 +209,7 @@ def _figures(job: Job, folder: Path, rows: list[DialogueRow]) -> None:
     from nicosim.replay.figures import plot_mood_evolution
 
     log = folder / LOG_JSONL
-    from nicosim.replay.eye_video import EYES_MP4, write_eye_video
+    from nicosim.replay.eye_video import write_eye_video
 
     sensing, video = job.config.sensing, job.config.video
     for path, write in (

@@ -47,6 +47,7 @@ from nicosim.replay.log import (
     FACES_DIR,
     LOG_JSONL,
     PHASES,
+    SIGHTS_DIR,
     DialogueRow,
     Phase,
     code_of,
@@ -70,10 +71,7 @@ from nicosim.replay.state import ParticipantState
 from nicosim.replay.story import Dialogue, Story
 from nicosim.replay.users import Recording, Recordings, SyntheticUser
 
-__all__ = ["SIGHTS_DIR", "Learner", "Session"]
-
-SIGHTS_DIR = "sights"
-"""A participant's folder's record of what the eye saw, one file per dialogue (eye sensing)."""
+__all__ = ["Learner", "Session"]
 
 
 @dataclass
