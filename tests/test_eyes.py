@@ -146,7 +146,7 @@ def test_a_participant_seated_15_degrees_off_centre_is_centred(
         assert eyes.seat.bearing_deg == pytest.approx(15.0)
         sight = eyes.perceive(clip)
         assert sight.pan[0] == 0.0 and sight.tilt[0] == 0.0  # at rest
-        assert sight.faces_found == len(sight.pan) == 50
+        assert sight.faces_found == len(sight.pan) == 48  # 4 windows of the 50 frames
         band = NeckConfig().deadband_deg
         errors = [abs(eyes.tracker.error_deg(box_of(b))[0]) for b in sight.boxes]  # type: ignore[arg-type]
         assert errors[0] > 14.0
@@ -229,7 +229,7 @@ def test_an_eye_replay_logs_the_neck_and_shows_what_nico_saw(eye_replay: Path) -
     assert [r["status"] for r in rows] == ["ok"] * 4
     for r in rows:
         eyes = r["eyes"]
-        assert eyes["faces_found"] == eyes["frames"] == 125
+        assert eyes["faces_found"] == eyes["frames"] == 120  # 10 windows of the 125 frames
         assert len(eyes["pan_deg"]) == r["windows"] == 10
         assert eyes["final"][0] > 3.0  # turned toward a participant seated to its left
         assert (eye_replay / "P1" / eyes["sight"]).is_file()
@@ -242,7 +242,7 @@ def test_an_eye_replay_logs_the_neck_and_shows_what_nico_saw(eye_replay: Path) -
     ).read_text()
     with av.open(str(eye_replay / "P1" / "eyes.mp4")) as video:
         stream = video.streams.video[0]
-        assert (stream.width, stream.height) == (640, 360) and stream.frames == 4 * 125
+        assert (stream.width, stream.height) == (640, 360) and stream.frames == 4 * 120
 
 
 @pytest.mark.slow

@@ -160,7 +160,9 @@ class EyeSensing:
         pans: list[float] = []
         tilts: list[float] = []
         framing: list[Box | None] = []
-        frames = self._frames(vpath, info.fps, detector, pans, tilts, framing)
+        n = self.perception.face_config.frames_per_mean
+        limit = info.frames // n * n or None  # the frames after the last window are never used
+        frames = self._frames(vpath, info.fps, limit, detector, pans, tilts, framing)
         ci = decoded_inputs(frames, samples, info.fps, self.perception.face_config, acfg,
                             detector, str(vpath))  # fmt: skip
         boxes = np.array([_box_array(b) for b in detector.found], np.int32).reshape(-1, 4)
@@ -176,6 +178,7 @@ class EyeSensing:
         self,
         video: Path,
         fps: float,
+        limit: int | None,
         detector: _Remembering,
         pans: list[float],
         tilts: list[float],
@@ -185,7 +188,7 @@ class EyeSensing:
         mujoco.mj_resetData(self.head.model, self.head.data)  # the solver's warm start too
         self.tracker.reset()
         self.view.invalidate()
-        for i, frame in enumerate(iter_frames(video)):
+        for i, frame in enumerate(iter_frames(video, max_frames=limit)):
             self.seat.place(i / fps)
             if i == 0:
                 framing.append(self._detector.detect(frame))

@@ -67,6 +67,7 @@ class Seen:
     """What NICO's eye saw of the clip (``--sensing eyes``)."""
 
     frames: int
+    """Frames the eye saw: the clip's complete 12-frame windows (the rest are never used)."""
     faces_found: int
     """Frames in which the detector found the face."""
     pan_deg: tuple[float, ...]
