@@ -237,9 +237,10 @@ def test_an_eye_replay_logs_the_neck_and_shows_what_nico_saw(eye_replay: Path) -
     assert settings["sensing"] == "eyes" and settings["resolution"] == [1280, 720]
     import av
 
-    assert '<video controls preload="metadata" src="P1/eyes.mp4">' in (
-        eye_replay / "index.html"
-    ).read_text()
+    assert (
+        '<video controls preload="metadata" src="P1/eyes.mp4">'
+        in (eye_replay / "index.html").read_text()
+    )
     with av.open(str(eye_replay / "P1" / "eyes.mp4")) as video:
         stream = video.streams.video[0]
         assert (stream.width, stream.height) == (640, 360) and stream.frames == 4 * 120
