@@ -34,6 +34,8 @@ __all__ = [
     "SaveFileError",
     "atomic_write",
     "load_npz",
+    "load_torch",
+    "make_folder",
     "read_json",
     "same_format",
     "save_npz",
@@ -114,6 +116,61 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO[
         with contextlib.suppress(FileNotFoundError):
             Path(tmp).unlink()
         raise
+
+
+def make_folder(path: str | os.PathLike[str], what: str = "folder") -> Path:
+    """Create the folder ``path`` (and its parents) unless it exists; return it.
+
+    Args:
+        path: the folder.
+        what: how the message names it (an option, ``"--out"``, or ``"folder"``).
+
+    Raises:
+        UnwritablePath: it is a file, or the file system refuses it (read-only, no
+            permission, a parent that is a file or cannot hold folders, like ``/proc``); the
+            message names the path and why, nothing is created.
+    """
+    folder = Path(path)
+    if folder.exists() and not folder.is_dir():
+        raise UnwritablePath(f"{what} {folder} is a file, not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        inside = next((p for p in folder.absolute().parents if p.is_dir()), None)
+        raise UnwritablePath(
+            f"cannot create {what} {folder}: {exc.strerror or exc} (in {inside})"
+        ) from None
+    return folder
+
+
+def load_torch(path: str | os.PathLike[str], what: str, expected: str) -> Any:
+    """Read a torch file (``weights_only``: nothing but tensors and plain types is unpickled).
+
+    Args:
+        path: the file.
+        what: what it should be, for the message (``"DDPG checkpoint"``).
+        expected: which file that is, for the message (``"the agent.pt that nicosim train
+            expression writes"``).
+
+    Raises:
+        SaveFileError: missing, or not a torch file at all; the message names the file and
+            what was expected (torch's own exception for a stranger's bytes, an
+            ``IndexError: pop from empty list`` of its unpickler, say, is chained, not shown).
+    """
+    import torch
+
+    p = Path(path)
+    if not p.is_file():
+        raise SaveFileError(f"{p}: no such {what}; expected {expected}")
+    size = p.stat().st_size
+    try:
+        return torch.load(p, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many types for bad bytes; all mean "not ours"
+        kind = "a damaged torch archive" if zipfile.is_zipfile(p) else "not a torch file"
+        raise SaveFileError(
+            f"{p}: not a readable {what} ({kind}, {size} byte{'s' * (size != 1)}); "
+            f"expected {expected}"
+        ) from exc
 
 
 def save_npz(

@@ -4,20 +4,39 @@ The commands are thin adapters: each builds the library's typed configuration fr
 and calls the library. Errors the project raises on purpose (:class:`nicosim.errors.NicosimError`:
 bad codes, unknown emotions or cameras, unwritable paths, bad files) are printed as one line on
 stderr with exit code 2; tracebacks are kept for real bugs.
+
+Two failures of the machine rather than of the code are one line too, whatever command meets
+them: a file system that refuses a path (:data:`REFUSALS`: permission, read-only, full) is
+``error: PATH: why`` with exit code 2, and a reader that closed the pipe the output goes to
+(``nicosim face --calibrate | head``) ends the command quietly with exit code 141, as a
+shell's own tools do (128 + SIGPIPE).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import errno
 import importlib
+import os
 import pkgutil
 import sys
 from collections.abc import Sequence
+from typing import Final
 
 import nicosim.commands
 from nicosim.errors import NicosimError
 
-__all__ = ["build_parser", "main"]
+__all__ = ["EXIT_CLOSED_PIPE", "REFUSALS", "build_parser", "main"]
+
+EXIT_CLOSED_PIPE: Final = 141
+"""The exit code when the reader of the output went away: 128 + SIGPIPE, as ``yes | head``."""
+
+REFUSALS: Final = frozenset(
+    {errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOSPC, errno.EDQUOT, errno.ENOTDIR}
+)
+"""``OSError`` numbers that mean the file system refused a path the user gave (not a bug):
+printed as one line naming the path."""
 
 _DESCRIPTION = """\
 nicosim: a headless simulation of the NICO robot head and its LED face.
@@ -61,19 +80,43 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
+    try:
+        return _run(argv)
+    except BrokenPipeError:
+        _silence_stdout()
+        return EXIT_CLOSED_PIPE
+
+
+def _run(argv: Sequence[str] | None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(argv)  # --help into a closed pipe: main's BrokenPipeError
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
+        return code
     except NicosimError as exc:
         print(f"nicosim {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        if exc.errno not in REFUSALS or exc.filename is None:
+            raise  # a bug, or a failure no path explains: keep the traceback
+        print(f"nicosim {args.command}: error: {exc.filename}: {exc.strerror}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"nicosim {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null: what is still buffered for the closed pipe is dropped, and
+    the interpreter's last flush has nothing to complain about."""
+    with contextlib.suppress(OSError, ValueError):  # a stdout without a descriptor (a test's)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
 
 
 if __name__ == "__main__":

@@ -43,7 +43,7 @@ from affect.expression.losses import losses_and_grads
 from affect.expression.noise import make_noise
 from affect.expression.policies import BRANCHES, Actor, Critic
 from affect.expression.replay_buffer import Batch, ReplayBuffer
-from affect.io import SaveFileError, atomic_write, same_format
+from affect.io import SaveFileError, atomic_write, load_torch, same_format
 from affect.types import FloatArray
 
 __all__ = [
@@ -213,10 +213,9 @@ class DDPG:
         p = Path(path)
         if not p.is_file():
             raise SaveFileError(f"{p}: no such checkpoint")
-        try:
-            state = torch.load(p, map_location="cpu", weights_only=True)
-        except Exception as exc:  # torch's unpickler raises many types on corrupt input
-            raise SaveFileError(f"{p}: not a readable DDPG checkpoint ({exc})") from exc
+        state = load_torch(
+            p, "DDPG checkpoint", "the agent.pt that `nicosim train expression` writes"
+        )
         if not isinstance(state, dict) or not same_format(state.get("format"), CHECKPOINT_FORMAT):
             raise SaveFileError(f"{p}: not a DDPG checkpoint (format {CHECKPOINT_FORMAT!r})")
         if state.get("version") != CHECKPOINT_VERSION:

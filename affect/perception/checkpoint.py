@@ -22,7 +22,7 @@ from typing import Any
 import torch
 
 from affect.emotions import EMOTIONS
-from affect.io import SaveFileError, atomic_write, same_format
+from affect.io import SaveFileError, atomic_write, load_torch, same_format
 from affect.perception.audio import AudioConfig
 from affect.perception.faces import FaceConfig
 from affect.perception.mccnn import MCCNN, MCCNNConfig
@@ -32,6 +32,7 @@ __all__ = ["FORMAT", "VERSION", "Checkpoint", "load_checkpoint", "save_checkpoin
 FORMAT = "nicosim.mccnn"
 VERSION = 2
 _READS = (1, 2)
+_EXPECTED = "the mccnn.pt that `nicosim train perception` writes"
 
 
 @dataclass(frozen=True)
@@ -123,17 +124,11 @@ def load_checkpoint(path: str | os.PathLike[str], expect: MCCNNConfig | None = N
     p = Path(path)
     if not p.is_file():
         raise SaveFileError(f"{p}: no such checkpoint")
-    try:
-        data = torch.load(p, map_location="cpu", weights_only=True)
-    except Exception as exc:  # torch raises many types for bad files; all mean "unreadable"
-        raise SaveFileError(
-            f"{p}: not a readable checkpoint ({type(exc).__name__}: "
-            f"{str(exc).splitlines()[0] if str(exc) else ''})"
-        ) from exc
+    data = load_torch(p, "checkpoint", _EXPECTED)
     if not isinstance(data, dict) or not same_format(data.get("format"), FORMAT):
         raise SaveFileError(
             f"{p}: not an MCCNN checkpoint (format "
-            f"{data.get('format') if isinstance(data, dict) else None!r})"
+            f"{data.get('format') if isinstance(data, dict) else None!r}); expected {_EXPECTED}"
         )
     if data.get("version") not in _READS:
         raise SaveFileError(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -78,10 +79,11 @@ def study_command(args: argparse.Namespace) -> int:
     """Run ``nicosim study``."""
     import dataclasses
 
+    from affect.io import read_json
     from nicosim.cluster import check_scheduler
     from nicosim.population.config import StudyConfig, StudyError, load_study, study_from_options
     from nicosim.population.execute import run_study
-    from nicosim.population.report import write_study_report
+    from nicosim.population.report import conditions_text, write_study_report
 
     if args.workers < 1:
         raise InvalidInput("--workers must be >= 1")
@@ -136,5 +138,9 @@ def study_command(args: argparse.Namespace) -> int:
         progress=not args.quiet,
     )
     page = write_study_report(args.out, study, result)
+    stats = read_json(args.out / "summary.json")["statistics"]
+    print(conditions_text(stats))  # the page's first table
+    if stats["warning"]:
+        print(f"nicosim study: warning: {stats['warning']}", file=sys.stderr)
     print(f"open {page}")
     return 0

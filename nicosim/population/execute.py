@@ -29,7 +29,7 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from affect.io import write_json
+from affect.io import make_folder, write_json
 from nicosim.cluster import dask_client
 from nicosim.population.config import StudyConfig, StudyError
 from nicosim.population.population import draw_participants
@@ -151,7 +151,16 @@ def _settle_heap() -> None:
         gc.freeze()
 
 
-def _check_design(out: Path, study: StudyConfig) -> None:
+def _check_design(out: Path, study: StudyConfig) -> bool:
+    """Refuse a folder of another study; create the folder and write the design there.
+
+    Returns:
+        Whether the folder was created now (so a failure before any run can take it away).
+
+    Raises:
+        StudyError: ``out`` is a file or holds another study.
+        UnwritablePath: ``out`` cannot be created or written (naming it and why).
+    """
     import json
 
     path = out / STUDY_JSON
@@ -169,8 +178,22 @@ def _check_design(out: Path, study: StudyConfig) -> None:
                 f"{out} holds another study (it differs in {', '.join(changed) or 'format'}): "
                 "use another --out folder"
             )
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(path, doc)
+    created = not out.exists()
+    make_folder(out, "--out")
+    if not path.is_file():
+        try:
+            write_json(path, doc)
+        except BaseException:
+            _remove_if_new(out, created)
+            raise
+    return created
+
+
+def _remove_if_new(out: Path, created: bool) -> None:
+    """Take away a study folder made now that holds nothing but its design."""
+    if created and [p.name for p in out.iterdir()] in ([], [STUDY_JSON]):
+        (out / STUDY_JSON).unlink(missing_ok=True)
+        out.rmdir()
 
 
 def run_study(
@@ -191,9 +214,14 @@ def run_study(
     from tqdm import tqdm
 
     t0 = time.perf_counter()
-    _check_design(out, study)
+    plan_replay(study.replay)  # a bad story or table stops here, before the folder is made
+    created = _check_design(out, study)
     cache = cache or cache_of(study.replay)
-    models = ensure_models(cache, study.models)
+    try:
+        models = ensure_models(cache, study.models)
+    except BaseException:  # missing weights, an interrupted build: leave no empty study
+        _remove_if_new(out, created)
+        raise
     specs = plan_study(out, study, models, cache, share_perception=share_perception)
     todo = [s for s in specs if not s.finished()]
     t1 = t2 = t3 = time.perf_counter()

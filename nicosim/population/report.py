@@ -26,7 +26,7 @@ from nicosim.population.execute import StudyResult
 from nicosim.population.stats import MEASURES, study_statistics
 from nicosim.replay.figures import _pyplot, _save, plot_mood_grid
 
-__all__ = ["write_study_report"]
+__all__ = ["CONDITIONS_HEADER", "conditions_table", "conditions_text", "write_study_report"]
 
 _LABEL = {"appropriateness": "participant", "annotator_appropriateness": "mean annotator"}
 MOOD_PARTICIPANTS = 3
@@ -144,6 +144,27 @@ def _row(condition: str, entry: dict[str, Any]) -> list[str]:
     return cells
 
 
+CONDITIONS_HEADER = ("condition", "participant", "vs full", "mean annotator", "vs full",
+                     "kappa (median)")  # fmt: skip
+"""The columns of the conditions table (the page's first table, the command's last words)."""
+
+
+def conditions_table(stats: dict[str, Any]) -> list[list[str]]:
+    """The rows of the conditions table of :func:`~nicosim.population.stats.study_statistics`'
+    figures: per condition each measure's mean [95 % interval], its paired difference from
+    ``full`` [interval] with the Wilcoxon p, and kappa's median; three decimals."""
+    return [_row(c, entry) for c, entry in stats["conditions"].items()]
+
+
+def conditions_text(stats: dict[str, Any]) -> str:
+    """The conditions table as plain text, columns aligned (what ``nicosim study`` prints)."""
+    table = [list(CONDITIONS_HEADER), *conditions_table(stats)]
+    widths = [max(len(row[i]) for row in table) for i in range(len(CONDITIONS_HEADER))]
+    lines = ["  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip()
+             for row in table]  # fmt: skip
+    return "\n".join(lines)
+
+
 def _mood_row(condition: str, entry: dict[str, Any]) -> list[str]:
     """A condition's row of the mood and learning table."""
     mood = entry["mood"]
@@ -192,7 +213,9 @@ def write_study_report(out: Path, study: StudyConfig, result: StudyResult) -> Pa
         seeds=len(study.seeds),
         runs=len(result.rows),
         ran=result.ran,
-        rows=[_row(c, entry) for c, entry in stats["conditions"].items()],
+        header=CONDITIONS_HEADER,
+        rows=conditions_table(stats),
+        warning=stats["warning"],
         mood_rows=[_mood_row(c, entry) for c, entry in stats["conditions"].items()],
         figures=figs,
         people=[(pid, v["actor"], v["profile"]) for pid, v in summary["participants"].items()],

@@ -8,6 +8,10 @@ intervals). A condition is compared with ``full`` on the same participants: the 
 difference per participant, its bootstrap interval, and the Wilcoxon signed-rank test
 (two-sided; p = 1 when every difference is zero); with the spread of the differences, the
 participants an interval of ``± HALF_WIDTH`` would need (:func:`power`).
+
+The figures are stored rounded (:func:`nicosim.replay.summary.stored_figures`: 6 decimals,
+p-values 6 significant digits). A study of fewer than :data:`FEW_PARTICIPANTS` participants
+says that its intervals and tests mean little (``warning``).
 """
 
 from __future__ import annotations
@@ -18,12 +22,19 @@ from typing import Any
 import numpy as np
 
 from nicosim.replay.log import DialogueRow
-from nicosim.replay.summary import cohen_kappa, mean_annotator_votes, mood_summary
+from nicosim.replay.summary import (
+    cohen_kappa,
+    mean_annotator_votes,
+    mood_summary,
+    stored_figures,
+)
 
 __all__ = [
+    "FEW_PARTICIPANTS",
     "MEASURES",
     "MOOD_L1",
     "bootstrap_ci",
+    "few_participants",
     "mood_statistics",
     "paired_test",
     "power",
@@ -37,6 +48,23 @@ MEASURES = ("appropriateness", "annotator_appropriateness")
 RESAMPLES = 10_000
 HALF_WIDTH = 0.03
 """The interval half-width a study is sized for (:func:`power`)."""
+FEW_PARTICIPANTS = 6
+"""Below this many participants no paired difference can reach p < 0.05: the smallest
+two-sided Wilcoxon signed-rank p of n differences is 2 / 2**n (0.0625 for 5, 1 for 1), and a
+bootstrap interval resamples only those few values (:func:`few_participants`)."""
+
+
+def few_participants(participants: int) -> str | None:
+    """The warning a study of fewer than :data:`FEW_PARTICIPANTS` participants carries
+    (None for a larger one)."""
+    if participants >= FEW_PARTICIPANTS:
+        return None
+    return (
+        f"{participants} participant{'s' * (participants != 1)}: the intervals and p-values "
+        f"mean little below {FEW_PARTICIPANTS} (the smallest Wilcoxon p of {participants} "
+        f"paired difference{'s' * (participants != 1)} is {2 / 2**participants:.3g}, so none "
+        "can reach 0.05): read this study as a check that it runs, not as a result"
+    )
 
 
 def bootstrap_ci(values: Sequence[float], level: float = 0.95, seed: int = 0) -> list[float]:
@@ -116,7 +144,8 @@ def study_statistics(
     reference: str = "full",
 ) -> dict[str, Any]:
     """Per condition: means and intervals of each measure, the paired comparison with
-    ``reference``, kappa's distribution over runs, and the learning curve; as JSON types."""
+    ``reference``, kappa's distribution over runs, and the learning curve; as JSON types,
+    rounded as ``summary.json`` stores them, with the :func:`few_participants` warning."""
     runs = {k: run_measures(v) for k, v in rows.items()}
     pids = sorted({k[2] for k in rows}, key=lambda p: int(p[1:]))
     seeds = sorted({k[1] for k in rows})
@@ -129,7 +158,12 @@ def study_statistics(
                 out[pid] = m
         return out
 
-    result: dict[str, Any] = {"participants": len(pids), "seeds": seeds, "conditions": {}}
+    result: dict[str, Any] = {
+        "participants": len(pids),
+        "seeds": seeds,
+        "warning": few_participants(len(pids)),
+        "conditions": {},
+    }
     for cond in conditions:
         entry: dict[str, Any] = {}
         for measure in MEASURES:
@@ -177,7 +211,7 @@ def study_statistics(
         entry["learning_curve"] = curve
         entry["mood"] = mood_statistics(rows, cond, reference)
         result["conditions"][cond] = entry
-    return result
+    return stored_figures(result)  # type: ignore[no-any-return]
 
 
 MOOD_L1 = 0.1

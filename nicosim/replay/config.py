@@ -379,6 +379,16 @@ def _check_contradictions(given: Mapping[str, Any], saved: ReplayConfig, where: 
         )
 
 
+def _check_type(o: Option, value: Any) -> None:
+    """Refuse a number of the wrong kind (a study file's ``epochs_audio = 1.5``, ``"x"``)."""
+    if value is None or o.type not in (int, float):
+        return
+    kinds: tuple[type, ...] = (int,) if o.type is int else (int, float)
+    if isinstance(value, bool) or not isinstance(value, kinds):
+        want = "a whole number" if o.type is int else "a number"
+        raise InvalidInput(f"{o.option}: expected {want}, got {value!r}")
+
+
 def _validate(c: ReplayConfig) -> None:
     """Refuse values no replay can run with (the messages name the options)."""
     try:
@@ -401,6 +411,7 @@ def _validate(c: ReplayConfig) -> None:
             raise InvalidInput("--live: no story video (the recordings are not constant-rate)")
     for o in OPTIONS:
         value = _get(c, o.field)
+        _check_type(o, value)
         if o.least is not None and value is not None and value < o.least:
             raise InvalidInput(f"{o.option} must be >= {o.least}, got {value}")
     m = c.models

@@ -41,7 +41,12 @@ from nicosim.replay.log import (
 )
 from nicosim.replay.models import Models
 from nicosim.replay.story import Story
-from nicosim.replay.summary import evaluation_summary, mood_summary, timing_summary
+from nicosim.replay.summary import (
+    evaluation_summary,
+    mood_summary,
+    stored_figures,
+    timing_summary,
+)
 from nicosim.replay.users import SyntheticUser
 
 __all__ = ["provenance", "refresh_outputs", "rounded", "write_outputs", "write_summary_page"]
@@ -335,7 +340,7 @@ def _write_pages(
         plot_appropriateness(rows_by, out / APPROPRIATENESS_PNG, ro["kappa"], per, label)
     else:
         plot_appropriateness(rows_by, out / APPROPRIATENESS_PNG, summary["overall"]["kappa"])
-    write_json(out / SUMMARY_JSON, doc)
+    write_json(out / SUMMARY_JSON, stored_figures(doc))
     write_summary_page(out, rows_by, summary, extra, real)
     return write_html_page(out, rows_by, summary, _what_was_run(extra), real)
 

@@ -9,10 +9,17 @@ mood carries the user's history (mixed moods, the previous dialogue's share in t
 per-stage seconds every row carries, the processing seconds per second of dialogue for each
 stage and in total (``realtime_factor`` is dialogue seconds over processing seconds), and the
 face latency (memory, mood, actor and render: everything after the clip's last window).
+
+The figures go into ``summary.json`` through :func:`stored_figures`: rounded to
+:data:`DIGITS` decimals, far finer than any difference a replay or a study resolves (one
+rating in a thousand is 0.001), which drops the binary float's noise: ``0.6099999999999999``
+is stored as ``0.61``, a difference of ``5.551115123125783e-17`` as ``0.0``. P-values keep
+:data:`DIGITS` significant digits.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -22,6 +29,7 @@ from affect.emotions import EMOTIONS
 from nicosim.replay.log import Baseline, DialogueRow
 
 __all__ = [
+    "DIGITS",
     "MIXED_AT",
     "STAGES",
     "cohen_kappa",
@@ -29,11 +37,30 @@ __all__ = [
     "evaluation_summary",
     "mean_annotator_votes",
     "mood_summary",
+    "stored_figures",
     "timing_summary",
 ]
 
+DIGITS = 6
+"""Decimals of the figures ``summary.json`` stores (significant digits for p-values)."""
+
 MIXED_AT = 0.9
 """A mood is *mixed* when no emotion holds more than this fraction of it."""
+
+
+def stored_figures(value: Any, key: str = "") -> Any:
+    """``value`` with every float rounded as ``summary.json`` stores it (see the module):
+    :data:`DIGITS` decimals (``-0.0`` as ``0.0``), or :data:`DIGITS` significant digits under
+    a key that ends in ``_p`` (a p-value); NaN, integers, strings and None unchanged."""
+    if isinstance(value, Mapping):
+        return {k: stored_figures(v, str(k)) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [stored_figures(v, key) for v in value]
+    if isinstance(value, float) and math.isfinite(value):
+        if key.endswith("_p"):
+            return float(f"{value:.{DIGITS}g}")
+        return round(value, DIGITS) + 0.0
+    return value
 
 
 def cohen_kappa(a: Sequence[bool], b: Sequence[bool]) -> float | None:

@@ -32,7 +32,7 @@ from typing import Any, Final
 import numpy as np
 
 from affect.emotions import EMOTIONS
-from affect.errors import InvalidInput, NicosimError
+from affect.errors import InvalidInput, NicosimError, UnwritablePath
 from affect.io import atomic_write
 from nicosim.replay.lock import hold_folder
 from nicosim.study.stimuli import (
@@ -115,7 +115,16 @@ def _digest(interactions: Sequence[Interaction]) -> str:
 
 @contextlib.contextmanager
 def _locked(out: Path) -> Iterator[None]:
-    with (out / ".study.lock").open("a") as fh:
+    lock = out / ".study.lock"
+    try:
+        fh = lock.open("a")
+    except OSError as exc:  # a read-only replay: the study's lock and database go beside it
+        raise UnwritablePath(
+            f"cannot write into {out} ({exc.strerror}): the annotation study keeps its lock "
+            f"and {STUDY_DIR}/{DB} in the replay's folder; make it writable, or copy the "
+            "replay to a folder you can write"
+        ) from None
+    with fh:
         fcntl.flock(fh, fcntl.LOCK_EX)
         try:
             yield
