@@ -81,7 +81,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     try:
-        return _run(argv)
+        try:
+            return _run(argv)
+        finally:  # argparse's --help and version too: they print, then raise SystemExit
+            if sys.stdout is not None:
+                sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
     except BrokenPipeError:
         _silence_stdout()
         return EXIT_CLOSED_PIPE
@@ -89,14 +93,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _run(argv: Sequence[str] | None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)  # --help into a closed pipe: main's BrokenPipeError
+    args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
     try:
-        code = int(args.func(args) or 0)
-        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
-        return code
+        return int(args.func(args) or 0)
     except NicosimError as exc:
         print(f"nicosim {args.command}: error: {exc}", file=sys.stderr)
         return 2

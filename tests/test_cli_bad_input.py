@@ -3,7 +3,14 @@
 
 from __future__ import annotations
 
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -73,6 +80,13 @@ TABLE: list[tuple[list[str], str, tuple[str, ...]]] = [
     (["replay", "--out", "r"], "--appropriateness", ("no_such.json", "bad.json")),
     (["replay", "--out", "r", "--resume"], "--overwrite", ("",)),
     (["replay"], "--out", ("/proc/r", "file.txt")),
+    # issue 25: refused before the study's folder is made (the folder "s" must not appear)
+    (["study", "--out", "s"], "--epochs-audio", ("-7", "0")),
+    (["study", "--out", "s"], "--expression-episodes", ("-7", "0")),
+    (["study", "--out", "s"], "--model-seed", ("-7",)),
+    (["study", "--out", "s"], "--statements", ("-7", "3")),
+    (["study"], "--out", ("/proc/nicosim-x", "/proc/a/b", "file.txt")),
+    (["encode", "c.mp4"], "--checkpoint", ("pop.pt", "empty.pt", "zip.pt", "key.pt")),
 ]
 CASES = [
     pytest.param(base, option, value, id=f"{' '.join(base[:2])} {option}={value!r}")
@@ -94,7 +108,18 @@ def workdir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     (tmp_path / "file.txt").write_text("a file, not a folder")
     (tmp_path / "empty").mkdir()
     (tmp_path / "empty" / "notes.txt").write_text("no RAVDESS names here")
+    for name, junk in JUNK_CHECKPOINTS.items():
+        (tmp_path / name).write_bytes(junk)
     return tmp_path
+
+
+JUNK_CHECKPOINTS = {
+    "pop.pt": b".",  # torch's unpickler: "IndexError: pop from empty list"
+    "empty.pt": b"",  # EOFError
+    "zip.pt": b"PK\x05\x06" + bytes(18),  # an empty zip archive: torch's RuntimeError
+    "key.pt": b"hello world\n",  # KeyError: 101
+}
+"""Files that are no torch checkpoint, each failing inside torch in its own way."""
 
 
 def _files(root: Path) -> set[str]:
@@ -190,3 +215,248 @@ def test_fer2013_without_its_weights_is_one_line_before_anything_is_made(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "fer2013_mini_xception.hdf5" in err[0] and "setup.sh" in err[0]
     assert _files(workdir) == before
+
+
+# -- issue 25: junk checkpoints, read-only folders, closed pipes, figures ----------------------
+
+
+@pytest.mark.parametrize("name", sorted(JUNK_CHECKPOINTS))
+def test_a_junk_checkpoint_is_named_with_what_was_expected_not_torchs_error(
+    workdir: Path, capsys: pytest.CaptureFixture[str], name: str
+) -> None:
+    from affect.expression.ddpg import DDPG
+    from affect.io import SaveFileError
+
+    assert main(["encode", "c.mp4", "--checkpoint", name]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith(f"nicosim encode: error: {name}: not a readable checkpoint (")
+    assert "expected the mccnn.pt that `nicosim train perception` writes" in line
+    for leak in ("IndexError", "pop from empty list", "KeyError", "Weights only", "EOFError"):
+        assert leak not in line
+    with pytest.raises(SaveFileError, match=r"expected the agent\.pt") as info:
+        DDPG.load(workdir / name)
+    assert "pop from empty list" not in str(info.value)
+
+
+@pytest.fixture
+def read_only() -> Iterator[Callable[[Path], Path]]:
+    """Makes a folder read-only for this process: ``chattr +i`` as root (who ignores modes),
+    else mode 0555; skips the test where neither stops a write."""
+    frozen: list[Path] = []
+
+    def make(folder: Path) -> Path:
+        if os.geteuid() == 0:
+            done = subprocess.run(["chattr", "+i", str(folder)], capture_output=True, text=True)
+            if done.returncode != 0:
+                pytest.skip(f"chattr +i fails here ({done.stderr.strip()}): root ignores modes")
+            frozen.append(folder)
+        else:
+            folder.chmod(0o555)
+        try:
+            (folder / ".probe").touch()
+        except OSError:
+            return folder
+        (folder / ".probe").unlink()
+        pytest.skip(f"{folder} stays writable (file system without immutable folders)")
+
+    yield make
+    for folder in frozen:
+        subprocess.run(["chattr", "-i", str(folder)], check=True)
+
+
+def _one_line(capsys: pytest.CaptureFixture[str], *names: str) -> str:
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err
+    (line,) = err.splitlines()
+    assert "error:" in line
+    for name in names:
+        assert name in line, line
+    return line
+
+
+def test_a_study_into_a_read_only_folder_is_one_line_before_any_model(
+    workdir: Path, read_only: Callable[[Path], Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    (workdir / "ro").mkdir()
+    ro = read_only(workdir / "ro")
+    tiny = ["--participants", "1", "--seeds", "0", "--conditions", "full", "--quiet"]
+    assert main(["study", "--out", str(ro / "st"), *tiny]) == 2
+    _one_line(capsys, f"--out {ro / 'st'}", "Operation not permitted")
+    assert main(["study", "--out", str(ro), *tiny]) == 2  # the folder exists: its design
+    _one_line(capsys, str(ro / "study.json"), "not writable")
+    assert not (workdir / "cache").exists(), "a model was built before the folder was tried"
+
+
+def test_a_study_refused_leaves_an_empty_folder_empty(
+    workdir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (workdir / "D").mkdir()
+    (workdir / "s.toml").write_text("participants = 1\n[models]\nepochs_audio = 1.5\n")
+    cases = [(["--epochs-audio", "-7"], "--epochs-audio"),
+             (["--expression-episodes", "-7"], "--expression-episodes"),
+             (["--model-seed", "-7"], "--model-seed"), (["--statements", "-7"], "--statements"),
+             (["--config", "s.toml"], "s.toml: --epochs-audio: expected a whole")]  # fmt: skip
+    for bad, named in cases:
+        assert main(["study", "--out", "D", *bad]) == 2, bad
+        _one_line(capsys, named)
+        assert list((workdir / "D").iterdir()) == [], bad
+    assert not (workdir / "cache").exists()
+
+
+def test_annotating_a_read_only_replay_is_one_line(
+    tiny_replay: Path,
+    tmp_path: Path,
+    read_only: Callable[[Path], Path],
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    out = tmp_path / "replay"
+    shutil.copytree(tiny_replay, out)
+    read_only(out)
+    before = _files(out)
+    assert main(["annotate", str(out), "--invite", "1", "--no-serve", "--quiet"]) == 2
+    _one_line(capsys, f"cannot write into {out}", "Operation not permitted")
+    assert _files(out) == before
+
+
+def _into_a_closed_pipe(argv: list[str]) -> subprocess.CompletedProcess[str]:
+    """``nicosim ARGV | head`` after head has gone: stdout is a pipe nobody reads."""
+    r, w = os.pipe()
+    os.close(r)
+    try:
+        cmd = [sys.executable, "-m", "nicosim.cli", *argv]
+        return subprocess.run(cmd, stdout=w, stderr=subprocess.PIPE, text=True, timeout=120)
+    finally:
+        os.close(w)
+
+
+def test_a_closed_pipe_ends_a_command_quietly() -> None:
+    from nicosim.robot.emulator import FirmwareEmulator
+
+    with FirmwareEmulator() as emu:
+        done = _into_a_closed_pipe(["face", "--port", emu.port, "--calibrate"])
+    assert (done.returncode, done.stderr) == (141, "")  # 128 + SIGPIPE, as a shell's tools
+
+
+def test_every_command_is_quiet_on_a_closed_pipe(
+    workdir: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The handling is main's, for every command: one that prints into a closed pipe ends
+    with 141 and nothing on stderr (a traceback before)."""
+    import io
+
+    from nicosim.cli import build_parser
+
+    (sub,) = [a for a in build_parser()._actions if a.dest == "command"]
+    for name in sub.choices:
+        r, w = os.pipe()
+        os.close(r)
+        stdout = io.TextIOWrapper(io.FileIO(w, "w"), write_through=True)
+        monkeypatch.setattr(sys, "stdout", stdout)
+
+        def prints(args: Any) -> int:
+            print("a line for head")
+            return 0
+
+        monkeypatch.setattr(
+            "argparse.ArgumentParser.parse_args",
+            lambda self, argv=None, namespace=None, n=name: argparse.Namespace(
+                command=n, func=prints
+            ),
+        )
+        assert main([name]) == 141, name
+        stdout.close()
+
+
+def test_study_figures_are_stored_rounded_and_few_participants_warned() -> None:
+    from nicosim.population.stats import study_statistics
+
+    rows = _study_rows(participants=3, seeds=2)
+    stats = study_statistics(rows, ("full", "mimicry"))
+    floats: list[float] = []
+
+    def walk(v: Any) -> None:
+        if isinstance(v, dict):
+            for x in v.values():
+                walk(x)
+        elif isinstance(v, list):
+            for x in v:
+                walk(x)
+        elif isinstance(v, float) and np.isfinite(v):
+            floats.append(v)
+
+    walk(stats)
+    assert floats and all(len(repr(f)) <= 10 for f in floats), [
+        f for f in floats if len(repr(f)) > 10
+    ]
+    assert "3 participants" in stats["warning"] and "0.25" in stats["warning"]
+    many = study_statistics(_study_rows(participants=6, seeds=1), ("full",))
+    assert many["warning"] is None  # 6 differences can reach p = 0.03
+
+
+def test_stored_figures_drop_the_float_noise_of_the_issue() -> None:
+    from nicosim.replay.summary import stored_figures
+
+    assert stored_figures({"difference": 5.551115123125783e-17}) == {"difference": 0.0}
+    assert stored_figures([0.6099999999999999, -0.09999999999999998]) == [0.61, -0.1]
+    assert stored_figures({"wilcoxon_p": 1.23456789e-9}) == {"wilcoxon_p": 1.23457e-9}
+    assert stored_figures({"n": 3, "kappa": None, "x": -1e-9}) == {"n": 3, "kappa": None, "x": 0.0}
+
+
+def _study_rows(participants: int, seeds: int) -> dict[tuple[str, int, str], list[dict[str, Any]]]:
+    """Hand-made logs of a study: 10 evaluation and 3 training dialogues per run, ratings drawn
+    so that means over seeds and paired differences are not exact binary fractions."""
+    rng = np.random.default_rng(7)
+    rows: dict[tuple[str, int, str], list[dict[str, Any]]] = {}
+    for cond in ("full", "mimicry"):
+        for seed in range(seeds):
+            for i in range(participants):
+                run = []
+                for step in range(13):
+                    mood = rng.dirichlet(np.ones(5)).tolist()
+                    code = rng.uniform(-1, 1, 16).tolist()
+                    run.append({
+                        "phase": "training" if step < 3 else "evaluation", "step": step,
+                        "status": "ok", "participant_rating": bool(rng.random() < 0.6),
+                        "annotator_mean": float(rng.integers(0, 11)) / 10, "mood": mood,
+                        "perceived": ["anger", "happiness"][step % 2 :], "code": code,
+                        "shown": "anger", "baseline": {"code": code[::-1], "shown": "sadness"},
+                    })  # fmt: skip
+                rows[(cond, seed, f"P{i + 1}")] = run
+    return rows
+
+
+def test_the_study_prints_its_conditions_table_and_warns_when_few(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """What ``nicosim study`` says at the end: the page's table of conditions, the warning."""
+    from affect.io import write_json
+    from nicosim.population import execute, report
+    from nicosim.population.stats import study_statistics
+
+    stats = study_statistics(_study_rows(participants=2, seeds=1), ("full", "mimicry"))
+
+    def fake_report(out: Path, study: Any, result: Any) -> Path:
+        write_json(out / "summary.json", {"statistics": stats})
+        return out / "index.html"
+
+    monkeypatch.setattr(execute, "run_study", lambda out, *a, **k: out.mkdir() or None)
+    monkeypatch.setattr(report, "write_study_report", fake_report)
+    assert main(["study", "--out", str(tmp_path / "s"), "--conditions", "full,mimicry"]) == 0
+    out, err = capsys.readouterr()
+    header, *lines = out.strip().splitlines()
+    assert header.split("  ")[0] == "condition" and "kappa (median)" in header
+    assert [ln.split()[0] for ln in lines[:2]] == ["full", "mimicry"]
+    full = stats["conditions"]["full"]["appropriateness"]
+    assert f"{full['mean']:.3f} [{full['ci95'][0]:.3f}, {full['ci95'][1]:.3f}]" in lines[0]
+    assert "p = " in lines[1] and lines[-1] == f"open {tmp_path / 's' / 'index.html'}"
+    assert "warning: 2 participants" in err
+
+
+def test_the_replays_headline_prints_rounded_figures(capsys: pytest.CaptureFixture[str]) -> None:
+    from nicosim.replay.report import _print_headline
+
+    overall = {"baseline_appropriateness": 0.7000000000000001,
+               "appropriateness": 0.6099999999999999, "kappa": 0.7844827586206896}  # fmt: skip
+    _print_headline({"overall": overall}, {"mixed_share": None}, {"realtime_factor": 2.0})
+    err = capsys.readouterr().err
+    assert "pre-trained 0.70, after online training 0.61; kappa 0.78" in err

@@ -211,7 +211,7 @@ def study_statistics(
         entry["learning_curve"] = curve
         entry["mood"] = mood_statistics(rows, cond, reference)
         result["conditions"][cond] = entry
-    return stored_figures(result)  # type: ignore[no-any-return]
+    return stored_figures(result)
 
 
 MOOD_L1 = 0.1
