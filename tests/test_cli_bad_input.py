@@ -274,7 +274,7 @@ def _one_line(capsys: pytest.CaptureFixture[str], *names: str) -> str:
     return line
 
 
-def test_a_study_into_a_read_only_folder_is_one_line_before_any_model(
+def test_commands_into_a_read_only_folder_are_one_line_before_any_model(
     workdir: Path, read_only: Callable[[Path], Path], capsys: pytest.CaptureFixture[str]
 ) -> None:
     (workdir / "ro").mkdir()
@@ -285,6 +285,12 @@ def test_a_study_into_a_read_only_folder_is_one_line_before_any_model(
     assert main(["study", "--out", str(ro), *tiny]) == 2  # the folder exists: its design
     _one_line(capsys, str(ro / "study.json"), "not writable")
     assert not (workdir / "cache").exists(), "a model was built before the folder was tried"
+    for argv in (["train", "perception", "--out", str(ro / "p"), "--actors", "2"],
+                 ["tune", "expression", "--out", str(ro / "t"), "--trials", "1"],
+                 ["replay", "--out", str(ro / "r"), "--participants", "1"]):  # fmt: skip
+        assert main(argv) == 2, argv
+        _one_line(capsys, argv[-3], "not permitted")  # argv[-3]: the --out folder
+    assert list(ro.iterdir()) == []
 
 
 def test_a_study_refused_leaves_an_empty_folder_empty(

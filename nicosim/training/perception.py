@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from affect.data.synthetic import SyntheticConfig
+from affect.io import make_folder
 from affect.perception.audio import AudioConfig
 from affect.perception.faces import DetectorName, FaceConfig
 from affect.perception.mccnn import MCCNN, VISIONS, MCCNNConfig, VisionName
@@ -216,10 +217,7 @@ def train_perception(cfg: PerceptionTraining) -> dict[str, Any]:
         from affect.perception.fer2013 import load_fer2013
 
         load_fer2013()  # a missing weights file is said now, not after the front-end
-    out = cfg.out
-    if out.exists() and not out.is_dir():
-        raise InvalidInput(f"--out {out} is a file, not a folder")
-    out.mkdir(parents=True, exist_ok=True)
+    out = make_folder(cfg.out, "--out")
     t0 = time.perf_counter()
     seconds: dict[str, float] = {}
     data = cfg.data

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final, Literal
 
+from affect.io import make_folder
 from nicosim.cluster import dask_client
 from nicosim.errors import InvalidInput, NicosimError
 from nicosim.replay.models import VISION_CHANNELS
@@ -258,7 +259,7 @@ def run_tuning(
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     if out.exists() and not out.is_dir():
         raise TuneError(f"--out {out} is a file, not a folder")
-    out.mkdir(parents=True, exist_ok=True)
+    make_folder(out, "--out")
     with _lock(out):
         settings = cfg.settings(out)
         trial_fn = objectives.expression_trial
