@@ -408,11 +408,11 @@ def test_stored_figures_drop_the_float_noise_of_the_issue() -> None:
     assert stored_figures({"n": 3, "kappa": None, "x": -1e-9}) == {"n": 3, "kappa": None, "x": 0.0}
 
 
-def _study_rows(participants: int, seeds: int) -> dict[tuple[str, int, str], list[dict[str, Any]]]:
+def _study_rows(participants: int, seeds: int) -> dict[tuple[str, int, str], list[Any]]:
     """Hand-made logs of a study: 10 evaluation and 3 training dialogues per run, ratings drawn
     so that means over seeds and paired differences are not exact binary fractions."""
     rng = np.random.default_rng(7)
-    rows: dict[tuple[str, int, str], list[dict[str, Any]]] = {}
+    rows: dict[tuple[str, int, str], list[Any]] = {}
     for cond in ("full", "mimicry"):
         for seed in range(seeds):
             for i in range(participants):
@@ -466,3 +466,25 @@ def test_the_replays_headline_prints_rounded_figures(capsys: pytest.CaptureFixtu
     _print_headline({"overall": overall}, {"mixed_share": None}, {"realtime_factor": 2.0})
     err = capsys.readouterr().err
     assert "pre-trained 0.70, after online training 0.61; kappa 0.78" in err
+
+
+def test_a_replays_summary_stores_its_figures_rounded(tiny_replay: Path) -> None:
+    import re
+
+    text = (tiny_replay / "summary.json").read_text()
+    assert not re.findall(r"-?\d+\.\d{7,}", text)  # 6 decimals at most: no float noise
+
+
+def test_the_study_page_carries_the_few_participants_warning() -> None:
+    from nicosim.pages import render
+    from nicosim.population.report import CONDITIONS_HEADER, conditions_table
+    from nicosim.population.stats import study_statistics
+
+    stats = study_statistics(_study_rows(participants=2, seeds=1), ("full", "mimicry"))
+    page = render(
+        "study.html", conditions=2, participants=2, seeds=1, runs=4, ran=4,
+        header=CONDITIONS_HEADER, rows=conditions_table(stats), warning=stats["warning"],
+        mood_rows=[], figures=[], people=[],
+    )  # fmt: skip
+    assert "Few participants" in page and "2 participants: the intervals" in page
+    assert all(h in page for h in CONDITIONS_HEADER)
