@@ -105,6 +105,11 @@ def _kappa(a: list[bool], b: list[bool]) -> float | None:
     return float(cohen_kappa_score(a, b))
 
 
+def _near(value: float) -> Any:
+    """Equal as ``summary.json`` stores figures: to 6 decimals (``stored_figures``)."""
+    return pytest.approx(value, abs=1e-6)
+
+
 def _check_summary_from_logs(summary: dict[str, Any], logs: dict[str, list[dict]]) -> None:
     """``summary.json``'s appropriateness and kappa, recomputed from the ``log.jsonl`` files."""
     pooled_p: list[bool] = []
@@ -120,21 +125,21 @@ def _check_summary_from_logs(summary: dict[str, Any], logs: dict[str, list[dict]
         got = summary["participants"][pid]
         appropriateness = sum(said) / len(ev)
         baseline = np.mean([bool(r["baseline"]["participant_rating"]) for r in ev])
-        assert got["appropriateness"] == pytest.approx(appropriateness)
-        assert got["baseline_appropriateness"] == pytest.approx(baseline)
-        assert got["annotator_appropriateness"] == pytest.approx(
+        assert got["appropriateness"] == _near(appropriateness)
+        assert got["baseline_appropriateness"] == _near(baseline)
+        assert got["annotator_appropriateness"] == _near(
             np.mean([np.mean(r["annotator_ratings"]) for r in ev])
         )
-        assert got["kappa"] == pytest.approx(_kappa(said, votes))
+        assert got["kappa"] == _near(_kappa(said, votes))
         per[pid] = (appropriateness, float(baseline))
         pooled_p += said
         pooled_v += votes
     overall = summary["overall"]
-    assert overall["appropriateness"] == pytest.approx(np.mean([a for a, _ in per.values()]))
-    assert overall["improvement"] == pytest.approx(
+    assert overall["appropriateness"] == _near(np.mean([a for a, _ in per.values()]))
+    assert overall["improvement"] == _near(
         np.mean([a for a, _ in per.values()]) - np.mean([b for _, b in per.values()])
     )
-    assert overall["kappa"] == pytest.approx(_kappa(pooled_p, pooled_v))
+    assert overall["kappa"] == _near(_kappa(pooled_p, pooled_v))
 
 
 def test_replay_writes_what_a_researcher_needs(uninterrupted: Path) -> None:

@@ -15,6 +15,7 @@ import pytest
 
 from benchmarks.loadgen import run_raters
 from nicosim.cli import main
+from nicosim.replay.summary import stored_figures
 from nicosim.study.study import EXPORT_FIELDS, Study
 from tests.study_server import annotate_server, request
 
@@ -314,7 +315,7 @@ def test_results_from_real_ratings_follow_the_exclusion_rule(tiny_study: Path) -
     figure = (tiny_study / "appropriateness.png").read_bytes()
     assert main(["annotate", str(tiny_study), "--report"]) == 0
     summary = json.loads((tiny_study / "summary.json").read_text())
-    assert summary["real_annotators"] == json.loads(json.dumps(real))
+    assert summary["real_annotators"] == stored_figures(json.loads(json.dumps(real)))
     html = (tiny_study / "index.html").read_text()
     assert "Real annotators" in html and "failed 1 of 2 attention checks" in html
     assert "mean real annotator" in (tiny_study / "index.md").read_text()
