@@ -3,7 +3,9 @@
 Files are written to a temporary sibling and renamed into place, so a crash at any moment
 leaves either the old file or the new one, never half of one. Loading never unpickles:
 ``.npz`` archives are read with ``allow_pickle=False`` and torch checkpoints with
-``weights_only=True``. Every saved file carries a ``format`` name and a ``version``.
+``weights_only=True`` (:func:`load_torch`, which names a file that is no torch file with what
+was expected). Every saved file carries a ``format`` name and a ``version``. The folders they
+go into are made by :func:`make_folder`, whose refusal names the folder and why.
 
 Format names have one style, ``nicosim.<what>`` in snake case (``nicosim.gwr``,
 ``nicosim.ddpg``, ...): under ``__format__``/``__version__`` in an ``.npz`` archive, under
