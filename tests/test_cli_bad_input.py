@@ -185,7 +185,7 @@ def test_replay_help_gives_every_options_real_default() -> None:
     text = replay.format_help()
     assert "its own" not in text
     for action in replay._actions:
-        if action.dest == "help":
+        if action.dest == "help" or action.help == "==SUPPRESS==":  # a deprecated spelling
             continue
         assert action.help, action.dest
         takes_value = action.nargs != 0
@@ -475,16 +475,23 @@ def test_a_replays_summary_stores_its_figures_rounded(tiny_replay: Path) -> None
     assert not re.findall(r"-?\d+\.\d{7,}", text)  # 6 decimals at most: no float noise
 
 
-def test_the_study_page_carries_the_few_participants_warning() -> None:
-    from nicosim.pages import render
-    from nicosim.population.report import CONDITIONS_HEADER, conditions_table
-    from nicosim.population.stats import study_statistics
+def test_the_study_page_and_summary_carry_the_few_participants_warning(tmp_path: Path) -> None:
+    import dataclasses
+    import json
+    import re
 
-    stats = study_statistics(_study_rows(participants=2, seeds=1), ("full", "mimicry"))
-    page = render(
-        "study.html", conditions=2, participants=2, seeds=1, runs=4, ran=4,
-        header=CONDITIONS_HEADER, rows=conditions_table(stats), warning=stats["warning"],
-        mood_rows=[], figures=[], people=[],
-    )  # fmt: skip
+    from nicosim.population.config import STUDY_REPLAY, StudyConfig
+    from nicosim.population.execute import StudyResult
+    from nicosim.population.population import draw_participants
+    from nicosim.population.report import CONDITIONS_HEADER, write_study_report
+
+    replay = dataclasses.replace(STUDY_REPLAY, participants=2)
+    study = StudyConfig(conditions=("full", "mimicry"), seeds=(0,), replay=replay)
+    users = {u.pid: u for u in draw_participants(study.population, 2, 0)}
+    result = StudyResult(_study_rows(participants=2, seeds=1), users, 2, {}, None)  # type: ignore[arg-type]
+    page = write_study_report(tmp_path, study, result).read_text()
     assert "Few participants" in page and "2 participants: the intervals" in page
     assert all(h in page for h in CONDITIONS_HEADER)
+    text = (tmp_path / "summary.json").read_text()
+    assert json.loads(text)["statistics"]["warning"].startswith("2 participants")
+    assert not re.findall(r"-?\d+\.\d{7,}", text)  # 6 decimals at most: no float noise

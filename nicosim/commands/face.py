@@ -74,6 +74,22 @@ def _head(args: argparse.Namespace) -> Any:
     return head
 
 
+def _participant_frame(video: str | None) -> Any:
+    """The first frame of ``video``, or a synthetic actor's neutral face."""
+    if video is None:
+        from affect.data.synthetic import SyntheticConfig
+        from affect.data.synthetic.actors import render_clip
+
+        frames, _ = render_clip(SyntheticConfig(n_actors=1, duration_s=0.5), 1, "neutral", 1, 1, 1)
+        return frames[0]
+    from affect.media import MediaError, iter_frames
+
+    try:
+        return next(iter_frames(video, max_frames=1))
+    except (MediaError, StopIteration) as exc:
+        raise InvalidInput(f"--participant {video}: no video frame to show ({exc})") from None
+
+
 def _render(args: argparse.Namespace) -> int:
     from nicosim.render import check_image_path, write_image
 
@@ -85,8 +101,16 @@ def _render(args: argparse.Namespace) -> int:
             raise InvalidInput(str(exc)) from None
     else:
         code = _emotion_code(args.emotion)
+    from nicosim.head import EYE_CAMERAS
+
     with _head(args) as head:
         head.set_expression(code)
+        if args.camera in EYE_CAMERAS:
+            from nicosim.eyes.stand_in import seat_still
+
+            seat_still(head, _participant_frame(args.participant), args.size)
+        elif args.participant is not None:
+            raise InvalidInput(f"--participant: camera {args.camera} does not see the participant")
         image = head.render(args.camera, *args.size)
     write_image(args.out, image)
     print(f"wrote {args.out} ({args.size[0]}x{args.size[1]}, camera {args.camera})")
@@ -157,11 +181,21 @@ def _golden(args: argparse.Namespace) -> int:
 
 
 def register(sub: Any) -> None:
-    """Add ``render``, ``video`` and ``demo`` to the CLI."""
+    """Add ``render``, ``video``, ``demo`` and ``golden`` to the CLI."""
     p = sub.add_parser(
         "render",
         help="render one expression to a PNG (or JPEG)",
-        description="Render NICO's face showing one expression to a PNG or JPEG image.",
+        description="Render NICO's face showing one expression, a learned preset or your own "
+        "16 parameters, to a PNG or JPEG image, from one of the head's cameras.",
+        epilog="""\
+examples:
+  nicosim render --emotion happiness --out face.png
+  nicosim render --emotion anger --camera three_quarter --size 1280x960 --out anger.jpg
+  nicosim render --code 1 0 1 0 1 0 1 0 -1 -.5 1 0 -1 -.5 1 0 --out mine.png
+  nicosim render --emotion surprise --neck 20 -10 --camera wide --out turned.png
+  nicosim render --emotion neutral --camera left_eye --out seen.png   what NICO's left eye sees
+  nicosim render --camera left_eye --participant clip.mp4 --size 1920x1080 --out you.png
+""",
     )
     what = p.add_mutually_exclusive_group()
     what.add_argument(
@@ -179,6 +213,12 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--clip", action="store_true", help="clip --code values into [-1, 1]")
     _add_view_options(p, "640x480")
+    p.add_argument(
+        "--participant",
+        metavar="VIDEO",
+        help="with an eye camera: the first frame of this clip on the seated participant's "
+        "face screen (default: a synthetic actor's neutral face)",
+    )
     p.add_argument("--out", required=True, help="output image file: .png or .jpg")
     p.set_defaults(func=_render)
 
@@ -187,6 +227,12 @@ def register(sub: Any) -> None:
         help="render an MP4 of smooth transitions between emotions",
         description="Render an H.264 MP4 of the face moving smoothly through "
         "key expressions (the 16 parameters are interpolated).",
+        epilog="""\
+examples:
+  nicosim video --out faces.mp4                     all five emotions, 1.5 s each
+  nicosim video --emotions anger,happiness,neutral --seconds-per 1.5 --out faces.mp4
+  nicosim video --emotions sadness,happiness --fps 50 --size 1280x720 --out smooth.mp4
+""",
     )
     p.add_argument(
         "--emotions",
@@ -205,6 +251,11 @@ def register(sub: Any) -> None:
         description="Render the five learned NICO emotions and a mixed one from "
         "several cameras, their LED matrices, a contact sheet and a "
         "transition video into one folder, with an index.md.",
+        epilog="""\
+examples:
+  nicosim demo --out out/                           the gallery and the video in out/
+  nicosim demo --out small/ --size 320x240 --seconds-per 1
+""",
     )
     p.add_argument("--out", default="out", help="output folder (default: out)")
     p.add_argument(
@@ -212,7 +263,7 @@ def register(sub: Any) -> None:
         type=_size,
         default=_size("640x480"),
         metavar="WxH",
-        help="image size (default: 640x480)",
+        help="image size in pixels (default: 640x480)",
     )
     p.add_argument(
         "--seconds-per",
@@ -228,6 +279,12 @@ def register(sub: Any) -> None:
         description="Compare the face rendered now with the reference renders "
         "(LED matrices exactly, images by pixel RMS); --update "
         "rewrites the references after an intended change.",
+        epilog="""\
+examples:
+  nicosim golden                                    compare with the project's renders/
+  nicosim golden --diff-dir diffs/                  and write an image of each difference
+  nicosim golden --update                           rewrite the references (look at them!)
+""",
     )
     p.add_argument("--update", action="store_true", help="rewrite the references")
     p.add_argument("--folder", help="reference folder (default: the project's renders/)")

@@ -26,6 +26,7 @@ from typing import Any, Final, Literal, get_args
 
 from affect.io import SaveFileError, read_json, write_json
 from nicosim.errors import InvalidInput
+from nicosim.eyes.config import SENSINGS, SensingConfig, parse_resolution
 from nicosim.replay.conditions import CONDITIONS, Condition, check_condition
 from nicosim.replay.log import SETTINGS_JSON
 from nicosim.replay.models import VISION_CHANNELS, ModelsConfig
@@ -38,13 +39,14 @@ __all__ = [
     "Option",
     "ReplayConfig",
     "Reward",
+    "is_manifest",
     "read_settings",
     "write_settings",
 ]
 
 Reward = Literal["scripted", "human", "web"]
 REWARDS: Final[tuple[Reward, ...]] = get_args(Reward)
-DatasetName = Literal["ravdess", "savee"]
+DatasetName = Literal["ravdess", "savee", "manifest"]
 DATASETS: Final[tuple[DatasetName, ...]] = get_args(DatasetName)
 MAX_ANNOTATORS: Final = 1000
 MAX_PARTICIPANTS: Final = 99
@@ -85,10 +87,11 @@ class ReplayConfig:
     """The person tells each dialogue to their camera on the page (``reward`` web, one
     participant, no story video)."""
     data: str | None = None
-    """A data set folder: its last actors are the participants, the others train the
-    perception (None: synthetic actors)."""
+    """A data set folder, or a manifest file: its last actors are the participants, the
+    others train the perception (None: synthetic actors)."""
     dataset: DatasetName = "ravdess"
-    """The layout of :attr:`data`."""
+    """The layout of :attr:`data` (``manifest``: :attr:`data` is a CSV file listing the clips,
+    :mod:`affect.data.manifest`)."""
     training_story: str | None = None
     """Story file (TOML; None: the built-in 21-dialogue story)."""
     evaluation_story: str | None = None
@@ -105,6 +108,9 @@ class ReplayConfig:
     """Write each participant's story video."""
     face_size: tuple[int, int] = (320, 240)
     """Size of the face images (width, height)."""
+    sensing: SensingConfig = field(default_factory=SensingConfig)
+    """Where the perception's pixels come from (the clip, or NICO's eye) and where the
+    participant sits (:mod:`nicosim.eyes`)."""
     cache: str | None = None
     """The models cache (None: :func:`~nicosim.replay.models.default_cache`); it does not
     change the results, so a resume may give another."""
@@ -143,7 +149,8 @@ class ReplayConfig:
         replay's, from ``where``) or the defaults.
 
         A new replay's model seed is ``seed`` unless ``model_seed`` is given; ``live`` implies
-        the web reward, one participant and no video unless they are given.
+        the web reward, one participant and no video unless they are given; a ``data`` file
+        named ``*.csv`` is a manifest unless ``dataset`` is given.
 
         Raises:
             InvalidInput: a given option contradicts the saved one, or a bad value.
@@ -158,11 +165,14 @@ class ReplayConfig:
                 given = {"reward": "web", "participants": 1, "no_video": True} | given
             if "model_seed" not in given and "seed" in given:
                 given["model_seed"] = given["seed"]
+            if is_manifest(given.get("data")) and "dataset" not in given:
+                given["dataset"] = "manifest"
         return _replace(base, {OPTION[k].field: OPTION[k].to_field(v) for k, v in given.items()})
 
     def described(self) -> list[tuple[str, str, Any]]:
-        """Every setting as (option, what it is, value as the option): the summary's table."""
-        return [(o.option, o.words, o.value(self)) for o in OPTIONS]
+        """Every setting as (option, field, value as the option): the summary's "What was run"
+        table, built from the settings' names and values, never from their help."""
+        return [(o.option, o.field, o.value(self)) for o in OPTIONS]
 
 
 @dataclass(frozen=True)
@@ -174,7 +184,7 @@ class Option:
     field: str
     """The field, dotted into nested configs, e.g. ``learner.updates_per_dialogue``."""
     help: str
-    """The option's help (what it is, up to the first " (", is the summary's words)."""
+    """The option's help (the command's alone: the summary names a setting by its option)."""
     type: Callable[[str], Any] | None = int
     """How the command parses it (None: a flag)."""
     choices: tuple[str, ...] | None = None
@@ -190,11 +200,6 @@ class Option:
         """The option's argparse dest (``updates_per_dialogue``)."""
         return self.option.lstrip("-").replace("-", "_")
 
-    @property
-    def words(self) -> str:
-        """What the setting is, in a few words."""
-        return self.help.split(" (")[0]
-
     def to_field(self, value: Any) -> Any:
         """The option's value as the field's."""
         if isinstance(value, Path):
@@ -207,7 +212,7 @@ class Option:
         return (not got) if self.negated else got
 
 
-_M, _L = ModelsConfig(), Learner()
+_M, _L, _S = ModelsConfig(), Learner(), SensingConfig()
 OPTIONS: Final[tuple[Option, ...]] = (
     Option("--participants", "participants", "participants (default 6)", least=1),
     Option("--seed", "seed", "seeds everything (default 0)", least=0),
@@ -237,11 +242,19 @@ OPTIONS: Final[tuple[Option, ...]] = (
     Option(
         "--data",
         "data",
-        "a data set folder: its last actors are the participants, the "
-        "others train the perception (default: synthetic actors)",
+        "a data set folder, or a CSV manifest of your own clips (docs/perception.md): its "
+        "last actors are the participants, the others train the perception (default: "
+        "synthetic actors)",
         Path,
     ),
-    Option("--dataset", "dataset", "layout of --data (default ravdess)", str, DATASETS),
+    Option(
+        "--dataset",
+        "dataset",
+        "layout of --data: ravdess or savee file names, or a manifest (default: manifest for "
+        "a .csv file, else ravdess)",
+        str,
+        DATASETS,
+    ),
     Option(
         "--training-story", "training_story", "story file (TOML; default: the built-in one)", Path
     ),
@@ -332,9 +345,55 @@ OPTIONS: Final[tuple[Option, ...]] = (
         f"DDPG pre-training episodes of the face (default {_M.expression_episodes})",
         least=1,
     ),
+    Option(
+        "--sensing",
+        "sensing.sensing",
+        "what the perception sees: direct (the clip's own frames, default) or eyes (the "
+        "participant seated in the scene, seen through NICO's left eye camera while the neck "
+        "keeps their face in view; the sound still comes from the clip)",
+        str,
+        SENSINGS,
+    ),
+    Option(
+        "--participant-distance",
+        "sensing.distance_m",
+        f"metres from NICO's left eye to the participant's face (default {_S.distance_m:g}; "
+        "with --sensing eyes)",
+        float,
+    ),
+    Option(
+        "--participant-offset",
+        "sensing.offset_m",
+        "metres the participant sits to the side, positive to the robot's left (default 0)",
+        float,
+    ),
+    Option(
+        "--participant-height",
+        "sensing.height_m",
+        "metres the participant's face is above NICO's eyes (default 0)",
+        float,
+    ),
+    Option(
+        "--participant-sway",
+        "sensing.sway_m",
+        "metres the participant moves about their seat while they speak (default 0: still)",
+        float,
+    ),
+    Option(
+        "--eye-resolution",
+        "sensing.resolution",
+        f"the eye camera's image, WIDTHxHEIGHT (default {'x'.join(map(str, _S.resolution))}, "
+        "NICO's 2 MP cameras)",
+        parse_resolution,
+    ),
 )
 """Every setting's option, in the order of the command's help."""
 OPTION: Final[dict[str, Option]] = {o.name: o for o in OPTIONS}
+
+
+def is_manifest(data: object) -> bool:
+    """Whether a ``--data`` value names a manifest (a ``.csv`` file) rather than a folder."""
+    return data is not None and Path(str(data)).suffix.lower() == ".csv"
 
 
 def _get(config: Any, path: str) -> Any:
@@ -409,6 +468,11 @@ def _validate(c: ReplayConfig) -> None:
                 )
         if c.video:
             raise InvalidInput("--live: no story video (the recordings are not constant-rate)")
+        if c.sensing.eyes:
+            raise InvalidInput(
+                "--live: a live participant is perceived from their own camera as they upload; "
+                "--sensing eyes replays recorded clips in the scene"
+            )
     for o in OPTIONS:
         value = _get(c, o.field)
         _check_type(o, value)
@@ -450,7 +514,7 @@ def _build(cls: type, doc: Any, where: str) -> Any:
     unknown = sorted(set(doc) - set(fields))
     if unknown:
         raise InvalidInput(f"{where}.{unknown[0]}: unknown key; expected one of {sorted(fields)}")
-    nested = {"learner": Learner, "models": ModelsConfig}
+    nested = {"learner": Learner, "models": ModelsConfig, "sensing": SensingConfig}
     kwargs = {}
     for k, v in doc.items():
         if k in nested and cls is ReplayConfig:

@@ -38,7 +38,7 @@ from nicosim.errors import InvalidInput
 from nicosim.replay.conditions import Behaviour, FacePolicy, behaviour
 from nicosim.replay.config import ReplayConfig
 from nicosim.replay.lock import hold_folder
-from nicosim.replay.log import LOG_JSONL, MOOD_PNG, VIDEO_MP4, DialogueRow
+from nicosim.replay.log import EYES_MP4, LOG_JSONL, MOOD_PNG, VIDEO_MP4, DialogueRow
 from nicosim.replay.mirror import Mirror
 from nicosim.replay.models import CACHE_VERSION, Models, ModelsConfig
 from nicosim.replay.perception_cache import ClipEncoder
@@ -46,6 +46,7 @@ from nicosim.replay.raters import AnnotatorPanel, Rater
 from nicosim.replay.state import ParticipantState
 from nicosim.replay.story import Story
 from nicosim.replay.users import Recordings, SyntheticRecordings, SyntheticUser
+from nicosim.words import counted
 
 if TYPE_CHECKING:
     from affect.perception.encoder import Perception
@@ -130,6 +131,8 @@ def run_key(
         # one is refused on resume, never continued with the new one.
         "intrinsic": IntrinsicEmotions.VERSION,
     }
+    if cfg.sensing.eyes:  # a direct replay's key is what it always was
+        doc["sensing"] = asdict(cfg.sensing)
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -160,8 +163,16 @@ def run_job(job: Job) -> list[DialogueRow]:
     folder = job.out / job.user.pid
     perception = _perception(job.models.perception)
     encoder = job.encoder
+    sensing = job.config.sensing
     if job.perception_cache is not None:
-        encoder = PerceptionCache(job.perception_cache, perception, job.models.perception)
+        encoder = PerceptionCache(job.perception_cache, perception, job.models.perception, sensing)
+    elif encoder is not None and sensing.eyes:
+        raise InvalidInput("--sensing eyes sees recorded clips: it cannot see a live encoder's")
+    eyes = None
+    if sensing.eyes:
+        from nicosim.eyes.sensing import EyeSensing
+
+        eyes = EyeSensing(perception, sensing)
     session = Session(
         user=job.user,
         stories=job.stories,
@@ -180,11 +191,16 @@ def run_job(job: Job) -> list[DialogueRow]:
         behaviour=job.behaviour(),
         perception_cache=encoder,
         mirror=job.mirror or Mirror(None),
+        eyes=eyes,
     )
     # One decoder thread too: a replay runs on one core, beside other workers on the others.
-    with decoder_threads(1):
-        rows = session.run(job.resume)
-        _figures(job, folder, rows)
+    try:
+        with decoder_threads(1):
+            rows = session.run(job.resume)
+            _figures(job, folder, rows)
+    finally:
+        if eyes is not None:
+            eyes.close()
     return rows
 
 
@@ -193,9 +209,16 @@ def _figures(job: Job, folder: Path, rows: list[DialogueRow]) -> None:
     from nicosim.replay.figures import plot_mood_evolution
 
     log = folder / LOG_JSONL
+    from nicosim.replay.eye_video import write_eye_video
+
+    sensing, video = job.config.sensing, job.config.video
     for path, write in (
         (folder / MOOD_PNG, lambda p: plot_mood_evolution(rows, p)),
-        (folder / VIDEO_MP4, lambda p: _video(rows, p) if job.config.video else None),
+        (folder / VIDEO_MP4, lambda p: _video(rows, p) if video else None),
+        (
+            folder / EYES_MP4,
+            lambda p: write_eye_video(rows, folder, sensing, p) if video and sensing.eyes else None,
+        ),
     ):
         # A finished participant resumed again keeps what is already up to date.
         if not (path.is_file() and path.stat().st_mtime >= log.stat().st_mtime):
@@ -337,7 +360,8 @@ def run_participants(
                 results = _run_parallel(jobs, workers, bar)
         finally:
             bar.close()  # before any message: an interruption's note starts on its own line
-    print(f"replayed {total} dialogues of {len(users)} participants into {out}", file=sys.stderr)
+    print(f"replayed {counted(total, 'dialogue')} of {counted(len(users), 'participant')} into "
+          f"{out}", file=sys.stderr)  # fmt: skip
     return {u.pid: results[u.pid] for u in users}
 
 
