@@ -274,3 +274,19 @@ def test_an_eye_replay_is_deterministic_and_resumes_after_a_kill(
         a, b = np.load(out / "P1" / name), np.load(eye_replay / "P1" / name)
         for key in ("pan", "tilt", "boxes", "framing"):
             np.testing.assert_array_equal(a[key], b[key])
+
+
+def test_a_study_sees_through_the_eyes_from_its_file(tmp_path: Path) -> None:
+    from nicosim.population.config import StudyError, load_study
+
+    good = tmp_path / "s.toml"
+    good.write_text('[sensing]\nsensing = "eyes"\ndistance_m = 1.2\nresolution = [1280, 720]\n')
+    study = load_study(good)
+    assert study.run("full", 0).sensing == SensingConfig("eyes", 1.2, resolution=(1280, 720))
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[sensing]\nsensing = "eyes"\ndistance_m = -1.0\n')
+    with pytest.raises(StudyError, match=r"bad.toml: --participant-distance -1.0 \(a distance"):
+        load_study(bad)
+    bad.write_text("[sensing]\nears = 2\n")
+    with pytest.raises(StudyError, match=r"\[sensing\] ears: unknown key"):
+        load_study(bad)

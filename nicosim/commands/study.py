@@ -93,6 +93,26 @@ def register(subparsers: Any) -> None:
                    help="epochs of the perception's GWR")  # fmt: skip
     g.add_argument("--expression-episodes", type=int, metavar="N",
                    help="DDPG pre-training episodes of the face")  # fmt: skip
+    from nicosim.eyes.config import SENSINGS, parse_resolution
+
+    g = p.add_argument_group("how the runs see the participants (all runs alike)")
+    g.add_argument(
+        "--sensing",
+        choices=SENSINGS,
+        help="direct: the clips' frames (default); eyes: NICO's left eye camera",
+    )
+    g.add_argument(
+        "--participant-distance",
+        type=float,
+        metavar="M",
+        help="metres from the left eye to the participant's face (default 1.0)",
+    )
+    g.add_argument(
+        "--eye-resolution",
+        type=parse_resolution,
+        metavar="WxH",
+        help="the eye camera's image (default 1920x1080)",
+    )
     p.set_defaults(func=study_command)
 
 
@@ -137,6 +157,14 @@ def study_command(args: argparse.Namespace) -> int:
             given = {k: v for k, v in models.items() if v is not None}
             changes["replay"] = dataclasses.replace(
                 study.replay, models=dataclasses.replace(study.models, **given)
+            )
+        sensing = {"sensing": args.sensing, "distance_m": args.participant_distance,
+                   "resolution": args.eye_resolution}  # fmt: skip
+        if any(v is not None for v in sensing.values()):
+            replay = changes.get("replay", study.replay)
+            given = {k: v for k, v in sensing.items() if v is not None}
+            changes["replay"] = dataclasses.replace(
+                replay, sensing=dataclasses.replace(replay.sensing, **given)
             )
         if args.population is not None:
             changes["population"] = dataclasses.replace(study.population, kind=args.population)

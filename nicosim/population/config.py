@@ -26,7 +26,13 @@ A study file is TOML (every key optional; the defaults are those of :class:`Stud
     actors = 16
     expression_episodes = 1000
 
-The keys from ``participants`` to ``evaluation_story`` and the ``[models]`` table are the
+    [sensing]               # nicosim.eyes.config.SensingConfig: how the clips are seen
+    sensing = "eyes"        # or "direct" (the default): through NICO's left eye
+    distance_m = 1.0
+    resolution = [1920, 1080]
+
+The keys from ``participants`` to ``evaluation_story`` and the ``[models]`` and ``[sensing]``
+tables are the
 runs' :class:`~nicosim.replay.config.ReplayConfig` (:attr:`StudyConfig.replay`; the learner's
 two keys are its ``learner``'s): a study's run is that replay with a condition and a seed.
 A bad file stops with :class:`StudyError` naming the file, the key and what was expected.
@@ -42,6 +48,7 @@ from pathlib import Path
 from typing import Any
 
 from nicosim.errors import InvalidInput
+from nicosim.eyes.config import SensingConfig
 from nicosim.population.population import PopulationConfig
 from nicosim.replay.conditions import CONDITIONS, Condition, check_condition
 from nicosim.replay.config import Learner, ReplayConfig
@@ -118,7 +125,8 @@ class StudyConfig:
 
 _REPLAY_KEYS = ("participants", "annotators", "video", "training_story", "evaluation_story")
 _LEARNER_KEYS = ("updates_per_dialogue", "batch_size")
-_TOP = {"format", "conditions", "seeds", "population", "models", *_REPLAY_KEYS, *_LEARNER_KEYS}
+_TOP = {"format", "conditions", "seeds", "population", "models", "sensing", *_REPLAY_KEYS,
+        *_LEARNER_KEYS}  # fmt: skip
 
 
 def _table(raw: Any, cls: type, where: str) -> Any:
@@ -131,7 +139,11 @@ def _table(raw: Any, cls: type, where: str) -> Any:
     return {k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()}
 
 
-def _study(raw: dict[str, Any], models: dict[str, Any] | None = None) -> StudyConfig:
+def _study(
+    raw: dict[str, Any],
+    models: dict[str, Any] | None = None,
+    sensing: dict[str, Any] | None = None,
+) -> StudyConfig:
     """A study from the file's (or the options') keys: the replay's keys go into its replay."""
     replay = {k: raw.pop(k) for k in _REPLAY_KEYS if raw.get(k) is not None}
     learner = {k: raw.pop(k) for k in _LEARNER_KEYS if raw.get(k) is not None}
@@ -142,6 +154,8 @@ def _study(raw: dict[str, Any], models: dict[str, Any] | None = None) -> StudyCo
         replay["learner"] = dataclasses.replace(Learner(), **learner)
     if models:
         replay["models"] = dataclasses.replace(base.models, **models)
+    if sensing:
+        replay["sensing"] = dataclasses.replace(base.sensing, **sensing)
     if replay:
         raw["replay"] = dataclasses.replace(base, **replay)
     return StudyConfig(**raw)
@@ -172,6 +186,9 @@ def load_study(path: str | os.PathLike[str], **overrides: Any) -> StudyConfig:
                 **_table(raw["population"], PopulationConfig, "population")
             )
         models = _table(raw.pop("models"), ModelsConfig, "models") if "models" in raw else None
+        sensing = (
+            _table(raw.pop("sensing"), SensingConfig, "sensing") if "sensing" in raw else None
+        )
         for key in ("training_story", "evaluation_story"):
             if isinstance(raw.get(key), str):
                 raw[key] = str((p.parent / raw[key]).resolve())
@@ -179,7 +196,7 @@ def load_study(path: str | os.PathLike[str], **overrides: Any) -> StudyConfig:
             if isinstance(raw.get(key), list):
                 raw[key] = tuple(raw[key])
         raw.update({k: v for k, v in overrides.items() if v is not None})
-        return _study(raw, models)
+        return _study(raw, models, sensing)
     except (TypeError, ValueError) as exc:
         raise StudyError(f"{p}: {exc}") from None
 
