@@ -19,9 +19,11 @@ one after the other. Prints ONE JSON line.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import platform
 import shutil
+import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -167,8 +169,9 @@ def _replay(out: Path, sensing: str) -> dict[str, Any]:
     from nicosim.cli import main
 
     shutil.rmtree(out, ignore_errors=True)
-    code = main(["replay", "--out", str(out), "--participants", "1", "--no-video", "--quiet",
-                 "--sensing", sensing])  # fmt: skip
+    with contextlib.redirect_stdout(sys.stderr):  # the one JSON line is the only output
+        code = main(["replay", "--out", str(out), "--participants", "1", "--no-video",
+                     "--quiet", "--sensing", sensing])  # fmt: skip
     if code != 0:
         raise SystemExit(f"the {sensing} replay failed ({code})")
     timing = json.loads((out / "summary.json").read_text())["timing"]
