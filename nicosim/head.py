@@ -114,7 +114,9 @@ class _View:
         scene = self.renderer.scene
         if pose is not None:
             pose.apply(scene)
-        if region is None and self.context.offSamples:
+        if self.context.offSamples:
+            if region is not None:  # glReadPixels cannot read a multisampled buffer
+                raise ValueError("a region render needs a scene without multisampling")
             return np.asarray(self.renderer.render(), dtype=np.uint8)
         import cv2
 
