@@ -71,9 +71,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except NicosimError as exc:
         print(f"nicosim {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM/SIGHUP (nicosim.interrupt)
         print(f"nicosim {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return 128 + getattr(exc, "signum", 2)
 
 
 if __name__ == "__main__":

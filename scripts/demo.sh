@@ -2,13 +2,13 @@
 # The main job on the embedded default: no data set, no network, no GPU.
 # `nicosim replay`: six synthetic participants tell NICO a training and an evaluation story;
 # open out/index.md. The first run trains and caches the models (~/.cache/nicosim); a run
-# that was interrupted continues where it stopped (--resume), a finished one only refreshes
-# its pages. Then `nicosim demo` writes the gallery of NICO's emotions into out/faces/.
+# that was interrupted continues where it stopped, a finished one only refreshes its pages
+# (--resume-if-any: --resume alone refuses a folder with no replay to continue). Then `nicosim demo` writes the gallery of NICO's emotions into out/faces/.
 # Extra arguments go to `nicosim replay` (see `nicosim replay --help`).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 bash scripts/setup.sh
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
-.venv/bin/nicosim replay --out out --resume "$@"
+.venv/bin/nicosim replay --out out --resume-if-any "$@"
 .venv/bin/nicosim demo --out out/faces

@@ -14,6 +14,7 @@ import sys
 import threading
 from collections.abc import Iterator
 from pathlib import Path
+from shlex import quote
 from typing import TYPE_CHECKING, Any
 
 from nicosim.errors import InvalidInput
@@ -32,6 +33,7 @@ _EPILOG = """\
 examples:
   nicosim replay --out out                    six synthetic participants, scripted reward
   nicosim replay --out out --resume           continue an interrupted replay (same results)
+  nicosim replay --out out --resume-if-any    continue the replay in out, or start it
   nicosim replay --out runs/me --participants 1 --reward human   you rate NICO's faces
   nicosim replay --out runs/me --participants 1 --reward web     ... in your browser
   nicosim replay --out runs/me --live      you tell the stories to your camera; NICO sees you
@@ -69,7 +71,11 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
     p.add_argument("--resume", action="store_true",
-                   help="continue the replay in --out with its saved settings")  # fmt: skip
+                   help="continue the replay in --out with its saved settings (an error if "
+                   "there is none)")  # fmt: skip
+    p.add_argument("--resume-if-any", action="store_true",
+                   help="continue the replay in --out if there is one, else start it (what "
+                   "scripts/demo.sh runs)")  # fmt: skip
     p.add_argument("--overwrite", action="store_true", help="delete a replay in --out first")
     p.add_argument("--workers", type=int, default=2, help="participants in parallel (default 2)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -106,14 +112,19 @@ def replay_command(args: argparse.Namespace) -> int:
     from nicosim.replay.api import run_replay
     from nicosim.replay.config import OPTIONS, ReplayConfig, read_settings
     from nicosim.replay.lock import hold_folder
+    from nicosim.replay.log import SETTINGS_JSON
     from nicosim.replay.plan import plan_replay
     from nicosim.replay.run import check_out_folder
 
     given = {o.name: getattr(args, o.name) for o in OPTIONS}
-    saved = read_settings(args.out) if args.resume else None
+    if args.resume_if_any and args.overwrite:
+        raise InvalidInput("--resume-if-any and --overwrite contradict each other: choose one")
+    resume = args.resume or (args.resume_if_any and (args.out / SETTINGS_JSON).is_file())
+    saved = read_settings(args.out) if resume else None
     config = ReplayConfig.from_options(given, saved, where=str(args.out))
     plan = plan_replay(config)  # a bad story, table or data set stops here
-    check_out_folder(args.out, plan.users, args.resume, args.overwrite)  # before the models
+    check_out_folder(args.out, plan.users, resume, args.overwrite)  # before the models
+    again = f"nicosim replay --out {quote(str(args.out))} --resume"  # to paste into a shell
     with (
         hold_folder(args.out),  # one replay per folder, for its whole life
         _robot_face(args) as robot,  # a wrong port stops here, before the models
@@ -121,23 +132,22 @@ def replay_command(args: argparse.Namespace) -> int:
     ):
         try:
             result = run_replay(
-                args.out, plan, resume=args.resume, overwrite=args.overwrite,
+                args.out, plan, resume=resume, overwrite=args.overwrite,
                 workers=args.workers, rater=page.rater if page is not None else None,
                 live=page if config.live else None, display=robot, progress=not args.quiet,
             )  # fmt: skip
         except KeyboardInterrupt:
             print(
                 f"interrupted: every completed dialogue is saved in {args.out}; "
-                f"`nicosim replay --out {args.out} --resume` continues from there, to the "
-                "results of an uninterrupted run",
+                f"`{again}` continues from there, to the results of an uninterrupted run",
                 file=sys.stderr,
             )
             raise
         except RatingStopped:
             print(
                 f"stopped before the last rating: every rating given is kept in "
-                f"{args.out}/<participant>/ratings.json; `nicosim replay --out {args.out} "
-                f"--resume` goes on (exit code {EXIT_UNFINISHED})"
+                f"{args.out}/<participant>/ratings.json; `{again}` goes on "
+                f"(exit code {EXIT_UNFINISHED})"
             )
             return EXIT_UNFINISHED
         _finished(result.page, len(result.skipped), page)
@@ -152,7 +162,7 @@ def _finished(index: Path, skipped: int, page: ParticipantPage | None) -> None:
             f"with its file and reason under 'Skipped dialogues' in {index}",
             file=sys.stderr,
         )
-    print(f"open {index}")
+    print(f"open {quote(str(index))}")  # pasted into a shell as it is
     if page is not None:  # the same link serves the summary, until Ctrl-C
         page.finish(summary=True)
         print(f"the summary is served at {page.url}/out/index.html; Ctrl-C stops", flush=True)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from shlex import quote
 from typing import Any
 
 from nicosim.errors import InvalidInput
@@ -136,5 +137,5 @@ def study_command(args: argparse.Namespace) -> int:
         progress=not args.quiet,
     )
     page = write_study_report(args.out, study, result)
-    print(f"open {page}")
+    print(f"open {quote(str(page))}")  # pasted into a shell as it is
     return 0

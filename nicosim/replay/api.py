@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
 from nicosim.display import ExpressionDisplay
+from nicosim.interrupt import signals_interrupt
 from nicosim.replay.conditions import FacePolicy
 from nicosim.replay.config import ReplayConfig, read_settings, write_settings
 from nicosim.replay.lock import hold_folder
@@ -119,6 +120,9 @@ def run_replay(
             ``resume`` or ``overwrite``.
         FolderInUse: another process replays into ``out``.
         RatingStopped: a person's input ended before the last rating (every one given is kept).
+        Interrupted: SIGINT, SIGTERM or SIGHUP (a :class:`KeyboardInterrupt`); the workers
+            stopped at a dialogue boundary before the folder's lock was released, and
+            ``resume`` continues.
     """
     from nicosim.replay.report import write_outputs
 
@@ -126,7 +130,7 @@ def run_replay(
     plan = config if isinstance(config, ReplayPlan) else plan_replay(config)
     check_out_folder(out, plan.users, resume, overwrite)  # before models are built
     how = Running(resume, overwrite, workers, progress, display, rater, input_fn, face)
-    with hold_folder(out):
+    with signals_interrupt(), hold_folder(out):  # a signal: Interrupted, workers ended first
         models = ensure_models(plan.cache, plan.models, progress=progress)
         recordings, encoder = _recordings(plan, models, live)
         t1 = time.perf_counter()

@@ -21,24 +21,35 @@ from __future__ import annotations
 import hashlib
 import json
 import multiprocessing
+import os
 import shutil
+import signal
 import sys
 import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_EXCEPTION, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 from affect.data.synthetic import SyntheticConfig
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.intrinsic import IntrinsicEmotions
 from nicosim.display import ExpressionDisplay
 from nicosim.errors import InvalidInput
+from nicosim.interrupt import (
+    GRACE_S,
+    Interrupted,
+    Stopped,
+    at_boundary,
+    signals_interrupt,
+    worker_started,
+)
 from nicosim.replay.conditions import Behaviour, FacePolicy, behaviour
 from nicosim.replay.config import ReplayConfig
 from nicosim.replay.lock import hold_folder
-from nicosim.replay.log import LOG_JSONL, MOOD_PNG, VIDEO_MP4, DialogueRow
+from nicosim.replay.log import LOG_JSONL, MOOD_PNG, SETTINGS_JSON, VIDEO_MP4, DialogueRow
 from nicosim.replay.mirror import Mirror
 from nicosim.replay.models import CACHE_VERSION, Models, ModelsConfig
 from nicosim.replay.perception_cache import ClipEncoder
@@ -99,6 +110,9 @@ class Job:
     """A :class:`~nicosim.replay.perception_cache.PerceptionCache` folder shared by runs."""
     face: FacePolicy | None = None
     """Where NICO's face comes from instead of the condition's policy, or None."""
+    boundary: Callable[[], None] = at_boundary
+    """Called before the first dialogue, after each one (once it is saved) and before the
+    figures: it raises to stop the job there (:func:`nicosim.interrupt.at_boundary`)."""
 
     def behaviour(self) -> Behaviour:
         """What NICO runs with: the condition's behaviour, with :attr:`face` if given."""
@@ -157,6 +171,7 @@ def run_job(job: Job) -> list[DialogueRow]:
     from nicosim.replay.session import Session
 
     torch.set_num_threads(1)  # tiny networks; the same result with any number of workers
+    job.boundary()
     folder = job.out / job.user.pid
     perception = _perception(job.models.perception)
     encoder = job.encoder
@@ -176,7 +191,7 @@ def run_job(job: Job) -> list[DialogueRow]:
         folder=folder,
         state=ParticipantState.of(folder, job.run_key),
         face_size=job.config.face_size,
-        on_dialogue=job.queue.put if job.queue is not None else None,
+        on_dialogue=lambda row: _dialogue_done(job, row),
         behaviour=job.behaviour(),
         perception_cache=encoder,
         mirror=job.mirror or Mirror(None),
@@ -184,8 +199,16 @@ def run_job(job: Job) -> list[DialogueRow]:
     # One decoder thread too: a replay runs on one core, beside other workers on the others.
     with decoder_threads(1):
         rows = session.run(job.resume)
+        job.boundary()
         _figures(job, folder, rows)
     return rows
+
+
+def _dialogue_done(job: Job, row: DialogueRow) -> None:
+    """After a dialogue is saved: count it, and stop there if asked."""
+    if job.queue is not None:
+        job.queue.put(row)
+    job.boundary()
 
 
 def _figures(job: Job, folder: Path, rows: list[DialogueRow]) -> None:
@@ -236,11 +259,17 @@ def _video(rows: list[DialogueRow], path: Path) -> None:
 def check_out_folder(
     out: Path, users: tuple[SyntheticUser, ...] | list[SyntheticUser], resume: bool, overwrite: bool
 ) -> None:
-    """Refuse to lose saved state: an earlier replay in ``out`` needs --resume or --overwrite."""
+    """Refuse to lose saved state (an earlier replay in ``out`` needs --resume or --overwrite)
+    and to start afresh when asked to continue (``resume`` with no replay in ``out``)."""
     if resume and overwrite:
         raise InvalidInput("--resume and --overwrite contradict each other: choose one")
     if out.exists() and not out.is_dir():
         raise InvalidInput(f"--out {out} is a file, not a folder")
+    if resume and not (out / SETTINGS_JSON).is_file():
+        raise InvalidInput(
+            f"--resume: no replay in {out} to continue (no {SETTINGS_JSON}): leave out --resume "
+            "to start one, or pass --resume-if-any to continue one only if it is there"
+        )
     previous = [u.pid for u in users if ParticipantState.of(out / u.pid, "").exists()]
     if previous and not (resume or overwrite):
         raise InvalidInput(
@@ -292,7 +321,9 @@ def run_participants(
     """Replay the stories for every participant of ``plan``; return their rows by id.
 
     ``out`` is locked for the call (:func:`nicosim.replay.lock.hold_folder`; a caller may
-    hold it already).
+    hold it already). SIGTERM, SIGINT or SIGHUP stops it: the workers at their next dialogue
+    boundary, then the lock is released and :class:`~nicosim.interrupt.Interrupted` (a
+    :class:`KeyboardInterrupt`) is raised (:mod:`nicosim.interrupt`).
 
     Raises:
         FolderInUse: another process replays into ``out``.
@@ -301,7 +332,7 @@ def run_participants(
     from tqdm import tqdm
 
     cfg, users = plan.config, plan.users
-    with hold_folder(out):
+    with signals_interrupt(), hold_folder(out):
         _prepare(out, users, how.resume, how.overwrite)
         key = run_key(users, plan.stories, models, cfg, plan.oracle, recordings, how.face)
         if how.resume:
@@ -351,21 +382,79 @@ def _run_here(jobs: list[Job], bar: Bar, mirror: Mirror) -> dict[str, list[Dialo
 
 
 def _run_parallel(jobs: list[Job], workers: int, bar: Bar) -> dict[str, list[DialogueRow]]:
-    """Run the jobs in ``workers`` spawned processes, counting their dialogues on ``bar``."""
+    """Run the jobs in ``workers`` spawned processes, counting their dialogues on ``bar``.
+
+    On any exception here (an interruption, a worker's error) the workers are asked to stop
+    at their next dialogue boundary, waited for at most :data:`~nicosim.interrupt.GRACE_S`,
+    killed if they have not stopped, and only then is the exception raised (so the caller's
+    folder lock outlives them); they also die with this process (:mod:`nicosim.interrupt`).
+    """
     ctx = multiprocessing.get_context("spawn")  # no inherited GL or torch thread state
-    with ctx.Manager() as manager, ProcessPoolExecutor(workers, mp_context=ctx) as pool:
-        queue = manager.Queue()
-        for job in jobs:
-            job.queue = queue
-        futures = {pool.submit(run_job, job): job.user.pid for job in jobs}
+    done, stop = ctx.SimpleQueue(), ctx.Event()
+    pool = ProcessPoolExecutor(
+        workers, mp_context=ctx, initializer=_worker_started, initargs=(done, stop, os.getpid())
+    )
+    try:
+        futures = {pool.submit(_run_in_worker, job): job.user.pid for job in jobs}
         pending: set[Future[list[DialogueRow]]] = set(futures)
         while pending:
             _, pending = wait(pending, timeout=0.1, return_when=FIRST_EXCEPTION)
-            while not queue.empty():  # one row per completed dialogue
-                queue.get()
+            while not done.empty():  # one per completed dialogue
+                done.get()
                 bar.update(1)
         # A worker's error (e.g. a state of another run) surfaces here.
-        return {pid: f.result() for f, pid in futures.items()}
+        results = {pid: f.result() for f, pid in futures.items()}
+    except BaseException as exc:
+        stop.set()
+        _stop_workers(pool, done)
+        if isinstance(exc, Stopped):  # a worker that was sent a signal itself
+            raise Interrupted(signal.SIGTERM) from None
+        raise
+    pool.shutdown()
+    return results
+
+
+def _stop_workers(pool: ProcessPoolExecutor, done: Any) -> None:
+    """End the pool's workers (asked to stop already): at their boundary, else killed."""
+    # The pool's processes (a private attribute, there since Python 3.2): shutdown() alone
+    # would wait for every submitted job to run to its end.
+    procs = list(getattr(pool, "_processes", {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    deadline = time.monotonic() + GRACE_S
+    while any(p.is_alive() for p in procs) and time.monotonic() < deadline:
+        while not done.empty():  # a worker blocked on a full pipe would never exit
+            done.get()
+        time.sleep(0.05)
+    for p in procs:
+        if p.is_alive():
+            p.kill()  # its saved state is its last completed dialogue's
+        p.join()
+    pool.shutdown(wait=True)
+
+
+class _Counter:
+    """A worker's progress sink: one item per completed dialogue on the main's queue."""
+
+    def __init__(self, queue: Any) -> None:
+        self.queue = queue
+
+    def put(self, row: DialogueRow) -> None:
+        self.queue.put(1)
+
+
+_WORKER: dict[str, _Counter] = {}
+
+
+def _worker_started(done: Any, stop: Any, parent: int) -> None:
+    """A worker process's first call: its progress sink, and how it stops."""
+    worker_started(stop, parent)
+    _WORKER["sink"] = _Counter(done)
+
+
+def _run_in_worker(job: Job) -> list[DialogueRow]:
+    """:func:`run_job` in a worker process, counting its dialogues on the main's queue."""
+    job.queue = _WORKER["sink"]
+    return run_job(job)
 
 
 def _check_resumable(out: Path, users: tuple[SyntheticUser, ...], key: str) -> None:
