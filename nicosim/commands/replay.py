@@ -17,6 +17,7 @@ from pathlib import Path
 from shlex import quote
 from typing import TYPE_CHECKING, Any
 
+from nicosim.commands import open_hint
 from nicosim.errors import InvalidInput
 
 if TYPE_CHECKING:
@@ -162,7 +163,7 @@ def _finished(index: Path, skipped: int, page: ParticipantPage | None) -> None:
             f"with its file and reason under 'Skipped dialogues' in {index}",
             file=sys.stderr,
         )
-    print(f"open {quote(str(index))}")  # pasted into a shell as it is
+    print(open_hint(index))
     if page is not None:  # the same link serves the summary, until Ctrl-C
         page.finish(summary=True)
         print(f"the summary is served at {page.url}/out/index.html; Ctrl-C stops", flush=True)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from shlex import quote
 from typing import Any
 
+from nicosim.commands import open_hint
 from nicosim.errors import InvalidInput
 
 __all__ = ["register", "study_command"]
@@ -83,6 +83,7 @@ def study_command(args: argparse.Namespace) -> int:
     from nicosim.population.config import StudyConfig, StudyError, load_study, study_from_options
     from nicosim.population.execute import run_study
     from nicosim.population.report import write_study_report
+    from nicosim.replay.lock import hold_folder
 
     if args.workers < 1:
         raise InvalidInput("--workers must be >= 1")
@@ -127,15 +128,16 @@ def study_command(args: argparse.Namespace) -> int:
                 load_story(story)  # a bad story stops here, before the models are built
     except ValueError as exc:
         raise StudyError(str(exc)) from None
-    result = run_study(
-        args.out,
-        study,
-        cache=args.cache,
-        scheduler=args.scheduler,
-        workers=args.workers,
-        share_perception=not args.no_shared_perception,
-        progress=not args.quiet,
-    )
-    page = write_study_report(args.out, study, result)
-    print(f"open {quote(str(page))}")  # pasted into a shell as it is
+    with hold_folder(args.out):  # the report too: one study per folder
+        result = run_study(
+            args.out,
+            study,
+            cache=args.cache,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            share_perception=not args.no_shared_perception,
+            progress=not args.quiet,
+        )
+        page = write_study_report(args.out, study, result)
+    print(open_hint(page))
     return 0

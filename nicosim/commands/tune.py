@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from shlex import quote
 from typing import Any
+
+from nicosim.commands import open_hint
 
 __all__ = ["register", "tune_command"]
 
@@ -131,5 +132,5 @@ def tune_command(args: argparse.Namespace) -> int:
     t = result.study.best_trial
     print(f"best: trial {t.number}, value {t.value:.4f}; {result.ran} trials run now, "
           f"{len(result.study.trials)} in {result.storage}")  # fmt: skip
-    print(f"open {quote(str(best))} and {quote(str(args.out / 'trials.png'))}")
+    print(open_hint(best, args.out / "trials.png"))
     return 0

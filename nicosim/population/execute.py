@@ -22,17 +22,22 @@ dask-jobqueue on Slurm or PBS, or on Kubernetes), whose workers must see the sam
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import sys
 import threading
 import time
+import uuid
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 from affect.io import write_json
 from nicosim.cluster import dask_client
+from nicosim.interrupt import GRACE_S, Stopped, signals_interrupt
 from nicosim.population.config import StudyConfig, StudyError
 from nicosim.population.population import draw_participants
+from nicosim.replay.lock import hold_folder
 from nicosim.replay.log import LOG_JSONL, MOOD_PNG, DialogueRow, read_log
 from nicosim.replay.models import Models, ensure_models
 from nicosim.replay.plan import cache_of, plan_replay
@@ -124,9 +129,27 @@ def plan_study(
     return [specs[k] for k in sorted(specs, key=lambda k: (k[0], order[k[2]], int(k[1][1:])))]
 
 
-def run_spec(spec: RunSpec) -> str:
-    """A Dask task: run (or resume) one replay; return its name."""
-    run_job(replace(spec.job, resume=True))
+def run_spec(spec: RunSpec, stop: str | None = None) -> str | None:
+    """A Dask task: run (or resume) one replay; return its name (None: it was stopped).
+
+    ``stop`` names a :class:`distributed.Event`: once it is set, the run stops at its next
+    dialogue boundary, its state saved (the study is being interrupted).
+    """
+    job = replace(spec.job, resume=True)
+    if stop is not None:
+        from distributed import Event
+
+        event = Event(stop)
+
+        def boundary() -> None:
+            if event.is_set():
+                raise Stopped(f"{spec.name}: stopped at a dialogue boundary by the study")
+
+        job = replace(job, boundary=boundary)
+    try:
+        run_job(job)
+    except Stopped:
+        return None  # not an error for Dask to log and retry
     _settle_heap()
     return spec.name
 
@@ -149,6 +172,16 @@ def _settle_heap() -> None:
         _settled.set()
         gc.collect()
         gc.freeze()
+
+
+def _stop_runs(client: Any, stop: str, futures: list[Any]) -> None:
+    """Ask the runs to stop at their next dialogue boundary and wait (at most
+    :data:`~nicosim.interrupt.GRACE_S`) for them: the cluster is closed (or left) after."""
+    from distributed import Event, wait
+
+    with contextlib.suppress(Exception):  # a cluster already gone has nothing left to stop
+        Event(stop, client=client).set()
+        wait(futures, timeout=GRACE_S)
 
 
 def _check_design(out: Path, study: StudyConfig) -> None:
@@ -191,28 +224,35 @@ def run_study(
     from tqdm import tqdm
 
     t0 = time.perf_counter()
-    _check_design(out, study)
-    cache = cache or cache_of(study.replay)
-    models = ensure_models(cache, study.models)
-    specs = plan_study(out, study, models, cache, share_perception=share_perception)
-    todo = [s for s in specs if not s.finished()]
-    t1 = t2 = t3 = time.perf_counter()
-    if todo:
-        with dask_client(scheduler, workers) as client:
-            t2 = time.perf_counter()
-            # pure=False: a run is a side effect on disk; keys name it for the dashboard.
-            futures = [
-                client.submit(run_spec, s, key=f"run-{s.name}", pure=False, retries=2) for s in todo
-            ]
-            bar = tqdm(total=len(specs), initial=len(specs) - len(todo), desc="study",
-                       unit="run", disable=not progress)  # fmt: skip
-            try:
-                for fut in as_completed(futures):
-                    fut.result()  # a run's error stops the study here, with its traceback
-                    bar.update(1)
-                t3 = time.perf_counter()
-            finally:
-                bar.close()
+    # One study per folder; a signal ends the runs (at a dialogue boundary) before the lock.
+    with signals_interrupt(), hold_folder(out):
+        _check_design(out, study)
+        cache = cache or cache_of(study.replay)
+        models = ensure_models(cache, study.models)
+        specs = plan_study(out, study, models, cache, share_perception=share_perception)
+        todo = [s for s in specs if not s.finished()]
+        t1 = t2 = t3 = time.perf_counter()
+        if todo:
+            with dask_client(scheduler, workers) as client:
+                t2 = time.perf_counter()
+                stop = f"nicosim-stop-{uuid.uuid4().hex}"
+                # pure=False: a run is a side effect on disk; keys name it for the dashboard.
+                futures = [
+                    client.submit(run_spec, s, stop, key=f"run-{s.name}", pure=False, retries=2)
+                    for s in todo
+                ]
+                bar = tqdm(total=len(specs), initial=len(specs) - len(todo), desc="study",
+                           unit="run", disable=not progress)  # fmt: skip
+                try:
+                    for fut in as_completed(futures):
+                        fut.result()  # a run's error stops the study here, with its traceback
+                        bar.update(1)
+                    t3 = time.perf_counter()
+                except BaseException:
+                    _stop_runs(client, stop, futures)
+                    raise
+                finally:
+                    bar.close()
     rows = {(s.condition, s.seed, s.job.user.pid): read_log(s.folder / LOG_JSONL) for s in specs}
     users = {u.pid: u for u in draw_participants(study.population, study.participants, 0)}
     print(f"study: {len(todo)} runs done now, {len(specs) - len(todo)} before, in {out}",

@@ -21,7 +21,7 @@ from nicosim.errors import NicosimError
 __all__ = ["LOCK_FILE", "FolderInUse", "build_lock", "hold_folder"]
 
 LOCK_FILE: Final = ".nicosim-replay.lock"
-"""In a replay's output folder, held for the replay's whole life."""
+"""In a replay's (or a study's) output folder, held for its whole life."""
 
 _HELD: dict[Path, int] = {}
 """Folders this process holds (a nested :func:`hold_folder` of the same folder is a no-op)."""
@@ -71,8 +71,8 @@ def hold_folder(out: Path) -> Iterator[None]:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             raise FolderInUse(
-                f"{out} is in use by {_holder(fd)}, a replay still running: wait for it to "
-                "end, or choose another --out folder"
+                f"{out} is in use by {_holder(fd)}, a replay or study still running: wait "
+                "for it to end, or choose another --out folder"
             ) from None
         _take(fd)
         _HELD[key] = fd

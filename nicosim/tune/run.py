@@ -33,6 +33,7 @@ from typing import Any, Final, Literal
 
 from nicosim.cluster import dask_client
 from nicosim.errors import InvalidInput, NicosimError
+from nicosim.interrupt import signals_interrupt
 from nicosim.replay.models import VISION_CHANNELS
 from nicosim.tune.space import SPACES, defaults, suggest
 
@@ -259,7 +260,8 @@ def run_tuning(
     if out.exists() and not out.is_dir():
         raise TuneError(f"--out {out} is a file, not a folder")
     out.mkdir(parents=True, exist_ok=True)
-    with _lock(out):
+    # A signal: Interrupted, once the cluster (the trials in flight) is closed, before the lock.
+    with signals_interrupt(), _lock(out):
         settings = cfg.settings(out)
         trial_fn = objectives.expression_trial
         if cfg.kind == "perception":
