@@ -89,8 +89,6 @@ def _interrupt(
     cmd: list[str], out: Path, lock: str, started: Callable[[], bool], sig: int, tmp: Path
 ) -> Stopped:
     """Run ``cmd``; once ``started()``, send ``sig`` to its main process alone."""
-    global T0
-    T0 = time.monotonic()
     mark = uuid.uuid4().hex
     env = os.environ | {MARK: mark, "PYTHONPATH": str(ROOT), "PYTHONUNBUFFERED": "1"}
     err = tmp / f"stderr-{mark}"
@@ -102,7 +100,6 @@ def _interrupt(
             assert proc.poll() is None, err.read_text()
             assert time.monotonic() < deadline, "the command never got going"
             time.sleep(0.05)
-        print("DBG started", time.monotonic() - T0, flush=True)
         proc.send_signal(sig)
         _wait_for_lock(out / lock, timeout=120)
         released = _tree(out)
@@ -112,9 +109,7 @@ def _interrupt(
             for p in _marked(mark)
             if p.pid != proc.pid and "resource_tracker" not in " ".join(p.cmdline())
         ]
-        print("DBG lock released", time.monotonic() - T0, flush=True)
         code = proc.wait(timeout=60)
-        print("DBG exited", time.monotonic() - T0, flush=True)
         deadline = time.monotonic() + 5  # the resource tracker ends once its pipe closes
         while _marked(mark) and time.monotonic() < deadline:
             time.sleep(0.1)
@@ -170,9 +165,7 @@ def test_a_signal_to_a_replays_main_process_ends_its_workers_first(
     assert "--resume` continues from there" in stopped.stderr
     done = [json.loads(p.read_text())["done"] for p in progress if p.is_file()]
     assert min(done, default=0) < 6, "it finished before the signal: nothing was tested"
-    t = time.monotonic()
     assert main(["replay", "--out", str(out), "--resume", "--quiet", "--workers", "1"]) == 0
-    print("DBG resume", time.monotonic() - t)
     assert [json.loads(p.read_text())["done"] for p in progress] == [6, 6]
 
 
