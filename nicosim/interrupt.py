@@ -15,9 +15,10 @@ folder whose lock is gone, nor a main process waiting a minute for them. So:
   parent ends (``PR_SET_PDEATHSIG`` on Linux; elsewhere :func:`at_boundary` sees the parent
   gone), and SIGINT, SIGTERM and SIGHUP (a terminal's Ctrl-C reaches the whole process group)
   or the main process's stop event make it stop at the next dialogue boundary, where its
-  saved state is complete: :func:`at_boundary` raises :class:`Stopped` there. A study's Dask
-  tasks check a Dask event at the same boundary (:mod:`nicosim.population.execute`), and Dask
-  ends its worker processes when their parent does.
+  saved state is complete: :func:`at_boundary` ends the process there (the main process is
+  waiting for it), or raises :class:`Stopped` for a signal the main process did not get. A
+  study's Dask tasks check a Dask event at the same boundary (:mod:`nicosim.population.execute`),
+  and Dask ends its worker processes when their parent does.
 """
 
 from __future__ import annotations
@@ -119,17 +120,21 @@ def worker_started(stop: _Event | None, parent: int) -> None:
 
 
 def at_boundary() -> None:
-    """Between two dialogues (the last one saved): end a worker whose main process is gone,
-    and raise :class:`Stopped` if the worker was asked to stop (a no-op outside a worker).
+    """Between two dialogues (the last one saved): end a worker whose main process is gone or
+    asked it to stop, and raise :class:`Stopped` if a signal asked it (a no-op outside a
+    worker).
 
     Raises:
-        Stopped: a signal or the main process asked this worker to stop.
+        Stopped: a signal to this worker asked it to stop.
     """
     if not _worker:
         return
     if os.getppid() != _worker["parent"]:  # orphaned where no kernel signal says so
         os._exit(1)
     stop = _worker["stop"]
-    if _asked or (stop is not None and stop.is_set()):
-        why = signal.Signals(_asked[0]).name if _asked else "its main process"
-        raise Stopped(f"stopped at a dialogue boundary by {why}")
+    if stop is not None and stop.is_set():  # the main process waits for this one to end
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)  # at once: everything is saved, and nothing is left to report
+    if _asked:  # the main process does not know yet: it is told, and stops the others
+        raise Stopped(f"stopped at a dialogue boundary by {signal.Signals(_asked[0]).name}")
