@@ -115,9 +115,9 @@ def _run(argv: Sequence[str] | None) -> int:
             raise  # a bug, or a failure no path explains: keep the traceback
         print(f"nicosim {args.command}: error: {exc.filename}: {exc.strerror}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM/SIGHUP (nicosim.interrupt)
         print(f"nicosim {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return 128 + getattr(exc, "signum", 2)
 
 
 def _silence_stdout() -> None:

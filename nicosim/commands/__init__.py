@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import argparse
 import re
+import shlex
 import textwrap
+from pathlib import Path
 
-__all__ = ["HelpFormatter"]
+__all__ = ["HelpFormatter", "open_hint"]
 
 
 class HelpFormatter(argparse.HelpFormatter):
@@ -42,3 +44,9 @@ class HelpFormatter(argparse.HelpFormatter):
         ):
             return text
         return f"{text} (default %(default)s)"
+
+
+def open_hint(*paths: Path) -> str:
+    """The closing line that names a command's results: ``open PATH [and PATH]``, each path
+    quoted for a shell (a folder with a space in its name pastes as one argument)."""
+    return "open " + " and ".join(shlex.quote(str(p)) for p in paths)

@@ -186,9 +186,7 @@ def load_study(path: str | os.PathLike[str], **overrides: Any) -> StudyConfig:
                 **_table(raw["population"], PopulationConfig, "population")
             )
         models = _table(raw.pop("models"), ModelsConfig, "models") if "models" in raw else None
-        sensing = (
-            _table(raw.pop("sensing"), SensingConfig, "sensing") if "sensing" in raw else None
-        )
+        sensing = _table(raw.pop("sensing"), SensingConfig, "sensing") if "sensing" in raw else None
         for key in ("training_story", "evaluation_story"):
             if isinstance(raw.get(key), str):
                 raw[key] = str((p.parent / raw[key]).resolve())

@@ -22,17 +22,22 @@ dask-jobqueue on Slurm or PBS, or on Kubernetes), whose workers must see the sam
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import sys
 import threading
 import time
+import uuid
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 from affect.io import make_folder, write_json
 from nicosim.cluster import dask_client
+from nicosim.interrupt import GRACE_S, Stopped, signals_interrupt
 from nicosim.population.config import StudyConfig, StudyError
 from nicosim.population.population import draw_participants
+from nicosim.replay.lock import LOCK_FILE, hold_folder
 from nicosim.replay.log import LOG_JSONL, MOOD_PNG, DialogueRow, read_log
 from nicosim.replay.models import Models, ensure_models
 from nicosim.replay.plan import cache_of, plan_replay
@@ -125,9 +130,27 @@ def plan_study(
     return [specs[k] for k in sorted(specs, key=lambda k: (k[0], order[k[2]], int(k[1][1:])))]
 
 
-def run_spec(spec: RunSpec) -> str:
-    """A Dask task: run (or resume) one replay; return its name."""
-    run_job(replace(spec.job, resume=True))
+def run_spec(spec: RunSpec, stop: str | None = None) -> str | None:
+    """A Dask task: run (or resume) one replay; return its name (None: it was stopped).
+
+    ``stop`` names a :class:`distributed.Event`: once it is set, the run stops at its next
+    dialogue boundary, its state saved (the study is being interrupted).
+    """
+    job = replace(spec.job, resume=True)
+    if stop is not None:
+        from distributed import Event
+
+        event = Event(stop)
+
+        def boundary() -> None:
+            if event.is_set():
+                raise Stopped(f"{spec.name}: stopped at a dialogue boundary by the study")
+
+        job = replace(job, boundary=boundary)
+    try:
+        run_job(job)
+    except Stopped:
+        return None  # not an error for Dask to log and retry
     _settle_heap()
     return spec.name
 
@@ -152,11 +175,21 @@ def _settle_heap() -> None:
         gc.freeze()
 
 
+def _stop_runs(client: Any, stop: str, futures: list[Any]) -> None:
+    """Ask the runs to stop at their next dialogue boundary and wait (at most
+    :data:`~nicosim.interrupt.GRACE_S`) for them: the cluster is closed (or left) after."""
+    from distributed import Event, wait
+
+    with contextlib.suppress(Exception):  # a cluster already gone has nothing left to stop
+        Event(stop, client=client).set()
+        wait(futures, timeout=GRACE_S)
+
+
 def _check_design(out: Path, study: StudyConfig) -> bool:
     """Refuse a folder of another study; create the folder and write the design there.
 
     Returns:
-        Whether the folder was created now (so a failure before any run can take it away).
+        Whether the design was written now (so a failure before any run can take it away).
 
     Raises:
         StudyError: ``out`` is a file or holds another study.
@@ -179,22 +212,18 @@ def _check_design(out: Path, study: StudyConfig) -> bool:
                 f"{out} holds another study (it differs in {', '.join(changed) or 'format'}): "
                 "use another --out folder"
             )
-    created = not out.exists()
     make_folder(out, "--out")
-    if not path.is_file():
-        try:
-            write_json(path, doc)
-        except BaseException:
-            _remove_if_new(out, created)
-            raise
-    return created
+    if path.is_file():
+        return False
+    write_json(path, doc)
+    return True
 
 
-def _remove_if_new(out: Path, created: bool) -> None:
-    """Take away a study folder made now that holds nothing but its design."""
-    if created and [p.name for p in out.iterdir()] in ([], [STUDY_JSON]):
+def _remove_if_new(out: Path, wrote: bool) -> None:
+    """Take away the design written now when the folder holds nothing else (the folder's lock
+    takes the folder away if it made it)."""
+    if wrote and sorted(p.name for p in out.iterdir() if p.name != LOCK_FILE) == [STUDY_JSON]:
         (out / STUDY_JSON).unlink(missing_ok=True)
-        out.rmdir()
 
 
 def run_study(
@@ -216,32 +245,39 @@ def run_study(
 
     t0 = time.perf_counter()
     plan_replay(study.replay)  # a bad story or table stops here, before the folder is made
-    created = _check_design(out, study)
-    cache = cache or cache_of(study.replay)
-    try:
-        models = ensure_models(cache, study.models)
-    except BaseException:  # missing weights, an interrupted build: leave no empty study
-        _remove_if_new(out, created)
-        raise
-    specs = plan_study(out, study, models, cache, share_perception=share_perception)
-    todo = [s for s in specs if not s.finished()]
-    t1 = t2 = t3 = time.perf_counter()
-    if todo:
-        with dask_client(scheduler, workers) as client:
-            t2 = time.perf_counter()
-            # pure=False: a run is a side effect on disk; keys name it for the dashboard.
-            futures = [
-                client.submit(run_spec, s, key=f"run-{s.name}", pure=False, retries=2) for s in todo
-            ]
-            bar = tqdm(total=len(specs), initial=len(specs) - len(todo), desc="study",
-                       unit="run", disable=not progress)  # fmt: skip
-            try:
-                for fut in as_completed(futures):
-                    fut.result()  # a run's error stops the study here, with its traceback
-                    bar.update(1)
-                t3 = time.perf_counter()
-            finally:
-                bar.close()
+    # One study per folder; a signal ends the runs (at a dialogue boundary) before the lock.
+    with signals_interrupt(), hold_folder(out):
+        wrote = _check_design(out, study)
+        cache = cache or cache_of(study.replay)
+        try:
+            models = ensure_models(cache, study.models)
+        except BaseException:  # missing weights, an interrupted build: leave no empty study
+            _remove_if_new(out, wrote)
+            raise
+        specs = plan_study(out, study, models, cache, share_perception=share_perception)
+        todo = [s for s in specs if not s.finished()]
+        t1 = t2 = t3 = time.perf_counter()
+        if todo:
+            with dask_client(scheduler, workers) as client:
+                t2 = time.perf_counter()
+                stop = f"nicosim-stop-{uuid.uuid4().hex}"
+                # pure=False: a run is a side effect on disk; keys name it for the dashboard.
+                futures = [
+                    client.submit(run_spec, s, stop, key=f"run-{s.name}", pure=False, retries=2)
+                    for s in todo
+                ]
+                bar = tqdm(total=len(specs), initial=len(specs) - len(todo), desc="study",
+                           unit="run", disable=not progress)  # fmt: skip
+                try:
+                    for fut in as_completed(futures):
+                        fut.result()  # a run's error stops the study here, with its traceback
+                        bar.update(1)
+                    t3 = time.perf_counter()
+                except BaseException:
+                    _stop_runs(client, stop, futures)
+                    raise
+                finally:
+                    bar.close()
     rows = {(s.condition, s.seed, s.job.user.pid): read_log(s.folder / LOG_JSONL) for s in specs}
     users = {u.pid: u for u in draw_participants(study.population, study.participants, 0)}
     print(f"study: {counted(len(todo), 'run')} done now, {len(specs) - len(todo)} before, in {out}",

@@ -34,6 +34,7 @@ from typing import Any, Final, Literal
 from affect.io import make_folder
 from nicosim.cluster import dask_client
 from nicosim.errors import InvalidInput, NicosimError
+from nicosim.interrupt import signals_interrupt
 from nicosim.replay.models import VISION_CHANNELS
 from nicosim.tune.space import SPACES, defaults, suggest
 
@@ -267,7 +268,8 @@ def run_tuning(
     if out.exists() and not out.is_dir():
         raise TuneError(f"--out {out} is a file, not a folder")
     make_folder(out, "--out")
-    with _lock(out):
+    # A signal: Interrupted, once the cluster (the trials in flight) is closed, before the lock.
+    with signals_interrupt(), _lock(out):
         settings = cfg.settings(out)
         trial_fn = objectives.expression_trial
         if cfg.kind == "perception":
