@@ -11,7 +11,8 @@ resolution (640x480, 1280x720) change. Accuracies of ``eyes`` are also given on 
 both sensings kept (``*_same_windows``), with ``direct``'s on the same windows beside them.
 It then runs a one-participant default replay with each sensing and reports their realtime
 factors (dialogue seconds over processing seconds) and their ratio, measured in this process
-one after the other. Prints ONE JSON line.
+one after the other, and what a whole 1920x1080 view and the stand-in's region alone take to
+render. Prints ONE JSON line.
 
     .venv/bin/python benchmarks/bench_eyes.py [--out /tmp/bench_eyes] [--clips 72] [--no-replay]
 """
@@ -165,6 +166,37 @@ def _eyes(perception: Perception, config: SensingConfig) -> tuple[Any, Any, EyeS
     return perceive, frames_of, eyes
 
 
+def _render_costs(repeats: int = 30) -> dict[str, Any]:
+    """Milliseconds of a whole 1920x1080 eye view and of the stand-in's region alone."""
+    import mujoco
+
+    from nicosim.eyes.camera import EyeView
+    from nicosim.eyes.stand_in import Seat
+    from nicosim.head import NicoHead
+
+    w, h = EYE_RESOLUTION
+    with NicoHead() as head:
+        seat = Seat(head.model, head.data, SensingConfig(sensing="eyes"))
+        mujoco.mj_forward(head.model, head.data)
+        view = EyeView(head, "left_eye", (w, h), seat.changing)
+        view.frame()
+        t = time.perf_counter()
+        for _ in range(repeats):
+            head.render("left_eye", w, h)
+        whole = (time.perf_counter() - t) / repeats
+        t = time.perf_counter()
+        for _ in range(repeats):
+            view.frame()
+        region = (time.perf_counter() - t) / repeats
+        rw, rh = view.bounds[2:] if view.bounds else (0, 0)
+    return {
+        "whole_ms": round(1000 * whole, 2),
+        "region_ms": round(1000 * region, 2),
+        "region": [rw, rh],
+        "whole_to_region": round(whole / region, 2),
+    }
+
+
 def _replay(out: Path, sensing: str) -> dict[str, Any]:
     from nicosim.cli import main
 
@@ -229,6 +261,10 @@ def main() -> None:
         result[name]["distance_m"] = config.distance_m
         result[name]["resolution"] = "x".join(map(str, config.resolution))
     result["default_resolution"] = "x".join(map(str, EYE_RESOLUTION))
+    result["render"] = _render_costs()
+    for name in ("direct", *(n for n, _ in settings)):
+        got = result[name]
+        got["ms_per_frame"] = round(1000 * got["seconds"] / max(got["frames"], 1), 2)
     if not args.no_replay:
         rt = {s: _replay(args.out / f"replay-{s}", s) for s in ("direct", "eyes")}
         result["replay"] = rt | {

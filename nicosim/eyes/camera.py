@@ -59,6 +59,12 @@ class EyeView:
         self.whole = self.partial = 0
         """Whole renders and region renders so far."""
 
+    @property
+    def bounds(self) -> Region | None:
+        """The changing geoms' pixel rectangle in the last frame (None: none yet, or out of
+        view)."""
+        return self._last
+
     def invalidate(self) -> None:
         """Start afresh: render the next frame whole and forget the last frame's bounds (the
         pixels at a region's edges may differ from a whole render's by the rasteriser's
