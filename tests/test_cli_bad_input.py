@@ -282,8 +282,8 @@ def test_commands_into_a_read_only_folder_are_one_line_before_any_model(
     tiny = ["--participants", "1", "--seeds", "0", "--conditions", "full", "--quiet"]
     assert main(["study", "--out", str(ro / "st"), *tiny]) == 2
     _one_line(capsys, f"--out {ro / 'st'}", "Operation not permitted")
-    assert main(["study", "--out", str(ro), *tiny]) == 2  # the folder exists: its design
-    _one_line(capsys, str(ro / "study.json"), "not writable")
+    assert main(["study", "--out", str(ro), *tiny]) == 2  # the folder exists: its lock
+    _one_line(capsys, f"cannot write into {ro}", "Operation not permitted")
     assert not (workdir / "cache").exists(), "a model was built before the folder was tried"
     for argv in (["train", "perception", "--out", str(ro / "p"), "--actors", "2"],
                  ["tune", "expression", "--out", str(ro / "t"), "--trials", "1"],
@@ -445,7 +445,7 @@ def test_the_study_prints_its_conditions_table_and_warns_when_few(
         write_json(out / "summary.json", {"statistics": stats})
         return out / "index.html"
 
-    monkeypatch.setattr(execute, "run_study", lambda out, *a, **k: out.mkdir() or None)
+    monkeypatch.setattr(execute, "run_study", lambda out, *a, **k: None)
     monkeypatch.setattr(report, "write_study_report", fake_report)
     assert main(["study", "--out", str(tmp_path / "s"), "--conditions", "full,mimicry"]) == 0
     out, err = capsys.readouterr()

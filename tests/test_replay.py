@@ -282,7 +282,6 @@ def test_robot_face_shows_the_faces_and_its_loss_loses_nothing(
     """``--robot-face`` on the firmware emulator (another process): the robot shows the
     dialogues' faces; it is unplugged mid-replay (the emulator stops); the replay logs it,
     goes on in simulation, and its results are those of a replay without a robot."""
-    import queue
     import threading
 
     import numpy as np
@@ -298,18 +297,21 @@ def test_robot_face_shows_the_faces_and_its_loss_loses_nothing(
     )
     assert emulator.stdout is not None
     port = emulator.stdout.readline().split()[4]
-    printed: queue.Queue[str] = queue.Queue()
+    printed: list[str] = []
     # The only reader of the emulator's output, to its end (a second one, communicate(),
     # could take the last faces it printed).
-    reader = threading.Thread(target=lambda: [printed.put(x) for x in emulator.stdout], daemon=True)
+    reader = threading.Thread(target=lambda: printed.extend(emulator.stdout), daemon=True)
     reader.start()
     out = setup["root"] / "robot"
     progress = out / "P1" / "state" / "progress.json"
 
-    def unplug() -> None:  # after two of P1's dialogues, the robot goes away
+    def unplug() -> None:  # after two of P1's dialogues, shown, the robot goes away
         deadline = time.monotonic() + 300
         while time.monotonic() < deadline:
-            if progress.is_file() and json.loads(progress.read_text())["done"] >= 2:
+            # The emulator is paced like the firmware: on a busy machine it shows a face
+            # some time after the replay saved its dialogue; wait for the start's and two.
+            shown = sum(x.endswith("the face now shows:\n") for x in list(printed))
+            if shown >= 3 and progress.is_file() and json.loads(progress.read_text())["done"] >= 2:
                 break
             time.sleep(0.05)
         emulator.send_signal(signal.SIGINT)
@@ -326,9 +328,7 @@ def test_robot_face_shows_the_faces_and_its_loss_loses_nothing(
     assert "the robot's face is lost" in lost and "goes on in simulation alone" in lost
     for pid in ("P1", "P2"):
         assert _stable(_rows(out, pid)) == _stable(_rows(uninterrupted, pid))
-    text = ""
-    while not printed.empty():
-        text += printed.get()
+    text = "".join(printed)
     mouths = _printed_mouths(text)
     rows = _rows(out, "P1")
 

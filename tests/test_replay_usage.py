@@ -101,8 +101,8 @@ def test_summary_json_is_all_json_with_every_setting(full: Path) -> None:
     assert summary["nicosim"]["version"]
     assert summary["nicosim"]["git_commit"] is None or len(summary["nicosim"]["git_commit"]) >= 40
     page = (full / "index.md").read_text()
-    assert "| --expression-episodes (DDPG pre-training episodes of the face) | 40 |" in page
-    assert "| --actors (synthetic actors the perception trains on) | 2 |" in page
+    assert "| --expression-episodes | 40 |" in page  # named by option, never by its help
+    assert "| --actors | 2 |" in page and "| --sensing | direct |" in page
     assert "online learning.updates_per_dialogue" not in page  # no dotted keys
     assert "updates per dialogue 5" in page
 

@@ -53,6 +53,7 @@ def hold_folder(out: Path) -> Iterator[None]:
         InvalidInput: ``out`` is a file or cannot be created.
     """
     from affect.errors import InvalidInput, UnwritablePath
+    from affect.io import make_folder
 
     key = out.resolve()
     if key in _HELD:
@@ -61,8 +62,8 @@ def hold_folder(out: Path) -> Iterator[None]:
     if out.exists() and not out.is_dir():
         raise InvalidInput(f"--out {out} is a file, not a folder")
     created = not out.exists()
+    make_folder(out, "--out")  # one line naming the folder and why it cannot be made
     try:
-        out.mkdir(parents=True, exist_ok=True)
         fd = os.open(out / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o666)
     except OSError as exc:
         raise UnwritablePath(f"cannot write into {out}: {exc.strerror}") from None
