@@ -171,12 +171,12 @@ def _render_costs(repeats: int = 30) -> dict[str, Any]:
     import mujoco
 
     from nicosim.eyes.camera import EyeView
-    from nicosim.eyes.stand_in import Seat
+    from nicosim.eyes.stand_in import SeatedScene
     from nicosim.head import NicoHead
 
     w, h = EYE_RESOLUTION
     with NicoHead() as head:
-        seat = Seat(head.model, head.data, SensingConfig(sensing="eyes"))
+        seat = SeatedScene(head, SensingConfig(sensing="eyes"), (w, h)).seat
         mujoco.mj_forward(head.model, head.data)
         view = EyeView(head, "left_eye", (w, h), seat.changing)
         view.frame()

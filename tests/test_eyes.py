@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -27,7 +28,7 @@ from nicosim.eyes.camera import EyeView
 from nicosim.eyes.config import SensingConfig, parse_resolution
 from nicosim.eyes.neck import NeckConfig
 from nicosim.eyes.sensing import EyeSensing, box_of
-from nicosim.eyes.stand_in import ScreenVideo, Seat
+from nicosim.eyes.stand_in import SeatedScene, seat_still
 from nicosim.head import NicoHead
 from nicosim.replay.config import ReplayConfig
 from nicosim.replay.perception_cache import PerceptionCache
@@ -90,15 +91,8 @@ def test_the_eye_sees_the_participants_face_and_dlib_finds_it() -> None:
     contains the face, which dlib (the perception's own detector) finds where the seat is."""
     frames, _ = _clip_frames(0.5)
     with NicoHead() as head:
-        seat = Seat(head.model, head.data, SensingConfig(sensing="eyes"))
-        screen = ScreenVideo(head.model)
-        context = head.current_view(1920, 1080).context
-        screen.prepare(context)
         detector = FaceDetector(FaceConfig())
-        screen.frame_on(frames[0].shape, detector.detect(frames[0]))
-        screen.write(frames[0])
-        head.current_view(1920, 1080)
-        screen.upload(context)
+        seat = seat_still(head, frames[0], (1920, 1080)).seat
         image = head.render("left_eye", 1920, 1080)
         box = detector.detect(image)
         assert box is not None
@@ -118,16 +112,11 @@ def test_a_region_render_is_the_whole_render_there() -> None:
     whole render of the same scene (to the rasteriser's rounding at a few edge pixels)."""
     frames, _ = _clip_frames(0.5)
     with NicoHead() as head:
-        seat = Seat(head.model, head.data, SensingConfig(sensing="eyes", sway_m=0.05))
-        screen = ScreenVideo(head.model)
-        context = head.current_view(640, 480).context
-        screen.prepare(context)
-        view = EyeView(head, "left_eye", (640, 480), seat.changing)
+        scene = SeatedScene(head, SensingConfig(sensing="eyes", sway_m=0.05), (640, 480))
+        view = EyeView(head, "left_eye", (640, 480), scene.seat.changing)
         for i, frame in enumerate(frames[:6]):
-            seat.place(i / 25.0)
-            screen.write(frame)
-            head.current_view(640, 480)
-            screen.upload(context)
+            scene.show(frame, i / 25.0)
+            mujoco.mj_forward(head.model, head.data)  # the stand-in moves
             image = view.frame().copy()
         assert view.whole == 1 and view.partial == 5
         whole = head.render("left_eye", 640, 480)

@@ -27,6 +27,8 @@ POSE_TOLERANCE_PX: Final = 0.25
 camera's axes of 0.25 / focal length (radians; 2.4e-4 at 1920x1080 and 60 degrees), or of its
 position by as many metres (a quarter pixel at 1 m)."""
 _PAD: Final = 3  # pixels around the projected bounds (edges, filtering of the texture)
+_CORNERS: Final = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+"""The 8 corners of a unit box, as signs of its half-sizes."""
 
 
 class EyeView:
@@ -100,9 +102,7 @@ class EyeView:
         cam = data.cam(self.camera)
         corners = []
         for g in self._moving:
-            centre, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
-            signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
-            local = centre + signs * half
+            local = model.geom_aabb[g, :3] + _CORNERS * model.geom_aabb[g, 3:]
             corners.append(data.geom_xpos[g] + local @ data.geom_xmat[g].reshape(3, 3).T)
         pts = (np.concatenate(corners) - cam.xpos) @ cam.xmat.reshape(3, 3)  # camera frame
         depth = -pts[:, 2]  # MuJoCo cameras look along -z

@@ -28,7 +28,7 @@ from affect.perception.faces import Box, FaceDetector
 from nicosim.eyes.camera import EyeView
 from nicosim.eyes.config import SensingConfig
 from nicosim.eyes.neck import NeckConfig, NeckTracker
-from nicosim.eyes.stand_in import ScreenVideo, Seat
+from nicosim.eyes.stand_in import SeatedScene
 from nicosim.head import NeckPose, NicoHead
 
 __all__ = ["CAMERA", "SIGHT_FORMAT", "SIGHT_VERSION", "EyeSensing", "Sight", "box_of"]
@@ -122,13 +122,11 @@ class EyeSensing:
 
     def __post_init__(self) -> None:
         self.head = NicoHead()
-        self.seat = Seat(self.head.model, self.head.data, self.config)
-        self.screen = ScreenVideo(self.head.model)
         res = self.config.resolution
+        self.scene = SeatedScene(self.head, self.config, res)
+        self.seat = self.scene.seat
         self.view = EyeView(self.head, CAMERA, res, self.seat.changing)
         self.tracker = NeckTracker(self.head, CAMERA, res, self.neck)
-        self._context = self.head.current_view(*res).context
-        self.screen.prepare(self._context)
         self._detector = FaceDetector(self.perception.face_config)  # dlib's is slow to build
         self.last_seen: list[Box | None] = []
         """The face found in each frame of the last clip perceived (or tried)."""
@@ -189,17 +187,15 @@ class EyeSensing:
         self.tracker.reset()
         self.view.invalidate()
         for i, frame in enumerate(iter_frames(video, max_frames=limit)):
-            self.seat.place(i / fps)
             if i == 0:
                 framing.append(self._detector.detect(frame))
-                self.screen.frame_on(frame.shape, framing[0])
+                self.scene.screen.frame_on(frame.shape, framing[0])
+            self.scene.show(frame, i / fps)
+            if i == 0:
                 mujoco.mj_forward(self.head.model, self.head.data)
             else:
                 self.tracker.steer(detector.last)
                 self.tracker.advance(1.0 / fps)  # its first step places the stand-in too
-            self.screen.write(frame)
-            self.head.current_view(*self.config.resolution)  # its context current
-            self.screen.upload(self._context)
             image = self.view.frame()
             pose = self.head.neck
             pans.append(pose.pan)

@@ -28,7 +28,15 @@ from nicosim.eyes.config import SensingConfig
 from nicosim.head import NicoHead
 from nicosim.leds import respecify, upload_rows
 
-__all__ = ["FACE_BOX_M", "SCREEN_M", "ScreenVideo", "Seat", "seat_still", "sway"]
+__all__ = [
+    "FACE_BOX_M",
+    "SCREEN_M",
+    "ScreenVideo",
+    "Seat",
+    "SeatedScene",
+    "seat_still",
+    "sway",
+]
 
 SCREEN_M: Final = (0.40, 0.30)
 """The face screen's width and height (``participant_screen`` in ``scene.xml``)."""
@@ -156,20 +164,46 @@ class ScreenVideo:
             self._changed = None
 
 
+class SeatedScene:
+    """The participant seated in one head's scene, a clip on their screen, for renders of one
+    size: what the eye sensing, the eye video and a still render of the eye share.
+
+    Args:
+        head: the head whose model holds the participant (the light is aimed in it).
+        config: where the participant sits.
+        size: (width, height) of the renders that show the screen (their GL context gets the
+            texture).
+    """
+
+    def __init__(self, head: NicoHead, config: SensingConfig, size: tuple[int, int]) -> None:
+        self.head, self.size = head, size
+        self.seat = Seat(head.model, head.data, config)
+        self.screen = ScreenVideo(head.model)
+        self._context = head.current_view(*size).context
+        self.screen.prepare(self._context)
+
+    def show(self, frame: npt.NDArray[np.uint8], t: float) -> None:
+        """The stand-in where it is ``t`` seconds into the dialogue, ``frame`` on its screen
+        (the physics is not stepped: the caller's next ``mj_forward`` or ``mj_step`` places
+        the stand-in's geoms)."""
+        self.seat.place(t)
+        self.screen.write(frame)
+        self.head.current_view(*self.size)  # its context current
+        self.screen.upload(self._context)
+
+
 def seat_still(
     head: NicoHead,
     frame: npt.NDArray[np.uint8],
     size: tuple[int, int],
     config: SensingConfig | None = None,
-) -> Seat:
+) -> SeatedScene:
     """Seat the participant in ``head``'s scene showing ``frame`` on their screen, for renders
     of ``size`` (a still picture: :mod:`nicosim.eyes.sensing` plays clips)."""
     from affect.perception.faces import FaceDetector
 
-    seat = Seat(head.model, head.data, config or SensingConfig(sensing="eyes"))
+    scene = SeatedScene(head, config or SensingConfig(sensing="eyes"), size)
+    scene.screen.frame_on(frame.shape, FaceDetector().detect(frame))
+    scene.show(frame, 0.0)
     mujoco.mj_forward(head.model, head.data)
-    screen = ScreenVideo(head.model)
-    screen.frame_on(frame.shape, FaceDetector().detect(frame))
-    screen.write(frame)
-    screen.prepare(head.current_view(*size).context)
-    return seat
+    return scene

@@ -19,16 +19,16 @@ import numpy as np
 import numpy.typing as npt
 
 from affect.io import load_npz
-from affect.media import iter_frames, probe, read_audio, write_mp4
+from affect.media import iter_frames, probe, write_mp4
 from nicosim.errors import InvalidInput
 from nicosim.eyes.config import SensingConfig
 from nicosim.eyes.sensing import CAMERA, SIGHT_FORMAT, SIGHT_VERSION, box_of
-from nicosim.eyes.stand_in import ScreenVideo, Seat
+from nicosim.eyes.stand_in import SeatedScene
 from nicosim.head import NicoHead
 from nicosim.replay.log import DialogueRow
+from nicosim.replay.video import SOUND_RATE, SoundTrack
 
 __all__ = ["write_eye_video"]
-_SOUND_RATE = 16000
 _HEIGHT = 360  # the video's height; its width follows the eye camera's aspect
 
 
@@ -59,13 +59,11 @@ def write_eye_video(
     width = 2 * round(_HEIGHT * ew / eh / 2)
     fps = probe(seen[0]["clip"]).fps or 25.0
     head = NicoHead()
-    sound: list[npt.NDArray[np.float32]] = []
+    sound = SoundTrack(fps, SOUND_RATE)
     try:
         frames = _frames(seen, Path(folder), sensing, head, (width, _HEIGHT), fps, sound)
-        return write_mp4(
-            out_path, frames, fps, audio=lambda: np.concatenate(sound), crf=crf,
-            sample_rate=_SOUND_RATE, preset="ultrafast",
-        )  # fmt: skip
+        return write_mp4(out_path, frames, fps, audio=sound, sample_rate=SOUND_RATE, crf=crf,
+                         preset="ultrafast")  # fmt: skip
     finally:
         head.close()
 
@@ -77,12 +75,9 @@ def _frames(
     head: NicoHead,
     size: tuple[int, int],
     fps: float,
-    sound: list[npt.NDArray[np.float32]],
+    sound: SoundTrack,
 ) -> Iterator[npt.NDArray[np.uint8]]:
-    seat = Seat(head.model, head.data, sensing)
-    screen = ScreenVideo(head.model)
-    context = head.current_view(*size).context
-    screen.prepare(context)
+    scene = SeatedScene(head, sensing, size)
     scale = size[0] / sensing.resolution[0]
     for row in rows:
         eyes = row["eyes"]
@@ -92,18 +87,13 @@ def _frames(
         n = 0
         for i, frame in enumerate(iter_frames(row["clip"], max_frames=len(pan))):
             if i == 0:
-                screen.frame_on(frame.shape, box_of(sight["framing"]))
-            seat.place(i / fps)
-            head.set_neck(float(pan[i]), float(tilt[i]))
-            screen.write(frame)
-            head.current_view(*size)
-            screen.upload(context)
+                scene.screen.frame_on(frame.shape, box_of(sight["framing"]))
+            scene.show(frame, i / fps)
+            head.set_neck(float(pan[i]), float(tilt[i]))  # and places the stand-in
             image = head.render(CAMERA, *size)
             yield _annotate(image, boxes[i], scale, caption, float(pan[i]), float(tilt[i]))
             n += 1
-        audio = row["audio"] or row["clip"]
-        samples = read_audio(audio, _SOUND_RATE)[: round(n / fps * _SOUND_RATE)]
-        sound.append(np.pad(samples, (0, round(n / fps * _SOUND_RATE) - len(samples))))
+        sound.clip(str(row["audio"] or row["clip"]), n)
 
 
 def _annotate(

@@ -35,7 +35,14 @@ from nicosim.replay.panels import (
 )
 from nicosim.video import VIDEO_THREADS
 
-__all__ = ["EASE_S", "RESPONSE_S", "SKIPPED_S", "SOUND_RATE", "write_participant_video"]
+__all__ = [
+    "EASE_S",
+    "RESPONSE_S",
+    "SKIPPED_S",
+    "SOUND_RATE",
+    "SoundTrack",
+    "write_participant_video",
+]
 
 
 RESPONSE_S = 1.0
@@ -104,12 +111,12 @@ def _clip_frames(path: str, panel: Image, fps: int) -> Iterator[None]:
         raise MediaError(f"{path}: the video stream has no decodable frame")
 
 
-class _SoundTrack:
+class SoundTrack:
     """The video's sound, built segment by segment as the frames are yielded: each clip's own
     audio (or its separate audio file) for as many frames as the clip played, silence for the
     grey panels and the response segments."""
 
-    def __init__(self, fps: int, sample_rate: int) -> None:
+    def __init__(self, fps: float, sample_rate: int) -> None:
         self.fps, self.sample_rate = fps, sample_rate
         self.frames = 0
         self.chunks: list[npt.NDArray[np.float32]] = []
@@ -141,7 +148,7 @@ class _SoundTrack:
 
 
 def _frames(
-    rows: Sequence[DialogueRow], layout: Layout, head: NicoHead, fps: int, sound: _SoundTrack
+    rows: Sequence[DialogueRow], layout: Layout, head: NicoHead, fps: int, sound: SoundTrack
 ) -> Iterator[Image]:
     """Yield the video's frames; every one is the same canvas, valid until the next."""
     canvas = np.zeros((layout.height, layout.width, 3), np.uint8)
@@ -236,7 +243,7 @@ def write_participant_video(
     own = head is None
     nico = NicoHead() if head is None else head
     try:
-        sound = _SoundTrack(fps, SOUND_RATE)
+        sound = SoundTrack(fps, SOUND_RATE)
         frames = _frames(rows, layout, nico, fps, sound)
         return write_mp4(
             out_path,
