@@ -5,12 +5,8 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import shutil
-import signal
-import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +29,7 @@ from nicosim.head import NicoHead
 from nicosim.replay.config import ReplayConfig
 from nicosim.replay.perception_cache import PerceptionCache
 from tests.conftest import TINY_MODEL_OPTIONS
-from tests.tiny_replay import write_story
+from tests.tiny_replay import kill_after, write_story
 
 CENTRED_WITHIN_FRAMES = 20
 """docs/eyes.md: a participant seated 15 degrees off-centre is centred within 20 frames."""
@@ -244,18 +240,7 @@ def test_an_eye_replay_is_deterministic_and_resumes_after_a_kill(
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "nicosim.cli", "replay", "--out", str(out), "--no-video",
            *eye_args]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            env=os.environ | {"PYTHONUNBUFFERED": "1"})  # fmt: skip
-    progress = out / "P1" / "state" / "progress.json"
-    deadline = time.monotonic() + 300
-    while time.monotonic() < deadline and proc.poll() is None:
-        if progress.is_file() and json.loads(progress.read_text())["done"] >= 2:
-            break
-        time.sleep(0.05)
-    assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    assert 2 <= json.loads(progress.read_text())["done"] < 4
+    assert 2 <= kill_after(cmd, out / "P1" / "state" / "progress.json", 2) < 4
     assert main(["replay", "--out", str(out), "--resume", "--no-video", *eye_args]) == 0
     assert _rows(out) == _rows(eye_replay)
     for step in range(4):

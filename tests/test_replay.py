@@ -20,6 +20,7 @@ from sklearn.metrics import cohen_kappa_score
 
 from nicosim.cli import main
 from tests.conftest import tiny_models_config
+from tests.tiny_replay import kill_after
 
 pytestmark = pytest.mark.slow
 
@@ -240,22 +241,7 @@ def test_killed_replay_resumes_to_the_same_results(
 ) -> None:
     out = setup["root"] / "killed"
     cmd = _command(out, "--workers", "1", "--no-video", *setup["args"])
-    proc = subprocess.Popen(
-        cmd,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        env=os.environ | {"PYTHONUNBUFFERED": "1"},
-    )
-    progress = out / "P1" / "state" / "progress.json"
-    deadline = time.monotonic() + 300
-    while time.monotonic() < deadline and proc.poll() is None:
-        if progress.is_file() and json.loads(progress.read_text())["done"] >= 2:
-            break
-        time.sleep(0.05)
-    assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
-    proc.send_signal(signal.SIGKILL)  # no chance to clean up: mid-dialogue, mid-write
-    proc.wait()
-    done = json.loads(progress.read_text())["done"]
+    done = kill_after(cmd, out / "P1" / "state" / "progress.json", 2)
     assert 2 <= done < 6
     assert main(["replay", "--out", str(out), "--resume", "--workers", "1", "--no-video",
                  *setup["args"]]) == 0  # fmt: skip

@@ -34,3 +34,27 @@ def tiny_args(root: Path, cache: Path) -> list[str]:
         "--participants", "2", *TINY_MODEL_OPTIONS,
         "--updates-per-dialogue", "10", "--annotators", "4", "--quiet",
     ]  # fmt: skip
+
+
+def kill_after(cmd: list[str], progress: Path, done: int) -> int:
+    """Run the replay ``cmd`` in a process of its own, SIGKILL it (no chance to clean up:
+    mid-dialogue, mid-write) once ``progress`` says ``done`` dialogues are saved; return how
+    many were saved when it died."""
+    import json
+    import os
+    import signal
+    import subprocess
+    import time
+
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            env=os.environ | {"PYTHONUNBUFFERED": "1"})  # fmt: skip
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and proc.poll() is None:
+        if progress.is_file() and json.loads(progress.read_text())["done"] >= done:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    saved: int = json.loads(progress.read_text())["done"]
+    return saved
