@@ -33,6 +33,8 @@ from tests.tiny_replay import kill_after, write_story
 
 CENTRED_WITHIN_FRAMES = 20
 """docs/eyes.md: a participant seated 15 degrees off-centre is centred within 20 frames."""
+FOLLOWED_WITHIN_DEG = 3.5
+"""docs/eyes.md: a participant who moves 0.1 m stays within 3.5 degrees of the centre."""
 
 
 def _clip_frames(seconds: float = 2.0) -> tuple[list[np.ndarray], np.ndarray]:
@@ -143,6 +145,20 @@ def test_a_participant_seated_15_degrees_off_centre_is_centred(
         np.testing.assert_array_equal(again.pan, sight.pan)
         np.testing.assert_array_equal(again.boxes, sight.boxes)
         np.testing.assert_array_equal(again.encoding.features, sight.encoding.features)
+    finally:
+        eyes.close()
+
+
+def test_the_neck_follows_a_participant_who_moves(clip: Path, perception: Perception) -> None:
+    """A participant swaying 0.1 m about their seat: the neck turns with them and the face
+    stays within :data:`FOLLOWED_WITHIN_DEG` of the image's centre once found."""
+    eyes = EyeSensing(perception, SensingConfig(sensing="eyes", sway_m=0.1, resolution=(1280, 720)))
+    try:
+        sight = eyes.perceive(clip)
+        assert sight.faces_found == len(sight.pan)
+        errors = [math.hypot(*eyes.tracker.error_deg(box_of(b))) for b in sight.boxes]  # type: ignore[arg-type]
+        assert max(errors[CENTRED_WITHIN_FRAMES:]) < FOLLOWED_WITHIN_DEG
+        assert np.ptp(np.degrees(sight.pan)) > 3.0  # it moved to follow, not only to find
     finally:
         eyes.close()
 
