@@ -12,7 +12,8 @@ both sensings kept (``*_same_windows``), with ``direct``'s on the same windows b
 It then runs a one-participant default replay with each sensing and reports their realtime
 factors (dialogue seconds over processing seconds) and their ratio, measured in this process
 one after the other, and what a whole 1920x1080 view and the stand-in's region alone take to
-render. Prints ONE JSON line.
+render (and a whole view with the floor's old 1 cm rendering grid beside its 0.5 m one).
+Prints ONE JSON line.
 
     .venv/bin/python benchmarks/bench_eyes.py [--out /tmp/bench_eyes] [--clips 72] [--no-replay]
 """
@@ -189,12 +190,41 @@ def _render_costs(repeats: int = 30) -> dict[str, Any]:
             view.frame()
         region = (time.perf_counter() - t) / repeats
         rw, rh = view.bounds[2:] if view.bounds else (0, 0)
+    grid = {f"floor_grid_{g:g}m_ms": _floor_grid_ms(g, repeats) for g in (0.01, 0.5)}
     return {
         "whole_ms": round(1000 * whole, 2),
         "region_ms": round(1000 * region, 2),
         "region": [rw, rh],
         "whole_to_region": round(whole / region, 2),
+        **grid,
     }
+
+
+def _floor_grid_ms(grid_m: float, repeats: int) -> float:
+    """Milliseconds of a whole 1920x1080 eye view (plain ``mujoco.Renderer``) with the floor
+    plane's rendering grid at ``grid_m`` (the scene's is 0.5 m; it was 0.01 m)."""
+    import mujoco
+
+    from nicosim import paths
+    from nicosim.head import PARTICIPANT_GROUP
+
+    spec = mujoco.MjSpec.from_file(str(paths.scene_xml()))
+    spec.geom("room_floor").size[2] = grid_m
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    option = mujoco.MjvOption()
+    option.geomgroup[PARTICIPANT_GROUP] = 1
+    w, h = EYE_RESOLUTION
+    model.vis.global_.offwidth, model.vis.global_.offheight = w, h
+    with mujoco.Renderer(model, h, w) as renderer:
+        renderer.update_scene(data, "left_eye", scene_option=option)
+        renderer.render()
+        t = time.perf_counter()
+        for _ in range(repeats):
+            renderer.update_scene(data, "left_eye", scene_option=option)
+            renderer.render()
+        return round(1000 * (time.perf_counter() - t) / repeats, 2)
 
 
 def _replay(out: Path, sensing: str) -> dict[str, Any]:
