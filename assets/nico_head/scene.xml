@@ -56,7 +56,7 @@
     <!-- The lab in front of NICO (what the eye cameras see); nothing here collides. -->
     <body name="room">
       <!-- A plane's third size is its rendering grid: 0.5 m, not 1 cm (220,000 quads that
-           took three quarters of the eye view's render time on a software rasteriser). -->
+           took nearly half the eye view's render time on a software rasteriser). -->
       <geom name="room_floor" type="plane" size="2.2 2.5 0.5" pos="2.0 0 -0.62" material="room_floor" contype="0" conaffinity="0"/>
       <geom name="room_ceiling" type="box" size="2.2 2.5 0.02" pos="2.0 0 1.98" material="room_wall" contype="0" conaffinity="0"/>
       <geom name="room_wall_far" type="box" size="0.02 2.5 1.3" pos="4.2 0 0.68" material="room_wall" contype="0" conaffinity="0"/>
