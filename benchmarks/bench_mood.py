@@ -18,6 +18,10 @@ Keys:
         lower with ``history`` than with ``none``.
     outlier_linger: per reading, per seed, the outlier emotion's summed share over the four
         dialogues after the outlier (how long it stays: lower returns sooner).
+    linger_below: per seed, the fraction of participant-stories whose own summed share after
+        the outlier is lower with ``history`` than with ``none``.
+    after_outlier: per reading, the outlier emotion's share of the mood at the outlier and at
+        each dialogue after it, the mean over seeds, participants and both stories.
     dialogues_to_return: per reading, per seed, the mean number of dialogues after the
         outlier until its emotion holds under 0.1 of the mood.
     update_ms_median, update_ms_p95: one ``IntrinsicEmotions.interact`` (memory and mood, 50
@@ -54,7 +58,14 @@ from nicosim.replay.run import synthetic_recordings
 from nicosim.replay.story import builtin_story
 from nicosim.replay.users import default_participants
 
-READINGS = ("history", "literal", "none")
+READINGS: dict[str, dict[str, str]] = {
+    "history": {},  # the full condition: the model's own
+    "history-nodes": {"dominance": "nodes"},  # the same, dominance from the node fractions
+    "literal": {"modulation": "literal", "dominance": "nodes"},
+    "none": {"modulation": "none"},
+}
+"""Each reading's ``IntrinsicConfig`` fields (the ``literal`` condition is the paper's sentence
+read literally: copies of this dialogue's winners, dominance from the memory affect vector)."""
 OUTLIER_AT = 5
 
 
@@ -94,11 +105,14 @@ def main() -> None:
     linger: dict[str, dict[int, float]] = {r: {} for r in READINGS}
     back: dict[str, dict[int, float]] = {r: {} for r in READINGS}
     below: dict[int, float] = {}
+    linger_below: dict[int, float] = {}
+    curves: dict[str, list[np.ndarray]] = {r: [] for r in READINGS}
     times: list[float] = []
     for seed in seeds:
         at: dict[str, list[float]] = {r: [] for r in READINGS}
+        lings: dict[str, list[float]] = {r: [] for r in READINGS}
         for reading in READINGS:
-            cfg = IntrinsicConfig(mood=default_mood_config(args.retention), modulation=reading)
+            cfg = IntrinsicConfig(mood=default_mood_config(args.retention), **READINGS[reading])  # type: ignore[arg-type]
             ling, ret = [], []
             for k, (who, dialogues) in enumerate(feats[seed]):
                 emotion = EMOTIONS.index(who.split(":")[1])
@@ -112,11 +126,14 @@ def main() -> None:
                 after = np.array(moods[OUTLIER_AT:])
                 at[reading].append(moods[OUTLIER_AT])
                 ling.append(float(after[1:].sum()))
+                curves[reading].append(after)
                 ret.append(int((after < 0.1).argmax()) if (after < 0.1).any() else len(after))
             share[reading][seed] = round(float(np.mean(at[reading])), 4)
             linger[reading][seed] = round(float(np.mean(ling)), 4)
+            lings[reading] = ling
             back[reading][seed] = round(float(np.mean(ret)), 2)
         below[seed] = round(float(np.mean(np.less(at["history"], at["none"]))), 3)
+        linger_below[seed] = round(float(np.mean(np.less(lings["history"], lings["none"]))), 3)
     full_below = {s: share["history"][s] < share["none"][s] for s in seeds}
     print(
         json.dumps(
@@ -128,7 +145,11 @@ def main() -> None:
                 "full_below_no_memory_every_seed": all(full_below.values()),
                 "participants_below": below,
                 "outlier_linger": linger,
+                "linger_below": linger_below,
                 "dialogues_to_return": back,
+                "after_outlier": {
+                    r: [round(float(v), 4) for v in np.mean(c, axis=0)] for r, c in curves.items()
+                },
                 "update_ms_median": round(1000 * float(np.median(times)), 2),
                 "update_ms_p95": round(1000 * float(np.percentile(times, 95)), 2),
             }

@@ -186,9 +186,24 @@ def test_affect_vector_is_the_fraction_of_nodes_per_label(trained: GWR) -> None:
     assert vector.sum() == pytest.approx(1.0)
 
 
+def test_label_mass_counts_how_often_a_label_came_and_the_affect_vector_does_not() -> None:
+    """Two clusters of the same size, one shown five times as often: as many nodes each (the
+    affect vector), five times the histogram mass (the label mass)."""
+    rng = np.random.default_rng(0)
+    centres = np.eye(8)[:2] * 3.0
+    clusters = [c + 0.3 * rng.standard_normal((30, 8)) for c in centres]
+    x = np.concatenate([np.tile(clusters[0], (5, 1)), clusters[1]])
+    labels = np.array([0] * 150 + [1] * 30)
+    net = GWR(8, GWRConfig(num_labels=2, label_decrement=0.0), seed=0).fit(x, labels, epochs=5)
+    vector, mass = net.affect_vector(), net.label_mass()
+    assert abs(vector[0] - vector[1]) < 0.25, vector
+    np.testing.assert_allclose(mass, [5 / 6, 1 / 6], atol=0.01)  # less what removed nodes held
+
+
 def test_empty_or_unlabelled_network_has_a_zero_affect_vector() -> None:
     net = GWR(8)
     np.testing.assert_array_equal(net.affect_vector(), np.zeros(5))
+    np.testing.assert_array_equal(net.label_mass(), np.zeros(5))
     rng = np.random.default_rng(0)
     net.fit(rng.standard_normal((40, 8)), epochs=2)
     np.testing.assert_array_equal(net.affect_vector(), np.zeros(5))

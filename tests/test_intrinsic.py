@@ -181,12 +181,18 @@ def test_the_memory_lowers_an_outlier_dialogue(
     outliers: dict[str, np.ndarray], story: str, outlier: int
 ) -> None:
     """With the memory (a positive user's sad dialogue, or its mirror), the mood holds less of
-    the outlier's emotion at the outlier than without it, and lets go of it no later: in both
-    it is gone when its nodes have won in none of the last ``MOOD_RETENTION`` dialogues."""
+    the outlier's emotion at the outlier than without it, and returns sooner: less of it in the
+    dialogues after (summed, over the users), and gone no later: in both it is gone when its
+    nodes have won in none of the last ``MOOD_RETENTION`` dialogues."""
     full, plain = outliers[f"{story}-history"], outliers[f"{story}-none"]
     at_full, at_plain = full[:, OUTLIER_AT, outlier], plain[:, OUTLIER_AT, outlier]
     assert (at_plain > 0.2).all(), at_plain  # without the memory, the outlier shows
     assert (at_full < at_plain).all(), (at_full, at_plain)
+    # The memory still remembers the user's own valence after the outlier (its experience, not
+    # its node fractions, which one outlier dialogue evens out), so it keeps enforcing it.
+    after = slice(OUTLIER_AT + 1, None)
+    linger_full, linger_plain = full[:, after, outlier].sum(1), plain[:, after, outlier].sum(1)
+    assert linger_full.mean() < linger_plain.mean(), (linger_full, linger_plain)
 
     def returns(moods: np.ndarray) -> np.ndarray:
         """Dialogues after the outlier until its emotion holds under 0.1 of the mood."""
@@ -213,6 +219,25 @@ def test_the_previous_dialogue_keeps_a_share_that_decays(
         assert (np.diff(happy) <= 1e-9).all(), happy  # it only decays
         assert happy[-1] <= happy[0] / 2, happy
         assert moods[3].max() <= 0.9  # the switch makes a mixed mood
+
+
+def test_the_memory_counts_how_often_the_user_showed_an_emotion(
+    features: Features, perception: PerceptionMemory
+) -> None:
+    """After five happy dialogues and one sad one the memory's experience is five sixths happy,
+    and it still dominates; the node fractions (the memory affect vector) give the one sad
+    dialogue more than its sixth, since it grew its own region of nodes."""
+    for user in USERS:
+        me = IntrinsicEmotions(perception, IntrinsicConfig(), seed=user)
+        rng = np.random.default_rng(100 + user)
+        for e in [HAPPY] * 5 + [SAD]:
+            me.interact(features.windows([e] * 12, user, rng))
+        experience, nodes = me.memory.experience(), me.memory.affect_vector()
+        assert experience[HAPPY] == pytest.approx(5 / 6, abs=0.05), experience
+        assert nodes[SAD] > experience[SAD] + 0.1, (nodes, experience)
+        assert dominant_valence(experience, IntrinsicConfig().dominance_margin) == 1
+        nxt = features.windows([HAPPY] * 12, user, rng)
+        assert me.mood_input(nxt)[2] == 1  # so the next dialogue is still enforced
 
 
 # ---------------------------------------------------------------- one user, step by step
@@ -324,6 +349,8 @@ def test_bad_configs() -> None:
         IntrinsicConfig(modulation="copy")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=r"IntrinsicConfig.dominance_margin = 2"):
         IntrinsicConfig(dominance_margin=2)
+    with pytest.raises(ValueError, match=r"IntrinsicConfig.dominance = 'votes': expected one"):
+        IntrinsicConfig(dominance="votes")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=r"PerceptionConfig.winners = 0"):
         PerceptionConfig(winners=0)
     with pytest.raises(ValueError, match=r"memory labels\[0\] = 5"):
@@ -333,14 +360,16 @@ def test_bad_configs() -> None:
 def test_a_state_saved_before_the_evolving_mood_is_refused_by_name(
     features: Features, perception: PerceptionMemory, tmp_path: Path
 ) -> None:
-    """Version 1 (the mood aged per presentation, no modulation reading) is not resumed."""
+    """Version 1 (the mood aged per presentation, no modulation reading) and version 2 (the
+    memory dominated by its node fractions, no ``dominance``) are not resumed."""
     me = IntrinsicEmotions(perception, seed=1)
     me.interact(features.windows(HAPPY_DIALOGUE, 0, np.random.default_rng(0)))
     me.save(tmp_path / "user.npz")
     arrays = load_npz(tmp_path / "user.npz", IntrinsicEmotions.FORMAT, IntrinsicEmotions.VERSION)
-    save_npz(tmp_path / "old.npz", IntrinsicEmotions.FORMAT, 1, arrays)
-    with pytest.raises(SaveFileError, match=r"old\.npz: nicosim\.intrinsic version 1, this code"):
-        IntrinsicEmotions.load(tmp_path / "old.npz", perception)
+    for old in (1, 2):
+        save_npz(tmp_path / "old.npz", IntrinsicEmotions.FORMAT, old, arrays)
+        with pytest.raises(SaveFileError, match=rf"old\.npz: nicosim\.intrinsic version {old}, "):
+            IntrinsicEmotions.load(tmp_path / "old.npz", perception)
 
 
 def test_mood_input_is_what_the_next_interaction_trains_the_mood_on(

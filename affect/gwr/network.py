@@ -214,3 +214,16 @@ class GWR(GWRState):
         counts = np.bincount(labels[labels >= 0], minlength=self.config.num_labels)
         total = counts.sum()
         return counts / total if total else np.zeros(self.config.num_labels)
+
+    def label_mass(self) -> np.ndarray:
+        """Each label's share of the mass in all the nodes' histograms, shape ``(num_labels,)``.
+
+        A node's histogram gains ``label_increment`` for the label of every sample it wins (and
+        loses ``label_decrement`` for the others), so this counts how often each label was
+        presented, where :meth:`affect_vector` counts how much of the input space each covers:
+        a label shown five times as often over the same region has about five times the mass,
+        but no more nodes. All zero for a network without labelled nodes.
+        """
+        mass = self._hist[: self._n].sum(axis=0)
+        total = float(mass.sum())
+        return mass / total if total > 0.0 else np.zeros(self.config.num_labels)

@@ -4,12 +4,13 @@ Data flow for one interaction (the 0.5 s windows of a 5-6 s dialogue):
 
 1. :class:`PerceptionMemory` (the Perception GWR, trained once on 300-d MCCNN features) gives the
    two best-matching units of each window: their prototypes and their emotion labels.
-2. :func:`modulate` reads the user's memory affect vector as it was before this dialogue: if it
-   is dominated by one valence, that valence's winners are given ``copies`` times and (the
-   ``history`` reading) the prototypes the memory recalls of it (:func:`recall`) join them. The
-   :class:`Mood` trains on the result (50 epochs); it ages once per dialogue and keeps a node
-   for :data:`MOOD_RETENTION` dialogues after it last won, so it evolves over the interaction.
-   Its *mood affect vector* (the fraction of its nodes per emotion) is the robot's state.
+2. :func:`modulate` reads the user's memory as it was before this dialogue (by default its
+   experience: how often the user showed each emotion). If one valence dominates it, that
+   valence's winners are given ``copies`` times and (the ``history`` reading) the prototypes
+   the memory recalls of it (:func:`recall`) join them. The :class:`Mood` trains on the
+   result (50 epochs); it ages once per dialogue and keeps a node for :data:`MOOD_RETENTION`
+   dialogues after it last won, so it evolves over the interaction. Its *mood affect vector*
+   (the fraction of its nodes per emotion) is the robot's state.
 3. The user's :class:`AffectiveMemory` trains on the winners (50 epochs, maximum age 30). Its
    *memory affect vector* is the fraction of its nodes per emotion.
 
@@ -33,18 +34,22 @@ from affect.intrinsic.mood import (
 )
 from affect.intrinsic.perception import PerceptionConfig, PerceptionMemory, Winners, emotion_labels
 from affect.intrinsic.user import (
+    DOMINANCES,
     MODULATIONS,
     AffectState,
+    Dominance,
     IntrinsicConfig,
     IntrinsicEmotions,
     Modulation,
 )
 
 __all__ = [
+    "DOMINANCES",
     "MODULATIONS",
     "MOOD_RETENTION",
     "AffectState",
     "AffectiveMemory",
+    "Dominance",
     "IntrinsicConfig",
     "IntrinsicEmotions",
     "Modulation",

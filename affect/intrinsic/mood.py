@@ -9,8 +9,10 @@ follows and where it had to choose, is ``docs/affect.md``. In short:
   edges. So a new dialogue adds its nodes beside those of the last few and the mood *shifts*
   rather than being replaced; an emotion the user stopped showing fades as the following
   dialogues add their own nodes and is gone :data:`MOOD_RETENTION` dialogues after it last won.
-* **The memory modulates the mood with the user's history.** The memory's affect vector as it
-  stood *before* the dialogue (the user's previous behaviour) decides the dominant valence.
+* **The memory modulates the mood with the user's history.** The memory as it stood *before*
+  the dialogue (the user's previous behaviour) decides the dominant valence: by default its
+  experience (:meth:`AffectiveMemory.experience`: how often the user showed each emotion),
+  or its affect vector (the fraction of its nodes per emotion, ``dominance='nodes'``).
   The ``history`` reading (the default) gives the mood, besides this dialogue's winners, each
   winner of that valence ``copies`` times (the paper's literal sentence) and the perception
   prototypes that the memory's nodes of that valence recall (:func:`recall`), ``copies``
@@ -22,11 +24,14 @@ follows and where it had to choose, is ``docs/affect.md``. In short:
 A GWR's node count follows the geometry of its input, not how often each input comes: copies
 of a prototype the mood already holds change its fractions little. The modulation reaches
 the mood through the recalled prototypes the mood does not hold (a history older than the
-mood's retention, or a behaviour this dialogue lacks).
+mood's retention, or a behaviour this dialogue lacks). The same holds of the memory: one
+sad dialogue grows about as many memory nodes as five happy ones over the same faces, so the
+memory's node fractions lose their dominance to a single outlier, while its experience (the
+nodes' label histograms, which count their wins) still holds five happy dialogues to one.
 
 Valence comes from :data:`affect.emotions.VALENCE` (anger, sadness -1; happiness +1; surprise,
-neutral 0). "Dominated" means the fraction of memory nodes of one valence exceeds that of the
-opposite valence by at least ``dominance_margin``; surprise and neutral nodes count for neither.
+neutral 0). "Dominated" means the share of one valence exceeds that of the opposite valence by
+at least ``dominance_margin``; surprise and neutral count for neither.
 """
 
 from __future__ import annotations
@@ -194,6 +199,13 @@ class AffectiveMemory:
     def affect_vector(self) -> np.ndarray:
         """Fraction of the memory's nodes per emotion (all zero before the first interaction)."""
         return self.gwr.affect_vector()
+
+    def experience(self) -> np.ndarray:
+        """How often the user showed each emotion, as the memory learnt it: each emotion's
+        share of its nodes' label histograms (:meth:`affect.gwr.GWR.label_mass`; all zero
+        before the first interaction). Unlike :meth:`affect_vector`, five happy dialogues
+        outweigh one sad one even when the sad one grew as many nodes."""
+        return self.gwr.label_mass()
 
 
 class Mood:

@@ -2,7 +2,7 @@
 
 :class:`IntrinsicEmotions` takes one interaction (the windows of a 5-6 s dialogue), updates the
 user's affective memory and then the mood (see :mod:`affect.intrinsic`), and saves and resumes
-the whole per-user state (format ``nicosim.intrinsic``, version 2: the config, the interaction
+the whole per-user state (format ``nicosim.intrinsic``, version 3: the config, the interaction
 count, the perception network's fingerprint and each network's arrays under ``memory.`` and
 ``mood.``), so an interrupted session resumes where it stopped.
 """
@@ -35,11 +35,22 @@ from affect.intrinsic.perception import (
 )
 from affect.io import SaveFileError, load_npz, save_npz
 
-__all__ = ["MODULATIONS", "AffectState", "IntrinsicConfig", "IntrinsicEmotions", "Modulation"]
+__all__ = [
+    "DOMINANCES",
+    "MODULATIONS",
+    "AffectState",
+    "Dominance",
+    "IntrinsicConfig",
+    "IntrinsicEmotions",
+    "Modulation",
+]
 
 Modulation = Literal["history", "literal", "none"]
 """How the affective memory modulates the mood (:attr:`IntrinsicConfig.modulation`)."""
 MODULATIONS: Final[tuple[Modulation, ...]] = get_args(Modulation)
+Dominance = Literal["experience", "nodes"]
+"""What of the memory decides its dominant valence (:attr:`IntrinsicConfig.dominance`)."""
+DOMINANCES: Final[tuple[Dominance, ...]] = get_args(Dominance)
 
 
 @dataclass(frozen=True)
@@ -61,8 +72,14 @@ class IntrinsicConfig:
     winners; ``none`` gives the mood each winner once."""
     copies: int = 3
     """Presentations of each prototype the memory enforces."""
+    dominance: Dominance = "experience"
+    """What of the memory says which valence dominates it: ``experience`` (the default) weighs
+    each node by how often it won, so it counts how often the user showed each emotion
+    (:meth:`~affect.intrinsic.mood.AffectiveMemory.experience`); ``nodes`` is the memory
+    affect vector, the fraction of its nodes per emotion (the paper's sentence read
+    literally), which counts how much of the perception space each emotion covers."""
     dominance_margin: float = 0.1
-    """Lead one valence's node fraction needs over the other's to dominate the memory."""
+    """Lead one valence's share needs over the other's to dominate the memory."""
 
     def __post_init__(self) -> None:
         check_emotion_gwr(self.memory, "IntrinsicConfig.memory")
@@ -74,6 +91,11 @@ class IntrinsicConfig:
             raise ValueError(
                 f"IntrinsicConfig.modulation = {self.modulation!r}: expected one of "
                 f"{', '.join(MODULATIONS)}"
+            )
+        if self.dominance not in DOMINANCES:
+            raise ValueError(
+                f"IntrinsicConfig.dominance = {self.dominance!r}: expected one of "
+                f"{', '.join(DOMINANCES)}"
             )
         if not 0.0 <= self.dominance_margin <= 1.0:
             raise ValueError(
@@ -104,7 +126,7 @@ class IntrinsicEmotions:
     """
 
     FORMAT = "nicosim.intrinsic"
-    VERSION = 2  # 2: the mood ages per interaction; the config's modulation
+    VERSION = 3  # 2: the mood ages per interaction; the modulation. 3: the memory's experience
 
     def __init__(
         self,
@@ -156,7 +178,8 @@ class IntrinsicEmotions:
         cfg = self.config
         # The memory as it was before this dialogue (the user's previous behaviour) modulates
         # it: a dialogue unlike the user's history cannot outvote that history by itself.
-        before = self.memory.affect_vector()
+        memory = self.memory
+        before = memory.experience() if cfg.dominance == "experience" else memory.affect_vector()
         valence = 0 if cfg.modulation == "none" else dominant_valence(before, cfg.dominance_margin)
         if cfg.modulation != "history" or not valence:
             return valence, None

@@ -6,8 +6,9 @@ away, so a study can ask whether it matters (:mod:`nicosim.population`):
 * ``full``: the mood modulated by the affective memory (the history reading,
   ``IntrinsicConfig(modulation="history")``: see :mod:`affect.intrinsic`), the actor learning
   online from the participant's ratings (exploration noise in the training story);
-* ``literal``: as ``full``, with the paper's literal reading of the modulation (only this
-  dialogue's winners of the memory's dominant valence are enforced: ``modulation="literal"``);
+* ``literal``: as ``full``, with the paper's sentences read literally: the memory affect vector
+  (its node fractions) says which valence dominates, and only this dialogue's winners of that
+  valence are enforced (``modulation="literal", dominance="nodes"``);
 * ``no-memory``: the same, but the mood without the memory's modulation (each winner is given
   to the mood once, whatever valence dominates the memory: ``modulation="none"``);
 * ``mimicry``: no memory or mood: NICO shows the preset face of the emotion it perceives most
@@ -37,7 +38,7 @@ import numpy as np
 import numpy.typing as npt
 
 if TYPE_CHECKING:
-    from affect.intrinsic import AffectState, IntrinsicConfig, Modulation
+    from affect.intrinsic import AffectState, Dominance, IntrinsicConfig, Modulation
     from affect.perception.encoder import Encoding
 
 __all__ = [
@@ -149,7 +150,10 @@ class Behaviour:
     """Where the face comes from."""
     modulation: Modulation
     """How the memory modulates the mood (:attr:`affect.intrinsic.IntrinsicConfig.modulation`)."""
-    learns: bool
+    dominance: Dominance = "experience"
+    """What says which valence dominates the memory
+    (:attr:`affect.intrinsic.IntrinsicConfig.dominance`)."""
+    learns: bool = True
     """The actor learns online from the ratings (and explores in the training story)."""
     feels: bool = True
     """NICO has a memory and a mood (False: the dialogue's perceived distribution instead)."""
@@ -157,17 +161,19 @@ class Behaviour:
     def intrinsic(self) -> IntrinsicConfig | None:
         """The memory's and the mood's settings (None: the model's own).
 
-        ``history`` is the model's own; ``literal`` and ``none`` the other readings.
+        ``history`` with ``experience`` is the model's own; the others are other readings.
         """
         from affect.intrinsic import IntrinsicConfig
 
-        return None if self.modulation == "history" else IntrinsicConfig(modulation=self.modulation)
+        if self.modulation == "history" and self.dominance == "experience":
+            return None
+        return IntrinsicConfig(modulation=self.modulation, dominance=self.dominance)
 
 
 BEHAVIOURS: Final[dict[Condition, Behaviour]] = {
     "full": Behaviour(ActorFace(), modulation="history", learns=True),
     "no-memory": Behaviour(ActorFace(), modulation="none", learns=True),
-    "literal": Behaviour(ActorFace(), modulation="literal", learns=True),
+    "literal": Behaviour(ActorFace(), modulation="literal", dominance="nodes", learns=True),
     "mimicry": Behaviour(MimicFace(), modulation="none", learns=False, feels=False),
     "pretrained": Behaviour(ActorFace(), modulation="history", learns=False),
     "random": Behaviour(RandomFace(), modulation="history", learns=False),
