@@ -1,20 +1,30 @@
-"""How far online learning moves the pre-trained actor, from how many ratings; one JSON line.
+"""How online learning moves the pre-trained actor, and what it does for appropriateness; one
+JSON line.
 
-The ratings are a finished replay's (``--replay OUT``, its participant ``--participant``): the
-training dialogues' moods, faces and rewards, in order. For each number of ratings and of
-updates per rating, a fresh copy of the pre-trained actor (the replay's models cache) takes
-the first ratings into its online buffer and the updates that follow each (as
-``nicosim.replay.rating.learn`` does, the updates after the last rating included); the figure
-is the RMS difference of the 16 parameters between its faces and the pre-trained actor's for
-the participant's evaluation moods.
+The moods are a finished replay's (``--replay OUT``) or a study's runs (``--replay STUDY
+--condition full``): each participant's training and evaluation dialogues, in order, as its
+``log.jsonl`` holds them. Two measurements, both on a fresh copy of the pre-trained actor (the
+replay's models cache):
 
-Keys:
-    shift: ``{"R ratings, U updates": RMS}`` for R in ``--ratings`` and U in ``--updates``.
-    evaluation_moods: how many moods the shift is measured on.
-    agent: the pre-trained checkpoint.
+* ``shift``: participant ``--participant``'s logged ratings (moods, faces, rewards), the first R
+  of them into the online buffer with U updates after each, as the learner before rehearsal did
+  (the ratings alone); the figure is the RMS difference of the 16 parameters between its faces
+  and the pre-trained actor's for the participant's evaluation moods.
+* ``learners``: for every participant, the training story's learning loop run again on its
+  moods (``nicosim.replay.rating.learn``: the actor's face with exploration, the participant's
+  scripted rating of it for the portrayed emotion, the updates), once per learner: ``ratings
+  alone`` (``Learner(rehearsal=0)``) and ``rehearsal`` (the default ``Learner()``). Per learner:
+  the evaluation dialogues' appropriateness with the pre-trained actor and after learning
+  (the oracle's judgement of each face for the dialogue's portrayed emotion, as the replay
+  rates it), the paired difference with its 95 % interval over participants, the faces' shift,
+  and the critic's correlation with the scripted reward on 400 plausible moods and noisy
+  pre-trained faces (the pre-trained critic's, for reference).
 
-Usage: ``python benchmarks/bench_learner.py --replay out [--participant P1]
-[--ratings 1,3,21] [--updates 1,5,50]``.
+Keys: ``shift``, ``evaluation_moods``, ``learners``, ``critic_correlation_pretrained``,
+``participants``, ``agent``.
+
+Usage: ``python benchmarks/bench_learner.py --replay out [--participant P1] [--ratings 1,3,21]
+[--updates 1,5,50]`` (a study: ``--replay study --condition full``).
 """
 
 from __future__ import annotations
@@ -22,30 +32,27 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from affect.expression.appropriateness import AppropriatenessOracle
 from affect.expression.ddpg import DDPG
+from affect.expression.moods import plausible_moods
+from affect.expression.rehearsal import Rehearsal
 from affect.expression.replay_buffer import ReplayBuffer
-from nicosim.replay.config import Learner, read_settings
+from affect.expression.rewards import SymmetryReward
+from nicosim.replay.config import Learner, ReplayConfig, read_settings
 from nicosim.replay.log import LOG_JSONL, read_log
 from nicosim.replay.models import ensure_models
 from nicosim.replay.plan import plan_replay
+from nicosim.replay.rating import learn
+from nicosim.replay.record import Face, Felt
+
+LEARNERS = {"ratings alone": Learner(rehearsal=0), "rehearsal": Learner()}
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--replay", type=Path, required=True, help="a finished replay's folder")
-    p.add_argument("--participant", default="P1")
-    p.add_argument("--ratings", default="1,3,21", help="comma-separated rating counts")
-    p.add_argument("--updates", default="1,5,50", help="comma-separated updates per rating")
-    args = p.parse_args()
-    config = read_settings(args.replay)
-    if config is None:
-        raise SystemExit(f"{args.replay}: no replay settings (settings.json) there")
-    plan = plan_replay(config)
-    agent_path = ensure_models(plan.cache, plan.models, progress=False).agent
-    rows = read_log(args.replay / args.participant / LOG_JSONL)
+def _shift(agent_path: Path, rows: list[dict[str, Any]], args: argparse.Namespace) -> dict:
     rated = [
         (r, float(reward))
         for r in rows
@@ -64,7 +71,108 @@ def main() -> None:
                     agent.update(buffer.sample(batch, agent.sample_rng))
             rms = float(np.sqrt(np.mean((agent.act_batch(moods) - before) ** 2)))
             shift[f"{n} ratings, {updates} updates"] = round(rms, 4)
-    print(json.dumps({"shift": shift, "evaluation_moods": len(moods), "agent": str(agent_path)}))
+    return {"shift": shift, "evaluation_moods": len(moods)}
+
+
+def _critic_correlation(agent: DDPG, probe: tuple[np.ndarray, np.ndarray, np.ndarray]) -> float:
+    moods, faces, reward = probe
+    return float(np.corrcoef(agent.q_values(moods, faces).ravel(), reward)[0, 1])
+
+
+def _relearn(
+    agent_path: Path,
+    rows: list[dict[str, Any]],
+    learner: Learner,
+    oracle: AppropriatenessOracle,
+    seed: int,
+    probe: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> tuple[float, float, float, float]:
+    """(appropriateness before, after, faces' RMS shift, critic correlation) for one
+    participant's stories with ``learner``."""
+    agent, pretrained = DDPG.load(agent_path), DDPG.load(agent_path)
+    rehearsal = (
+        Rehearsal.of(pretrained, learner.rehearsal, np.random.default_rng(seed))
+        if learner.rehearsal
+        else None
+    )
+    buffer = ReplayBuffer(learner.buffer_size)
+    ok = [r for r in rows if r.get("status") == "ok"]
+    for r in (r for r in ok if r["phase"] == "training"):
+        mood = np.asarray(r["mood"], np.float32)
+        code = agent.act(mood, explore=True)
+        reward = oracle.judge(r["portrayed"], code)[1]
+        felt = Felt(tuple(r["memory"]), tuple(mood.tolist()), int(r["valence"]))
+        face = Face(tuple(code.tolist()), "")
+        learn(agent, buffer, learner, felt, face, reward, rehearsal)
+    ev = [r for r in ok if r["phase"] == "evaluation"]
+    moods = np.array([r["mood"] for r in ev], np.float32)
+    after, before = agent.act_batch(moods), pretrained.act_batch(moods)
+
+    def appropriate(codes: np.ndarray) -> float:
+        return float(
+            np.mean([oracle.judge(r["portrayed"], c)[0] for r, c in zip(ev, codes, strict=True)])
+        )
+
+    shift = float(np.sqrt(np.mean((after - before) ** 2)))
+    return appropriate(before), appropriate(after), shift, _critic_correlation(agent, probe)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument(
+        "--replay", type=Path, required=True, help="a finished replay's (or study's) folder"
+    )
+    p.add_argument("--condition", help="a study's condition whose runs give the moods")
+    p.add_argument("--participant", default="P1", help="whose ratings the shift table replays")
+    p.add_argument("--ratings", default="1,3,21", help="comma-separated rating counts")
+    p.add_argument("--updates", default="1,5,50", help="comma-separated updates per rating")
+    args = p.parse_args()
+    if args.condition:
+        folders = sorted(
+            f for f in (args.replay / "runs" / args.condition).glob("seed-*") if f.is_dir()
+        )
+    else:
+        folders = [args.replay]
+    if args.condition:  # a study's runs share the design's replay settings
+        doc = json.loads((args.replay / "study.json").read_text(encoding="utf-8"))
+        config = ReplayConfig.from_json(doc["replay"], f"{args.replay}/study.json")
+    else:
+        config = read_settings(args.replay)
+    if config is None or not folders:
+        raise SystemExit(f"{args.replay}: no replay settings (settings.json) or runs there")
+    plan = plan_replay(config)
+    agent_path = ensure_models(plan.cache, plan.models, progress=False).agent
+    logs = sorted(f for folder in folders for f in folder.glob(f"P*/{LOG_JSONL}"))
+    out: dict[str, Any] = _shift(
+        agent_path, read_log(folders[0] / args.participant / LOG_JSONL), args
+    )
+    rng = np.random.default_rng(5)
+    moods = plausible_moods(400, rng).astype(np.float32)
+    pretrained = DDPG.load(agent_path)
+    noise = 0.3 * rng.standard_normal((400, 16))
+    faces = np.clip(pretrained.act_batch(moods) + noise, -1, 1).astype(np.float32)
+    probe = (moods, faces, SymmetryReward().batch(moods, faces))
+    out["critic_correlation_pretrained"] = round(_critic_correlation(pretrained, probe), 3)
+    out["learners"] = {}
+    for name, learner in LEARNERS.items():
+        res = np.array(
+            [
+                _relearn(agent_path, read_log(f), learner, plan.oracle, k, probe)
+                for k, f in enumerate(logs)
+            ]
+        )
+        diff = res[:, 1] - res[:, 0]
+        half = 1.96 * float(diff.std(ddof=1)) / np.sqrt(len(diff))
+        out["learners"][name] = {
+            "pretrained": round(float(res[:, 0].mean()), 4),
+            "after": round(float(res[:, 1].mean()), 4),
+            "difference": round(float(diff.mean()), 4),
+            "interval": [round(float(diff.mean()) - half, 4), round(float(diff.mean()) + half, 4)],
+            "shift": round(float(res[:, 2].mean()), 4),
+            "critic_correlation": round(float(res[:, 3].mean()), 3),
+        }
+    out |= {"participants": len(logs), "agent": str(agent_path)}
+    print(json.dumps(out))
 
 
 if __name__ == "__main__":

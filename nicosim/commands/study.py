@@ -76,6 +76,11 @@ def register(subparsers: Any) -> None:
                    help="DDPG updates after each rated training dialogue")  # fmt: skip
     g.add_argument("--batch-size", type=int, metavar="N",
                    help="DDPG batch size of the online updates")  # fmt: skip
+    g.add_argument("--rehearsal", type=int, metavar="N",
+                   help="transitions of the pre-training's kind replayed beside the ratings "
+                   "(0: the ratings alone)")  # fmt: skip
+    g.add_argument("--rated-fraction", type=float, metavar="F",
+                   help="share of each online minibatch drawn from the ratings")  # fmt: skip
     g.add_argument("--annotators", type=int, metavar="N",
                    help="simulated annotators who rate each evaluation dialogue")  # fmt: skip
     g.add_argument("--model-seed", type=int, metavar="S",
@@ -137,6 +142,8 @@ def study_command(args: argparse.Namespace) -> int:
         "seeds": args.seeds,
         "updates_per_dialogue": args.updates_per_dialogue,
         "batch_size": args.batch_size,
+        "rehearsal": args.rehearsal,
+        "rated_fraction": args.rated_fraction,
         "annotators": args.annotators,
         "training_story": str(args.training_story.resolve()) if args.training_story else None,
         "evaluation_story": str(args.evaluation_story.resolve()) if args.evaluation_story else None,

@@ -9,6 +9,8 @@ A study file is TOML (every key optional; the defaults are those of :class:`Stud
     annotators = 10
     updates_per_dialogue = 50
     batch_size = 32
+    rehearsal = 500         # transitions replayed beside the ratings (0: the ratings alone)
+    rated_fraction = 0.5
     video = false
     training_story = "my_training.toml"     # relative to the study file; default built-in
     evaluation_story = "my_evaluation.toml"
@@ -124,7 +126,7 @@ class StudyConfig:
 
 
 _REPLAY_KEYS = ("participants", "annotators", "video", "training_story", "evaluation_story")
-_LEARNER_KEYS = ("updates_per_dialogue", "batch_size")
+_LEARNER_KEYS = ("updates_per_dialogue", "batch_size", "rehearsal", "rated_fraction")
 _TOP = {"format", "conditions", "seeds", "population", "models", "sensing", *_REPLAY_KEYS,
         *_LEARNER_KEYS}  # fmt: skip
 

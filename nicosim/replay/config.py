@@ -62,6 +62,19 @@ class Learner:
     """Minibatch size (drawn with replacement from the participant's buffer)."""
     buffer_size: int = 1000
     """Capacity of the participant's online buffer."""
+    rehearsal: int = 500
+    """Transitions of the pre-training's kind replayed beside the ratings
+    (:mod:`affect.expression.rehearsal`), so the critic does not forget what pre-training
+    taught it; 0: the ratings alone (the learner before rehearsal)."""
+    rated_fraction: float = 0.5
+    """Share of each minibatch drawn from the participant's ratings (the rest from the
+    rehearsal; ignored without one)."""
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.rated_fraction <= 1.0:
+            raise ValueError(
+                f"learner.rated_fraction = {self.rated_fraction!r}: expected a value in [0, 1]"
+            )
 
 
 @dataclass(frozen=True)
@@ -297,6 +310,20 @@ OPTIONS: Final[tuple[Option, ...]] = (
         "learner.batch_size",
         f"DDPG batch size of the online updates (default {_L.batch_size})",
         least=1,
+    ),
+    Option(
+        "--rehearsal",
+        "learner.rehearsal",
+        "transitions of the pre-training's kind the online updates replay beside the "
+        f"ratings, so the critic keeps what it learnt (default {_L.rehearsal}; 0: none)",
+        least=0,
+    ),
+    Option(
+        "--rated-fraction",
+        "learner.rated_fraction",
+        "share of each online minibatch drawn from the participant's ratings "
+        f"(default {_L.rated_fraction})",
+        float,
     ),
     Option("--annotators", "annotators", "simulated annotators (default 10)", least=1),
     Option(

@@ -24,6 +24,7 @@ import numpy as np
 
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.expression.ddpg import DDPG
+from affect.expression.rehearsal import Rehearsal, mixed_batch
 from affect.expression.replay_buffer import ReplayBuffer
 from nicosim.replay.config import Learner
 from nicosim.replay.log import BLIND_DIR
@@ -149,9 +150,19 @@ def rate(
 
 
 def learn(
-    agent: DDPG, buffer: ReplayBuffer, learner: Learner, felt: Felt, face: Face, reward: float
+    agent: DDPG,
+    buffer: ReplayBuffer,
+    learner: Learner,
+    felt: Felt,
+    face: Face,
+    reward: float,
+    rehearsal: Rehearsal | None = None,
 ) -> None:
-    """One rated training dialogue into the participant's buffer, then the online updates."""
+    """One rated training dialogue into the participant's buffer, then the online updates,
+    each on a minibatch of the ratings and the ``rehearsal`` (:func:`mixed_batch`)."""
     buffer.add(list(felt.mood), np.asarray(face.code, np.float32), reward)
     for _ in range(learner.updates_per_dialogue):
-        agent.update(buffer.sample(learner.batch_size, agent.sample_rng))
+        batch = mixed_batch(
+            buffer, rehearsal, learner.batch_size, learner.rated_fraction, agent.sample_rng
+        )
+        agent.update(batch)

@@ -32,6 +32,7 @@ from affect.empathy import EmpathyChain
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.expression.ddpg import DDPG
 from affect.expression.layout import preset
+from affect.expression.rehearsal import Rehearsal
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.intrinsic import AffectState, IntrinsicEmotions, PerceptionMemory
 from affect.io import save_npz
@@ -73,6 +74,8 @@ from nicosim.replay.users import Recording, Recordings, SyntheticUser
 
 __all__ = ["Learner", "Session"]
 
+_REHEARSAL_STREAM = 0x5E4E  # keys the rehearsal's generator apart from the memory's
+
 
 @dataclass
 class _Models:
@@ -84,6 +87,8 @@ class _Models:
     buffer: ReplayBuffer
     baseline: DDPG
     head: NicoHead
+    rehearsal: Rehearsal | None = None
+    """The pre-training's kind of experience the online updates replay (learning conditions)."""
 
 
 @dataclass
@@ -130,7 +135,8 @@ class Session:
         if self.eyes is not None:
             (self.folder / SIGHTS_DIR).mkdir(exist_ok=True)
         with NicoHead() as head:
-            m = _Models(chain, intrinsic, agent, buffer, DDPG.load(self.pretrained), head)
+            baseline = DDPG.load(self.pretrained)
+            m = _Models(chain, intrinsic, agent, buffer, baseline, head, self._rehearsal(baseline))
             self._warm_up(head, intrinsic)
             for step, (phase, index, dialogue) in enumerate(self.plan()):
                 if step < done:
@@ -157,6 +163,14 @@ class Session:
             np.random.default_rng(seed)
         )
         return 0, intrinsic, agent, ReplayBuffer(self.learner.buffer_size)
+
+    def _rehearsal(self, pretrained: DDPG) -> Rehearsal | None:
+        """The rehearsal of a learning condition: a function of the pre-trained actor and the
+        participant, so a resumed session rebuilds the same one."""
+        if not self.behaviour.learns or not self.learner.rehearsal:
+            return None
+        seed = [self.user.seed, int(self.user.pid.lstrip("P") or 0), _REHEARSAL_STREAM]
+        return Rehearsal.of(pretrained, self.learner.rehearsal, np.random.default_rng(seed))
 
     def _warm_up(self, head: NicoHead, intrinsic: IntrinsicEmotions) -> None:
         """Pay the one-off costs (GL context, compiled GWR kernels) before the first dialogue,
@@ -286,7 +300,7 @@ class Session:
         seconds["reward"] = time.perf_counter() - t
         t = time.perf_counter()
         if self.behaviour.learns and phase == "training" and ratings.reward is not None:
-            learn(m.agent, m.buffer, self.learner, felt, face, ratings.reward)
+            learn(m.agent, m.buffer, self.learner, felt, face, ratings.reward, m.rehearsal)
         seconds["learn"] = time.perf_counter() - t
         perceived = Perceived(len(enc.features), tuple(enc.emotions))
         return DialogueRecord(take, perceived, felt, face, ratings, baseline, seconds, seen)
