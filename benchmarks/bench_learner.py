@@ -13,12 +13,13 @@ replay's models cache):
 * ``learners``: for every participant, the training story's learning loop run again on its
   moods (``nicosim.replay.rating.learn``: the actor's face with exploration, the participant's
   scripted rating of it for the portrayed emotion, the updates), once per learner: ``ratings
-  alone`` (``Learner(rehearsal=0)``) and ``rehearsal`` (the default ``Learner()``). Per learner:
-  the evaluation dialogues' appropriateness with the pre-trained actor and after learning
-  (the oracle's judgement of each face for the dialogue's portrayed emotion, as the replay
-  rates it), the paired difference with its 95 % interval over participants, the faces' shift,
-  and the critic's correlation with the scripted reward on 400 plausible moods and noisy
-  pre-trained faces (the pre-trained critic's, for reference).
+  alone`` (``Learner(rehearsal=False)``) and ``rehearsal`` (the default ``Learner()``: the
+  pre-training's buffer replayed beside the ratings). Per learner: the evaluation dialogues'
+  appropriateness with the pre-trained actor and after learning (the oracle's judgement of
+  each face for the dialogue's portrayed emotion, as the replay rates it), the paired
+  difference with its 95 % interval over participants (normal), the faces' shift, and the
+  critic's correlation with the scripted reward on 400 plausible moods and noisy pre-trained
+  faces (the pre-trained critic's, for reference).
 
 Keys: ``shift``, ``evaluation_moods``, ``learners``, ``critic_correlation_pretrained``,
 ``participants``, ``agent``.
@@ -39,7 +40,7 @@ import numpy as np
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.expression.ddpg import DDPG
 from affect.expression.moods import plausible_moods
-from affect.expression.rehearsal import Rehearsal
+from affect.expression.rehearsal import pretraining_experience
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.expression.rewards import SymmetryReward
 from nicosim.replay.config import Learner, ReplayConfig, read_settings
@@ -49,7 +50,7 @@ from nicosim.replay.plan import plan_replay
 from nicosim.replay.rating import learn
 from nicosim.replay.record import Face, Felt
 
-LEARNERS = {"ratings alone": Learner(rehearsal=0), "rehearsal": Learner()}
+LEARNERS = {"ratings alone": Learner(rehearsal=False), "rehearsal": Learner()}
 
 
 def _shift(agent_path: Path, rows: list[dict[str, Any]], args: argparse.Namespace) -> dict:
@@ -84,17 +85,12 @@ def _relearn(
     rows: list[dict[str, Any]],
     learner: Learner,
     oracle: AppropriatenessOracle,
-    seed: int,
     probe: tuple[np.ndarray, np.ndarray, np.ndarray],
 ) -> tuple[float, float, float, float]:
     """(appropriateness before, after, faces' RMS shift, critic correlation) for one
     participant's stories with ``learner``."""
     agent, pretrained = DDPG.load(agent_path), DDPG.load(agent_path)
-    rehearsal = (
-        Rehearsal.of(pretrained, learner.rehearsal, np.random.default_rng(seed))
-        if learner.rehearsal
-        else None
-    )
+    rehearsal = pretraining_experience(agent_path) if learner.rehearsal else None
     buffer = ReplayBuffer(learner.buffer_size)
     ok = [r for r in rows if r.get("status") == "ok"]
     for r in (r for r in ok if r["phase"] == "training"):
@@ -156,10 +152,7 @@ def main() -> None:
     out["learners"] = {}
     for name, learner in LEARNERS.items():
         res = np.array(
-            [
-                _relearn(agent_path, read_log(f), learner, plan.oracle, k, probe)
-                for k, f in enumerate(logs)
-            ]
+            [_relearn(agent_path, read_log(f), learner, plan.oracle, probe) for f in logs]
         )
         diff = res[:, 1] - res[:, 0]
         half = 1.96 * float(diff.std(ddof=1)) / np.sqrt(len(diff))

@@ -76,9 +76,9 @@ def register(subparsers: Any) -> None:
                    help="DDPG updates after each rated training dialogue")  # fmt: skip
     g.add_argument("--batch-size", type=int, metavar="N",
                    help="DDPG batch size of the online updates")  # fmt: skip
-    g.add_argument("--rehearsal", type=int, metavar="N",
-                   help="transitions of the pre-training's kind replayed beside the ratings "
-                   "(0: the ratings alone)")  # fmt: skip
+    g.add_argument("--no-rehearsal", dest="rehearsal", action="store_const", const=False,
+                   help="learn from the ratings alone, without replaying the pre-training's "
+                   "experience beside them")  # fmt: skip
     g.add_argument("--rated-fraction", type=float, metavar="F",
                    help="share of each online minibatch drawn from the ratings")  # fmt: skip
     g.add_argument("--annotators", type=int, metavar="N",

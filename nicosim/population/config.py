@@ -9,7 +9,7 @@ A study file is TOML (every key optional; the defaults are those of :class:`Stud
     annotators = 10
     updates_per_dialogue = 50
     batch_size = 32
-    rehearsal = 500         # transitions replayed beside the ratings (0: the ratings alone)
+    rehearsal = true        # replay the pre-training's experience beside the ratings
     rated_fraction = 0.5
     video = false
     training_story = "my_training.toml"     # relative to the study file; default built-in

@@ -62,10 +62,10 @@ class Learner:
     """Minibatch size (drawn with replacement from the participant's buffer)."""
     buffer_size: int = 1000
     """Capacity of the participant's online buffer."""
-    rehearsal: int = 500
-    """Transitions of the pre-training's kind replayed beside the ratings
+    rehearsal: bool = True
+    """Replay the pre-training's experience beside the ratings
     (:mod:`affect.expression.rehearsal`), so the critic does not forget what pre-training
-    taught it; 0: the ratings alone (the learner before rehearsal)."""
+    taught it (False: the ratings alone, the learner before rehearsal)."""
     rated_fraction: float = 0.5
     """Share of each minibatch drawn from the participant's ratings (the rest from the
     rehearsal; ignored without one)."""
@@ -312,11 +312,12 @@ OPTIONS: Final[tuple[Option, ...]] = (
         least=1,
     ),
     Option(
-        "--rehearsal",
+        "--no-rehearsal",
         "learner.rehearsal",
-        "transitions of the pre-training's kind the online updates replay beside the "
-        f"ratings, so the critic keeps what it learnt (default {_L.rehearsal}; 0: none)",
-        least=0,
+        "learn from the ratings alone, without replaying the pre-training's experience "
+        "beside them (which keeps the critic from forgetting what it learnt)",
+        None,
+        negated=True,
     ),
     Option(
         "--rated-fraction",

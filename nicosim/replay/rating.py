@@ -24,7 +24,7 @@ import numpy as np
 
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.expression.ddpg import DDPG
-from affect.expression.rehearsal import Rehearsal, mixed_batch
+from affect.expression.rehearsal import mixed_batch
 from affect.expression.replay_buffer import ReplayBuffer
 from nicosim.replay.config import Learner
 from nicosim.replay.log import BLIND_DIR
@@ -156,7 +156,7 @@ def learn(
     felt: Felt,
     face: Face,
     reward: float,
-    rehearsal: Rehearsal | None = None,
+    rehearsal: ReplayBuffer | None = None,
 ) -> None:
     """One rated training dialogue into the participant's buffer, then the online updates,
     each on a minibatch of the ratings and the ``rehearsal`` (:func:`mixed_batch`)."""

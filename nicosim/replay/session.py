@@ -32,7 +32,7 @@ from affect.empathy import EmpathyChain
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.expression.ddpg import DDPG
 from affect.expression.layout import preset
-from affect.expression.rehearsal import Rehearsal
+from affect.expression.rehearsal import pretraining_experience
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.intrinsic import AffectState, IntrinsicEmotions, PerceptionMemory
 from affect.io import save_npz
@@ -74,8 +74,6 @@ from nicosim.replay.users import Recording, Recordings, SyntheticUser
 
 __all__ = ["Learner", "Session"]
 
-_REHEARSAL_STREAM = 0x5E4E  # keys the rehearsal's generator apart from the memory's
-
 
 @dataclass
 class _Models:
@@ -87,8 +85,8 @@ class _Models:
     buffer: ReplayBuffer
     baseline: DDPG
     head: NicoHead
-    rehearsal: Rehearsal | None = None
-    """The pre-training's kind of experience the online updates replay (learning conditions)."""
+    rehearsal: ReplayBuffer | None = None
+    """The pre-training's experience the online updates replay (learning conditions)."""
 
 
 @dataclass
@@ -136,7 +134,7 @@ class Session:
             (self.folder / SIGHTS_DIR).mkdir(exist_ok=True)
         with NicoHead() as head:
             baseline = DDPG.load(self.pretrained)
-            m = _Models(chain, intrinsic, agent, buffer, baseline, head, self._rehearsal(baseline))
+            m = _Models(chain, intrinsic, agent, buffer, baseline, head, self._rehearsal())
             self._warm_up(head, intrinsic)
             for step, (phase, index, dialogue) in enumerate(self.plan()):
                 if step < done:
@@ -164,13 +162,12 @@ class Session:
         )
         return 0, intrinsic, agent, ReplayBuffer(self.learner.buffer_size)
 
-    def _rehearsal(self, pretrained: DDPG) -> Rehearsal | None:
-        """The rehearsal of a learning condition: a function of the pre-trained actor and the
-        participant, so a resumed session rebuilds the same one."""
+    def _rehearsal(self) -> ReplayBuffer | None:
+        """The pre-training's experience a learning condition replays (only read, so a
+        resumed session has the same)."""
         if not self.behaviour.learns or not self.learner.rehearsal:
             return None
-        seed = [self.user.seed, int(self.user.pid.lstrip("P") or 0), _REHEARSAL_STREAM]
-        return Rehearsal.of(pretrained, self.learner.rehearsal, np.random.default_rng(seed))
+        return pretraining_experience(self.pretrained)
 
     def _warm_up(self, head: NicoHead, intrinsic: IntrinsicEmotions) -> None:
         """Pay the one-off costs (GL context, compiled GWR kernels) before the first dialogue,

@@ -29,6 +29,7 @@ from typing import Any, Final
 import numpy as np
 
 from affect.expression.ddpg import DDPG, DDPGConfig
+from affect.expression.rehearsal import PRETRAINING_BUFFER
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.expression.rewards import RatingStopped, RewardSourceError
 from affect.io import SaveFileError, load_npz, save_npz
@@ -155,7 +156,7 @@ class _Run:
 
     def __init__(self, out: Path) -> None:
         self.out = out
-        self.agent, self.buffer = out / "agent.pt", out / "replay_buffer.npz"
+        self.agent, self.buffer = out / "agent.pt", out / PRETRAINING_BUFFER
         self.progress = out / "progress.npz"
         self.evals: list[tuple[int, float]] = []
 
