@@ -17,12 +17,14 @@ replay's models cache):
   pre-training's buffer replayed beside the ratings). Per learner: the evaluation dialogues'
   appropriateness with the pre-trained actor and after learning (the oracle's judgement of
   each face for the dialogue's portrayed emotion, as the replay rates it), the paired
-  difference with its 95 % interval over participants (normal), the faces' shift, and the
+  difference with its 95 % interval over participant-runs (normal), the faces' shift, and the
   critic's correlation with the scripted reward on 400 plausible moods and noisy pre-trained
   faces (the pre-trained critic's, for reference).
 
-Keys: ``shift``, ``evaluation_moods``, ``learners``, ``critic_correlation_pretrained``,
-``participants``, ``agent``.
+Keys: ``shift``, ``evaluation_moods``, ``learners`` (each with ``by_portrayed``: the
+evaluation dialogues' appropriateness per portrayed emotion, before and after),
+``critic_correlation_pretrained``, ``runs`` (participant-runs: a study's participants times its
+seeds; the interval treats each as one), ``agent``.
 
 Usage: ``python benchmarks/bench_learner.py --replay out [--participant P1] [--ratings 1,3,21]
 [--updates 1,5,50]`` (a study: ``--replay study --condition full``).
@@ -32,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -53,7 +56,7 @@ from nicosim.replay.record import Face, Felt
 LEARNERS = {"ratings alone": Learner(rehearsal=False), "rehearsal": Learner()}
 
 
-def _shift(agent_path: Path, rows: list[dict[str, Any]], args: argparse.Namespace) -> dict:
+def _shift(agent_path: Path, rows: Sequence[Mapping[str, Any]], args: argparse.Namespace) -> dict:
     rated = [
         (r, float(reward))
         for r in rows
@@ -82,13 +85,14 @@ def _critic_correlation(agent: DDPG, probe: tuple[np.ndarray, np.ndarray, np.nda
 
 def _relearn(
     agent_path: Path,
-    rows: list[dict[str, Any]],
+    rows: Sequence[Mapping[str, Any]],
     learner: Learner,
     oracle: AppropriatenessOracle,
     probe: tuple[np.ndarray, np.ndarray, np.ndarray],
-) -> tuple[float, float, float, float]:
-    """(appropriateness before, after, faces' RMS shift, critic correlation) for one
-    participant's stories with ``learner``."""
+) -> tuple[float, float, float, float, dict[str, list[tuple[bool, bool]]]]:
+    """(appropriateness before, after, faces' RMS shift, critic correlation, and per portrayed
+    emotion each evaluation dialogue's (before, after) judgement) for one participant's stories
+    with ``learner``."""
     agent, pretrained = DDPG.load(agent_path), DDPG.load(agent_path)
     rehearsal = pretraining_experience(agent_path) if learner.rehearsal else None
     buffer = ReplayBuffer(learner.buffer_size)
@@ -104,13 +108,17 @@ def _relearn(
     moods = np.array([r["mood"] for r in ev], np.float32)
     after, before = agent.act_batch(moods), pretrained.act_batch(moods)
 
-    def appropriate(codes: np.ndarray) -> float:
-        return float(
-            np.mean([oracle.judge(r["portrayed"], c)[0] for r, c in zip(ev, codes, strict=True)])
-        )
-
+    judged = [
+        (r["portrayed"], oracle.judge(r["portrayed"], b)[0], oracle.judge(r["portrayed"], a)[0])
+        for r, b, a in zip(ev, before, after, strict=True)
+    ]
+    by: dict[str, list[tuple[bool, bool]]] = {}
+    for emotion, was, now in judged:
+        by.setdefault(emotion, []).append((was, now))
     shift = float(np.sqrt(np.mean((after - before) ** 2)))
-    return appropriate(before), appropriate(after), shift, _critic_correlation(agent, probe)
+    was_ok = float(np.mean([j[1] for j in judged]))
+    now_ok = float(np.mean([j[2] for j in judged]))
+    return was_ok, now_ok, shift, _critic_correlation(agent, probe), by
 
 
 def main() -> None:
@@ -129,6 +137,7 @@ def main() -> None:
         )
     else:
         folders = [args.replay]
+    config: ReplayConfig | None
     if args.condition:  # a study's runs share the design's replay settings
         doc = json.loads((args.replay / "study.json").read_text(encoding="utf-8"))
         config = ReplayConfig.from_json(doc["replay"], f"{args.replay}/study.json")
@@ -151,9 +160,12 @@ def main() -> None:
     out["critic_correlation_pretrained"] = round(_critic_correlation(pretrained, probe), 3)
     out["learners"] = {}
     for name, learner in LEARNERS.items():
-        res = np.array(
-            [_relearn(agent_path, read_log(f), learner, plan.oracle, probe) for f in logs]
-        )
+        got = [_relearn(agent_path, read_log(f), learner, plan.oracle, probe) for f in logs]
+        res = np.array([g[:4] for g in got])
+        pooled: dict[str, list[tuple[bool, bool]]] = {}
+        for g in got:
+            for emotion, pairs in g[4].items():
+                pooled.setdefault(emotion, []).extend(pairs)
         diff = res[:, 1] - res[:, 0]
         half = 1.96 * float(diff.std(ddof=1)) / np.sqrt(len(diff))
         out["learners"][name] = {
@@ -163,8 +175,16 @@ def main() -> None:
             "interval": [round(float(diff.mean()) - half, 4), round(float(diff.mean()) + half, 4)],
             "shift": round(float(res[:, 2].mean()), 4),
             "critic_correlation": round(float(res[:, 3].mean()), 3),
+            "by_portrayed": {
+                e: {
+                    "dialogues": len(v),
+                    "pretrained": round(float(np.mean([x[0] for x in v])), 3),
+                    "after": round(float(np.mean([x[1] for x in v])), 3),
+                }
+                for e, v in sorted(pooled.items())
+            },
         }
-    out |= {"participants": len(logs), "agent": str(agent_path)}
+    out |= {"runs": len(logs), "agent": str(agent_path)}
     print(json.dumps(out))
 
 
