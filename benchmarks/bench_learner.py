@@ -21,10 +21,12 @@ replay's models cache):
   critic's correlation with the scripted reward on 400 plausible moods and noisy pre-trained
   faces (the pre-trained critic's, for reference).
 
-Keys: ``shift``, ``evaluation_moods``, ``learners`` (each with ``by_portrayed``: the
-evaluation dialogues' appropriateness per portrayed emotion, before and after),
-``critic_correlation_pretrained``, ``runs`` (participant-runs: a study's participants times its
-seeds; the interval treats each as one), ``agent``.
+Keys: ``shift``, ``evaluation_moods``; ``reach`` (how near each evaluation mood comes to the
+nearest mood its participant's ratings were given for, L1 over the five fractions, beside the
+same distance to the next participant's evaluation moods); ``learners`` (each with
+``by_portrayed``: the evaluation dialogues' appropriateness per portrayed emotion, before and
+after); ``critic_correlation_pretrained``; ``runs`` (participant-runs: a study's participants
+times its seeds; the interval treats each as one); ``agent``.
 
 Usage: ``python benchmarks/bench_learner.py --replay out [--participant P1] [--ratings 1,3,21]
 [--updates 1,5,50]`` (a study: ``--replay study --condition full``).
@@ -33,6 +35,7 @@ Usage: ``python benchmarks/bench_learner.py --replay out [--participant P1] [--r
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -76,6 +79,28 @@ def _shift(agent_path: Path, rows: Sequence[Mapping[str, Any]], args: argparse.N
             rms = float(np.sqrt(np.mean((agent.act_batch(moods) - before) ** 2)))
             shift[f"{n} ratings, {updates} updates"] = round(rms, 4)
     return {"shift": shift, "evaluation_moods": len(moods)}
+
+
+def _reach(runs: Sequence[Sequence[Mapping[str, Any]]]) -> dict[str, float]:
+    """How near the rated moods come to the evaluated ones: each evaluation mood's L1 distance
+    to the nearest of its participant's rated training moods (mean and 90th percentile), and
+    the same distance between two participants' evaluation moods for scale (0 to 2)."""
+    near, across = [], []
+    evaluated = []
+    for rows in runs:
+        ok = [r for r in rows if r.get("status") == "ok"]
+        train = np.array([r["mood"] for r in ok if r["phase"] == "training"])
+        ev = np.array([r["mood"] for r in ok if r["phase"] == "evaluation"])
+        if len(train) and len(ev):
+            near.extend(np.abs(ev[:, None, :] - train[None, :, :]).sum(axis=2).min(axis=1))
+            evaluated.append(ev)
+    for a, b in itertools.pairwise(evaluated):
+        across.extend(np.abs(a[:, None, :] - b[None, :, :]).sum(axis=2).min(axis=1))
+    return {
+        "nearest_rated_l1_mean": round(float(np.mean(near)), 3),
+        "nearest_rated_l1_p90": round(float(np.percentile(near, 90)), 3),
+        "nearest_other_participant_l1_mean": round(float(np.mean(across)), 3),
+    }
 
 
 def _critic_correlation(agent: DDPG, probe: tuple[np.ndarray, np.ndarray, np.ndarray]) -> float:
@@ -158,6 +183,7 @@ def main() -> None:
     faces = np.clip(pretrained.act_batch(moods) + noise, -1, 1).astype(np.float32)
     probe = (moods, faces, SymmetryReward().batch(moods, faces))
     out["critic_correlation_pretrained"] = round(_critic_correlation(pretrained, probe), 3)
+    out["reach"] = _reach([read_log(f) for f in logs])
     out["learners"] = {}
     for name, learner in LEARNERS.items():
         got = [_relearn(agent_path, read_log(f), learner, plan.oracle, probe) for f in logs]
