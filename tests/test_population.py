@@ -24,7 +24,7 @@ import pytest
 from nicosim.cli import main
 from nicosim.population.config import StudyError, load_study
 from nicosim.population.population import PopulationConfig, draw_participants
-from nicosim.population.stats import bootstrap_ci, paired_test, power
+from nicosim.population.stats import bootstrap_ci, face_statistics, paired_test, power
 
 TRAIN = [("happiness", "I won the garden prize!"), ("anger", "They cut down my tree!")]
 EVAL = [("sadness", "I miss my grandmother.")]
@@ -246,6 +246,29 @@ def test_separate_scheduler_and_a_killed_worker(tiny: dict[str, Any], dask_clust
     assert _numbers(study) == tiny["local_numbers"]
     log = (tiny["root"] / "scheduler.log").read_text()
     assert re.search(rf"Scheduler at:\s+{re.escape(dask_cluster)}", log)  # bound to loopback
+
+
+def test_face_statistics_say_what_the_faces_read_as_per_portrayed_emotion() -> None:
+    def row(portrayed: str, shown: str, ok: bool, phase: str = "evaluation") -> dict[str, Any]:
+        return {"phase": phase, "portrayed": portrayed, "shown": shown, "participant_rating": ok}
+
+    rows: dict[tuple[str, int, str], list[dict[str, Any]]] = {
+        ("full", 0, "P1"): [
+            row("happiness", "neutral", False),
+            row("happiness", "happiness", True),
+        ],
+        ("full", 1, "P1"): [row("anger", "neutral", True), row("anger", "anger", True, "training")],
+        ("mimicry", 0, "P1"): [row("happiness", "happiness", True)],
+    }
+    got = face_statistics(rows, "full")  # type: ignore[arg-type]
+    assert got == {
+        "anger": {"dialogues": 1, "appropriateness": 1.0, "read_as": {"neutral": 1.0}},
+        "happiness": {
+            "dialogues": 2,
+            "appropriateness": 0.5,
+            "read_as": {"happiness": 0.5, "neutral": 0.5},
+        },
+    }
 
 
 def test_power_says_how_many_participants_an_interval_needs() -> None:

@@ -34,6 +34,7 @@ __all__ = [
     "MEASURES",
     "MOOD_L1",
     "bootstrap_ci",
+    "face_statistics",
     "few_participants",
     "mood_statistics",
     "paired_test",
@@ -210,6 +211,7 @@ def study_statistics(
             curve.append({"mean": _mean(by_pid), "ci95": bootstrap_ci(by_pid, seed=i)})
         entry["learning_curve"] = curve
         entry["mood"] = mood_statistics(rows, cond, reference)
+        entry["faces"] = face_statistics(rows, cond)
         result["conditions"][cond] = entry
     return stored_figures(result)
 
@@ -235,4 +237,31 @@ def mood_statistics(
                 gap = np.abs(np.subtract(r["mood"], other["mood"])).sum()
                 differs.append(bool(gap > MOOD_L1))
     out[f"differs_from_{reference}"] = _mean(differs) if cond != reference else None
+    return out
+
+
+def face_statistics(
+    rows: Mapping[tuple[str, int, str], Sequence[DialogueRow]], cond: str
+) -> dict[str, Any]:
+    """A condition's evaluation faces per portrayed emotion (all its runs' rated dialogues):
+    how many, the participant's appropriateness, and the share of them that read as each
+    emotion (the oracle's reading of the face, ``shown``). Where a condition loses
+    appropriateness, this says for which emotions the user portrayed, and what NICO's faces
+    looked like to the participant instead."""
+    by: dict[str, list[DialogueRow]] = {}
+    for (c, _, _), run in rows.items():
+        if c != cond:
+            continue
+        for r in run:
+            if r["phase"] == "evaluation" and r.get("participant_rating") is not None:
+                by.setdefault(str(r["portrayed"]), []).append(r)
+    out: dict[str, Any] = {}
+    for emotion in sorted(by):
+        rated = by[emotion]
+        shown = [str(r.get("shown")) for r in rated]
+        out[emotion] = {
+            "dialogues": len(rated),
+            "appropriateness": _mean([float(bool(r["participant_rating"])) for r in rated]),
+            "read_as": {e: shown.count(e) / len(shown) for e in sorted(set(shown))},
+        }
     return out
