@@ -150,13 +150,13 @@ class Behaviour:
     """Where the face comes from."""
     modulation: Modulation
     """How the memory modulates the mood (:attr:`affect.intrinsic.IntrinsicConfig.modulation`)."""
-    dominance: Dominance = "experience"
-    """What says which valence dominates the memory
-    (:attr:`affect.intrinsic.IntrinsicConfig.dominance`)."""
-    learns: bool = True
+    learns: bool
     """The actor learns online from the ratings (and explores in the training story)."""
     feels: bool = True
     """NICO has a memory and a mood (False: the dialogue's perceived distribution instead)."""
+    dominance: Dominance = "experience"
+    """What says which valence dominates the memory
+    (:attr:`affect.intrinsic.IntrinsicConfig.dominance`)."""
 
     def intrinsic(self) -> IntrinsicConfig | None:
         """The memory's and the mood's settings (None: the model's own).
