@@ -29,7 +29,7 @@ after); ``critic_correlation_pretrained``; ``runs`` (participant-runs: a study's
 times its seeds; the interval treats each as one); ``agent``.
 
 Usage: ``python benchmarks/bench_learner.py --replay out [--participant P1] [--ratings 1,3,21]
-[--updates 1,5,50]`` (a study: ``--replay study --condition full``).
+[--updates 1,5,50]`` (a study: ``--replay study --condition full [--seeds 0]``).
 """
 
 from __future__ import annotations
@@ -152,6 +152,7 @@ def main() -> None:
         "--replay", type=Path, required=True, help="a finished replay's (or study's) folder"
     )
     p.add_argument("--condition", help="a study's condition whose runs give the moods")
+    p.add_argument("--seeds", help="a study's seeds to take (comma-separated; default all)")
     p.add_argument("--participant", default="P1", help="whose ratings the shift table replays")
     p.add_argument("--ratings", default="1,3,21", help="comma-separated rating counts")
     p.add_argument("--updates", default="1,5,50", help="comma-separated updates per rating")
@@ -160,6 +161,8 @@ def main() -> None:
         folders = sorted(
             f for f in (args.replay / "runs" / args.condition).glob("seed-*") if f.is_dir()
         )
+        if args.seeds:
+            folders = [f for f in folders if f.name.removeprefix("seed-") in args.seeds.split(",")]
     else:
         folders = [args.replay]
     config: ReplayConfig | None
