@@ -422,6 +422,7 @@ def _study_rows(participants: int, seeds: int) -> dict[tuple[str, int, str], lis
                     code = rng.uniform(-1, 1, 16).tolist()
                     run.append({
                         "phase": "training" if step < 3 else "evaluation", "step": step,
+                        "portrayed": ("happiness", "anger", "sadness")[step % 3],
                         "status": "ok", "participant_rating": bool(rng.random() < 0.6),
                         "annotator_mean": float(rng.integers(0, 11)) / 10, "mood": mood,
                         "perceived": ["anger", "happiness"][step % 2 :], "code": code,
