@@ -304,3 +304,4 @@ def test_the_study_page_counts_in_english_and_says_what_was_run_and_what_appropr
     assert "<td>--seed</td>" not in text  # each run's own
     links = re.findall(r'(?:href|src)="([^"#]+)"', text)
     assert links and all((tmp_path / link).is_file() for link in links)
+    assert "faces.png" in links  # appropriateness per portrayed emotion

@@ -8,6 +8,7 @@
 * ``appropriateness.png``: the paper's Fig. 9 per condition, with the intervals as error bars;
 * ``differences.png``: each condition minus ``full``, with intervals (a forest plot);
 * ``kappa.png``: kappa's distribution per condition; ``learning.png``: the learning curves;
+* ``faces.png``: each condition's evaluation appropriateness per portrayed emotion;
 * ``moods-<condition>.png``: the mood over the dialogues of the first participants (seed
   ``seeds[0]``), one grid per condition;
 * ``index.html``: the tables and figures, what "appropriate" means with the preset faces
@@ -85,6 +86,27 @@ def _differences(stats: dict[str, Any], path: Path) -> None:
     ax.set_yticks(ticks, labels, fontsize=8)
     ax.set_xlabel("difference from full (appropriate fraction), 95 % CI")
     ax.set_title("Each condition minus full (the paper's model)", fontsize=10)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def _faces(stats: dict[str, Any], path: Path) -> None:
+    """Each condition's evaluation appropriateness per portrayed emotion (``faces``)."""
+    plt = _pyplot()
+    conds = list(stats["conditions"])
+    emotions = sorted({e for c in conds for e in stats["conditions"][c]["faces"]})
+    fig, ax = plt.subplots(figsize=(1.5 * len(emotions) + 2.5, 3.6))
+    width = 0.8 / max(1, len(conds))
+    for j, c in enumerate(conds):
+        faces = stats["conditions"][c]["faces"]
+        vals = [faces[e]["appropriateness"] if e in faces else np.nan for e in emotions]
+        ax.bar(np.arange(len(emotions)) + (j - (len(conds) - 1) / 2) * width, vals, width,
+               label=c)  # fmt: skip
+    ax.set_xticks(np.arange(len(emotions)), [f"{e} portrayed" for e in emotions], fontsize=8)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("appropriate (fraction)")
+    ax.set_title("Evaluation appropriateness per portrayed emotion (all runs)", fontsize=10)
+    ax.legend(fontsize=7, ncol=min(3, len(conds)))
     fig.tight_layout()
     _save(fig, path)
 
@@ -231,6 +253,7 @@ def write_study_report(out: Path, study: StudyConfig, result: StudyResult) -> Pa
     _fig9(stats, out / "appropriateness.png")
     _kappa(stats, out / "kappa.png")
     _learning(stats, out / "learning.png")
+    _faces(stats, out / "faces.png")
     has_full = "full" in study.conditions and len(study.conditions) > 1
     if has_full:
         _differences(stats, out / "differences.png")
@@ -240,7 +263,8 @@ def write_study_report(out: Path, study: StudyConfig, result: StudyResult) -> Pa
         plot_mood_grid({p: result.rows[(c, seed, p)] for p in pids}, out / f"moods-{c}.png")
 
     figs = ["appropriateness.png"] + (["differences.png"] if has_full else [])
-    figs += ["kappa.png", "learning.png"] + [f"moods-{c}.png" for c in study.conditions]
+    figs += ["faces.png", "kappa.png", "learning.png"]
+    figs += [f"moods-{c}.png" for c in study.conditions]
     page = render(
         "study.html",
         conditions=len(study.conditions),
