@@ -95,7 +95,7 @@ def _faces(stats: dict[str, Any], path: Path) -> None:
     plt = _pyplot()
     conds = list(stats["conditions"])
     emotions = sorted({e for c in conds for e in stats["conditions"][c]["faces"]})
-    fig, ax = plt.subplots(figsize=(1.5 * len(emotions) + 2.5, 3.6))
+    fig, ax = plt.subplots(figsize=(1.5 * len(emotions) + 2.5, 4.0))
     width = 0.8 / max(1, len(conds))
     for j, c in enumerate(conds):
         faces = stats["conditions"][c]["faces"]
@@ -106,7 +106,8 @@ def _faces(stats: dict[str, Any], path: Path) -> None:
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("appropriate (fraction)")
     ax.set_title("Evaluation appropriateness per portrayed emotion (all runs)", fontsize=10)
-    ax.legend(fontsize=7, ncol=min(3, len(conds)))
+    # Below the axes: inside, it would cover the tallest bars.
+    ax.legend(fontsize=7, ncol=len(conds), loc="upper center", bbox_to_anchor=(0.5, -0.12))
     fig.tight_layout()
     _save(fig, path)
 
