@@ -18,6 +18,7 @@ from affect.expression.rehearsal import PRETRAINING_BUFFER, mixed_batch, pretrai
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.expression.rewards import SymmetryReward
 from affect.io import SaveFileError
+from nicosim.errors import InvalidInput
 from nicosim.replay.config import Learner, ReplayConfig
 
 torch.set_num_threads(1)  # tiny networks: threads only add overhead
@@ -65,9 +66,11 @@ def test_the_pre_training_buffer_is_read_from_beside_the_checkpoint(tmp_path: Pa
     np.testing.assert_array_equal(got.moods[: len(got)], saved.moods[:20])
 
 
-def test_the_learner_settings_are_validated_by_name() -> None:
-    with pytest.raises(ValueError, match=r"learner.rated_fraction = 2: expected a value in"):
-        Learner(rated_fraction=2)
+def test_the_learner_settings_are_validated_by_option() -> None:
+    with pytest.raises(InvalidInput, match=r"--rated-fraction must be <= 1, got 2"):
+        ReplayConfig(learner=Learner(rated_fraction=2))
+    with pytest.raises(InvalidInput, match=r"--rated-fraction must be >= 0, got -0.5"):
+        ReplayConfig.from_options({"rated_fraction": -0.5})
     config = ReplayConfig.from_options({"no_rehearsal": True, "rated_fraction": 0.25})
     assert config.learner == Learner(rehearsal=False, rated_fraction=0.25)
 

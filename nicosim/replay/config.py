@@ -70,12 +70,6 @@ class Learner:
     """Share of each minibatch drawn from the participant's ratings (the rest from the
     rehearsal; ignored without one)."""
 
-    def __post_init__(self) -> None:
-        if not 0.0 <= self.rated_fraction <= 1.0:
-            raise ValueError(
-                f"learner.rated_fraction = {self.rated_fraction!r}: expected a value in [0, 1]"
-            )
-
 
 @dataclass(frozen=True)
 class ReplayConfig:
@@ -205,6 +199,8 @@ class Option:
     """A flag that turns the field off (``--no-video``: ``video`` False)."""
     least: int | None = None
     """The smallest value a replay runs with."""
+    most: int | None = None
+    """The largest value a replay runs with (None: no bound here)."""
     overridable: bool = False
     """Another value on resume is no contradiction (it does not change the results)."""
 
@@ -325,6 +321,8 @@ OPTIONS: Final[tuple[Option, ...]] = (
         "share of each online minibatch drawn from the participant's ratings "
         f"(default {_L.rated_fraction})",
         float,
+        least=0,
+        most=1,
     ),
     Option("--annotators", "annotators", "simulated annotators (default 10)", least=1),
     Option(
@@ -506,6 +504,8 @@ def _validate(c: ReplayConfig) -> None:
         _check_type(o, value)
         if o.least is not None and value is not None and value < o.least:
             raise InvalidInput(f"{o.option} must be >= {o.least}, got {value}")
+        if o.most is not None and value is not None and value > o.most:
+            raise InvalidInput(f"{o.option} must be <= {o.most}, got {value}")
     m = c.models
     from nicosim.training.perception import check_synthetic
 
