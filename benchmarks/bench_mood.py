@@ -5,8 +5,9 @@ The participants (``default_participants``, the replay's six profiles) tell the 
 ``outlier-mirror.toml``) for each seed. Their clips are rendered and perceived once (through
 the replay's recordings and a perception cache under ``--cache``); then each participant's
 memory and mood take the dialogues under each reading of the memory's modulation (``history``
-for the ``full`` condition, ``literal``, and ``none`` for ``no-memory``), so the readings are
-compared on exactly the same perception.
+for the ``full`` condition; ``history-nodes``, the same with the dominance read from the
+memory's node fractions; ``literal``; and ``none`` for ``no-memory``: :data:`READINGS`), so
+the readings are compared on exactly the same perception.
 
 Keys:
     seeds: the seeds tried.
