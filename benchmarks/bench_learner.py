@@ -67,15 +67,15 @@ def _shift(agent_path: Path, rows: Sequence[Mapping[str, Any]], args: argparse.N
     ]
     moods = np.array([r["mood"] for r in rows if r["phase"] == "evaluation"], np.float32)
     before = DDPG.load(agent_path).act_batch(moods)
-    batch = Learner().batch_size
     shift: dict[str, float] = {}
     for n in (int(v) for v in args.ratings.split(",")):
         for updates in (int(v) for v in args.updates.split(",")):
-            agent, buffer = DDPG.load(agent_path), ReplayBuffer(Learner().buffer_size)
+            # The replay's own learning step, as the learner before rehearsal ran it.
+            learner = Learner(updates_per_dialogue=updates, rehearsal=False)
+            agent, buffer = DDPG.load(agent_path), ReplayBuffer(learner.buffer_size)
             for r, reward in rated[:n]:
-                buffer.add(r["mood"], np.asarray(r["code"], np.float32), reward)
-                for _ in range(updates):
-                    agent.update(buffer.sample(batch, agent.sample_rng))
+                felt = Felt(tuple(r["memory"]), tuple(r["mood"]), int(r["valence"]))
+                learn(agent, buffer, learner, felt, Face(tuple(r["code"]), ""), reward)
             rms = float(np.sqrt(np.mean((agent.act_batch(moods) - before) ** 2)))
             shift[f"{n} ratings, {updates} updates"] = round(rms, 4)
     return {"shift": shift, "evaluation_moods": len(moods)}
