@@ -4,6 +4,7 @@ participant's ratings, so online learning does not make the critic forget."""
 from __future__ import annotations
 
 import copy
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -64,6 +65,22 @@ def test_the_pre_training_buffer_is_read_from_beside_the_checkpoint(tmp_path: Pa
     saved.save(tmp_path / PRETRAINING_BUFFER)
     got = pretraining_experience(tmp_path / "agent.pt")
     np.testing.assert_array_equal(got.moods[: len(got)], saved.moods[:20])
+
+
+def test_a_model_cache_without_its_pre_training_buffer_is_refused_before_a_replay(
+    tiny_models: Path, tmp_path: Path
+) -> None:
+    """The cache is checked once when the models are loaded, not in each participant's
+    worker at its first rated dialogue."""
+    from nicosim.replay.models import ensure_models
+    from tests.conftest import tiny_models_config
+
+    cache = tmp_path / "cache"
+    shutil.copytree(tiny_models, cache)
+    agent = ensure_models(cache, tiny_models_config(), progress=False).agent
+    (agent.parent / PRETRAINING_BUFFER).unlink()
+    with pytest.raises(SaveFileError, match=r"no pre-training buffer.*delete .* and run again"):
+        ensure_models(cache, tiny_models_config(), progress=False)
 
 
 def test_the_learner_settings_are_validated_by_option() -> None:

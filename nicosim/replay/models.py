@@ -241,11 +241,18 @@ def _check_loadable(mccnn: Path, gwr: Path, agent: Path) -> None:
         SaveFileError: a cached model is corrupt or not one.
     """
     from affect.expression.ddpg import DDPG
+    from affect.expression.rehearsal import pretraining_experience
     from affect.intrinsic import PerceptionMemory
     from affect.io import SaveFileError
     from affect.perception.checkpoint import load_checkpoint
 
-    for path, load in ((mccnn, load_checkpoint), (gwr, PerceptionMemory.load), (agent, DDPG.load)):
+    loaders = (
+        (mccnn, load_checkpoint),
+        (gwr, PerceptionMemory.load),
+        (agent, DDPG.load),
+        (agent, pretraining_experience),  # the online learner rehearses it
+    )
+    for path, load in loaders:
         try:
             load(path)
         except ValueError as exc:  # SaveFileError and the loaders' own checks
