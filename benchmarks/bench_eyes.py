@@ -40,9 +40,9 @@ from affect.data.real_face import astronaut_clip
 from affect.emotions import EMOTIONS, emotion_index
 from affect.perception.encoder import Encoding, Perception
 from affect.perception.faces import NoFaceError
+from nicosim.cache.models import ModelsConfig, default_cache, ensure_models
 from nicosim.eyes.config import EYE_RESOLUTION, SensingConfig
 from nicosim.eyes.sensing import EyeSensing
-from nicosim.replay.models import ModelsConfig, default_cache, ensure_models
 
 DISTANCES = (0.8, 1.2, 2.0)
 RESOLUTIONS = ((640, 480), (1280, 720))

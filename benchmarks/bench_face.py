@@ -44,7 +44,7 @@ from affect.expression.layout import validate_code
 from nicosim.robot import protocol
 from nicosim.robot.emulator import FirmwareEmulator
 from nicosim.robot.face import NicoFace
-from nicosim.robot.panels import DEFAULT_PANELS
+from nicosim.robot.routing import DEFAULT_PANELS
 from nicosim.wavelet import rasterize, rasterize_batch, rasterize_valid
 
 

@@ -19,8 +19,8 @@ Keys:
     load_1min: the machine's 1-minute load average at the end.
 
 The samples are procedural stand-ins for MCCNN features (non-negative, five emotions, eight
-actors, as in tests/test_intrinsic.py). For the epoch timings their noise is 0.22 (not 1.0),
-the spread at which one 2000-sample epoch grows about 600 nodes: the size of the figure
+actors, as in tests/affect/intrinsic/test_intrinsic.py). For the epoch timings their noise is 0.22
+(not 1.0), the spread at which one 2000-sample epoch grows about 600 nodes: the size of the figure
 "<= 50 us per sample at about 600 nodes". The interaction uses the tests' noise of 1.0.
 Each timing is the best of a few repetitions, so a moment of contention on a shared machine
 does not count; all of them follow the warm-up.
@@ -46,7 +46,8 @@ DIM = 300
 
 
 class Features:
-    """Window features of five emotions acted by eight actors (as in tests/test_intrinsic.py)."""
+    """Window features of five emotions acted by eight actors (as in
+    tests/affect/intrinsic/test_intrinsic.py)."""
 
     def __init__(self, seed: int = 0, noise: float = 1.0) -> None:
         self.noise = noise

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import psutil
 
-from nicosim.replay.models import ModelsConfig, ensure_models
+from nicosim.cache.models import ModelsConfig, ensure_models
 
 MODELS = {"actors": 2, "statements": 1, "epochs_vision": 1, "epochs_audio": 1, "epochs_joint": 1,
           "gwr_epochs": 3, "expression_episodes": 40}  # fmt: skip

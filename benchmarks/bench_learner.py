@@ -49,9 +49,9 @@ from affect.expression.moods import plausible_moods
 from affect.expression.rehearsal import pretraining_experience
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.expression.rewards import SymmetryReward
+from nicosim.cache.models import ensure_models
 from nicosim.replay.config import Learner, ReplayConfig, read_settings
 from nicosim.replay.log import LOG_JSONL, read_log
-from nicosim.replay.models import ensure_models
 from nicosim.replay.plan import plan_replay
 from nicosim.replay.rating import learn
 from nicosim.replay.record import Face, Felt

@@ -38,12 +38,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests.live_media's makers
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests.support's makers
 
 import numpy as np
 
-from tests.live_media import speech, write_webm
-from tests.study_server import start_participant_page
+from tests.support import speech, start_participant_page, write_webm
 
 TINY = [
     "--actors", "2", "--statements", "1", "--epochs-vision", "1", "--epochs-audio", "1",

@@ -53,11 +53,11 @@ from affect.intrinsic import (
     default_mood_config,
 )
 from affect.perception.encoder import Perception
-from nicosim.replay.models import ModelsConfig, default_cache, ensure_models
-from nicosim.replay.perception_cache import PerceptionCache
-from nicosim.replay.run import synthetic_recordings
-from nicosim.replay.story import builtin_story
-from nicosim.replay.users import default_participants
+from nicosim.cache.models import ModelsConfig, default_cache, ensure_models
+from nicosim.cache.perception import PerceptionCache
+from nicosim.participants.clips import synthetic_recordings
+from nicosim.participants.profile import default_participants
+from nicosim.participants.story import builtin_story
 
 READINGS: dict[str, dict[str, str]] = {
     "history": {},  # the full condition: the model's own

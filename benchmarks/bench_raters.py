@@ -44,8 +44,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks.loadg
 import numpy as np
 
 from benchmarks.loadgen import Acked, run_raters
-from nicosim.study.study import Study
-from nicosim.study.tokens import token_hash
+from nicosim.web.study import Study
+from nicosim.web.tokens import token_hash
 
 CHROMIUM = "/usr/lib/chromium/chromium"
 CHROMIUM_ARGS = [

@@ -57,11 +57,11 @@ from typing import Any
 
 import numpy as np
 
+from nicosim.cache.models import ensure_models
 from nicosim.cluster import QUIET_LOCAL_CLUSTER, dask_client
-from nicosim.population.config import StudyConfig, load_study
-from nicosim.population.execute import RunSpec, plan_study, run_spec, run_study
-from nicosim.replay.models import ensure_models
-from nicosim.replay.story import builtin_story
+from nicosim.participants.story import builtin_story
+from nicosim.study.config import StudyConfig, load_study
+from nicosim.study.execute import RunSpec, plan_study, run_spec, run_study
 
 TINY_MODELS = {"actors": 2, "statements": 1, "epochs_vision": 1, "epochs_audio": 1,
                "epochs_joint": 1, "gwr_epochs": 3, "expression_episodes": 40}  # fmt: skip

@@ -1,5 +1,6 @@
 """Simulated raters against a running study server, for ``bench_raters.py`` and the load and
-fault tests (``tests/test_study_server.py``); a benchmark's helper, not part of the library.
+fault tests (``tests/nicosim/web/test_study_server.py``); a benchmark's helper, not part of the
+library.
 
 Each rater is an async HTTP client (aiohttp: about a tenth of httpx's processor time per
 request, which matters with the server on the same two cores) with its own connection, as a

@@ -17,7 +17,7 @@ folder whose lock is gone, nor a main process waiting a minute for them. So:
   or the main process's stop event make it stop at the next dialogue boundary, where its
   saved state is complete: :func:`at_boundary` ends the process there (the main process is
   waiting for it), or raises :class:`Stopped` for a signal the main process did not get. A
-  study's Dask tasks check a Dask event at the same boundary (:mod:`nicosim.population.execute`),
+  study's Dask tasks check a Dask event at the same boundary (:mod:`nicosim.study.execute`),
   and Dask ends its worker processes when their parent does.
 """
 

@@ -1,8 +1,8 @@
 """nicosim's HTML pages, rendered from the package's Jinja2 templates (``nicosim/templates/``).
 
-The replay's summary page (:mod:`nicosim.replay.page`), the study's report
-(:mod:`nicosim.population.report`) and the annotation study's admin page
-(:mod:`nicosim.study.app`) are each a template; the code gives it the numbers and the rows,
+The replay's summary page (:mod:`nicosim.replay.output.page`), the study's report
+(:mod:`nicosim.study.report`) and the annotation study's admin page
+(:mod:`nicosim.web.app`) are each a template; the code gives it the numbers and the rows,
 the template says how they look. Every value is escaped (autoescape): a story's text, a
 participant's or an annotator's name and a setting's value are shown as text, never as HTML.
 The templates ship inside the package (the wheel carries ``nicosim/templates/``).

@@ -17,7 +17,7 @@ learnt in the simulator lights the same LEDs on the robot:
 - A viewer sees the mouth and the left brow rotated 180 degrees from their drawn images and the
   right brow as drawn (NICO's ``sim_show_face``); :class:`LedFace` holds those views. For equal
   parameters the two brows are mirror images. How the views become the firmware's bitmaps is
-  :mod:`nicosim.robot.panels`' business.
+  :mod:`nicosim.robot.routing`' business.
 
 Between two consecutive points (one column apart) Bresenham lights a vertical run split
 between the two columns: with ``d = |Y_{c+1} - Y_c|`` it lights ``(d - 1) // 2 + 1`` rows in

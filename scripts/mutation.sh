@@ -30,15 +30,15 @@ children="${MUTATION_CHILDREN:-1}"
 
 # name | module | tests (pytest paths or node ids, space-separated)
 MODULES=(
-    "rewards|affect/expression/rewards.py|tests/test_rewards.py"
-    "appropriateness|affect/expression/appropriateness.py|tests/test_raters.py"
-    "summary|nicosim/replay/summary.py|tests/test_replay_report.py"
-    "wavelet|nicosim/wavelet.py|tests/test_wavelet.py tests/test_rewards.py"
-    "io|affect/io.py|tests/test_atomic_write.py tests/test_affect_errors.py tests/test_render_io.py"
-    "gwr|affect/gwr/network.py|tests/test_gwr.py tests/test_gwr_reference.py tests/test_gwr_errors.py"
-    "kernels|affect/gwr/kernels.py|tests/test_gwr_reference.py tests/test_gwr.py"
+    "rewards|affect/expression/rewards.py|tests/affect/expression/test_rewards.py"
+    "appropriateness|affect/expression/appropriateness.py|tests/nicosim/replay/test_raters.py"
+    "summary|nicosim/replay/output/summary.py|tests/nicosim/replay/test_replay_report.py"
+    "wavelet|nicosim/wavelet.py|tests/nicosim/test_wavelet.py tests/affect/expression/test_rewards.py"
+    "io|affect/io.py|tests/affect/test_atomic_write.py tests/affect/test_affect_errors.py tests/nicosim/test_render_io.py"
+    "gwr|affect/gwr/network.py|tests/affect/gwr/test_gwr.py tests/affect/gwr/test_gwr_reference.py tests/affect/gwr/test_gwr_errors.py"
+    "kernels|affect/gwr/kernels.py|tests/affect/gwr/test_gwr_reference.py tests/affect/gwr/test_gwr.py"
     # The numba-compiled GWR step itself, by scripts/mutation_numba.py (JIT off, plain Python).
-    "kernels-jit|affect/gwr/kernels.py|tests/test_gwr_reference.py tests/test_gwr_errors.py tests/test_gwr.py::test_queries_of_a_small_network_match_brute_force tests/test_gwr.py::test_nodes_without_labels_are_minus_one_and_the_vector_keeps_every_label tests/test_gwr.py::test_no_edge_outlives_max_age tests/test_gwr.py::test_stamp_rebase_keeps_edge_ages tests/test_gwr.py::test_step_clock_rebase_keeps_edge_ages tests/test_gwr.py::test_training_rebases_win_counters_without_changing_anything tests/test_gwr.py::test_node_count_never_exceeds_the_bound"
+    "kernels-jit|affect/gwr/kernels.py|tests/affect/gwr/test_gwr_reference.py tests/affect/gwr/test_gwr_errors.py tests/affect/gwr/test_gwr.py::test_queries_of_a_small_network_match_brute_force tests/affect/gwr/test_gwr.py::test_nodes_without_labels_are_minus_one_and_the_vector_keeps_every_label tests/affect/gwr/test_gwr.py::test_no_edge_outlives_max_age tests/affect/gwr/test_gwr.py::test_stamp_rebase_keeps_edge_ages tests/affect/gwr/test_gwr.py::test_step_clock_rebase_keeps_edge_ages tests/affect/gwr/test_gwr.py::test_training_rebases_win_counters_without_changing_anything tests/affect/gwr/test_gwr.py::test_node_count_never_exceeds_the_bound"
 )
 
 selected=("$@")

@@ -17,7 +17,6 @@ import os
 import shutil
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import pytest
 
@@ -51,7 +50,8 @@ def tiny_models(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
     The settings are those of ``TINY_MODEL_OPTIONS`` (the replay's options that make them).
     """
-    from nicosim.replay.models import ensure_models
+    from nicosim.cache.models import ensure_models
+    from tests.support import tiny_models_config
 
     def build(folder: Path) -> None:
         ensure_models(folder / "cache", tiny_models_config(), progress=False)
@@ -59,18 +59,12 @@ def tiny_models(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return _shared(tmp_path_factory, "tiny-models", build) / "cache"
 
 
-TINY_MODEL_OPTIONS = ["--actors", "2", "--statements", "1", "--epochs-vision", "1",
-                      "--epochs-audio", "1", "--epochs-joint", "1", "--gwr-epochs", "3",
-                      "--expression-episodes", "40"]  # fmt: skip
-"""``nicosim replay`` options whose models are :func:`tiny_models`'s."""
-
-
 @pytest.fixture(scope="session")
 def tiny_replay(tmp_path_factory: pytest.TempPathFactory, tiny_models: Path) -> Path:
-    """A finished tiny replay (``tests/tiny_replay.py``), without videos; read-only. Its cache
+    """A finished tiny replay (``tests.support.tiny_args``), without videos; read-only. Its cache
     (a copy of :func:`tiny_models`, with the participants' recordings) is ``OUT/../cache``."""
     from nicosim.cli import main
-    from tests.tiny_replay import tiny_args
+    from tests.support import tiny_args
 
     def build(root: Path) -> None:
         shutil.copytree(tiny_models, root / "cache")
@@ -84,7 +78,7 @@ def tiny_replay(tmp_path_factory: pytest.TempPathFactory, tiny_models: Path) -> 
 @pytest.fixture(scope="session")
 def tiny_study_source(tiny_replay: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A copy of the tiny replay with its annotators' study made; read-only (copy it)."""
-    from nicosim.study.study import Study
+    from nicosim.web.study import Study
 
     def build(root: Path) -> None:
         shutil.copytree(tiny_replay, root / "out")
@@ -99,18 +93,3 @@ def tiny_study(tiny_study_source: Path, tmp_path: Path) -> Path:
     out = tmp_path / "out"
     shutil.copytree(tiny_study_source, out)
     return out
-
-
-def tiny_models_config() -> Any:
-    """The :class:`~nicosim.replay.models.ModelsConfig` of :func:`tiny_models`."""
-    from nicosim.replay.models import ModelsConfig
-
-    return ModelsConfig(
-        actors=2,
-        statements=1,
-        epochs_vision=1,
-        epochs_audio=1,
-        epochs_joint=1,
-        gwr_epochs=3,
-        expression_episodes=40,
-    )

@@ -4,7 +4,8 @@ The networks are tiny (a few thousand weights, minibatches of 128), so an autogr
 costs more than the arithmetic: recording some forty nodes and running them back takes about
 twice the time of the forward pass. The gradients of these two fixed architectures are short
 enough to write out, with the same kernels autograd would call (``silu_backward``,
-``tanh_backward``, matrix products); ``tests/test_ddpg.py`` checks them against autograd.
+``tanh_backward``, matrix products); ``tests/affect/expression/test_ddpg.py`` checks them against
+autograd.
 
 The losses are the ones :meth:`affect.expression.ddpg.DDPG.update` documents: the critic's mean
 squared error against the target, and the actor's ``-Q(mood, actor(mood))`` through the critic

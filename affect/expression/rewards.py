@@ -39,7 +39,8 @@ A wavelet's score is Lorentzian in the distance of its four parameters from thei
 tolerance, near 0 when the shape is wrong (a U for an arch), with gradients that do not vanish
 far away. The reward is the mean of the four wavelet scores. Uniformly random codes score about
 0.16, the NICO presets at least 0.95 for their own emotion, and a pure face at most 0.75 for
-another pure mood (surprise and happiness share three wavelets); see ``tests/test_rewards.py``.
+another pure mood (surprise and happiness share three wavelets); see
+``tests/affect/expression/test_rewards.py``.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Growing-When-Required network (Marsland, Shapiro and Nehmzow, 2002), trained compiled.
 
 One training step, for an input ``x`` with optional label ``l`` (this is the whole algorithm; the
-plainly written reference in ``tests/test_gwr_reference.py`` follows it line by line):
+plainly written reference in ``tests/affect/gwr/test_gwr_reference.py`` follows it line by line):
 
 1. Find the best and second-best matching nodes ``b`` and ``s`` (Euclidean distance) and the
    activity ``a = exp(-||x - w_b||)``.

@@ -16,8 +16,8 @@ State: the arrays of :class:`affect.gwr.graph.GWRGraph` (see its docstring), pas
 ``g = (W, h, c, adj, stamp, hist)`` (weights with a ``|w|^2`` column, firing counters, win
 counters, adjacency with every node its own neighbour, edge stamps, label histograms) and changed
 in place for the first ``n`` nodes; their length is the capacity, which only the caller grows.
-Node removal follows the reference in ``tests/test_gwr_reference.py``: edges first, then the
-nodes left without edges, highest index first, the last node moving into each one's slot.
+Node removal follows the reference in ``tests/affect/gwr/test_gwr_reference.py``: edges first, then
+the nodes left without edges, highest index first, the last node moving into each one's slot.
 
 Everything compiled is in this one file on purpose: numba's on-disk cache (``cache=True``) is
 keyed on the file that defines a function and misses changes to compiled functions (or
@@ -236,7 +236,9 @@ def train_epoch(
     n: int,
     t: int,
     params: Float64Array,
-) -> tuple[int, int, int]:  # pragma: no cover - compiled; checked by tests/test_gwr_reference.py
+) -> tuple[
+    int, int, int
+]:  # pragma: no cover - compiled; checked by tests/affect/gwr/test_gwr_reference.py
     """Steps 1-4 of :mod:`affect.gwr` on ``x[i]`` for ``i`` in ``order[start:]``.
 
     Args:

@@ -4,7 +4,7 @@ The first run makes the study (``OUT/study/``: a video per evaluation interactio
 attention checks, the database); ``--invite N`` prints N personal links; then the server runs
 until Ctrl-C (on 127.0.0.1 unless ``--host`` says otherwise). When it stops, and with
 ``--report``, the replay's summary (``summary.json``, ``index.html``, Fig. 9) is rewritten with
-the real annotators' results. See :mod:`nicosim.study`.
+the real annotators' results. See :mod:`nicosim.web`.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ examples:
 
 def register(subparsers: Any) -> None:
     """Add ``nicosim annotate``."""
-    from nicosim.study.serve import DEFAULT_PORT
+    from nicosim.web.serve import DEFAULT_PORT
 
     p = subparsers.add_parser(
         "annotate",
@@ -69,8 +69,8 @@ def register(subparsers: Any) -> None:
 
 def annotate_command(args: argparse.Namespace) -> int:
     """Run ``nicosim annotate``."""
-    from nicosim.study.serve import bind, run
-    from nicosim.study.study import Study, StudyConfig
+    from nicosim.web.serve import bind, run
+    from nicosim.web.study import Study, StudyConfig
 
     if args.invite < 0:
         raise InvalidInput(f"--invite: expected a number of annotators >= 0, got {args.invite}")
@@ -95,7 +95,7 @@ def annotate_command(args: argparse.Namespace) -> int:
         study.close()
     if bound is None:
         return 0
-    from nicosim.study.app import annotation_app
+    from nicosim.web.app import annotation_app
 
     print(f"admin (progress, export, the summary page): {admin}", flush=True)
     print(f"serving the study of {args.out} on {bound.url} (Ctrl-C stops)", flush=True)
@@ -105,8 +105,8 @@ def annotate_command(args: argparse.Namespace) -> int:
 
 def _report(out: Path) -> int:
     """Rewrite the replay's summary with the real ratings (if there are any)."""
-    from nicosim.replay.report import refresh_outputs
-    from nicosim.study.results import results_of
+    from nicosim.replay.output.report import refresh_outputs
+    from nicosim.web.results import results_of
 
     if results_of(out) is None:
         print(f"no real ratings yet: the summary of {out} is unchanged", file=sys.stderr)

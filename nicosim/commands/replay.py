@@ -23,7 +23,7 @@ from nicosim.errors import InvalidInput
 if TYPE_CHECKING:
     from nicosim.replay.plan import ReplayPlan
     from nicosim.robot.face import NicoFace
-    from nicosim.study.participant import ParticipantPage
+    from nicosim.web.participant import ParticipantPage
 
 __all__ = ["EXIT_UNFINISHED", "register", "replay_command"]
 
@@ -58,7 +58,7 @@ def register(subparsers: Any) -> None:
     (:data:`nicosim.replay.config.OPTIONS`), each absent unless given (None), so that
     ``--resume`` can tell a given option from a default."""
     from nicosim.replay.config import OPTIONS
-    from nicosim.study.serve import DEFAULT_PORT
+    from nicosim.web.serve import DEFAULT_PORT
 
     p = subparsers.add_parser(
         "replay",
@@ -115,9 +115,9 @@ def replay_command(args: argparse.Namespace) -> int:
     """Run ``nicosim replay``: the config from the options (over the saved one with
     ``--resume``), then :func:`nicosim.replay.run_replay`."""
     from affect.expression.rewards import RatingStopped
+    from nicosim.folders import hold_folder
     from nicosim.replay.api import run_replay
     from nicosim.replay.config import OPTIONS, ReplayConfig, read_settings
-    from nicosim.replay.lock import hold_folder
     from nicosim.replay.log import SETTINGS_JSON
     from nicosim.replay.plan import plan_replay
     from nicosim.replay.run import check_out_folder
@@ -182,7 +182,7 @@ def _participant_page(
     """The participant's page for the web reward (a context manager), else a null one."""
     if plan.config.reward != "web":
         return contextlib.nullcontext(None)
-    from nicosim.study.participant import serve_participant
+    from nicosim.web.participant import serve_participant
 
     @contextlib.contextmanager
     def served() -> Iterator[ParticipantPage]:
@@ -209,7 +209,7 @@ def _robot_face(
             raise InvalidInput("--panels needs --robot-face")
         return contextlib.nullcontext(None)
     from nicosim.robot.face import NicoFace
-    from nicosim.robot.panels import DEFAULT_PANELS, load_panels
+    from nicosim.robot.routing import DEFAULT_PANELS, load_panels
 
     panels = load_panels(args.panels) if args.panels else DEFAULT_PANELS
     face = NicoFace(None if args.robot_face == "auto" else args.robot_face, panels=panels)

@@ -47,7 +47,7 @@ def _side_by_side(face: Any) -> str:
 
 def _act(face: Any, args: argparse.Namespace) -> str:
     """Do what the options ask on ``face`` (a NicoFace); return what to print."""
-    from nicosim.robot.panels import CALIBRATION, calibration_text
+    from nicosim.robot.routing import CALIBRATION, calibration_text
 
     if args.clear:
         face.clear()
@@ -87,7 +87,7 @@ def _serve(emulator: Any) -> int:
 def _face(args: argparse.Namespace) -> int:
     from nicosim.robot.emulator import FirmwareEmulator
     from nicosim.robot.face import NicoFace
-    from nicosim.robot.panels import DEFAULT_PANELS, load_panels
+    from nicosim.robot.routing import DEFAULT_PANELS, load_panels
 
     panels = load_panels(args.panels) if args.panels else DEFAULT_PANELS
     acting = args.clear or args.calibrate or args.code is not None or args.emotion is not None

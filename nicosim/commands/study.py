@@ -1,4 +1,4 @@
-"""``nicosim study``: a population study on Dask (see :mod:`nicosim.population`)."""
+"""``nicosim study``: a population study on Dask (see :mod:`nicosim.study`)."""
 
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ def _seeds(text: str) -> tuple[int, ...]:
 
 def register(subparsers: Any) -> None:
     """Add ``nicosim study``."""
-    from nicosim.replay.models import VISION_CHANNELS
+    from nicosim.cache.models import VISION_CHANNELS
 
     p = subparsers.add_parser(
         "study",
@@ -128,10 +128,10 @@ def study_command(args: argparse.Namespace) -> int:
 
     from affect.io import read_json
     from nicosim.cluster import check_scheduler
-    from nicosim.population.config import StudyConfig, StudyError, load_study, study_from_options
-    from nicosim.population.execute import run_study
-    from nicosim.population.report import conditions_text, write_study_report
-    from nicosim.replay.lock import hold_folder
+    from nicosim.folders import hold_folder
+    from nicosim.study.config import StudyConfig, StudyError, load_study, study_from_options
+    from nicosim.study.execute import run_study
+    from nicosim.study.report import conditions_text, write_study_report
 
     if args.workers < 1:
         raise InvalidInput("--workers must be >= 1")
@@ -181,7 +181,7 @@ def study_command(args: argparse.Namespace) -> int:
         assert isinstance(study, StudyConfig)
         for story in (study.replay.training_story, study.replay.evaluation_story):
             if story is not None:
-                from nicosim.replay.story import load_story
+                from nicosim.participants.story import load_story
 
                 load_story(story)  # a bad story stops here, before the models are built
     except ValueError as exc:

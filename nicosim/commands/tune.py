@@ -40,7 +40,7 @@ def _dataset(args: argparse.Namespace) -> str:
 
 def register(subparsers: Any) -> None:
     """Add ``nicosim tune``."""
-    from nicosim.replay.models import VISION_CHANNELS
+    from nicosim.cache.models import VISION_CHANNELS
     from nicosim.tune.run import TuneConfig
 
     d = TuneConfig()

@@ -7,7 +7,7 @@ the left eye (:mod:`nicosim.eyes.camera`) and hands the image to the unchanged f
 (:func:`affect.perception.clip.decoded_inputs`): the same detector, crops, 12-frame means and
 network as ``direct`` sensing, only the pixels' origin changes. The audio still comes from the
 clip. Every clip starts with the head at rest, so its perception depends only on the clip and
-the scene (and is cached as such, :mod:`nicosim.replay.perception_cache`).
+the scene (and is cached as such, :mod:`nicosim.cache.perception`).
 """
 
 from __future__ import annotations

@@ -6,9 +6,10 @@ The package, in the order a replay uses it:
 * :mod:`~nicosim.replay.config`: what a replay is (:class:`ReplayConfig`, ``settings.json``),
   :mod:`~nicosim.replay.plan`: what follows from it (participants, stories, models);
   :mod:`~nicosim.replay.api`: the one entry point, :func:`run_replay`;
-* :mod:`~nicosim.replay.story`: the stories (TOML), dialogue by dialogue;
-* :mod:`~nicosim.replay.users`: the participants (expressivity profiles) and their recordings;
-* :mod:`~nicosim.replay.models`: the trained models a replay needs, built once and cached;
+* :mod:`~nicosim.participants.story`: the stories (TOML), dialogue by dialogue;
+* :mod:`~nicosim.participants.profile`: the participants (expressivity profiles) and their
+  recordings;
+* :mod:`~nicosim.cache.models`: the trained models a replay needs, built once and cached;
 * :mod:`~nicosim.replay.run`: the replay of every participant, in parallel worker processes;
 * :mod:`~nicosim.replay.conditions`: the conditions, each a strategy (a face policy, ...);
 * :mod:`~nicosim.replay.session`: one participant's dialogues through the whole chain;
@@ -17,9 +18,9 @@ The package, in the order a replay uses it:
 * :mod:`~nicosim.replay.state`: the resumable state on disk; :mod:`~nicosim.replay.record`:
   the record of one dialogue, from its stages; :mod:`~nicosim.replay.log`: its row in
   ``log.jsonl`` and the names of every output file;
-* :mod:`~nicosim.replay.summary`, :mod:`~nicosim.replay.report`,
-  :mod:`~nicosim.replay.figures`, :mod:`~nicosim.replay.panels`, :mod:`~nicosim.replay.video`:
-  the numbers, the page, the figures and the story videos.
+* :mod:`~nicosim.replay.output.summary`, :mod:`~nicosim.replay.output.report`,
+  :mod:`~nicosim.replay.output.figures`, :mod:`~nicosim.replay.output.drawing`,
+  :mod:`~nicosim.replay.output.video`: the numbers, the page, the figures and the story videos.
 
 Lower modules never import higher ones: ``log`` and ``story`` import nothing of the replay;
 ``run`` imports the session, which imports rating, state and the rest; ``report`` and ``api``
@@ -51,7 +52,7 @@ _WHERE = {
 
 def __getattr__(name: str) -> Any:
     # The entry point imports torch and the perception: load it only when it is asked for, so
-    # ``nicosim.replay.story`` or ``.log`` stay light to import.
+    # ``nicosim.participants.story`` or ``.log`` stay light to import.
     if name in _WHERE:
         import importlib
 

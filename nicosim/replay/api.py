@@ -3,7 +3,7 @@
 It checks the config (:func:`~nicosim.replay.plan.plan_replay`), builds or finds the models in
 the cache, replays every participant's stories (:mod:`nicosim.replay.run`, in parallel worker
 processes), saves the config as ``OUT/settings.json`` and writes the figures, ``summary.json``
-and the pages (:mod:`nicosim.replay.report`)::
+and the pages (:mod:`nicosim.replay.output.report`)::
 
     from nicosim.replay import ReplayConfig, run_replay
 
@@ -18,18 +18,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
+from nicosim.cache.models import Models, ensure_models
+from nicosim.cache.perception import ClipEncoder
 from nicosim.display import ExpressionDisplay
+from nicosim.folders import hold_folder
 from nicosim.interrupt import signals_interrupt
+from nicosim.participants.clips import Recordings, synthetic_recordings
 from nicosim.replay.conditions import FacePolicy
 from nicosim.replay.config import ReplayConfig, read_settings, write_settings
-from nicosim.replay.lock import hold_folder
 from nicosim.replay.log import SETTINGS_JSON, DialogueRow
-from nicosim.replay.models import Models, ensure_models
-from nicosim.replay.perception_cache import ClipEncoder
 from nicosim.replay.plan import ReplayPlan, plan_replay
 from nicosim.replay.raters import Rater
-from nicosim.replay.run import Running, check_out_folder, run_participants, synthetic_recordings
-from nicosim.replay.users import Recordings
+from nicosim.replay.run import Running, check_out_folder, run_participants
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -44,7 +44,7 @@ class LiveClips(Recordings, ClipEncoder, Protocol):
 
 
 class LivePage(Protocol):
-    """The live participant's page (:class:`nicosim.study.participant.ParticipantPage`)."""
+    """The live participant's page (:class:`nicosim.web.participant.ParticipantPage`)."""
 
     def recordings(self, perception: Perception) -> LiveClips:
         """The person's recordings, perceived by ``perception`` (the replay's)."""
@@ -124,7 +124,7 @@ def run_replay(
             stopped at a dialogue boundary before the folder's lock was released, and
             ``resume`` continues.
     """
-    from nicosim.replay.report import write_outputs
+    from nicosim.replay.output.report import write_outputs
 
     t0 = time.perf_counter()
     plan = config if isinstance(config, ReplayPlan) else plan_replay(config)

@@ -1,7 +1,7 @@
 """The experimental conditions a replay (or a study) runs NICO under, each a strategy.
 
 ``full`` is the paper's model and the replay's default; the others each take one mechanism
-away, so a study can ask whether it matters (:mod:`nicosim.population`):
+away, so a study can ask whether it matters (:mod:`nicosim.study`):
 
 * ``full``: the mood modulated by the affective memory (the history reading,
   ``IntrinsicConfig(modulation="history")``: see :mod:`affect.intrinsic`), the actor learning

@@ -2,10 +2,10 @@
 
 A replay's every setting lives here, once: the participants and where their clips come from,
 the stories, the condition, who rates, the online learner, the annotators and the models
-(:class:`~nicosim.replay.models.ModelsConfig`). ``OUT/settings.json`` is its serialisation
+(:class:`~nicosim.cache.models.ModelsConfig`). ``OUT/settings.json`` is its serialisation
 (:func:`write_settings`, :func:`read_settings`), so ``nicosim replay --resume`` continues a
 replay with exactly the settings it was started with. A study's run is a
-:class:`ReplayConfig` plus a seed (:mod:`nicosim.population.config`).
+:class:`ReplayConfig` plus a seed (:mod:`nicosim.study.config`).
 
 :data:`OPTIONS` ties each setting to its ``nicosim replay`` option: the command maps the
 options it was given onto fields through it (:meth:`ReplayConfig.from_options`), and the
@@ -25,11 +25,11 @@ from pathlib import Path
 from typing import Any, Final, Literal, get_args
 
 from affect.io import SaveFileError, read_json, write_json
+from nicosim.cache.models import VISION_CHANNELS, ModelsConfig
 from nicosim.errors import InvalidInput
 from nicosim.eyes.config import SENSINGS, SensingConfig, parse_resolution
 from nicosim.replay.conditions import CONDITIONS, Condition, check_condition
 from nicosim.replay.log import SETTINGS_JSON
-from nicosim.replay.models import VISION_CHANNELS, ModelsConfig
 
 __all__ = [
     "DATASETS",
@@ -119,7 +119,7 @@ class ReplayConfig:
     """Where the perception's pixels come from (the clip, or NICO's eye) and where the
     participant sits (:mod:`nicosim.eyes`)."""
     cache: str | None = None
-    """The models cache (None: :func:`~nicosim.replay.models.default_cache`); it does not
+    """The models cache (None: :func:`~nicosim.cache.models.default_cache`); it does not
     change the results, so a resume may give another."""
 
     def __post_init__(self) -> None:

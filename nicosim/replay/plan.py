@@ -13,17 +13,12 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from affect.expression.appropriateness import AppropriatenessOracle
+from nicosim.cache.models import ModelsConfig, default_cache
 from nicosim.errors import InvalidInput
+from nicosim.participants.clips import DatasetRecordings, Recordings
+from nicosim.participants.profile import ExpressivityProfile, SyntheticUser, default_participants
+from nicosim.participants.story import Story, builtin_story, load_story
 from nicosim.replay.config import ReplayConfig
-from nicosim.replay.models import ModelsConfig, default_cache
-from nicosim.replay.story import Story, builtin_story, load_story
-from nicosim.replay.users import (
-    DatasetRecordings,
-    ExpressivityProfile,
-    Recordings,
-    SyntheticUser,
-    default_participants,
-)
 
 __all__ = ["ReplayPlan", "cache_of", "plan_replay"]
 

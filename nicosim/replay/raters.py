@@ -41,7 +41,7 @@ journaled, and they rate the two evaluation faces blind."""
 class Rater(Protocol):
     """Who rates NICO's faces for the participant: their script, a person at the terminal
     (:class:`HumanParticipant`), or a person in the browser
-    (:class:`nicosim.study.participant.WebParticipant`)."""
+    (:class:`nicosim.web.participant.WebParticipant`)."""
 
     @property
     def name(self) -> str:

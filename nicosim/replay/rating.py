@@ -26,13 +26,13 @@ from affect.expression.appropriateness import AppropriatenessOracle
 from affect.expression.ddpg import DDPG
 from affect.expression.rehearsal import mixed_batch
 from affect.expression.replay_buffer import ReplayBuffer
+from nicosim.participants.profile import SyntheticUser
+from nicosim.participants.story import Story
 from nicosim.replay.config import Learner
 from nicosim.replay.log import BLIND_DIR
 from nicosim.replay.raters import PERSONS, AnnotatorPanel, Rater, Rating
 from nicosim.replay.record import Baseline, Face, Felt, Ratings, Take
 from nicosim.replay.state import ParticipantState
-from nicosim.replay.story import Story
-from nicosim.replay.users import SyntheticUser
 
 __all__ = ["Learner", "RatingSession", "learn", "rate"]
 

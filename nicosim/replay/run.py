@@ -6,7 +6,7 @@ story, during which NICO learns online from their ratings, then the 10-dialogue 
 story, rated by them and by ten annotators. Each participant is a :class:`Job`, run in a
 :class:`~nicosim.replay.session.Session`, in parallel worker processes when ``workers`` > 1
 (participants are independent, so the results do not depend on it); a study submits the jobs
-itself (:mod:`nicosim.population.execute`).
+itself (:mod:`nicosim.study.execute`).
 
 ``OUT/`` receives (the names are in :mod:`nicosim.replay.log`), per participant
 ``OUT/<pid>/``: ``log.jsonl`` (every dialogue), ``faces/``
@@ -33,11 +33,13 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
-from affect.data.synthetic import SyntheticConfig
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.intrinsic import IntrinsicEmotions
+from nicosim.cache.models import CACHE_VERSION, Models
+from nicosim.cache.perception import ClipEncoder
 from nicosim.display import ExpressionDisplay
 from nicosim.errors import InvalidInput
+from nicosim.folders import hold_folder
 from nicosim.interrupt import (
     GRACE_S,
     Interrupted,
@@ -46,17 +48,15 @@ from nicosim.interrupt import (
     signals_interrupt,
     worker_started,
 )
+from nicosim.participants.clips import Recordings
+from nicosim.participants.profile import SyntheticUser
+from nicosim.participants.story import Story
 from nicosim.replay.conditions import Behaviour, FacePolicy, behaviour
 from nicosim.replay.config import ReplayConfig
-from nicosim.replay.lock import hold_folder
 from nicosim.replay.log import EYES_MP4, LOG_JSONL, MOOD_PNG, SETTINGS_JSON, VIDEO_MP4, DialogueRow
 from nicosim.replay.mirror import Mirror
-from nicosim.replay.models import CACHE_VERSION, Models, ModelsConfig
-from nicosim.replay.perception_cache import ClipEncoder
 from nicosim.replay.raters import AnnotatorPanel, Rater
 from nicosim.replay.state import ParticipantState
-from nicosim.replay.story import Story
-from nicosim.replay.users import Recordings, SyntheticRecordings, SyntheticUser
 from nicosim.words import counted
 
 if TYPE_CHECKING:
@@ -70,7 +70,6 @@ __all__ = [
     "run_job",
     "run_key",
     "run_participants",
-    "synthetic_recordings",
 ]
 
 
@@ -108,7 +107,7 @@ class Job:
     """Gives the clips' encodings instead of the session's perception (a live participant's
     recordings, perceived as they were uploaded), or None."""
     perception_cache: Path | None = None
-    """A :class:`~nicosim.replay.perception_cache.PerceptionCache` folder shared by runs."""
+    """A :class:`~nicosim.cache.perception.PerceptionCache` folder shared by runs."""
     face: FacePolicy | None = None
     """Where NICO's face comes from instead of the condition's policy, or None."""
     boundary: Callable[[], None] = at_boundary
@@ -170,7 +169,7 @@ def run_job(job: Job) -> list[DialogueRow]:
     import nicosim  # noqa: F401  (chooses the GL back-end before MuJoCo loads)
     from affect.intrinsic import PerceptionMemory
     from affect.media import decoder_threads
-    from nicosim.replay.perception_cache import PerceptionCache
+    from nicosim.cache.perception import PerceptionCache
     from nicosim.replay.session import Session
 
     torch.set_num_threads(1)  # tiny networks; the same result with any number of workers
@@ -229,10 +228,10 @@ def _dialogue_done(job: Job, row: DialogueRow) -> None:
 
 def _figures(job: Job, folder: Path, rows: list[DialogueRow]) -> None:
     """The participant's mood figure and story video (unless up to date)."""
-    from nicosim.replay.figures import plot_mood_evolution
+    from nicosim.replay.output.figures import plot_mood_evolution
 
     log = folder / LOG_JSONL
-    from nicosim.replay.eye_video import write_eye_video
+    from nicosim.replay.output.eye_video import write_eye_video
 
     sensing, video = job.config.sensing, job.config.video
     for path, write in (
@@ -274,7 +273,7 @@ def _perception(path: Path) -> Perception:
 
 
 def _video(rows: list[DialogueRow], path: Path) -> None:
-    from nicosim.replay.video import write_participant_video
+    from nicosim.replay.output.video import write_participant_video
 
     write_participant_video(rows, path, progress=False)
 
@@ -343,7 +342,7 @@ def run_participants(
 ) -> dict[str, list[DialogueRow]]:
     """Replay the stories for every participant of ``plan``; return their rows by id.
 
-    ``out`` is locked for the call (:func:`nicosim.replay.lock.hold_folder`; a caller may
+    ``out`` is locked for the call (:func:`nicosim.folders.hold_folder`; a caller may
     hold it already). SIGTERM, SIGINT or SIGHUP stops it: the workers at their next dialogue
     boundary, then the lock is released and :class:`~nicosim.interrupt.Interrupted` (a
     :class:`KeyboardInterrupt`) is raised (:mod:`nicosim.interrupt`).
@@ -505,14 +504,3 @@ class _BarQueue:
 
     def put(self, row: DialogueRow) -> None:
         self.bar.update(1)
-
-
-def synthetic_recordings(cache: Path, models: ModelsConfig) -> SyntheticRecordings:
-    """The synthetic participants' recordings (the perception's population) in the models
-    cache: ``participants-<key>/``, keyed by the seed, the difficulty, the actors' drawing and
-    the cache version."""
-    key = models.key("seed", "difficulty")
-    return SyntheticRecordings(
-        cache / f"participants-{key}",
-        SyntheticConfig(seed=models.seed, difficulty=models.difficulty),
-    )

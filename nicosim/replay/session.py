@@ -39,8 +39,12 @@ from affect.io import save_npz
 from affect.media import MediaError
 from affect.perception.encoder import Encoding, Perception
 from affect.perception.faces import NoFaceError
+from nicosim.cache.perception import ClipEncoder, PerceptionCache
 from nicosim.eyes.sensing import SIGHT_FORMAT, SIGHT_VERSION, EyeSensing, Sight
 from nicosim.head import NicoHead
+from nicosim.participants.clips import Recording, Recordings
+from nicosim.participants.profile import SyntheticUser
+from nicosim.participants.story import Dialogue, Story
 from nicosim.render import write_png
 from nicosim.replay.conditions import BEHAVIOURS, Behaviour, FaceInput
 from nicosim.replay.config import Learner
@@ -56,7 +60,6 @@ from nicosim.replay.log import (
     write_log,
 )
 from nicosim.replay.mirror import Mirror
-from nicosim.replay.perception_cache import ClipEncoder, PerceptionCache
 from nicosim.replay.raters import AnnotatorPanel, Rater
 from nicosim.replay.rating import learn, rate
 from nicosim.replay.record import (
@@ -69,8 +72,6 @@ from nicosim.replay.record import (
     Take,
 )
 from nicosim.replay.state import ParticipantState
-from nicosim.replay.story import Dialogue, Story
-from nicosim.replay.users import Recording, Recordings, SyntheticUser
 
 __all__ = ["Learner", "Session"]
 

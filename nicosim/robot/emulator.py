@@ -39,7 +39,7 @@ import numpy.typing as npt
 
 from affect.expression.layout import PRESETS
 from nicosim.robot import protocol
-from nicosim.robot.panels import DEFAULT_PANELS, PanelMap
+from nicosim.robot.routing import DEFAULT_PANELS, PanelMap
 from nicosim.wavelet import LedFace, rasterize
 
 __all__ = ["FirmwareEmulator", "PanelUpdate"]

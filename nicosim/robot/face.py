@@ -3,7 +3,7 @@
 ``NicoFace(port).set_expression(code)`` takes the same 16 numbers as
 :meth:`nicosim.head.NicoHead.set_expression` and lights the same LEDs: the code is drawn by
 :mod:`nicosim.wavelet`, the viewer's matrices are routed to the firmware's displays by a
-:class:`~nicosim.robot.panels.PanelMap`, and each display whose bitmap changed gets one ``raw``
+:class:`~nicosim.robot.routing.PanelMap`, and each display whose bitmap changed gets one ``raw``
 command (:mod:`nicosim.robot.protocol`). Every reply is checked byte for byte.
 
 As NICO's own software does, the driver opens the port (exclusively here, so that a second
@@ -35,7 +35,7 @@ from affect.errors import InvalidInput
 from affect.expression.layout import validate_code
 from nicosim.robot import protocol
 from nicosim.robot.errors import FaceConnectionError, FaceReplyError
-from nicosim.robot.panels import DEFAULT_PANELS, PanelMap
+from nicosim.robot.routing import DEFAULT_PANELS, PanelMap
 from nicosim.wavelet import BROW_SHAPE, MOUTH_SHAPE, PANELS, LedFace, rasterize_valid
 
 __all__ = ["MANUFACTURER", "NicoFace", "find_face_ports"]

@@ -1,29 +1,10 @@
-"""Real people rate NICO in a browser: the annotators' study of a finished replay.
+"""Population studies: many simulated participants, seeds and conditions, with intervals.
 
-``nicosim annotate OUT`` serves the evaluation interactions of the replay in ``OUT`` to
-independent annotators (the paper's ten annotators, section III-B), from a study folder
-``OUT/study/``:
-
-- :mod:`nicosim.study.stimuli` cuts one short MP4 per evaluation interaction and actor (the
-  participant's clip, then NICO's response), blind to participant and actor.
-- :mod:`nicosim.study.tokens` makes the personal links and each annotator's trial order.
-- :mod:`nicosim.study.store` keeps trials, annotators and ratings in SQLite (WAL), with one
-  writer thread that commits in groups and acknowledges a rating only once it is on disk.
-- :mod:`nicosim.study.study` is the study folder: made once from the replay, then opened.
-- :mod:`nicosim.study.results` turns the stored ratings into the paper's measures.
-- :mod:`nicosim.study.app` is the web application (Starlette, plain HTML and JS pages),
-  :mod:`nicosim.study.files` the only way it serves files, :mod:`nicosim.study.serve` runs it
-  on uvicorn.
-
-The participant's page of ``nicosim replay --reward web`` is :mod:`nicosim.study.participant`,
-whose rater meets the server at a :mod:`nicosim.study.desk`; a live participant (``--live``)
-adds :mod:`nicosim.study.recording` (one recording's rules and perception),
-:mod:`nicosim.study.recordings` (the session's recordings, from the page's uploads) and
-:mod:`nicosim.study.live` (the upload and preview routes).
-
-Nothing here imports MuJoCo except the stimulus cutter, and only when it runs.
+A study (:class:`~nicosim.study.config.StudyConfig`) is a grid of conditions
+(:mod:`nicosim.replay.conditions`) × participants (drawn from a population:
+:mod:`nicosim.participants.population`) × seeds.
+:func:`~nicosim.study.execute.run_study` runs every replay as one Dask task writing its
+own resumable folder (:mod:`nicosim.study.execute`);
+:func:`~nicosim.study.report.write_study_report` turns them into ``index.html`` and
+``summary.json`` with bootstrap intervals and paired tests (:mod:`nicosim.study.stats`).
 """
-
-from __future__ import annotations
-
-__all__: list[str] = []

@@ -10,5 +10,5 @@
   (:mod:`nicosim.training.expression_outputs`).
 
 ``nicosim train perception|expression`` are thin adapters over these; the story replay's
-model cache (:mod:`nicosim.replay.models`) calls them directly.
+model cache (:mod:`nicosim.cache.models`) calls them directly.
 """

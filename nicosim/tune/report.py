@@ -76,7 +76,7 @@ def _plot(study: Any, cfg: TuneConfig, path: Path) -> None:
     import numpy as np
     from matplotlib.ticker import MaxNLocator, NullFormatter
 
-    from nicosim.replay.figures import _pyplot, _save
+    from nicosim.replay.output.figures import _pyplot, _save
 
     plt = _pyplot()
     rows = [r for r in _rows(study, cfg) if r["value"] is not None]

@@ -32,10 +32,10 @@ from pathlib import Path
 from typing import Any, Final, Literal
 
 from affect.io import make_folder
+from nicosim.cache.models import VISION_CHANNELS
 from nicosim.cluster import dask_client
 from nicosim.errors import InvalidInput, NicosimError
 from nicosim.interrupt import signals_interrupt
-from nicosim.replay.models import VISION_CHANNELS
 from nicosim.tune.space import SPACES, defaults, suggest
 
 __all__ = ["JOURNAL", "TuneConfig", "TuneError", "TuneResult", "open_study", "run_tuning"]

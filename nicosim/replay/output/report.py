@@ -1,0 +1,393 @@
+"""What a finished replay writes across participants: the figures, ``summary.json`` and the
+page a researcher reads first, ``index.html`` (:mod:`nicosim.replay.output.page`; ``index.md`` the
+same in Markdown).
+
+:func:`write_outputs` does it all; :func:`write_summary_page` writes ``OUT/index.md`` with the
+run's provenance, the numbers of :mod:`nicosim.replay.output.summary` and the figures of
+:mod:`nicosim.replay.output.figures`. Every file name is one of :mod:`nicosim.replay.log`'s.
+
+When real annotators have rated the replay (``nicosim annotate``, :mod:`nicosim.web`), their
+measures go beside the simulated annotators' (``summary.json``'s ``real_annotators``, both
+pages) and Fig. 9 is drawn from them; :func:`refresh_outputs` rewrites the summary of a finished
+replay from its logs when new ratings come in.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from affect.errors import InvalidInput
+from affect.expression.appropriateness import AppropriatenessOracle
+from affect.io import atomic_write, write_json
+from nicosim.cache.models import Models
+from nicosim.participants.profile import SyntheticUser
+from nicosim.participants.story import Story
+from nicosim.replay.config import ReplayConfig
+from nicosim.replay.log import (
+    APPROPRIATENESS_PNG,
+    INDEX_HTML,
+    INDEX_MD,
+    LOG_JSONL,
+    MOOD_GRID_PNG,
+    MOOD_PNG,
+    SUMMARY_JSON,
+    VIDEO_MP4,
+    Baseline,
+    DialogueRow,
+)
+from nicosim.replay.output.criteria import empathy_sentences
+from nicosim.replay.output.figures import plot_appropriateness, plot_mood_grid
+from nicosim.replay.output.summary import (
+    evaluation_summary,
+    mood_summary,
+    stored_figures,
+    timing_summary,
+)
+from nicosim.words import counted
+
+__all__ = [
+    "provenance",
+    "refresh_outputs",
+    "rounded",
+    "settings_of",
+    "write_outputs",
+    "write_summary_page",
+]
+
+
+def provenance() -> dict[str, str | None]:
+    """The package version and, in a git checkout, its commit (``+dirty`` with local edits)."""
+    import subprocess
+
+    import nicosim
+    from nicosim.paths import repo_root
+
+    commit = None
+    root = repo_root()
+    if root is not None and (root / ".git").exists():
+        try:
+            git = ["git", "-C", str(root)]
+            commit = subprocess.run(
+                [*git, "rev-parse", "HEAD"], capture_output=True, text=True, check=True, timeout=10
+            ).stdout.strip()
+            dirty = subprocess.run(
+                [*git, "status", "--porcelain", "--untracked-files=no"],
+                capture_output=True, text=True, check=True, timeout=10,
+            ).stdout.strip()  # fmt: skip
+            commit += "+dirty" if dirty else ""
+        except (OSError, subprocess.SubprocessError):
+            commit = None
+    return {"version": nicosim.__version__, "git_commit": commit or None}
+
+
+def rounded(value: Any) -> str:
+    """A figure as the console prints it: two decimals (0.70, not 0.7000000000000001)."""
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else f"{value:.2f}"
+    return "-" if value is None else str(value)
+
+
+def _fmt(value: Any) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else f"{value:.3g}"
+    return str(value).replace("|", "\\|").replace("\n", " ")
+
+
+def _words(value: Any) -> str:
+    """A nested value as a researcher reads it: ``a 1, b 2`` (``a: x; b: y`` for sentences)."""
+    if isinstance(value, Mapping):
+        parts = [(str(k).replace("_", " "), _words(v)) for k, v in value.items()]
+        if not parts:
+            return "-"
+        if any(" " in v for _, v in parts):
+            return "; ".join(f"{k}: {v}" for k, v in parts)
+        return ", ".join(f"{k} {v}" for k, v in parts)
+    return _fmt(value)
+
+
+def settings_of(cfg: ReplayConfig) -> dict[str, Any]:
+    """Every setting of ``cfg`` by its option, with its value (:meth:`ReplayConfig.described`):
+    ``summary.json``'s ``settings`` and the first rows of the pages' "What was run"."""
+    return {option: value for option, _, value in cfg.described()}
+
+
+def _what_was_run(extra: Mapping[str, Any]) -> list[tuple[str, Any]]:
+    """One row per setting, nested ones in words (never dotted keys)."""
+    return [(str(k), _words(v)) for k, v in extra.items()]
+
+
+def _skipped_section(rows_by: Mapping[str, Sequence[DialogueRow]]) -> list[str]:
+    """Every skipped dialogue, with its clip and the reason, or nothing when none was."""
+    table = [
+        (pid, r["phase"], int(r["index"]) + 1, r.get("clip") or "-", r.get("error") or "-")
+        for pid, rows in rows_by.items()
+        for r in rows
+        if r["status"] != "ok"
+    ]
+    if not table:
+        return []
+    header = ["participant", "story", "#", "file", "reason"]
+    return ["## Skipped dialogues", "", *_table(header, table), ""]
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return lines + ["| " + " | ".join(_fmt(c) for c in row) + " |" for row in rows]
+
+
+def _votes(row: DialogueRow) -> str:
+    votes = row.get("annotator_ratings")
+    return "-" if votes is None else f"{sum(bool(v) for v in votes)}/{len(votes)}"
+
+
+def _link(out: Path, rel: str, text: str, image: bool = False) -> str:
+    """A relative Markdown link (or image) to ``rel``, or a note that it was not written."""
+    if not (out / rel).is_file():
+        return f"*({text} not written)*"
+    return f"![{text}]({rel})" if image else f"[{text}]({rel})"
+
+
+def _face(out: Path, pid: str, face: str | None, shown: str | None) -> str | None:
+    """The emotion a face shows, linked to its image where there is one."""
+    if shown is None or not face or not (out / pid / face).is_file():
+        return shown
+    return f"[{shown}]({pid}/{face})"
+
+
+def _participant_section(
+    out: Path, pid: str, rows: Sequence[DialogueRow], s: Mapping[str, Any]
+) -> list[str]:
+    lines = [f"## {pid}", ""]
+    video, log = f"{pid}/{VIDEO_MP4}", f"{pid}/{LOG_JSONL}"
+    lines += [f"{_link(out, video, 'video')} · {_link(out, log, 'log')}", ""]
+    lines += [*_table(["measure", "value"], [(k, v) for k, v in s.items()]), ""]
+    lines += [_link(out, f"{pid}/{MOOD_PNG}", f"{pid} mood", image=True), ""]
+    header = ["#", "text", "portrayed", "expressed", "shown", "participant", "annotators"]
+    header += ["pre-trained shown", "pre-trained participant"]
+    table = []
+    for r in (r for r in rows if r["phase"] == "evaluation"):
+        b: Baseline | dict[str, Any] = r.get("baseline") or {}
+        text = r["text"] if r["status"] == "ok" else f"(skipped: {r.get('error')}) {r['text']}"
+        table.append([int(r["index"]) + 1, text, r["portrayed"], r["expressed"]])
+        table[-1] += [
+            _face(out, pid, r.get("face"), r.get("shown")),
+            r.get("participant_rating"),
+            _votes(r),
+            _face(out, pid, b.get("face"), b.get("shown")),
+            b.get("participant_rating"),
+        ]
+    return [*lines, "Evaluation story:", "", *_table(header, table), ""]
+
+
+def _headline(o: Mapping[str, Any], ro: Mapping[str, Any]) -> list[str]:
+    """The headline section: appropriateness before and after, kappa, skipped dialogues."""
+    lines = ["## Headline", ""]
+    lines += _table(
+        ["evaluation story, fraction appropriate", "pre-trained actor", "online-trained actor"],
+        [
+            ("participant", o["baseline_appropriateness"], o["appropriateness"]),
+            (
+                "mean annotator",
+                o["baseline_annotator_appropriateness"],
+                o["annotator_appropriateness"],
+            ),
+            *(
+                [("mean real annotator", ro["baseline_appropriateness"], ro["appropriateness"])]
+                if ro
+                else []
+            ),
+        ],
+    )
+    lines += ["", f"Change after online training (participant): {_fmt(o['improvement'])}; "]
+    lines[-1] += f"Cohen's kappa, participant vs mean annotator: {_fmt(o['kappa'])}; "
+    lines[-1] += f"skipped dialogues: {o['skipped']}"
+    lines[-1] += " (listed below)." if o["skipped"] else "."
+    if ro:
+        lines[-1] += f" Real annotators: kappa {_fmt(ro['kappa'])}, Fleiss' kappa "
+        lines[-1] += f"{_fmt(ro['fleiss_kappa'])} (details in {INDEX_HTML})."
+    return lines
+
+
+def write_summary_page(
+    out_dir: str | os.PathLike[str],
+    rows_by_participant: Mapping[str, Sequence[DialogueRow]],
+    summary: Mapping[str, Any],
+    extra: Mapping[str, Any],
+    real: Mapping[str, Any] | None = None,
+    oracle: Mapping[str, Any] | None = None,
+) -> Path:
+    """Write ``out_dir/index.md`` (atomically): provenance, headline numbers, figures, and a
+    section per participant. Links and images are relative and name only files that exist.
+
+    Args:
+        out_dir: the replay's output folder.
+        rows_by_participant: each participant's log rows.
+        summary: :func:`evaluation_summary` of those rows.
+        extra: what was run (settings, seed, timings, model provenance), shown as a table
+            of a row per key; nested mappings are written out in words.
+        real: the real annotators' measures (:func:`nicosim.web.results.results_of`).
+        oracle: the appropriateness oracle's document: what "appropriate" means, in words.
+
+    Returns:
+        The page's path.
+    """
+    out = Path(out_dir)
+    o = summary["overall"]
+    ro = real["overall"] if real is not None and "overall" in real else {}
+    lines = ["# NICO story replay", ""]
+    lines += [
+        f"{counted(o['participants'], 'synthetic participant')} told NICO a training story "
+        "(the robot learned online from their ratings), then an evaluation story rated by the "
+        "participant and by simulated annotators.",
+        "",
+    ]
+    lines += ["## What was run", "", *_table(["setting", "value"], _what_was_run(extra)), ""]
+    lines += _headline(o, ro)
+    lines += ["", _link(out, APPROPRIATENESS_PNG, "appropriateness", image=True), ""]
+    lines += [_link(out, MOOD_GRID_PNG, "mood of every participant", image=True), ""]
+    if oracle is not None:
+        lines += ['## What "appropriate" means', ""]
+        lines += [f"- {s}" for s in empathy_sentences(oracle)]
+        lines += ["", f"(The faces and the table: {INDEX_HTML}.)", ""]
+    lines += _skipped_section(rows_by_participant)
+    for pid, rows in rows_by_participant.items():
+        lines += _participant_section(out, pid, rows, summary["participants"][pid])
+    path = out / INDEX_MD
+    with atomic_write(path, mode="w") as fh:
+        fh.write("\n".join(lines))
+    return path
+
+
+def write_outputs(
+    out: Path,
+    rows_by: Mapping[str, Sequence[DialogueRow]],
+    users: list[SyntheticUser],
+    stories: tuple[Story, Story],
+    models: Models,
+    cfg: ReplayConfig,
+    oracle: AppropriatenessOracle,
+    seconds: dict[str, float],
+) -> Path:
+    """Write the figures, ``summary.json``, ``index.md`` and ``index.html``; print the headline;
+    return the HTML page.
+
+    Every setting of ``cfg``, by option (:meth:`ReplayConfig.described`), goes into
+    ``summary.json`` (``settings``) and the pages' "What was run" table.
+    """
+    summary = evaluation_summary(rows_by)
+    timing = timing_summary(rows_by)
+    settings = settings_of(cfg)
+    plot_mood_grid(rows_by, out / MOOD_GRID_PNG)
+    built = provenance()
+    extra: dict[str, Any] = {
+        "nicosim": f"version {built['version']}"
+        + (f", git commit {built['git_commit']}" if built["git_commit"] else ""),
+        **settings,
+        "participants": {u.pid: f"actor {u.actor}: {u.profile.description}" for u in users},
+        "stories": {s.title: f"{counted(len(s), 'dialogue')}, {s.seconds:.1f} s" for s in stories},
+        "online learning": {k.replace("_", " "): v for k, v in asdict(cfg.learner).items()},
+        "models": {
+            "perception": str(models.perception),
+            "perception (held-out actors; real face: the astronaut clip)": models.metrics,
+            "perception GWR": str(models.perception_gwr),
+            "pre-trained actor": str(models.agent),
+        },
+        "seconds": seconds,
+        "timing": timing,
+    }
+    doc = {
+        "evaluation": summary,
+        "mood": mood_summary(rows_by),
+        "timing": timing,
+        "seconds": seconds,
+        "oracle": oracle.to_json(),
+        "config": cfg.to_json(),
+        "settings": settings,
+        "nicosim": built,
+        "models": {k: str(v) if isinstance(v, Path) else v for k, v in asdict(models).items()},
+        "run": extra,
+    }
+    page = _write_pages(out, rows_by, doc)
+    _print_headline(summary, doc["mood"], timing)
+    return page
+
+
+def _print_headline(
+    summary: Mapping[str, Any], mood: Mapping[str, Any], timing: Mapping[str, Any]
+) -> None:
+    if mood["mixed_share"] is not None:
+        print(
+            f"mood: mixed in {rounded(mood['mixed_share'])} of the dialogues after the first; "
+            f"the previous dialogue's emotion keeps {rounded(mood['carry'])} of the next mood",
+            file=sys.stderr,
+        )
+    overall = summary.get("overall", {})
+    print(
+        "evaluation appropriateness (participants): pre-trained "
+        f"{rounded(overall.get('baseline_appropriateness'))}, after online training "
+        f"{rounded(overall.get('appropriateness'))}; kappa {rounded(overall.get('kappa'))}; "
+        f"realtime factor {rounded(timing.get('realtime_factor'))}",
+        file=sys.stderr,
+    )
+
+
+def _write_pages(
+    out: Path, rows_by: Mapping[str, Sequence[DialogueRow]], doc: dict[str, Any]
+) -> Path:
+    """Fig. 9, ``summary.json`` and both pages, with the real annotators' measures if any."""
+    from nicosim.replay.output.page import write_html_page
+    from nicosim.web.results import results_of
+
+    summary, extra = doc["evaluation"], doc.get("run", {})
+    real = results_of(out)
+    doc.pop("real_annotators", None)
+    if real is not None:
+        doc["real_annotators"] = real
+    ro = real.get("overall") if real is not None else None
+    if ro is not None and real is not None and real["annotators"]["included"]:
+        # Fig. 9 from the real annotators once one of them counts.
+        label = f"mean real annotator (n={len(real['annotators']['included'])})"
+        per = {p: v["appropriateness"] for p, v in real["participants"].items()}
+        plot_appropriateness(rows_by, out / APPROPRIATENESS_PNG, ro["kappa"], per, label)
+    else:
+        plot_appropriateness(rows_by, out / APPROPRIATENESS_PNG, summary["overall"]["kappa"])
+    write_json(out / SUMMARY_JSON, stored_figures(doc))
+    oracle = doc.get("oracle")
+    write_summary_page(out, rows_by, summary, extra, real, oracle)
+    return write_html_page(out, rows_by, summary, _what_was_run(extra), real, oracle)
+
+
+def refresh_outputs(out: str | os.PathLike[str]) -> Path:
+    """Rewrite the summary of the finished replay in ``out`` from its logs (after new real
+    ratings, say): Fig. 9, ``summary.json``, ``index.md`` and ``index.html``.
+
+    Raises:
+        InvalidInput: no finished replay there.
+        FolderInUse: a replay runs in ``out`` (its summary is then not touched).
+    """
+    from affect.io import read_json
+    from nicosim.folders import hold_folder
+    from nicosim.replay.log import read_log
+
+    root = Path(out)
+    path = root / SUMMARY_JSON
+    if not path.is_file():
+        raise InvalidInput(f"{root}: no finished replay here ({SUMMARY_JSON} is missing)")
+    doc = read_json(path)
+    if not isinstance(doc, dict) or "evaluation" not in doc:
+        raise InvalidInput(f"{path}: not a replay summary")
+    pids = list(doc["evaluation"]["participants"])
+    with hold_folder(root):
+        rows_by = {p: read_log(root / p / LOG_JSONL) for p in pids}
+        doc["evaluation"] = evaluation_summary(rows_by)
+        return _write_pages(root, rows_by, doc)
