@@ -232,8 +232,19 @@ def _replay(out: Path, sensing: str) -> dict[str, Any]:
 
     shutil.rmtree(out, ignore_errors=True)
     with contextlib.redirect_stdout(sys.stderr):  # the one JSON line is the only output
-        code = main(["replay", "--out", str(out), "--participants", "1", "--no-video",
-                     "--quiet", "--sensing", sensing])  # fmt: skip
+        code = main(
+            [
+                "replay",
+                "--out",
+                str(out),
+                "--participants",
+                "1",
+                "--no-video",
+                "--quiet",
+                "--sensing",
+                sensing,
+            ]
+        )
     if code != 0:
         raise SystemExit(f"the {sensing} replay failed ({code})")
     timing = json.loads((out / "summary.json").read_text())["timing"]

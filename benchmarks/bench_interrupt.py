@@ -40,10 +40,21 @@ import psutil
 
 from nicosim.cache.models import ModelsConfig, ensure_models
 
-MODELS = {"actors": 2, "statements": 1, "epochs_vision": 1, "epochs_audio": 1, "epochs_joint": 1,
-          "gwr_epochs": 3, "expression_episodes": 40}  # fmt: skip
-TRAIN = [("happiness", "I won!"), ("anger", "They cut my tree!"), ("sadness", "My dog is ill."),
-         ("anger", "Nobody listens!")]  # fmt: skip
+MODELS = {
+    "actors": 2,
+    "statements": 1,
+    "epochs_vision": 1,
+    "epochs_audio": 1,
+    "epochs_joint": 1,
+    "gwr_epochs": 3,
+    "expression_episodes": 40,
+}
+TRAIN = [
+    ("happiness", "I won!"),
+    ("anger", "They cut my tree!"),
+    ("sadness", "My dog is ill."),
+    ("anger", "Nobody listens!"),
+]
 EVAL = [("sadness", "I miss her."), ("happiness", "Holiday!")]
 
 
@@ -83,8 +94,13 @@ def _started(out: Path, pattern: str) -> bool:
 def measure(cmd: list[str], out: Path, pattern: str, sig: signal.Signals) -> dict[str, float]:
     """Run ``cmd``; once a dialogue is saved, send ``sig`` to its main process alone."""
     mark = uuid.uuid4().hex
-    proc = subprocess.Popen(cmd, env=os.environ | {"BENCH_MARK": mark}, start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    proc = subprocess.Popen(
+        cmd,
+        env=os.environ | {"BENCH_MARK": mark},
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         while not _started(out, pattern):
             if proc.poll() is not None:
@@ -113,8 +129,13 @@ def measure(cmd: list[str], out: Path, pattern: str, sig: signal.Signals) -> dic
         time.sleep(3)
         now = _tree(out)
         late = sum(released.get(k) != now.get(k) for k in released.keys() | now.keys())
-        return {"alive_5s": alive, "written_after_lock": late, "lock_s": round(lock_s, 1),
-                "exit_s": round(exit_s, 1), "exit_code": code}  # fmt: skip
+        return {
+            "alive_5s": alive,
+            "written_after_lock": late,
+            "lock_s": round(lock_s, 1),
+            "exit_s": round(exit_s, 1),
+            "exit_code": code,
+        }
     finally:
         for pid in _marked(mark):  # only this run's own processes
             with contextlib.suppress(ProcessLookupError):
@@ -131,24 +152,58 @@ def main() -> None:
     models = [f"--{k.replace('_', '-')}={v}" for k, v in MODELS.items()]
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
-        common = ["--cache", str(args.cache), "--training-story", _story(root / "t.toml", TRAIN),
-                  "--evaluation-story", _story(root / "e.toml", EVAL), *models,
-                  "--updates-per-dialogue", "10", "--annotators", "4", "--quiet", "--workers",
-                  "2"]  # fmt: skip
+        common = [
+            "--cache",
+            str(args.cache),
+            "--training-story",
+            _story(root / "t.toml", TRAIN),
+            "--evaluation-story",
+            _story(root / "e.toml", EVAL),
+            *models,
+            "--updates-per-dialogue",
+            "10",
+            "--annotators",
+            "4",
+            "--quiet",
+            "--workers",
+            "2",
+        ]
         nicosim = [sys.executable, "-m", "nicosim.cli"]
         # A first replay renders the recordings into the cache (its figures are not reported).
         first = root / "first"
-        subprocess.run([*nicosim, "replay", "--out", str(first), *common, "--participants", "2",
-                        "--no-video"], check=True, capture_output=True)  # fmt: skip
+        subprocess.run(
+            [*nicosim, "replay", "--out", str(first), *common, "--participants", "2", "--no-video"],
+            check=True,
+            capture_output=True,
+        )
         figures = {}
         for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
             out = root / f"replay-{sig.name}"
-            cmd = [*nicosim, "replay", "--out", str(out), *common, "--participants", "2",
-                   "--no-video"]  # fmt: skip
+            cmd = [
+                *nicosim,
+                "replay",
+                "--out",
+                str(out),
+                *common,
+                "--participants",
+                "2",
+                "--no-video",
+            ]
             figures[f"replay {sig.name}"] = measure(cmd, out, "P*/state/progress.json", sig)
             out = root / f"study-{sig.name}"
-            cmd = [*nicosim, "study", "--out", str(out), *common, "--participants", "2",
-                   "--conditions", "full", "--seeds", "0"]  # fmt: skip
+            cmd = [
+                *nicosim,
+                "study",
+                "--out",
+                str(out),
+                *common,
+                "--participants",
+                "2",
+                "--conditions",
+                "full",
+                "--seeds",
+                "0",
+            ]
             pattern = "runs/*/seed-*/P*/state/progress.json"
             figures[f"study {sig.name}"] = measure(cmd, out, pattern, sig)
     print(json.dumps(figures))

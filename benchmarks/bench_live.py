@@ -45,9 +45,21 @@ import numpy as np
 from tests.support import speech, start_participant_page, write_webm
 
 TINY = [
-    "--actors", "2", "--statements", "1", "--epochs-vision", "1", "--epochs-audio", "1",
-    "--epochs-joint", "1", "--gwr-epochs", "3", "--expression-episodes", "40",
-]  # fmt: skip
+    "--actors",
+    "2",
+    "--statements",
+    "1",
+    "--epochs-vision",
+    "1",
+    "--epochs-audio",
+    "1",
+    "--epochs-joint",
+    "1",
+    "--gwr-epochs",
+    "3",
+    "--expression-episodes",
+    "40",
+]
 SECONDS = 5.0
 
 
@@ -166,10 +178,25 @@ def main() -> None:
         voice = speech(root / "speech.wav")
         body = write_webm(root / "take.webm", SECONDS, sound=voice).read_bytes()
         models = [] if args.default_models else TINY
-        cmd = [sys.executable, "-m", "nicosim.cli", "replay", "--live", "--out", str(root / "out"),
-               "--port", "0", "--cache", str(cache), "--quiet", *models,
-               "--training-story", str(_story(root / "t.toml", "Bench", args.uploads)),
-               "--evaluation-story", str(_story(root / "e.toml", "Bench eval", 1))]  # fmt: skip
+        cmd = [
+            sys.executable,
+            "-m",
+            "nicosim.cli",
+            "replay",
+            "--live",
+            "--out",
+            str(root / "out"),
+            "--port",
+            "0",
+            "--cache",
+            str(cache),
+            "--quiet",
+            *models,
+            "--training-story",
+            str(_story(root / "t.toml", "Bench", args.uploads)),
+            "--evaluation-story",
+            str(_story(root / "e.toml", "Bench eval", 1)),
+        ]
         proc, url = start_participant_page(cmd, timeout=1800)  # models may be built first
         try:
             client, side = Client(url), Client(url)

@@ -57,10 +57,27 @@ CHROMIUM_ARGS = [
     "--no-first-run",
 ]
 TINY = [
-    "--participants", "1", "--actors", "2", "--statements", "1", "--epochs-vision", "1",
-    "--epochs-audio", "1", "--epochs-joint", "1", "--gwr-epochs", "3",
-    "--expression-episodes", "40", "--updates-per-dialogue", "10", "--no-video", "--quiet",
-]  # fmt: skip
+    "--participants",
+    "1",
+    "--actors",
+    "2",
+    "--statements",
+    "1",
+    "--epochs-vision",
+    "1",
+    "--epochs-audio",
+    "1",
+    "--epochs-joint",
+    "1",
+    "--gwr-epochs",
+    "3",
+    "--expression-episodes",
+    "40",
+    "--updates-per-dialogue",
+    "10",
+    "--no-video",
+    "--quiet",
+]
 
 
 def tiny_replay(out: Path, cache: Path) -> None:

@@ -63,8 +63,15 @@ from nicosim.participants.story import builtin_story
 from nicosim.study.config import StudyConfig, load_study
 from nicosim.study.execute import RunSpec, plan_study, run_spec, run_study
 
-TINY_MODELS = {"actors": 2, "statements": 1, "epochs_vision": 1, "epochs_audio": 1,
-               "epochs_joint": 1, "gwr_epochs": 3, "expression_episodes": 40}  # fmt: skip
+TINY_MODELS = {
+    "actors": 2,
+    "statements": 1,
+    "epochs_vision": 1,
+    "epochs_audio": 1,
+    "epochs_joint": 1,
+    "gwr_epochs": 3,
+    "expression_episodes": 40,
+}
 """Real networks, briefly trained: a run costs what it costs with the default models."""
 
 
@@ -100,8 +107,13 @@ def _timed_study(out: Path, study: StudyConfig, cache: Path, **kw: Any) -> dict[
     result = run_study(out, study, cache=cache, progress=False, **kw)
     wall = time.perf_counter() - t
     assert result.ran == len(result.rows), "a timed study found runs already done"
-    return {"wall_s": round(wall, 2), "cpu_s": round(_cpu() - cpu, 2), **result.seconds,
-            "load_before": before, "load_after": _load()}  # fmt: skip
+    return {
+        "wall_s": round(wall, 2),
+        "cpu_s": round(_cpu() - cpu, 2),
+        **result.seconds,
+        "load_before": before,
+        "load_after": _load(),
+    }
 
 
 def _worker_env() -> dict[str, str]:
@@ -189,8 +201,7 @@ def _paired(root: Path, study: StudyConfig, cache: Path) -> dict[str, Any]:
                 if side == "serial":
                     _, inner, cpu = serial.run(s_spec)
                 else:
-                    future = client.submit(_timed_run, c_spec, key=f"run-{c_spec.name}",
-                                           pure=False)  # fmt: skip
+                    future = client.submit(_timed_run, c_spec, key=f"run-{c_spec.name}", pure=False)
                     _, inner, cpu = future.result()
                 row[side] = {"wall_s": time.perf_counter() - t, "task_s": inner, "cpu_s": cpu}
             rows.append(row)
@@ -210,8 +221,12 @@ def _paired(root: Path, study: StudyConfig, cache: Path) -> dict[str, Any]:
     serial_w = np.array([r["serial"]["wall_s"] for r in rows])
     w1_w = np.array([r["w1"]["wall_s"] for r in rows])
     boot = w1_w[pick].sum(axis=1) / serial_w[pick].sum(axis=1) - 1
-    fixed = {"cluster_start": cluster_start, "cluster_close": cluster_close,
-             "serial_start": serial.start_s, "serial_close": serial_close}  # fmt: skip
+    fixed = {
+        "cluster_start": cluster_start,
+        "cluster_close": cluster_close,
+        "serial_start": serial.start_s,
+        "serial_close": serial_close,
+    }
     extra = cluster_start + cluster_close - serial.start_s - serial_close
     return {
         "runs": n,
@@ -263,9 +278,11 @@ def main() -> None:
         "--skip-paired", action="store_true", help="no paired serial/1-worker measurement"
     )
     parser.add_argument(
-        "--rounds", type=int, default=1,
+        "--rounds",
+        type=int,
+        default=1,
         help="ABBA blocks of 1- and 2-worker studies (1, 2, 2, 1 each; 0: none)",
-    )  # fmt: skip
+    )
     args = parser.parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
     with tempfile.TemporaryDirectory(prefix="bench_study_") as tmp:
@@ -285,8 +302,9 @@ def main() -> None:
             block: dict[str, Any] = {}
             for k, workers in enumerate((1, 2, 2, 1)):
                 if k == 2 and r == 0 and not args.skip_unshared:  # between the 2-worker ones
-                    unshared = _timed_study(root / "unshared", study, cache, workers=2,
-                                            share_perception=False)  # fmt: skip
+                    unshared = _timed_study(
+                        root / "unshared", study, cache, workers=2, share_perception=False
+                    )
                 block.setdefault(f"w{workers}", []).append(
                     _timed_study(root / f"r{r}-{k}-w{workers}", study, cache, workers=workers)
                 )

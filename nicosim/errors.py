@@ -8,6 +8,6 @@ and prints its message as one line with exit code 2; tracebacks are kept for rea
 
 from __future__ import annotations
 
-from affect.errors import InvalidInput, NicosimError
+from affect.errors import InvalidInput, InvalidSetting, NicosimError
 
-__all__ = ["InvalidInput", "NicosimError"]
+__all__ = ["InvalidInput", "InvalidSetting", "NicosimError"]

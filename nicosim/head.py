@@ -341,8 +341,9 @@ class NicoHead:
         self.check_camera(camera)
         self.check_size(width, height)
         left, top, w, h = region
-        if not (0 <= left and 0 <= top and 0 < w and 0 < h and left + w <= width
-                and top + h <= height):  # fmt: skip
+        if not (
+            0 <= left and 0 <= top and 0 < w and 0 < h and left + w <= width and top + h <= height
+        ):
             raise InvalidInput(f"region {region} is not inside the {width}x{height} image")
         view = self.current_view(width, height)
         return view.draw(self.data, camera, self._options[camera], region, pose)

@@ -28,8 +28,16 @@ def sheet(first: int, n: int, tile: int = 96) -> np.ndarray:
     label_h = 18
     out = np.full((label_h + n * tile, len(COLUMNS) * tile, 3), 255, np.uint8)
     for j, emotion in enumerate(COLUMNS):
-        cv2.putText(out, emotion, (j * tile + 6, 13), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (0, 0, 0), 1,
-                    cv2.LINE_AA)  # fmt: skip
+        cv2.putText(
+            out,
+            emotion,
+            (j * tile + 6, 13),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.42,
+            (0, 0, 0),
+            1,
+            cv2.LINE_AA,
+        )
         for i in range(n):
             frames, _ = render_clip(cfg, first + i, emotion, 1 if emotion == "neutral" else 2, 1, 1)
             f = frames[40]

@@ -34,9 +34,22 @@ ROOT = Path(__file__).resolve().parents[1]
 
 # --- The tiny models of the ``tiny_models`` fixture
 
-TINY_MODEL_OPTIONS = ["--actors", "2", "--statements", "1", "--epochs-vision", "1",
-                      "--epochs-audio", "1", "--epochs-joint", "1", "--gwr-epochs", "3",
-                      "--expression-episodes", "40"]  # fmt: skip
+TINY_MODEL_OPTIONS = [
+    "--actors",
+    "2",
+    "--statements",
+    "1",
+    "--epochs-vision",
+    "1",
+    "--epochs-audio",
+    "1",
+    "--epochs-joint",
+    "1",
+    "--gwr-epochs",
+    "3",
+    "--expression-episodes",
+    "40",
+]
 """``nicosim replay`` options whose models are :func:`tiny_models`'s."""
 
 
@@ -78,12 +91,21 @@ def write_story(path: Path, title: str, items: list[tuple[str, str]]) -> Path:
 def tiny_args(root: Path, cache: Path) -> list[str]:
     """``nicosim replay`` options for the tiny replay (stories written into ``root``)."""
     return [
-        "--cache", str(cache),
-        "--training-story", str(write_story(root / "train.toml", "Train", TRAIN)),
-        "--evaluation-story", str(write_story(root / "eval.toml", "Eval", EVAL)),
-        "--participants", "2", *TINY_MODEL_OPTIONS,
-        "--updates-per-dialogue", "10", "--annotators", "4", "--quiet",
-    ]  # fmt: skip
+        "--cache",
+        str(cache),
+        "--training-story",
+        str(write_story(root / "train.toml", "Train", TRAIN)),
+        "--evaluation-story",
+        str(write_story(root / "eval.toml", "Eval", EVAL)),
+        "--participants",
+        "2",
+        *TINY_MODEL_OPTIONS,
+        "--updates-per-dialogue",
+        "10",
+        "--annotators",
+        "4",
+        "--quiet",
+    ]
 
 
 def kill_after(cmd: list[str], progress: Path, done: int) -> int:
@@ -96,8 +118,12 @@ def kill_after(cmd: list[str], progress: Path, done: int) -> int:
     import subprocess
     import time
 
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            env=os.environ | {"PYTHONUNBUFFERED": "1"})  # fmt: skip
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        env=os.environ | {"PYTHONUNBUFFERED": "1"},
+    )
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and proc.poll() is None:
         if progress.is_file() and json.loads(progress.read_text())["done"] >= done:

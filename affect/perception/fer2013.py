@@ -330,9 +330,12 @@ def load_fer2013(path: Path | None = None, *, check_sha256: bool = True) -> FER2
                     order = ("depthwise_kernel:0", "pointwise_kernel:0", "kernel:0", "bias:0")
                     module.load([arrays[n] for n in order if n in arrays])
                 elif isinstance(module, nn.BatchNorm2d):
-                    keras_names = {"weight": "gamma:0", "bias": "beta:0",
-                                   "running_mean": "moving_mean:0",
-                                   "running_var": "moving_variance:0"}  # fmt: skip
+                    keras_names = {
+                        "weight": "gamma:0",
+                        "bias": "beta:0",
+                        "running_mean": "moving_mean:0",
+                        "running_var": "moving_variance:0",
+                    }
                     with torch.no_grad():
                         for attr, key in keras_names.items():
                             getattr(module, attr).copy_(torch.from_numpy(arrays[key]))

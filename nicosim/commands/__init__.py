@@ -28,8 +28,14 @@ class HelpFormatter(argparse.HelpFormatter):
             if any(line.startswith(" ") for line in block.splitlines()):
                 out.append("\n".join(indent + line for line in block.splitlines()))
             else:
-                out.append(textwrap.fill(" ".join(block.split()), width, initial_indent=indent,
-                                         subsequent_indent=indent))  # fmt: skip
+                out.append(
+                    textwrap.fill(
+                        " ".join(block.split()),
+                        width,
+                        initial_indent=indent,
+                        subsequent_indent=indent,
+                    )
+                )
         return "\n\n".join(out)
 
     def _get_help_string(self, action: argparse.Action) -> str:

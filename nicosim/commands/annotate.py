@@ -47,8 +47,12 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--invite", type=int, default=0, metavar="N", help="print N new links")
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
-    p.add_argument("--port", type=int, default=DEFAULT_PORT,
-                   help=f"port (default {DEFAULT_PORT}; 0: any free one)")  # fmt: skip
+    p.add_argument(
+        "--port",
+        type=int,
+        default=DEFAULT_PORT,
+        help=f"port (default {DEFAULT_PORT}; 0: any free one)",
+    )
     p.add_argument("--no-serve", action="store_true", help="make the study and links, then stop")
     p.add_argument("--export", type=Path, metavar="FILE", help="write the ratings (.csv/.jsonl)")
     p.add_argument(
@@ -79,8 +83,11 @@ def annotate_command(args: argparse.Namespace) -> int:
     study, made = Study.open_or_create(args.out, config, progress=not args.quiet)
     try:
         if made:
-            print(f"made the study of {args.out}: {len(study.trials)} trials per annotator "
-                  f"in {study.folder}", file=sys.stderr)  # fmt: skip
+            print(
+                f"made the study of {args.out}: {len(study.trials)} trials per annotator "
+                f"in {study.folder}",
+                file=sys.stderr,
+            )
         if args.export:
             print(f"wrote {study.write_export(args.export)}", file=sys.stderr)
         if args.export or args.report:

@@ -131,9 +131,11 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
         help="skip reading the astronaut clip after training (real_face_happiness in "
         "metrics.json: the one labelled real face available offline)",
     )
-    for stage, what in (("vision", "the vision channel's pre-training"),
-                        ("audio", "the audio channel's pre-training"),
-                        ("joint", "the joint stage")):  # fmt: skip
+    for stage, what in (
+        ("vision", "the vision channel's pre-training"),
+        ("audio", "the audio channel's pre-training"),
+        ("joint", "the joint stage"),
+    ):
         p.add_argument(
             f"--epochs-{stage}",
             type=int,
@@ -263,6 +265,9 @@ def encode_command(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     if args.out is not None:
-        print(f"wrote {args.out} ({len(enc.times)} windows: features, probabilities of "
-              f"{', '.join(EMOTIONS)}, times)", file=sys.stderr)  # fmt: skip
+        print(
+            f"wrote {args.out} ({len(enc.times)} windows: features, probabilities of "
+            f"{', '.join(EMOTIONS)}, times)",
+            file=sys.stderr,
+        )
     return 0

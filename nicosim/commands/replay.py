@@ -72,12 +72,17 @@ def register(subparsers: Any) -> None:
         epilog=_EPILOG,
     )
     p.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
-    p.add_argument("--resume", action="store_true",
-                   help="continue the replay in --out with its saved settings (an error if "
-                   "there is none)")  # fmt: skip
-    p.add_argument("--resume-if-any", action="store_true",
-                   help="continue the replay in --out if there is one, else start it (what "
-                   "scripts/demo.sh runs)")  # fmt: skip
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the replay in --out with its saved settings (an error if there is none)",
+    )
+    p.add_argument(
+        "--resume-if-any",
+        action="store_true",
+        help="continue the replay in --out if there is one, else start it (what "
+        "scripts/demo.sh runs)",
+    )
     p.add_argument("--overwrite", action="store_true", help="delete a replay in --out first")
     p.add_argument("--workers", type=int, default=2, help="participants in parallel (default 2)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -86,8 +91,12 @@ def register(subparsers: Any) -> None:
     page.add_argument(
         "--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)"
     )
-    page.add_argument("--port", type=int, default=DEFAULT_PORT,
-                      help=f"port (default {DEFAULT_PORT}; 0: any free one)")  # fmt: skip
+    page.add_argument(
+        "--port",
+        type=int,
+        default=DEFAULT_PORT,
+        help=f"port (default {DEFAULT_PORT}; 0: any free one)",
+    )
     for o in OPTIONS:
         g = groups.get(_GROUPS.get(o.field.split(".")[0], ""), p)
         kind: dict[str, Any] = {"action": "store_true"}
@@ -102,9 +111,13 @@ def register(subparsers: Any) -> None:
         "the participants then take turns; if the robot goes away, the replay logs it and "
         "goes on in simulation (default: the simulator only)",
     )
-    robot.add_argument("--panels", type=Path, metavar="FILE",
-                       help="panel file of the face's displays, as `nicosim face --panels` "
-                       "reads it (default: NICO's own)")  # fmt: skip
+    robot.add_argument(
+        "--panels",
+        type=Path,
+        metavar="FILE",
+        help="panel file of the face's displays, as `nicosim face --panels` "
+        "reads it (default: NICO's own)",
+    )
     robot.add_argument(
         "--robot-panels", type=Path, dest="old_panels", help=argparse.SUPPRESS
     )  # the old name of --panels (deprecated)
@@ -138,10 +151,16 @@ def replay_command(args: argparse.Namespace) -> int:
     ):
         try:
             result = run_replay(
-                args.out, plan, resume=resume, overwrite=args.overwrite,
-                workers=args.workers, rater=page.rater if page is not None else None,
-                live=page if config.live else None, display=robot, progress=not args.quiet,
-            )  # fmt: skip
+                args.out,
+                plan,
+                resume=resume,
+                overwrite=args.overwrite,
+                workers=args.workers,
+                rater=page.rater if page is not None else None,
+                live=page if config.live else None,
+                display=robot,
+                progress=not args.quiet,
+            )
         except KeyboardInterrupt:
             print(
                 f"interrupted: every completed dialogue is saved in {args.out}; "
@@ -199,8 +218,10 @@ def _robot_face(
 ) -> contextlib.AbstractContextManager[NicoFace | None]:
     """NICO's physical face for ``--robot-face`` (a context manager), else a null one."""
     if args.old_panels is not None:
-        print("nicosim replay: --robot-panels is the old name of --panels; use --panels",
-              file=sys.stderr)  # fmt: skip
+        print(
+            "nicosim replay: --robot-panels is the old name of --panels; use --panels",
+            file=sys.stderr,
+        )
         if args.panels is not None:
             raise InvalidInput("give --panels once (--robot-panels is its old name)")
         args.panels = args.old_panels

@@ -68,37 +68,79 @@ def register(subparsers: Any) -> None:
         "Each as `nicosim replay`'s option of the same name; by default the study file's, "
         "else the replay's.",
     )
-    g.add_argument("--training-story", type=Path, metavar="FILE",
-                   help="story file (TOML) every participant tells to train NICO")  # fmt: skip
-    g.add_argument("--evaluation-story", type=Path, metavar="FILE",
-                   help="story file (TOML) every participant tells to evaluate NICO")  # fmt: skip
-    g.add_argument("--updates-per-dialogue", type=int, metavar="N",
-                   help="DDPG updates after each rated training dialogue")  # fmt: skip
-    g.add_argument("--batch-size", type=int, metavar="N",
-                   help="DDPG batch size of the online updates")  # fmt: skip
-    g.add_argument("--no-rehearsal", dest="rehearsal", action="store_const", const=False,
-                   help="learn from the ratings alone, without replaying the pre-training's "
-                   "experience beside them")  # fmt: skip
-    g.add_argument("--rated-fraction", type=float, metavar="F",
-                   help="share of each online minibatch drawn from the ratings")  # fmt: skip
-    g.add_argument("--annotators", type=int, metavar="N",
-                   help="simulated annotators who rate each evaluation dialogue")  # fmt: skip
-    g.add_argument("--model-seed", type=int, metavar="S",
-                   help="seeds the models every run shares (built once, cached)")  # fmt: skip
-    g.add_argument("--actors", type=int, metavar="N",
-                   help="synthetic actors the perception trains on")  # fmt: skip
-    g.add_argument("--statements", type=int, metavar="N",
-                   help="statements per synthetic actor, 1 or 2")  # fmt: skip
-    g.add_argument("--vision", choices=VISION_CHANNELS,
-                   help="the perception's vision channel: paper (its small CNN) or fer2013 "
-                   "(the real-face network, frozen)")  # fmt: skip
+    g.add_argument(
+        "--training-story",
+        type=Path,
+        metavar="FILE",
+        help="story file (TOML) every participant tells to train NICO",
+    )
+    g.add_argument(
+        "--evaluation-story",
+        type=Path,
+        metavar="FILE",
+        help="story file (TOML) every participant tells to evaluate NICO",
+    )
+    g.add_argument(
+        "--updates-per-dialogue",
+        type=int,
+        metavar="N",
+        help="DDPG updates after each rated training dialogue",
+    )
+    g.add_argument(
+        "--batch-size", type=int, metavar="N", help="DDPG batch size of the online updates"
+    )
+    g.add_argument(
+        "--no-rehearsal",
+        dest="rehearsal",
+        action="store_const",
+        const=False,
+        help="learn from the ratings alone, without replaying the pre-training's "
+        "experience beside them",
+    )
+    g.add_argument(
+        "--rated-fraction",
+        type=float,
+        metavar="F",
+        help="share of each online minibatch drawn from the ratings",
+    )
+    g.add_argument(
+        "--annotators",
+        type=int,
+        metavar="N",
+        help="simulated annotators who rate each evaluation dialogue",
+    )
+    g.add_argument(
+        "--model-seed",
+        type=int,
+        metavar="S",
+        help="seeds the models every run shares (built once, cached)",
+    )
+    g.add_argument(
+        "--actors", type=int, metavar="N", help="synthetic actors the perception trains on"
+    )
+    g.add_argument(
+        "--statements", type=int, metavar="N", help="statements per synthetic actor, 1 or 2"
+    )
+    g.add_argument(
+        "--vision",
+        choices=VISION_CHANNELS,
+        help="the perception's vision channel: paper (its small CNN) or fer2013 "
+        "(the real-face network, frozen)",
+    )
     for stage in ("vision", "audio", "joint"):
-        g.add_argument(f"--epochs-{stage}", type=int, metavar="N",
-                       help=f"perception epochs of the {stage} stage")  # fmt: skip
-    g.add_argument("--gwr-epochs", type=int, metavar="N",
-                   help="epochs of the perception's GWR")  # fmt: skip
-    g.add_argument("--expression-episodes", type=int, metavar="N",
-                   help="DDPG pre-training episodes of the face")  # fmt: skip
+        g.add_argument(
+            f"--epochs-{stage}",
+            type=int,
+            metavar="N",
+            help=f"perception epochs of the {stage} stage",
+        )
+    g.add_argument("--gwr-epochs", type=int, metavar="N", help="epochs of the perception's GWR")
+    g.add_argument(
+        "--expression-episodes",
+        type=int,
+        metavar="N",
+        help="DDPG pre-training episodes of the face",
+    )
     from nicosim.eyes.config import SENSINGS, parse_resolution
 
     g = p.add_argument_group("how the runs see the participants (all runs alike)")
@@ -167,8 +209,11 @@ def study_command(args: argparse.Namespace) -> int:
             changes["replay"] = dataclasses.replace(
                 study.replay, models=dataclasses.replace(study.models, **given)
             )
-        sensing = {"sensing": args.sensing, "distance_m": args.participant_distance,
-                   "resolution": args.eye_resolution}  # fmt: skip
+        sensing = {
+            "sensing": args.sensing,
+            "distance_m": args.participant_distance,
+            "resolution": args.eye_resolution,
+        }
         if any(v is not None for v in sensing.values()):
             replay = changes.get("replay", study.replay)
             given = {k: v for k, v in sensing.items() if v is not None}

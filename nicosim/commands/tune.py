@@ -67,43 +67,91 @@ def register(subparsers: Any) -> None:
             epilog=f"examples:\n{examples}\n",
         )
         p.add_argument("--out", type=Path, required=True, help="the tuning's folder")
-        p.add_argument("--trials", type=int, default=trials,
-                       help=f"finished trials to reach (default {trials})")  # fmt: skip
-        p.add_argument("--seeds", type=_seeds, default=d.seeds,
-                       help="training seeds, a trial's value their mean (default 0)")  # fmt: skip
-        p.add_argument("--sampler-seed", type=int, default=d.sampler_seed,
-                       help="seed of the TPE sampler (default 0)")  # fmt: skip
+        p.add_argument(
+            "--trials",
+            type=int,
+            default=trials,
+            help=f"finished trials to reach (default {trials})",
+        )
+        p.add_argument(
+            "--seeds",
+            type=_seeds,
+            default=d.seeds,
+            help="training seeds, a trial's value their mean (default 0)",
+        )
+        p.add_argument(
+            "--sampler-seed",
+            type=int,
+            default=d.sampler_seed,
+            help="seed of the TPE sampler (default 0)",
+        )
         p.add_argument("--storage", help="database URL (default: OUT/tune.journal)")
         p.add_argument("--study-name", help=f"name of the study in the storage (default {kind})")
         p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
         p.add_argument("--scheduler", help="tcp://HOST:PORT of a running Dask scheduler")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
         if kind == "expression":
-            p.add_argument("--episodes", type=int, default=d.episodes,
-                           help=f"episodes per trial (default {d.episodes})")  # fmt: skip
+            p.add_argument(
+                "--episodes",
+                type=int,
+                default=d.episodes,
+                help=f"episodes per trial (default {d.episodes})",
+            )
         else:
-            p.add_argument("--data", type=Path,
-                           help="a data set folder, or a CSV manifest of your own clips "
-                           "(default: synthetic actors)")  # fmt: skip
-            p.add_argument("--dataset", choices=("ravdess", "savee", "manifest"),
-                           help="layout of --data (default: manifest for a .csv file, else "
-                           "ravdess)")  # fmt: skip
-            p.add_argument("--actors", type=int, default=d.actors,
-                           help=f"synthetic actors (default {d.actors})")  # fmt: skip
-            p.add_argument("--statements", type=int, default=d.statements,
-                           help=f"per synthetic actor (default {d.statements})")  # fmt: skip
-            p.add_argument("--detector", choices=("dlib", "haar", "none"), default=d.detector,
-                           help="how faces are found (none: clips framed on the face)")  # fmt: skip
-            p.add_argument("--vision", choices=VISION_CHANNELS, default=d.vision,
-                           help="the vision channel: fer2013 (the real-face network, frozen) "
-                           f"or paper (its small CNN) (default {d.vision})")  # fmt: skip
-            p.add_argument("--audio-swap", type=float, default=d.audio_swap,
-                           help="joint-stage windows heard with another window's audio "
-                           f"(default {d.audio_swap})")  # fmt: skip
-            for stage, default in (("vision", d.epochs_vision), ("audio", d.epochs_audio),
-                                   ("joint", d.epochs_joint)):  # fmt: skip
-                p.add_argument(f"--epochs-{stage}", type=int, default=default,
-                               help=f"epochs of the {stage} stage (default {default})")  # fmt: skip
+            p.add_argument(
+                "--data",
+                type=Path,
+                help="a data set folder, or a CSV manifest of your own clips "
+                "(default: synthetic actors)",
+            )
+            p.add_argument(
+                "--dataset",
+                choices=("ravdess", "savee", "manifest"),
+                help="layout of --data (default: manifest for a .csv file, else ravdess)",
+            )
+            p.add_argument(
+                "--actors",
+                type=int,
+                default=d.actors,
+                help=f"synthetic actors (default {d.actors})",
+            )
+            p.add_argument(
+                "--statements",
+                type=int,
+                default=d.statements,
+                help=f"per synthetic actor (default {d.statements})",
+            )
+            p.add_argument(
+                "--detector",
+                choices=("dlib", "haar", "none"),
+                default=d.detector,
+                help="how faces are found (none: clips framed on the face)",
+            )
+            p.add_argument(
+                "--vision",
+                choices=VISION_CHANNELS,
+                default=d.vision,
+                help="the vision channel: fer2013 (the real-face network, frozen) "
+                f"or paper (its small CNN) (default {d.vision})",
+            )
+            p.add_argument(
+                "--audio-swap",
+                type=float,
+                default=d.audio_swap,
+                help="joint-stage windows heard with another window's audio "
+                f"(default {d.audio_swap})",
+            )
+            for stage, default in (
+                ("vision", d.epochs_vision),
+                ("audio", d.epochs_audio),
+                ("joint", d.epochs_joint),
+            ):
+                p.add_argument(
+                    f"--epochs-{stage}",
+                    type=int,
+                    default=default,
+                    help=f"epochs of the {stage} stage (default {default})",
+                )
         p.set_defaults(func=tune_command, kind=kind)
 
 
@@ -117,8 +165,12 @@ def tune_command(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise InvalidInput("--workers must be >= 1")
     check_scheduler(args.scheduler)
-    options: dict[str, Any] = {"kind": args.kind, "trials": args.trials, "seeds": args.seeds,
-                               "sampler_seed": args.sampler_seed}  # fmt: skip
+    options: dict[str, Any] = {
+        "kind": args.kind,
+        "trials": args.trials,
+        "seeds": args.seeds,
+        "sampler_seed": args.sampler_seed,
+    }
     if args.kind == "expression":
         options["episodes"] = args.episodes
     else:
@@ -150,7 +202,9 @@ def tune_command(args: argparse.Namespace) -> int:
     best = write_tune_report(args.out, cfg, result)
     print(trials_table(result.study, cfg))
     t = result.study.best_trial
-    print(f"best: trial {t.number}, value {t.value:.4f}; {result.ran} trials run now, "
-          f"{len(result.study.trials)} in {result.storage}")  # fmt: skip
+    print(
+        f"best: trial {t.number}, value {t.value:.4f}; {result.ran} trials run now, "
+        f"{len(result.study.trials)} in {result.storage}"
+    )
     print(open_hint(best, args.out / "trials.png"))
     return 0

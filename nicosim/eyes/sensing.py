@@ -161,8 +161,9 @@ class EyeSensing:
         n = self.perception.face_config.frames_per_mean
         limit = info.frames // n * n or None  # the frames after the last window are never used
         frames = self._frames(vpath, info.fps, limit, detector, pans, tilts, framing)
-        ci = decoded_inputs(frames, samples, info.fps, self.perception.face_config, acfg,
-                            detector, str(vpath))  # fmt: skip
+        ci = decoded_inputs(
+            frames, samples, info.fps, self.perception.face_config, acfg, detector, str(vpath)
+        )
         boxes = np.array([_box_array(b) for b in detector.found], np.int32).reshape(-1, 4)
         return Sight(
             self.perception.encode_inputs(ci),

@@ -136,9 +136,12 @@ class ScreenVideo:
             self.frame_on(frame.shape, None)
         assert self._window is not None
         new = cv2.warpAffine(
-            frame, self._window, (self.width, self.height), flags=cv2.INTER_LINEAR,
+            frame,
+            self._window,
+            (self.width, self.height),
+            flags=cv2.INTER_LINEAR,
             borderMode=cv2.BORDER_REPLICATE,
-        )  # fmt: skip
+        )
         # Rows compared as 8-byte words (640 RGB texels are 240 of them): a third the time.
         words = (self.height, -1)
         shown = self._rgb.reshape(words).view(np.uint64)

@@ -143,8 +143,9 @@ def run_replay(
             "replay": round(time.perf_counter() - t1, 1),
             **{f"build_{k}": v for k, v in models.seconds.items()},
         }
-        page = write_outputs(out, rows, list(plan.users), plan.stories, models, plan.config,
-                             plan.oracle, seconds)  # fmt: skip
+        page = write_outputs(
+            out, rows, list(plan.users), plan.stories, models, plan.config, plan.oracle, seconds
+        )
     return ReplayResult(rows, page, models, seconds)
 
 

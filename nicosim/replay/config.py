@@ -485,8 +485,10 @@ def _validate(c: ReplayConfig) -> None:
     if c.dataset not in DATASETS:
         raise InvalidInput(f"--dataset {c.dataset!r}: expected one of {', '.join(DATASETS)}")
     if c.live:  # one person rating in the browser
-        for option, value, want in (("--reward", c.reward, "web"), ("--participants",
-                                    c.participants, 1)):  # fmt: skip
+        for option, value, want in (
+            ("--reward", c.reward, "web"),
+            ("--participants", c.participants, 1),
+        ):
             if value != want:
                 raise InvalidInput(
                     f"--live: one person tells the stories in the browser; leave {option} out "
@@ -510,8 +512,10 @@ def _validate(c: ReplayConfig) -> None:
     from nicosim.training.perception import check_synthetic
 
     check_synthetic(m.actors, m.statements, m.difficulty)
-    for option, value, most in (("--annotators", c.annotators, MAX_ANNOTATORS),
-                                ("--participants", c.participants, MAX_PARTICIPANTS)):  # fmt: skip
+    for option, value, most in (
+        ("--annotators", c.annotators, MAX_ANNOTATORS),
+        ("--participants", c.participants, MAX_PARTICIPANTS),
+    ):
         if value > most:
             raise InvalidInput(f"{option} must be at most {most}, got {value}")
     if c.reward == "web" and c.participants != 1:

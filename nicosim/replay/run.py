@@ -363,8 +363,13 @@ def run_participants(
         one_at_a_time = cfg.reward != "scripted" or how.display is not None  # a person, a robot
         workers = 1 if one_at_a_time else max(1, min(how.workers, len(users)))
         done = sum(ParticipantState.of(out / u.pid, key).done() for u in users) if how.resume else 0
-        bar = tqdm(total=total, initial=done, desc="replay", unit="dialogue",
-                   disable=not how.progress or cfg.reward == "human")  # fmt: skip
+        bar = tqdm(
+            total=total,
+            initial=done,
+            desc="replay",
+            unit="dialogue",
+            disable=not how.progress or cfg.reward == "human",
+        )
         jobs = [
             Job(
                 u,
@@ -390,8 +395,10 @@ def run_participants(
                 results = _run_parallel(jobs, workers, bar)
         finally:
             bar.close()  # before any message: an interruption's note starts on its own line
-    print(f"replayed {counted(total, 'dialogue')} of {counted(len(users), 'participant')} into "
-          f"{out}", file=sys.stderr)  # fmt: skip
+    print(
+        f"replayed {counted(total, 'dialogue')} of {counted(len(users), 'participant')} into {out}",
+        file=sys.stderr,
+    )
     return {u.pid: results[u.pid] for u in users}
 
 

@@ -191,8 +191,18 @@ class Session:
         expressed = user.expressed(phase, index, dialogue)
         clip = self.recordings.clip(user, phase, index, dialogue, expressed)
         audio = None if clip.audio is None else str(clip.audio)
-        take = Take(user.pid, phase, index, step, dialogue.text, dialogue.emotion, expressed,
-                    str(clip.video), audio, dialogue.duration_s)  # fmt: skip
+        take = Take(
+            user.pid,
+            phase,
+            index,
+            step,
+            dialogue.text,
+            dialogue.emotion,
+            expressed,
+            str(clip.video),
+            audio,
+            dialogue.duration_s,
+        )
         return take, clip
 
     def _perceive(self, clip: Recording, chain: EmpathyChain) -> tuple[Encoding, Sight | None]:

@@ -93,8 +93,10 @@ class StudyConfig:
             raise ValueError(f"seeds = {list(self.seeds)}: expected distinct integers")
         r = self.replay
         if r.data is not None or r.reward != "scripted" or r.live:
-            raise ValueError("a study's participants are synthetic and scripted: no data, "
-                             "reward scripted, not live")  # fmt: skip
+            raise ValueError(
+                "a study's participants are synthetic and scripted: no data, "
+                "reward scripted, not live"
+            )
         if r.models.actors >= 17:
             raise ValueError(
                 f"models.actors = {r.models.actors}: the participants are actors 17, 18, ..."
@@ -127,8 +129,16 @@ class StudyConfig:
 
 _REPLAY_KEYS = ("participants", "annotators", "video", "training_story", "evaluation_story")
 _LEARNER_KEYS = ("updates_per_dialogue", "batch_size", "rehearsal", "rated_fraction")
-_TOP = {"format", "conditions", "seeds", "population", "models", "sensing", *_REPLAY_KEYS,
-        *_LEARNER_KEYS}  # fmt: skip
+_TOP = {
+    "format",
+    "conditions",
+    "seeds",
+    "population",
+    "models",
+    "sensing",
+    *_REPLAY_KEYS,
+    *_LEARNER_KEYS,
+}
 
 
 def _table(raw: Any, cls: type, where: str) -> Any:

@@ -124,9 +124,17 @@ def plan_study(
             run_out = out / RUNS_DIR / condition / f"seed-{seed}"
             for user in users:
                 job = Job(
-                    user, stories, models, cfg, oracle, run_out, recordings, key, resume=True,
+                    user,
+                    stories,
+                    models,
+                    cfg,
+                    oracle,
+                    run_out,
+                    recordings,
+                    key,
+                    resume=True,
                     perception_cache=shared,
-                )  # fmt: skip
+                )
                 specs[(seed, user.pid, condition)] = RunSpec(condition, seed, job)
     return [specs[k] for k in sorted(specs, key=lambda k: (k[0], order[k[2]], int(k[1][1:])))]
 
@@ -267,8 +275,13 @@ def run_study(
                     client.submit(run_spec, s, stop, key=f"run-{s.name}", pure=False, retries=2)
                     for s in todo
                 ]
-                bar = tqdm(total=len(specs), initial=len(specs) - len(todo), desc="study",
-                           unit="run", disable=not progress)  # fmt: skip
+                bar = tqdm(
+                    total=len(specs),
+                    initial=len(specs) - len(todo),
+                    desc="study",
+                    unit="run",
+                    disable=not progress,
+                )
                 try:
                     for fut in as_completed(futures):
                         fut.result()  # a run's error stops the study here, with its traceback
@@ -281,8 +294,10 @@ def run_study(
                     bar.close()
     rows = {(s.condition, s.seed, s.job.user.pid): read_log(s.folder / LOG_JSONL) for s in specs}
     users = {u.pid: u for u in draw_participants(study.population, study.participants, 0)}
-    print(f"study: {counted(len(todo), 'run')} done now, {len(specs) - len(todo)} before, in {out}",
-          file=sys.stderr)  # fmt: skip
+    print(
+        f"study: {counted(len(todo), 'run')} done now, {len(specs) - len(todo)} before, in {out}",
+        file=sys.stderr,
+    )
     return StudyResult(
         rows,
         users,

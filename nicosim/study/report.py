@@ -49,12 +49,22 @@ def _fig9(stats: dict[str, Any], path: Path) -> None:
     fig, ax = plt.subplots(figsize=(1.6 * len(conds) + 2, 3.6))
     width = 0.38
     for j, measure in enumerate(MEASURES):
-        vals = [_ci_err(stats["conditions"][c][measure]["mean"],
-                        stats["conditions"][c][measure]["ci95"]) for c in conds]  # fmt: skip
+        vals = [
+            _ci_err(
+                stats["conditions"][c][measure]["mean"], stats["conditions"][c][measure]["ci95"]
+            )
+            for c in conds
+        ]
         x = np.arange(len(conds)) + (j - 0.5) * width
         ax.bar(x, [v[0] for v in vals], width, label=_LABEL[measure])
-        ax.errorbar(x, [v[0] for v in vals], yerr=[[v[1] for v in vals], [v[2] for v in vals]],
-                    fmt="none", ecolor="black", capsize=3)  # fmt: skip
+        ax.errorbar(
+            x,
+            [v[0] for v in vals],
+            yerr=[[v[1] for v in vals], [v[2] for v in vals]],
+            fmt="none",
+            ecolor="black",
+            capsize=3,
+        )
     ax.set_xticks(np.arange(len(conds)), conds)
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("appropriate (fraction)")
@@ -77,8 +87,14 @@ def _differences(stats: dict[str, Any], path: Path) -> None:
             if d is None or d["difference"] is None:
                 continue
             m, lo, hi = _ci_err(d["difference"], d["ci95"])
-            ax.errorbar([m], [y], xerr=[[lo], [hi]], fmt="o", capsize=3,
-                        color="C0" if measure == MEASURES[0] else "C1")  # fmt: skip
+            ax.errorbar(
+                [m],
+                [y],
+                xerr=[[lo], [hi]],
+                fmt="o",
+                capsize=3,
+                color="C0" if measure == MEASURES[0] else "C1",
+            )
             ticks.append(y)
             labels.append(f"{c} ({_LABEL[measure]}) p={d['wilcoxon_p']:.3g}")
             y += 1
@@ -100,8 +116,7 @@ def _faces(stats: dict[str, Any], path: Path) -> None:
     for j, c in enumerate(conds):
         faces = stats["conditions"][c]["faces"]
         vals = [faces[e]["appropriateness"] if e in faces else np.nan for e in emotions]
-        ax.bar(np.arange(len(emotions)) + (j - (len(conds) - 1) / 2) * width, vals, width,
-               label=c)  # fmt: skip
+        ax.bar(np.arange(len(emotions)) + (j - (len(conds) - 1) / 2) * width, vals, width, label=c)
     ax.set_xticks(np.arange(len(emotions)), [f"{e} portrayed" for e in emotions], fontsize=8)
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("appropriate (fraction)")
@@ -173,8 +188,14 @@ def _row(condition: str, entry: dict[str, Any]) -> list[str]:
     return cells
 
 
-CONDITIONS_HEADER = ("condition", "participant", "vs full", "mean annotator", "vs full",
-                     "kappa (median)")  # fmt: skip
+CONDITIONS_HEADER = (
+    "condition",
+    "participant",
+    "vs full",
+    "mean annotator",
+    "vs full",
+    "kappa (median)",
+)
 """The columns of the conditions table (the page's first table, the command's last words)."""
 
 
@@ -189,8 +210,10 @@ def conditions_text(stats: dict[str, Any]) -> str:
     """The conditions table as plain text, columns aligned (what ``nicosim study`` prints)."""
     table = [list(CONDITIONS_HEADER), *conditions_table(stats)]
     widths = [max(len(row[i]) for row in table) for i in range(len(CONDITIONS_HEADER))]
-    lines = ["  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip()
-             for row in table]  # fmt: skip
+    lines = [
+        "  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip()
+        for row in table
+    ]
     return "\n".join(lines)
 
 

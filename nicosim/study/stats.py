@@ -204,8 +204,13 @@ def study_statistics(
             # Per participant first (over seeds), then the interval over participants.
             by_pid = []
             for pid in pids:
-                v = _mean([runs[(cond, s, pid)]["training_ratings"][i]
-                           for s in seeds if (cond, s, pid) in runs])  # fmt: skip
+                v = _mean(
+                    [
+                        runs[(cond, s, pid)]["training_ratings"][i]
+                        for s in seeds
+                        if (cond, s, pid) in runs
+                    ]
+                )
                 if v is not None:
                     by_pid.append(v)
             curve.append({"mean": _mean(by_pid), "ci95": bootstrap_ci(by_pid, seed=i)})

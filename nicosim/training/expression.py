@@ -164,13 +164,19 @@ class _Run:
         agent.save(self.agent)
         buffer.save(self.buffer)
         _, keys, pos, has_gauss, gauss = env.task.random.get_state()
-        save_npz(self.progress, PROGRESS_FORMAT, PROGRESS_VERSION, {
-            "rewards": np.asarray(rewards, dtype=np.float64),
-            "episodes": np.int64(agent.episodes),
-            "rng_keys": keys, "rng_pos": np.int64(pos),
-            "rng_gauss": np.array([has_gauss, gauss], dtype=np.float64),
-            "evals": np.asarray(self.evals, dtype=np.float64).reshape(-1, 2),
-        })  # fmt: skip
+        save_npz(
+            self.progress,
+            PROGRESS_FORMAT,
+            PROGRESS_VERSION,
+            {
+                "rewards": np.asarray(rewards, dtype=np.float64),
+                "episodes": np.int64(agent.episodes),
+                "rng_keys": keys,
+                "rng_pos": np.int64(pos),
+                "rng_gauss": np.array([has_gauss, gauss], dtype=np.float64),
+                "evals": np.asarray(self.evals, dtype=np.float64).reshape(-1, 2),
+            },
+        )
 
     def load(self, env: Any, config: DDPGConfig | None) -> tuple[DDPG, ReplayBuffer, list[float]]:
         agent = DDPG.load(self.agent, config)
@@ -250,8 +256,11 @@ def train_expression(cfg: ExpressionTraining) -> ExpressionResult:
     else:
         agent, buffer, rewards = DDPG(config), ReplayBuffer(config.buffer_size), []
     todo = max(0, cfg.episodes - len(rewards)) if not human else cfg.episodes
-    print(f"nicosim train expression: {len(rewards)} episodes done, running {todo} more "
-          f"({cfg.reward} reward) into {out}", file=sys.stderr)  # fmt: skip
+    print(
+        f"nicosim train expression: {len(rewards)} episodes done, running {todo} more "
+        f"({cfg.reward} reward) into {out}",
+        file=sys.stderr,
+    )
 
     def result(**kw: Any) -> ExpressionResult:
         return ExpressionResult(out, agent.episodes, rewards, run.evals, **kw)

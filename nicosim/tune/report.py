@@ -39,16 +39,18 @@ def _rows(study: Any, cfg: TuneConfig) -> list[dict[str, Any]]:
     names = [p.name for p in SPACES[cfg.kind]]
     rows = []
     for t in study.trials:
-        rows.append({
-            "number": t.number,
-            "state": t.state.name,
-            "value": t.value,
-            "default": bool(t.user_attrs.get("default", False)),
-            **{n: t.params.get(n) for n in names},
-            "training_reward": t.user_attrs.get("training_reward"),
-            "seconds": t.user_attrs.get("seconds"),
-            "error": t.user_attrs.get("error", ""),
-        })  # fmt: skip
+        rows.append(
+            {
+                "number": t.number,
+                "state": t.state.name,
+                "value": t.value,
+                "default": bool(t.user_attrs.get("default", False)),
+                **{n: t.params.get(n) for n in names},
+                "training_reward": t.user_attrs.get("training_reward"),
+                "seconds": t.user_attrs.get("seconds"),
+                "error": t.user_attrs.get("error", ""),
+            }
+        )
     return rows
 
 

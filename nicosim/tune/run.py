@@ -229,8 +229,9 @@ def _recover(study: Any) -> None:
         study.tell(t.number, state=TrialState.FAIL)
         attrs = {"redo_of": t.number, "default": bool(t.user_attrs.get("default", False))}
         study.enqueue_trial(t.params, user_attrs=attrs)
-        print(f"tune: trial {t.number} was interrupted; its configuration runs again",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"tune: trial {t.number} was interrupted; its configuration runs again", file=sys.stderr
+        )
 
 
 def finished(study: Any) -> list[Any]:
@@ -286,8 +287,13 @@ def run_tuning(
         if todo:
             with dask_client(scheduler, workers) as client:
                 slots = workers if scheduler is None else len(client.scheduler_info()["workers"])
-                bar = tqdm(total=cfg.trials, initial=cfg.trials - todo, desc=f"tune {cfg.kind}",
-                           unit="trial", disable=not progress)  # fmt: skip
+                bar = tqdm(
+                    total=cfg.trials,
+                    initial=cfg.trials - todo,
+                    desc=f"tune {cfg.kind}",
+                    unit="trial",
+                    disable=not progress,
+                )
                 running: dict[Any, Any] = {}
                 asked = 0
                 try:
@@ -296,8 +302,9 @@ def run_tuning(
                             trial = study.ask()
                             params = suggest(trial, space)
                             key = f"trial-{study.study_name}-{trial.number}"
-                            fut = client.submit(trial_fn, params, settings, key=key, pure=False,
-                                                retries=2)  # fmt: skip
+                            fut = client.submit(
+                                trial_fn, params, settings, key=key, pure=False, retries=2
+                            )
                             running[fut] = trial
                             asked += 1
                         done, _ = wait(list(running), return_when="FIRST_COMPLETED")

@@ -161,8 +161,9 @@ class _Server:
         if outcome == "failed":
             return error(503, "the rating could not be stored; please send it again")
         if outcome == "conflict":
-            return JSONResponse({"error": "this trial was already rated with other answers",
-                                 **self.state(a)}, 409)  # fmt: skip
+            return JSONResponse(
+                {"error": "this trial was already rated with other answers", **self.state(a)}, 409
+            )
         return JSONResponse({"outcome": outcome, **self.state(a)})
 
     # -- the admin ------------------------------------------------------------------------
@@ -223,10 +224,14 @@ def _validate(data: dict[str, Any], a: Annotator, order: list[Any]) -> Submissio
 
 def _admin_page(study: Study) -> str:
     rows = [
-        [s.label, f"{s.done} / {s.total}", f"{s.checks_failed} of {s.checks_done}",
-         s.exclusion or "included"]
+        [
+            s.label,
+            f"{s.done} / {s.total}",
+            f"{s.checks_failed} of {s.checks_done}",
+            s.exclusion or "included",
+        ]
         for s in annotator_status(study)
-    ]  # fmt: skip
+    ]
     return render(
         "admin.html",
         invited=len(study.store.annotators()),

@@ -255,8 +255,9 @@ def write_stimulus(
             path, frames(), FPS, sound, SOUND_RATE, crf=28, preset="ultrafast", faststart=True
         )
     except MediaError as exc:
-        raise InvalidInput(f"{interaction.participant}, evaluation dialogue "
-                           f"{interaction.index + 1}: {exc}") from None  # fmt: skip
+        raise InvalidInput(
+            f"{interaction.participant}, evaluation dialogue {interaction.index + 1}: {exc}"
+        ) from None
 
 
 def stimuli_plan(interactions: Sequence[Interaction]) -> list[tuple[Interaction, str, str]]:

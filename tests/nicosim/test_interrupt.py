@@ -172,11 +172,41 @@ def _study_args(root: Path, cache: Path) -> list[str]:
     """``nicosim study`` options: the tiny models and stories, two participants, one run each."""
     a = tiny_args(root, cache)
     train, evaluation = (a[a.index(o) + 1] for o in ("--training-story", "--evaluation-story"))
-    return ["--cache", str(cache), "--training-story", train, "--evaluation-story", evaluation,
-            "--conditions", "full", "--participants", "2", "--seeds", "0", "--actors", "2",
-            "--statements", "1", "--epochs-vision", "1", "--epochs-audio", "1", "--epochs-joint",
-            "1", "--gwr-epochs", "3", "--expression-episodes", "40", "--updates-per-dialogue",
-            "10", "--annotators", "4", "--quiet", "--workers", "2"]  # fmt: skip
+    return [
+        "--cache",
+        str(cache),
+        "--training-story",
+        train,
+        "--evaluation-story",
+        evaluation,
+        "--conditions",
+        "full",
+        "--participants",
+        "2",
+        "--seeds",
+        "0",
+        "--actors",
+        "2",
+        "--statements",
+        "1",
+        "--epochs-vision",
+        "1",
+        "--epochs-audio",
+        "1",
+        "--epochs-joint",
+        "1",
+        "--gwr-epochs",
+        "3",
+        "--expression-episodes",
+        "40",
+        "--updates-per-dialogue",
+        "10",
+        "--annotators",
+        "4",
+        "--quiet",
+        "--workers",
+        "2",
+    ]
 
 
 def test_a_signal_to_a_studys_main_process_ends_its_cluster_first(
@@ -207,8 +237,22 @@ def test_a_signal_to_a_tunings_main_process_ends_its_cluster_first(tmp_path: Pat
     from optuna.trial import TrialState
 
     out = tmp_path / "tune"
-    cmd = [sys.executable, "-m", "nicosim.cli", "tune", "expression", "--out", str(out),
-           "--episodes", "2000", "--trials", "2", "--workers", "2", "--quiet"]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "nicosim.cli",
+        "tune",
+        "expression",
+        "--out",
+        str(out),
+        "--episodes",
+        "2000",
+        "--trials",
+        "2",
+        "--workers",
+        "2",
+        "--quiet",
+    ]
     journal = out / "tune.journal"
 
     def started() -> bool:  # both trials given to the cluster's workers

@@ -183,8 +183,9 @@ def test_steep_wavelets_beyond_the_code_range_are_pils_line_too() -> None:
 
     rng = np.random.default_rng(11)
     n = 400
-    params = np.column_stack([rng.uniform(-6, 6, n), rng.uniform(-1, 1, n),
-                              rng.uniform(-3, 3, n), rng.uniform(-3, 3, n)])  # fmt: skip
+    params = np.column_stack(
+        [rng.uniform(-6, 6, n), rng.uniform(-1, 1, n), rng.uniform(-3, 3, n), rng.uniform(-3, 3, n)]
+    )
     for width in (8, 16):
         for p, got in zip(params, draw_wavelets(params, width), strict=True):
             image = Image.new("L", (width, 8))

@@ -224,9 +224,13 @@ def generate(
     else:
         write_json(
             manifest,
-            {"format": "nicosim.synthetic_actors", "version": 1, "drawing": DRAWING,
-             "config": asdict(cfg)},
-        )  # fmt: skip
+            {
+                "format": "nicosim.synthetic_actors",
+                "version": 1,
+                "drawing": DRAWING,
+                "config": asdict(cfg),
+            },
+        )
     todo, paths = [], []
     for actor, emotion, intensity, statement, rep in clip_plan(cfg):
         path = out / f"Actor_{actor:02d}" / clip_name(emotion, intensity, statement, rep, actor)

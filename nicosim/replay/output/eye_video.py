@@ -62,8 +62,9 @@ def write_eye_video(
     sound = SoundTrack(fps, SOUND_RATE)
     try:
         frames = _frames(seen, Path(folder), sensing, head, (width, _HEIGHT), fps, sound)
-        return write_mp4(out_path, frames, fps, audio=sound, sample_rate=SOUND_RATE, crf=crf,
-                         preset="ultrafast")  # fmt: skip
+        return write_mp4(
+            out_path, frames, fps, audio=sound, sample_rate=SOUND_RATE, crf=crf, preset="ultrafast"
+        )
     finally:
         head.close()
 

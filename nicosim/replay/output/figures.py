@@ -67,8 +67,14 @@ def _mood_axes(ax: Any, rows: Sequence[DialogueRow], title: str) -> None:
     x = np.array([int(r["step"]) + 1 for r in rows])
     mood = np.array([r["mood"] for r in rows], dtype=float).reshape(len(rows), len(EMOTIONS))
     if len(rows):
-        ax.stackplot(x, mood.T, colors=[EMOTION_COLOURS[e] for e in EMOTIONS],
-                     labels=list(EMOTIONS), alpha=0.9, linewidth=0)  # fmt: skip
+        ax.stackplot(
+            x,
+            mood.T,
+            colors=[EMOTION_COLOURS[e] for e in EMOTIONS],
+            labels=list(EMOTIONS),
+            alpha=0.9,
+            linewidth=0,
+        )
     evaluation = [int(r["step"]) + 1 for r in rows if r["phase"] == "evaluation"]
     if evaluation:
         # A light veil keeps the colours readable; the line and labels mark the phases.

@@ -194,9 +194,12 @@ def write_html_page(
     ro = real["overall"] if real is not None and has_real else {}
     headline = [
         ("participant", o["baseline_appropriateness"], o["appropriateness"]),
-        ("mean simulated annotator", o["baseline_annotator_appropriateness"],
-         o["annotator_appropriateness"]),
-    ]  # fmt: skip
+        (
+            "mean simulated annotator",
+            o["baseline_annotator_appropriateness"],
+            o["annotator_appropriateness"],
+        ),
+    ]
     if has_real:
         headline.append(
             ("mean real annotator", ro["baseline_appropriateness"], ro["appropriateness"])

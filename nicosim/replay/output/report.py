@@ -78,8 +78,11 @@ def provenance() -> dict[str, str | None]:
             ).stdout.strip()
             dirty = subprocess.run(
                 [*git, "status", "--porcelain", "--untracked-files=no"],
-                capture_output=True, text=True, check=True, timeout=10,
-            ).stdout.strip()  # fmt: skip
+                capture_output=True,
+                text=True,
+                check=True,
+                timeout=10,
+            ).stdout.strip()
             commit += "+dirty" if dirty else ""
         except (OSError, subprocess.SubprocessError):
             commit = None

@@ -68,8 +68,13 @@ def test_config_is_frozen_and_validated() -> None:
     assert config.gamma == 0.0 and config.branch_units == 50 and config.critic_joint_units == 10
     with pytest.raises(dataclasses.FrozenInstanceError):
         config.gamma = 0.5  # type: ignore[misc]
-    for bad in ({"gamma": 1.0}, {"tau": 0.0}, {"batch_size": 0}, {"noise": "pink"},
-                {"activation": "gelu"}):  # fmt: skip
+    for bad in (
+        {"gamma": 1.0},
+        {"tau": 0.0},
+        {"batch_size": 0},
+        {"noise": "pink"},
+        {"activation": "gelu"},
+    ):
         with pytest.raises(ValueError, match="DDPGConfig"):
             DDPGConfig(**bad)
 

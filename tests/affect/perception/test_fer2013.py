@@ -112,8 +112,12 @@ def np_forward(layers, arrays, x):
         elif kind == "Conv2D":
             y = np_conv(ins[0], w["kernel"], cfg["strides"][0], cfg["padding"], w.get("bias"))
         elif kind == "SeparableConv2D":
-            y = np_conv(np_depthwise(ins[0], w["depthwise_kernel"], cfg["padding"]),
-                        w["pointwise_kernel"], 1, "valid")  # fmt: skip
+            y = np_conv(
+                np_depthwise(ins[0], w["depthwise_kernel"], cfg["padding"]),
+                w["pointwise_kernel"],
+                1,
+                "valid",
+            )
         elif kind == "BatchNormalization":
             y = np_bn(ins[0], w)
         elif kind == "MaxPooling2D":

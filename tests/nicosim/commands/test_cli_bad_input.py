@@ -285,9 +285,11 @@ def test_commands_into_a_read_only_folder_are_one_line_before_any_model(
     assert main(["study", "--out", str(ro), *tiny]) == 2  # the folder exists: its lock
     _one_line(capsys, f"cannot write into {ro}", "Operation not permitted")
     assert not (workdir / "cache").exists(), "a model was built before the folder was tried"
-    for argv in (["train", "perception", "--out", str(ro / "p"), "--actors", "2"],
-                 ["tune", "expression", "--out", str(ro / "t"), "--trials", "1"],
-                 ["replay", "--out", str(ro / "r"), "--participants", "1"]):  # fmt: skip
+    for argv in (
+        ["train", "perception", "--out", str(ro / "p"), "--actors", "2"],
+        ["tune", "expression", "--out", str(ro / "t"), "--trials", "1"],
+        ["replay", "--out", str(ro / "r"), "--participants", "1"],
+    ):
         assert main(argv) == 2, argv
         _one_line(capsys, argv[-3], "not permitted")  # argv[-3]: the --out folder
     assert list(ro.iterdir()) == []
@@ -298,10 +300,13 @@ def test_a_study_refused_leaves_an_empty_folder_empty(
 ) -> None:
     (workdir / "D").mkdir()
     (workdir / "s.toml").write_text("participants = 1\n[models]\nepochs_audio = 1.5\n")
-    cases = [(["--epochs-audio", "-7"], "--epochs-audio"),
-             (["--expression-episodes", "-7"], "--expression-episodes"),
-             (["--model-seed", "-7"], "--model-seed"), (["--statements", "-7"], "--statements"),
-             (["--config", "s.toml"], "s.toml: --epochs-audio: expected a whole")]  # fmt: skip
+    cases = [
+        (["--epochs-audio", "-7"], "--epochs-audio"),
+        (["--expression-episodes", "-7"], "--expression-episodes"),
+        (["--model-seed", "-7"], "--model-seed"),
+        (["--statements", "-7"], "--statements"),
+        (["--config", "s.toml"], "s.toml: --epochs-audio: expected a whole"),
+    ]
     for bad, named in cases:
         assert main(["study", "--out", "D", *bad]) == 2, bad
         _one_line(capsys, named)
@@ -420,14 +425,21 @@ def _study_rows(participants: int, seeds: int) -> dict[tuple[str, int, str], lis
                 for step in range(13):
                     mood = rng.dirichlet(np.ones(5)).tolist()
                     code = rng.uniform(-1, 1, 16).tolist()
-                    run.append({
-                        "phase": "training" if step < 3 else "evaluation", "step": step,
-                        "portrayed": ("happiness", "anger", "sadness")[step % 3],
-                        "status": "ok", "participant_rating": bool(rng.random() < 0.6),
-                        "annotator_mean": float(rng.integers(0, 11)) / 10, "mood": mood,
-                        "perceived": ["anger", "happiness"][step % 2 :], "code": code,
-                        "shown": "anger", "baseline": {"code": code[::-1], "shown": "sadness"},
-                    })  # fmt: skip
+                    run.append(
+                        {
+                            "phase": "training" if step < 3 else "evaluation",
+                            "step": step,
+                            "portrayed": ("happiness", "anger", "sadness")[step % 3],
+                            "status": "ok",
+                            "participant_rating": bool(rng.random() < 0.6),
+                            "annotator_mean": float(rng.integers(0, 11)) / 10,
+                            "mood": mood,
+                            "perceived": ["anger", "happiness"][step % 2 :],
+                            "code": code,
+                            "shown": "anger",
+                            "baseline": {"code": code[::-1], "shown": "sadness"},
+                        }
+                    )
                 rows[(cond, seed, f"P{i + 1}")] = run
     return rows
 
@@ -462,8 +474,11 @@ def test_the_study_prints_its_conditions_table_and_warns_when_few(
 def test_the_replays_headline_prints_rounded_figures(capsys: pytest.CaptureFixture[str]) -> None:
     from nicosim.replay.output.report import _print_headline
 
-    overall = {"baseline_appropriateness": 0.7000000000000001,
-               "appropriateness": 0.6099999999999999, "kappa": 0.7844827586206896}  # fmt: skip
+    overall = {
+        "baseline_appropriateness": 0.7000000000000001,
+        "appropriateness": 0.6099999999999999,
+        "kappa": 0.7844827586206896,
+    }
     _print_headline({"overall": overall}, {"mixed_share": None}, {"realtime_factor": 2.0})
     err = capsys.readouterr().err
     assert "pre-trained 0.70, after online training 0.61; kappa 0.78" in err

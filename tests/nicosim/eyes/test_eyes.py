@@ -169,8 +169,13 @@ def test_the_perception_cache_keys_on_the_sensing_and_keeps_the_sight(
     direct = PerceptionCache(tmp_path, perception, checkpoint)
     near = SensingConfig(sensing="eyes", resolution=(1280, 720))
     far = SensingConfig(sensing="eyes", resolution=(1280, 720), distance_m=1.2)
-    keys = {c.key(clip, None) for c in (direct, *(PerceptionCache(tmp_path, perception,
-            checkpoint, s) for s in (near, far)))}  # fmt: skip
+    keys = {
+        c.key(clip, None)
+        for c in (
+            direct,
+            *(PerceptionCache(tmp_path, perception, checkpoint, s) for s in (near, far)),
+        )
+    }
     assert len(keys) == 3
     cache = PerceptionCache(tmp_path, perception, checkpoint, near)
     eyes = EyeSensing(perception, near)
@@ -196,17 +201,39 @@ VOLATILE = ("seconds", "face_latency_s")
 def eye_args(tmp_path_factory: pytest.TempPathFactory, tiny_models: Path) -> list[str]:
     root = tmp_path_factory.mktemp("eye-replay")
     shutil.copytree(tiny_models, root / "cache")
-    train = [("happiness", "I won the garden prize!"), ("sadness", "My old dog is very ill."),
-             ("anger", "They cut down my tree!")]  # fmt: skip
+    train = [
+        ("happiness", "I won the garden prize!"),
+        ("sadness", "My old dog is very ill."),
+        ("anger", "They cut down my tree!"),
+    ]
     return [
-        "--cache", str(root / "cache"),
-        "--training-story", str(write_story(root / "train.toml", "Train", train)),
-        "--evaluation-story", str(write_story(root / "eval.toml", "Eval", train[:1])),
-        "--participants", "1", *TINY_MODEL_OPTIONS, "--updates-per-dialogue", "5",
-        "--annotators", "3", "--quiet", "--sensing", "eyes", "--eye-resolution", "1280x720",
-        "--participant-distance", "0.8", "--participant-offset", "0.1", "--participant-sway",
-        "0.02", "--workers", "1",
-    ]  # fmt: skip
+        "--cache",
+        str(root / "cache"),
+        "--training-story",
+        str(write_story(root / "train.toml", "Train", train)),
+        "--evaluation-story",
+        str(write_story(root / "eval.toml", "Eval", train[:1])),
+        "--participants",
+        "1",
+        *TINY_MODEL_OPTIONS,
+        "--updates-per-dialogue",
+        "5",
+        "--annotators",
+        "3",
+        "--quiet",
+        "--sensing",
+        "eyes",
+        "--eye-resolution",
+        "1280x720",
+        "--participant-distance",
+        "0.8",
+        "--participant-offset",
+        "0.1",
+        "--participant-sway",
+        "0.02",
+        "--workers",
+        "1",
+    ]
 
 
 def _rows(out: Path) -> list[dict[str, Any]]:
@@ -253,8 +280,16 @@ def test_an_eye_replay_is_deterministic_and_resumes_after_a_kill(
     from nicosim.cli import main
 
     out = tmp_path / "killed"
-    cmd = [sys.executable, "-m", "nicosim.cli", "replay", "--out", str(out), "--no-video",
-           *eye_args]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "nicosim.cli",
+        "replay",
+        "--out",
+        str(out),
+        "--no-video",
+        *eye_args,
+    ]
     assert 2 <= kill_after(cmd, out / "P1" / "state" / "progress.json", 2) < 4
     assert main(["replay", "--out", str(out), "--resume", "--no-video", *eye_args]) == 0
     assert _rows(out) == _rows(eye_replay)

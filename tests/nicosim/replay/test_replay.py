@@ -242,8 +242,21 @@ def test_killed_replay_resumes_to_the_same_results(
     cmd = _command(out, "--workers", "1", "--no-video", *setup["args"])
     done = kill_after(cmd, out / "P1" / "state" / "progress.json", 2)
     assert 2 <= done < 6
-    assert main(["replay", "--out", str(out), "--resume", "--workers", "1", "--no-video",
-                 *setup["args"]]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "replay",
+                "--out",
+                str(out),
+                "--resume",
+                "--workers",
+                "1",
+                "--no-video",
+                *setup["args"],
+            ]
+        )
+        == 0
+    )
     for pid in ("P1", "P2"):
         assert _stable(_rows(out, pid)) == _stable(_rows(uninterrupted, pid))
     assert len(list((out / "P1" / "state").glob("step-*"))) == 1
@@ -410,8 +423,10 @@ def test_missing_and_corrupt_clips_are_reported_and_the_story_goes_on(
     write_wav(data / "03-01-04-01-01-01-01.wav", read_audio(sad, 48000), 48000)
     (data / "01-01-05-01-01-01-01.mp4").write_bytes(b"\x00not a video" * 100)
     index = read_dataset("ravdess", data.parent)
-    stories = {k: a[a.index(f"--{k.replace('_', '-')}") + 1] for k in ("training_story",
-               "evaluation_story")}  # fmt: skip
+    stories = {
+        k: a[a.index(f"--{k.replace('_', '-')}") + 1]
+        for k in ("training_story", "evaluation_story")
+    }
     # The synthetic models, with this data set's one actor as the participant (a real replay
     # on --data would hold them out of a perception trained on the others).
     plan = dataclasses.replace(
@@ -465,10 +480,14 @@ def test_data_folder_with_too_few_actors_is_refused(setup: dict[str, Any], capsy
     cache = setup["root"] / "unused_cache"
     for n, participants, says in (
         (2, "1", "leaving 1 to train and validate the perception, which needs 2: too few"),
-        (4, "6", "of its 4 actors, 4 would be participants (held out of the perception's "
-         "training), leaving 0 to train and validate the perception, which needs 2: use "
-         "--participants 2 or fewer"),
-    ):  # fmt: skip
+        (
+            4,
+            "6",
+            "of its 4 actors, 4 would be participants (held out of the perception's "
+            "training), leaving 0 to train and validate the perception, which needs 2: use "
+            "--participants 2 or fewer",
+        ),
+    ):
         data = setup["root"] / f"{n}_actors"
         for actor in range(1, n + 1):
             folder = data / f"Actor_{actor:02d}"

@@ -139,26 +139,53 @@ def test_a_row_is_its_stages_in_the_logs_key_order() -> None:
     face = Face((0.5,) * 16, "faces/04-training-01.png")
     ratings = Ratings("happiness", 0.8, True, "scripted", (True, False), 0.5)
     seconds = {"perception": 1.0, "affect": 0.25, "actor": 0.25, "render": 0.5}
-    row = DialogueRecord(_take(), Perceived(2, ("anger", "neutral")), felt, face, ratings,
-                         None, seconds).to_json()  # fmt: skip
-    head = ["participant", "phase", "index", "step", "text", "portrayed", "expressed", "clip",
-            "audio", "duration_s", "status", "error"]  # fmt: skip
+    row = DialogueRecord(
+        _take(), Perceived(2, ("anger", "neutral")), felt, face, ratings, None, seconds
+    ).to_json()
+    head = [
+        "participant",
+        "phase",
+        "index",
+        "step",
+        "text",
+        "portrayed",
+        "expressed",
+        "clip",
+        "audio",
+        "duration_s",
+        "status",
+        "error",
+    ]
     assert list(row)[:12] == head
-    assert list(row)[-7:] == ["shown", "reward", "participant_rating", "participant_answer",
-                              "annotator_ratings", "annotator_mean", "baseline"]  # fmt: skip
+    assert list(row)[-7:] == [
+        "shown",
+        "reward",
+        "participant_rating",
+        "participant_answer",
+        "annotator_ratings",
+        "annotator_mean",
+        "baseline",
+    ]
     assert row["face_latency_s"] == 1.0 and row["perceived"] == ["anger", "neutral"]
     base = Baseline(Face((0.0,) * 16, "faces/x-pretrained.png"), "neutral", False, "scripted", 0.0)
-    ev = DialogueRecord(_take("evaluation"), Perceived(1, ("anger",)), felt, face, ratings,
-                        base, seconds).to_json()  # fmt: skip
+    ev = DialogueRecord(
+        _take("evaluation"), Perceived(1, ("anger",)), felt, face, ratings, base, seconds
+    ).to_json()
     assert list(ev).index("baseline") < list(ev).index("shown")  # as the first logs had it
-    assert ev["baseline"] == {"code": [0.0] * 16, "face": "faces/x-pretrained.png",
-                              "shown": "neutral", "participant_rating": False,
-                              "participant_answer": "scripted", "annotator_mean": 0.0}  # fmt: skip
+    assert ev["baseline"] == {
+        "code": [0.0] * 16,
+        "face": "faces/x-pretrained.png",
+        "shown": "neutral",
+        "participant_rating": False,
+        "participant_answer": "scripted",
+        "annotator_mean": 0.0,
+    }
 
 
 def test_a_skipped_dialogue_is_a_record_too() -> None:
-    row = SkippedDialogue(_take(), "c.mp4: no face", Felt((0.0,) * 5, (0.0,) * 5, 0),
-                          Face((0.0,) * 16, ""), "neutral").to_json()  # fmt: skip
+    row = SkippedDialogue(
+        _take(), "c.mp4: no face", Felt((0.0,) * 5, (0.0,) * 5, 0), Face((0.0,) * 16, ""), "neutral"
+    ).to_json()
     assert row["status"] == "skipped" and row["error"] == "c.mp4: no face"
     assert row["windows"] == 0 and row["reward"] is None and row["baseline"] is None
     assert "participant_answer" not in row  # as the logs of skipped dialogues always were

@@ -22,8 +22,22 @@ pytestmark = pytest.mark.slow
 TRAIN = [("happiness", "I won!"), ("anger", "They cut my tree!"), ("sadness", "My dog is ill.")]
 EVAL = [("sadness", "I miss her."), ("happiness", "Holiday!")]
 VOLATILE = ("seconds", "face_latency_s", "clip")  # clip: the cache folder's path
-MODELS = ["--actors", "2", "--statements", "1", "--epochs-vision", "1", "--epochs-audio", "1",
-          "--epochs-joint", "1", "--gwr-epochs", "3", "--expression-episodes", "40"]  # fmt: skip
+MODELS = [
+    "--actors",
+    "2",
+    "--statements",
+    "1",
+    "--epochs-vision",
+    "1",
+    "--epochs-audio",
+    "1",
+    "--epochs-joint",
+    "1",
+    "--gwr-epochs",
+    "3",
+    "--expression-episodes",
+    "40",
+]
 
 
 def _story(path: Path, title: str, items: list[tuple[str, str]]) -> Path:
@@ -38,11 +52,25 @@ def _story(path: Path, title: str, items: list[tuple[str, str]]) -> Path:
 def setup(tmp_path_factory: pytest.TempPathFactory, tiny_models: Path) -> dict[str, Any]:
     root = tmp_path_factory.mktemp("usage")
     shutil.copytree(tiny_models, root / "cache")
-    args = ["--cache", str(root / "cache"), "--participants", "1", "--workers", "1",
-            "--training-story", str(_story(root / "train.toml", "Train", TRAIN)),
-            "--evaluation-story", str(_story(root / "eval.toml", "Eval", EVAL)),
-            *MODELS, "--updates-per-dialogue", "5", "--annotators", "3", "--no-video",
-            "--quiet"]  # fmt: skip
+    args = [
+        "--cache",
+        str(root / "cache"),
+        "--participants",
+        "1",
+        "--workers",
+        "1",
+        "--training-story",
+        str(_story(root / "train.toml", "Train", TRAIN)),
+        "--evaluation-story",
+        str(_story(root / "eval.toml", "Eval", EVAL)),
+        *MODELS,
+        "--updates-per-dialogue",
+        "5",
+        "--annotators",
+        "3",
+        "--no-video",
+        "--quiet",
+    ]
     return {"root": root, "args": args, "cache": root / "cache"}
 
 
@@ -138,10 +166,22 @@ def test_a_second_replay_into_a_folder_in_use_is_refused(setup: dict[str, Any]) 
     out = setup["root"] / "busy"
     # A person rating at the terminal who has not answered yet: the replay holds the folder.
     first = subprocess.Popen(
-        [sys.executable, "-m", "nicosim.cli", "replay", "--out", str(out), *setup["args"],
-         "--reward", "human"],
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "nicosim.cli",
+            "replay",
+            "--out",
+            str(out),
+            *setup["args"],
+            "--reward",
+            "human",
+        ],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     lock = out / ".nicosim-replay.lock"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not (lock.is_file() and lock.read_text().strip()):
@@ -149,10 +189,20 @@ def test_a_second_replay_into_a_folder_in_use_is_refused(setup: dict[str, Any]) 
     try:
         for extra in ([], ["--resume"], ["--overwrite"]):
             second = subprocess.run(
-                [sys.executable, "-m", "nicosim.cli", "replay", "--out", str(out),
-                 *setup["args"], *extra],
-                capture_output=True, text=True, timeout=120,
-            )  # fmt: skip
+                [
+                    sys.executable,
+                    "-m",
+                    "nicosim.cli",
+                    "replay",
+                    "--out",
+                    str(out),
+                    *setup["args"],
+                    *extra,
+                ],
+                capture_output=True,
+                text=True,
+                timeout=120,
+            )
             assert second.returncode == 2, second.stderr
             assert f"in use by process {first.pid}" in second.stderr
             assert "Traceback" not in second.stderr and len(second.stderr.splitlines()) == 1
@@ -173,24 +223,32 @@ def test_a_second_replay_waits_for_the_first_ones_model_build(
     shutil.rmtree(expression)
     lock = cache / f".{expression.name}.lock"
     holder = subprocess.Popen(
-        [sys.executable, "-c", (
-            "import sys, shutil\n"
-            "from pathlib import Path\n"
-            "from nicosim.folders import build_lock\n"
-            f"with build_lock(Path({str(lock)!r}), 'x'):\n"
-            "    print('held', flush=True)\n"
-            "    sys.stdin.readline()  # until the replay says it waits\n"
-            f"    shutil.copytree({str(setup['cache'] / expression.name)!r}, "
-            f"{str(expression)!r})\n"
-        )],
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-c",
+            (
+                "import sys, shutil\n"
+                "from pathlib import Path\n"
+                "from nicosim.folders import build_lock\n"
+                f"with build_lock(Path({str(lock)!r}), 'x'):\n"
+                "    print('held', flush=True)\n"
+                "    sys.stdin.readline()  # until the replay says it waits\n"
+                f"    shutil.copytree({str(setup['cache'] / expression.name)!r}, "
+                f"{str(expression)!r})\n"
+            ),
+        ],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     assert holder.stdout is not None and holder.stdout.readline().strip() == "held"
     args = [*setup["args"], "--cache", str(cache)]
     replay = subprocess.Popen(
         [sys.executable, "-m", "nicosim.cli", "replay", "--out", str(setup["root"] / "w"), *args],
-        stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True,
-    )  # fmt: skip
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+    )
     assert replay.stderr is not None and holder.stdin is not None
     first = replay.stderr.readline()
     assert f"waiting for process {holder.pid}, which is building the expression" in first
@@ -207,8 +265,10 @@ def test_a_second_replay_waits_for_the_first_ones_model_build(
     (expression / "agent.pt").write_bytes(b"half")
     run = subprocess.run(
         [sys.executable, "-m", "nicosim.cli", "replay", "--out", str(setup["root"] / "k"), *args],
-        capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert run.returncode == 0, run.stderr
     assert "building the expression model" in run.stderr
     assert (expression / "complete.json").is_file()
@@ -224,10 +284,21 @@ def test_a_skipped_clip_is_named_on_the_page_and_the_console(
     clip.write_bytes(b"\x00broken" * 50)
     out = setup["root"] / "skipped"
     run = subprocess.run(
-        [sys.executable, "-m", "nicosim.cli", "replay", "--out", str(out), *setup["args"],
-         "--cache", str(cache)],
-        capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "nicosim.cli",
+            "replay",
+            "--out",
+            str(out),
+            *setup["args"],
+            "--cache",
+            str(cache),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert run.returncode == 0, run.stderr
     assert "skipped 1 dialogue(s)" in run.stderr and str(out / "index.html") in run.stderr
     page = (out / "index.md").read_text()
@@ -238,8 +309,17 @@ def test_a_skipped_clip_is_named_on_the_page_and_the_console(
 
 def test_human_rating_ended_early_exits_3_after_saving(setup: dict[str, Any], full: Path) -> None:
     out = setup["root"] / "human"
-    cmd = [sys.executable, "-m", "nicosim.cli", "replay", "--out", str(out), *setup["args"],
-           "--reward", "human"]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "nicosim.cli",
+        "replay",
+        "--out",
+        str(out),
+        *setup["args"],
+        "--reward",
+        "human",
+    ]
     first = subprocess.run(cmd, input="y\n", capture_output=True, text=True, timeout=300)
     assert first.returncode == 3, first.stderr
     intro = first.stdout.index("y (yes) = appropriate")

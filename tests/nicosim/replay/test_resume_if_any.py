@@ -60,8 +60,18 @@ def test_resume_if_any_starts_a_replay_then_continues_it(
     shutil.copytree(tiny_models, tmp_path / "cache")
     out = tmp_path / "my replay"  # a space: the closing line must still paste into a shell
     tiny = tiny_args(tmp_path, tmp_path / "cache")
-    argv = ["replay", "--out", str(out), "--resume-if-any", *tiny, "--participants", "1",
-            "--workers", "1", "--no-video"]  # fmt: skip
+    argv = [
+        "replay",
+        "--out",
+        str(out),
+        "--resume-if-any",
+        *tiny,
+        "--participants",
+        "1",
+        "--workers",
+        "1",
+        "--no-video",
+    ]
     assert main(argv) == 0
     last = capsys.readouterr().out.strip().splitlines()[-1]
     assert shlex.split(last) == ["open", str(out / "index.html")] and (out / "index.html").is_file()

@@ -34,8 +34,15 @@ CONDITIONS = ("full", "mimicry")
 SEEDS = (0, 1)
 PIDS = ("P1", "P2")
 # The study file's [models] and the replay's options: the same tiny models.
-MODELS = {"actors": 2, "statements": 1, "epochs_vision": 1, "epochs_audio": 1,
-          "epochs_joint": 1, "gwr_epochs": 3, "expression_episodes": 40}  # fmt: skip
+MODELS = {
+    "actors": 2,
+    "statements": 1,
+    "epochs_vision": 1,
+    "epochs_audio": 1,
+    "epochs_joint": 1,
+    "gwr_epochs": 3,
+    "expression_episodes": 40,
+}
 RUNS = {"annotators": 3, "updates_per_dialogue": 10}
 
 
@@ -131,11 +138,31 @@ def test_study_equals_replays_and_reruns_nothing(tiny: dict[str, Any]) -> None:
     runs = [a for k, v in RUNS.items() for a in (f"--{k.replace('_', '-')}", str(v))]
     for c, s in zip(CONDITIONS, reversed(SEEDS), strict=True):
         out = root / f"replay-{c}-{s}"
-        argv = ["replay", "--out", str(out), "--condition", c, "--seed", str(s),
-                "--model-seed", "0", "--participants", str(len(PIDS)), "--workers", "1",
-                "--no-video", "--quiet", "--cache", str(root / "cache"),
-                "--training-story", str(root / "train.toml"),
-                "--evaluation-story", str(root / "eval.toml"), *models, *runs]  # fmt: skip
+        argv = [
+            "replay",
+            "--out",
+            str(out),
+            "--condition",
+            c,
+            "--seed",
+            str(s),
+            "--model-seed",
+            "0",
+            "--participants",
+            str(len(PIDS)),
+            "--workers",
+            "1",
+            "--no-video",
+            "--quiet",
+            "--cache",
+            str(root / "cache"),
+            "--training-story",
+            str(root / "train.toml"),
+            "--evaluation-story",
+            str(root / "eval.toml"),
+            *models,
+            *runs,
+        ]
         assert main(argv) == 0
         for pid in PIDS:
             assert got[f"{c}/seed-{s}/{pid}"] == _rows(out / pid / "log.jsonl"), (c, s, pid)
@@ -191,16 +218,37 @@ def dask_cluster(tiny: dict[str, Any]) -> Iterator[str]:
     port = _free_port()
     env = os.environ | {"PYTHONPATH": str(ROOT)}
     log = tiny["root"] / "scheduler.log"
-    scheduler = [str(bindir / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                 "--dashboard-address", "127.0.0.1:0"]  # fmt: skip
+    scheduler = [
+        str(bindir / "dask"),
+        "scheduler",
+        "--host",
+        "127.0.0.1",
+        "--port",
+        str(port),
+        "--dashboard-address",
+        "127.0.0.1:0",
+    ]
     procs = [subprocess.Popen(scheduler, env=env, stdout=subprocess.DEVNULL, stderr=log.open("w"))]
     address = f"tcp://127.0.0.1:{port}"
     try:
         for _ in range(2):
-            procs.append(subprocess.Popen(
-                [str(bindir / "dask"), "worker", address, "--host", "127.0.0.1",
-                 "--nthreads", "1", "--no-dashboard"],
-                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))  # fmt: skip
+            procs.append(
+                subprocess.Popen(
+                    [
+                        str(bindir / "dask"),
+                        "worker",
+                        address,
+                        "--host",
+                        "127.0.0.1",
+                        "--nthreads",
+                        "1",
+                        "--no-dashboard",
+                    ],
+                    env=env,
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                )
+            )
         yield address
     finally:
         with contextlib.suppress(OSError, TimeoutError):
@@ -291,8 +339,9 @@ def test_the_study_page_counts_in_english_and_says_what_was_run_and_what_appropr
     from nicosim.study.report import write_study_report
     from tests.test_replay_report import _story as _log
 
-    study = StudyConfig(conditions=("full",), seeds=(3,),
-                        replay=dataclasses.replace(STUDY_REPLAY, participants=1))  # fmt: skip
+    study = StudyConfig(
+        conditions=("full",), seeds=(3,), replay=dataclasses.replace(STUDY_REPLAY, participants=1)
+    )
     users = {u.pid: u for u in draw_participants(PopulationConfig(), 1, 0)}
     rows = {("full", 3, pid): _log(pid) for pid in users}
     result = StudyResult(rows, users, 1, {"runs": 1.0}, None)  # type: ignore[arg-type]

@@ -81,8 +81,20 @@ def test_human_ratings_from_stdin_survive_end_of_input(tmp_path: Path) -> None:
     out = tmp_path / "run"
     assert _train(out, "--episodes", "40", "--no-faces") == 0
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    cmd = [sys.executable, "-m", "nicosim.cli", "train", "expression", "--out", str(out),
-           "--reward", "human", "--episodes", "10", "--quiet"]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "nicosim.cli",
+        "train",
+        "expression",
+        "--out",
+        str(out),
+        "--reward",
+        "human",
+        "--episodes",
+        "10",
+        "--quiet",
+    ]
     proc = subprocess.run(
         cmd, input="y\nperhaps\nn\ns\nyes\n", capture_output=True, text=True, env=env, timeout=120
     )

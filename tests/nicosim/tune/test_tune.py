@@ -123,9 +123,27 @@ def test_a_database_study_equals_a_journal_study_of_the_same_seed(tmp_path: Path
 @pytest.mark.slow
 def test_tune_perception_on_tiny_synthetic_actors(tmp_path: Path) -> None:
     out = tmp_path / "perc"
-    argv = ["tune", "perception", "--out", str(out), "--trials", "2", "--actors", "2",
-            "--statements", "1", "--epochs-vision", "1", "--epochs-audio", "1",
-            "--epochs-joint", "1", "--workers", "1", "--quiet"]  # fmt: skip
+    argv = [
+        "tune",
+        "perception",
+        "--out",
+        str(out),
+        "--trials",
+        "2",
+        "--actors",
+        "2",
+        "--statements",
+        "1",
+        "--epochs-vision",
+        "1",
+        "--epochs-audio",
+        "1",
+        "--epochs-joint",
+        "1",
+        "--workers",
+        "1",
+        "--quiet",
+    ]
     assert main(argv) == 0
     rows = _trials(out)
     assert [r["state"] for r in rows] == ["COMPLETE", "COMPLETE"]

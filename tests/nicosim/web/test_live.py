@@ -63,9 +63,19 @@ def _args(root: Path, cache: Path) -> list[str]:
     train = write_story(root / "train.toml", "Train", TRAIN)
     ev = write_story(root / "eval.toml", "Eval", EVAL)
     return [
-        "--cache", str(cache), "--training-story", str(train), "--evaluation-story", str(ev),
-        *TINY_MODEL_OPTIONS, "--updates-per-dialogue", "10", "--annotators", "4", "--quiet",
-    ]  # fmt: skip
+        "--cache",
+        str(cache),
+        "--training-story",
+        str(train),
+        "--evaluation-story",
+        str(ev),
+        *TINY_MODEL_OPTIONS,
+        "--updates-per-dialogue",
+        "10",
+        "--annotators",
+        "4",
+        "--quiet",
+    ]
 
 
 def _stop(proc: subprocess.Popen[str]) -> None:

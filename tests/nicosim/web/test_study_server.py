@@ -70,17 +70,17 @@ def test_the_server_serves_each_annotator_their_own_trials_and_refuses_the_rest(
         order = {a.label: study.order(a) for a in study.store.annotators()}
         admin_token = study.admin_token()
         study.close()
-        assert (tiny_study / "study" / "invites.txt").read_text().split() == [
-            "A01", a1, "A02", a2
-        ]  # fmt: skip
+        assert (tiny_study / "study" / "invites.txt").read_text().split() == ["A01", a1, "A02", a2]
         db = (tiny_study / "study" / "study.sqlite").read_bytes()
         assert a1.encode() not in db and admin_token.encode() not in db  # only hashes
 
         status, headers, body = request(s.base, "GET", f"/a/{a1}/state")
         assert status == 200 and json.loads(body) == {
-            "label": "A01", "total": 10, "done": 0,
+            "label": "A01",
+            "total": 10,
+            "done": 0,
             "trial": {"position": 1, "instruction": order["A01"][0].info.get("instruction")},
-        }  # fmt: skip
+        }
         assert headers["content-security-policy"].startswith("default-src 'self'")
         assert headers["referrer-policy"] == "no-referrer"
         for label, token in (("A01", a1), ("A02", a2)):  # by position, in their own order
