@@ -26,7 +26,8 @@ import pytest
 from PIL import Image, ImageDraw
 
 from affect.data.synthetic import SyntheticConfig, render_clip
-from affect.expression.layout import wavelet_slice
+from affect.emotions import EMOTIONS
+from affect.expression.layout import preset, wavelet_slice
 from affect.media import write_mp4, write_wav
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -503,3 +504,60 @@ def request(
         return r.status, {k.lower(): v for k, v in r.getheaders()}, r.read()
     finally:
         conn.close()
+
+
+# --- Hand-made log rows for the report and study tests
+
+
+def log_row(
+    pid: str, step: int, phase: str, clip: str = "/no/clip.mp4", **kw: Any
+) -> dict[str, Any]:
+    """One plausible ``log.jsonl`` row (a dict) for the report tests; keyword arguments override
+    fields."""
+    index = step if phase == "training" else step - 3
+    emotion = EMOTIONS[step % len(EMOTIONS)]
+    mood = np.random.default_rng(step).dirichlet(np.ones(len(EMOTIONS))).tolist()
+    row: dict[str, Any] = {
+        "participant": pid,
+        "phase": phase,
+        "index": index,
+        "step": step,
+        "text": f"Dialogue {step}: something {emotion} happened | today.",
+        "portrayed": emotion,
+        "expressed": emotion,
+        "clip": clip,
+        "duration_s": 1.0,
+        "status": "ok",
+        "error": None,
+        "windows": 2,
+        "perceived": [emotion, emotion],
+        "memory": mood,
+        "mood": mood,
+        "valence": 0,
+        "code": preset(emotion).tolist(),
+        "shown": emotion,
+        "face": f"faces/{step:03d}.png",
+        "reward": 1.0 if phase == "training" else None,
+        "participant_rating": True,
+        "annotator_ratings": [True] * 7 + [False] * 3,
+        "annotator_mean": 0.7,
+        "baseline": None,
+        "seconds": dict.fromkeys(
+            ("perception", "affect", "actor", "render", "reward", "learn"), 0.01
+        ),
+        "face_latency_s": 0.05,
+    }
+    if phase == "evaluation":
+        row["baseline"] = {
+            "code": preset("neutral").tolist(),
+            "shown": "neutral",
+            "participant_rating": False,
+            "annotator_mean": 0.2,
+        }
+    row.update(kw)
+    return row
+
+
+def log_story(pid: str) -> list[dict[str, Any]]:
+    """3 training and 2 evaluation dialogues."""
+    return [log_row(pid, s, "training" if s < 3 else "evaluation") for s in range(5)]

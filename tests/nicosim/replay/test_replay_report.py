@@ -28,59 +28,10 @@ from nicosim.replay.output.summary import (
     timing_summary,
 )
 from nicosim.replay.output.video import SKIPPED_S, SOUND_RATE, write_participant_video
+from tests.support import log_row as _row
+from tests.support import log_story as _story
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
-
-
-def _row(pid: str, step: int, phase: str, clip: str = "/no/clip.mp4", **kw: Any) -> dict[str, Any]:
-    """One plausible log row; keyword arguments override fields."""
-    index = step if phase == "training" else step - 3
-    emotion = EMOTIONS[step % len(EMOTIONS)]
-    mood = np.random.default_rng(step).dirichlet(np.ones(len(EMOTIONS))).tolist()
-    row: dict[str, Any] = {
-        "participant": pid,
-        "phase": phase,
-        "index": index,
-        "step": step,
-        "text": f"Dialogue {step}: something {emotion} happened | today.",
-        "portrayed": emotion,
-        "expressed": emotion,
-        "clip": clip,
-        "duration_s": 1.0,
-        "status": "ok",
-        "error": None,
-        "windows": 2,
-        "perceived": [emotion, emotion],
-        "memory": mood,
-        "mood": mood,
-        "valence": 0,
-        "code": preset(emotion).tolist(),
-        "shown": emotion,
-        "face": f"faces/{step:03d}.png",
-        "reward": 1.0 if phase == "training" else None,
-        "participant_rating": True,
-        "annotator_ratings": [True] * 7 + [False] * 3,
-        "annotator_mean": 0.7,
-        "baseline": None,
-        "seconds": dict.fromkeys(
-            ("perception", "affect", "actor", "render", "reward", "learn"), 0.01
-        ),
-        "face_latency_s": 0.05,
-    }
-    if phase == "evaluation":
-        row["baseline"] = {
-            "code": preset("neutral").tolist(),
-            "shown": "neutral",
-            "participant_rating": False,
-            "annotator_mean": 0.2,
-        }
-    row.update(kw)
-    return row
-
-
-def _story(pid: str) -> list[dict[str, Any]]:
-    """3 training and 2 evaluation dialogues."""
-    return [_row(pid, s, "training" if s < 3 else "evaluation") for s in range(5)]
 
 
 @pytest.fixture(scope="module")

@@ -337,7 +337,7 @@ def test_the_study_page_counts_in_english_and_says_what_was_run_and_what_appropr
     from nicosim.study.config import STUDY_REPLAY, StudyConfig
     from nicosim.study.execute import StudyResult
     from nicosim.study.report import write_study_report
-    from tests.test_replay_report import _story as _log
+    from tests.support import log_story as _log
 
     study = StudyConfig(
         conditions=("full",), seeds=(3,), replay=dataclasses.replace(STUDY_REPLAY, participants=1)
