@@ -32,7 +32,7 @@ children="${MUTATION_CHILDREN:-1}"
 MODULES=(
     "rewards|affect/expression/rewards.py|tests/affect/expression/test_rewards.py"
     "appropriateness|affect/expression/appropriateness.py|tests/nicosim/replay/test_raters.py"
-    "summary|nicosim/replay/output/summary.py|tests/nicosim/replay/test_replay_report.py"
+    "summary|nicosim/replay/output/summary.py|tests/nicosim/replay/test_replay_outputs.py"
     "wavelet|nicosim/wavelet.py|tests/nicosim/test_wavelet.py tests/affect/expression/test_rewards.py"
     "io|affect/io.py|tests/affect/test_atomic_write.py tests/affect/test_affect_errors.py tests/nicosim/test_render_io.py"
     "gwr|affect/gwr/network.py|tests/affect/gwr/test_gwr.py tests/affect/gwr/test_gwr_reference.py tests/affect/gwr/test_gwr_errors.py"

@@ -1,4 +1,5 @@
-"""The replay's presentation layer: the story video, the figures, kappa, the summary and page."""
+"""The replay's outputs (``nicosim.replay.output``): the story video, the figures, kappa, the
+summary, the pages (Markdown and HTML) and their words."""
 
 from __future__ import annotations
 
@@ -28,8 +29,7 @@ from nicosim.replay.output.summary import (
     timing_summary,
 )
 from nicosim.replay.output.video import SKIPPED_S, SOUND_RATE, write_participant_video
-from tests.support import log_row as _row
-from tests.support import log_story as _story
+from tests.support import log_row, log_story
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -56,10 +56,10 @@ def _decode(path: Path) -> list[np.ndarray]:
 
 def test_video(tmp_path: Path, clips: dict[str, Path]) -> None:
     rows = [
-        _row("P1", 0, "training", str(clips["a"]), code=preset("happiness").tolist()),
-        _row("P1", 1, "training", status="skipped", error="missing clip x.mp4"),
-        _row("P1", 2, "training", str(clips["b"]), code=preset("anger").tolist()),
-        _row("P1", 3, "evaluation", str(clips["bad"]), code=preset("sadness").tolist()),
+        log_row("P1", 0, "training", str(clips["a"]), code=preset("happiness").tolist()),
+        log_row("P1", 1, "training", status="skipped", error="missing clip x.mp4"),
+        log_row("P1", 2, "training", str(clips["b"]), code=preset("anger").tolist()),
+        log_row("P1", 3, "evaluation", str(clips["bad"]), code=preset("sadness").tolist()),
     ]
     out = write_participant_video(rows, tmp_path / "story.mp4", progress=False)
     frames = _decode(out)
@@ -108,7 +108,7 @@ def test_video(tmp_path: Path, clips: dict[str, Path]) -> None:
 
 
 def test_mood_figures(tmp_path: Path) -> None:
-    story = {"P1": _story("P1"), "P2": _story("P2")}
+    story = {"P1": log_story("P1"), "P2": log_story("P2")}
     plot_mood_evolution(story["P1"], tmp_path / "mood.png")
     plot_mood_grid(story, tmp_path / "grid.png")
     for name in ("mood.png", "grid.png"):
@@ -120,7 +120,7 @@ def test_mood_figures(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("kappa", [0.51, None])
 def test_appropriateness_figure(tmp_path: Path, kappa: float | None) -> None:
-    story = {"P1": _story("P1"), "P2": _story("P2")}
+    story = {"P1": log_story("P1"), "P2": log_story("P2")}
     plot_appropriateness(story, tmp_path / "a.png", kappa)
     assert (tmp_path / "a.png").read_bytes().startswith(PNG_MAGIC)
 
@@ -147,15 +147,15 @@ def test_kappa_undefined() -> None:
 
 def _hand_made() -> dict[str, list[dict[str, Any]]]:
     def ev(pid: str, step: int, rating: bool, mean: float, base: bool, base_mean: float) -> dict:
-        row = _row(pid, step, "evaluation", participant_rating=rating, annotator_mean=mean)
+        row = log_row(pid, step, "evaluation", participant_rating=rating, annotator_mean=mean)
         row["baseline"].update(participant_rating=base, annotator_mean=base_mean)
         return row
 
-    p1 = [_row("P1", s, "training", reward=r) for s, r in enumerate((1.0, 0.0, 1.0))]
+    p1 = [log_row("P1", s, "training", reward=r) for s, r in enumerate((1.0, 0.0, 1.0))]
     # Exactly 5 of 10 annotators say appropriate: a tie is the mean annotator's yes.
     p1 += [ev("P1", 3, True, 0.5, False, 0.1), ev("P1", 4, False, 0.3, False, 0.2)]
     p1[3]["annotator_ratings"] = [True] * 5 + [False] * 5
-    p2 = [_row("P2", s, "training", reward=0.5) for s in range(3)]
+    p2 = [log_row("P2", s, "training", reward=0.5) for s in range(3)]
     p2 += [ev("P2", 3, True, 0.6, True, 0.9), ev("P2", 4, True, 0.4, False, 0.5)]
     return {"P1": p1, "P2": p2}
 
@@ -217,12 +217,14 @@ def test_summary_of_skips_and_of_nothing_rated() -> None:
 
 
 def test_timing_summary_numbers() -> None:
-    assert timing_summary({"P1": [_row("P1", 0, "training", status="skipped")]}) == {"dialogues": 0}
-    fast = _row("P1", 0, "training", duration_s=4.0, face_latency_s=0.1)
+    assert timing_summary({"P1": [log_row("P1", 0, "training", status="skipped")]}) == {
+        "dialogues": 0
+    }
+    fast = log_row("P1", 0, "training", duration_s=4.0, face_latency_s=0.1)
     fast["seconds"] = {"perception": 1.0, "affect": 0.5, "render": 0.5}
-    slow = _row("P2", 3, "evaluation", duration_s=6.0, face_latency_s=0.3)
+    slow = log_row("P2", 3, "evaluation", duration_s=6.0, face_latency_s=0.3)
     slow["seconds"] = dict.fromkeys(STAGES, 1.0)
-    skipped = _row("P2", 4, "evaluation", status="skipped", duration_s=100.0)
+    skipped = log_row("P2", 4, "evaluation", status="skipped", duration_s=100.0)
     t = timing_summary({"P1": [fast], "P2": [slow, skipped]})
     assert t["dialogues"] == 2 and t["dialogue_seconds"] == 10.0
     assert t["processing_seconds"] == 8.0  # 2 + 6 stages of 1 s
@@ -240,7 +242,7 @@ def test_timing_summary_numbers() -> None:
     assert t["face_latency_s"] == {"mean": 0.2, "p95": 0.29, "max": 0.3}
     # Figures are rounded: seconds to 0.1 (dialogue) and 0.01 (processing), rates to 1e-4,
     # the realtime factor to 0.01, latencies to 0.1 ms.
-    odd = _row("P1", 0, "training", duration_s=3.14159, face_latency_s=0.123456)
+    odd = log_row("P1", 0, "training", duration_s=3.14159, face_latency_s=0.123456)
     odd["seconds"] = {"perception": 1 / 3, "affect": 1 / 7}
     t = timing_summary({"P1": [odd]})
     assert (t["dialogue_seconds"], t["processing_seconds"], t["realtime_factor"]) == (
@@ -251,7 +253,7 @@ def test_timing_summary_numbers() -> None:
     per = t["seconds_per_dialogue_second"]
     assert (per["perception"], per["affect"], per["total"]) == (0.1061, 0.0455, 0.1516)
     assert t["face_latency_s"] == {"mean": 0.1235, "p95": 0.1235, "max": 0.1235}
-    idle = _row("P1", 1, "training")
+    idle = log_row("P1", 1, "training")
     idle["seconds"] = {}
     assert timing_summary({"P1": [idle]})["realtime_factor"] is None
 
@@ -309,7 +311,7 @@ def test_the_mood_legends_lie_inside_their_figures(participants: int) -> None:
     than the figure and cut at both sides."""
     from nicosim.replay.output.figures import _pyplot, mood_evolution_figure, mood_grid_figure
 
-    rows = {f"P{k}": _story(f"P{k}") for k in range(1, participants + 1)}
+    rows = {f"P{k}": log_story(f"P{k}") for k in range(1, participants + 1)}
     for fig in (mood_grid_figure(rows), mood_evolution_figure(rows["P1"])):
         renderer = fig.canvas.get_renderer()
         legends = [*fig.legends, *(ax.get_legend() for ax in fig.axes if ax.get_legend())]
