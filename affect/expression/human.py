@@ -64,10 +64,20 @@ class Rating:
     """The face's image (a terminal session's)."""
 
     @classmethod
-    def of_answer(cls, answer: str, rewards: dict[str, float], **face: Any) -> Rating:
-        """The rating of a person's ``answer`` (yes, no or skip) with ``rewards`` by answer."""
+    def of_answer(
+        cls,
+        answer: str,
+        rewards: dict[str, float],
+        *,
+        mood: FloatArray | None = None,
+        code: FloatArray | None = None,
+        image: Path | None = None,
+    ) -> Rating:
+        """The rating of a person's ``answer`` (yes, no or skip) with ``rewards`` by answer
+        (``mood``, ``code``, ``image``: the face it was about, kept by a terminal session)."""
         reward = rewards.get(answer)
-        return cls(None if reward is None else answer == "yes", reward, answer, **face)
+        appropriate = None if reward is None else answer == "yes"
+        return cls(appropriate, reward, answer, mood, code, image)
 
     def to_json(self) -> dict[str, Any]:
         """The answer, as journaled (``ratings.json``)."""
@@ -108,8 +118,17 @@ class TerminalRater:
     def _print(self, text: str) -> None:
         print(text, file=self.stream or sys.stdout, flush=True)
 
-    def ask_rating(self, context: str, question: str, **face: Any) -> Rating:
-        """Print ``context``, ask ``question`` until the answer is yes, no or skip.
+    def ask_rating(
+        self,
+        context: str,
+        question: str,
+        *,
+        mood: FloatArray | None = None,
+        code: FloatArray | None = None,
+        image: Path | None = None,
+    ) -> Rating:
+        """Print ``context``, ask ``question`` until the answer is yes, no or skip (``mood``,
+        ``code``, ``image``: the face asked about, kept in the rating).
 
         Raises:
             RatingStopped: at the end of input (every answer given before is kept).
@@ -118,9 +137,8 @@ class TerminalRater:
             self._print(self._introduction)
             self._introduction = None
         self._print(context)
-        return Rating.of_answer(
-            ask_answer(self.input_fn, self._print, question), self.rewards, **face
-        )
+        answer = ask_answer(self.input_fn, self._print, question)
+        return Rating.of_answer(answer, self.rewards, mood=mood, code=code, image=image)
 
 
 class HumanReward(TerminalRater):

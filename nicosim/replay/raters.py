@@ -15,7 +15,8 @@ from __future__ import annotations
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Protocol, TextIO
+from pathlib import Path
+from typing import Literal, Protocol, TextIO
 
 import numpy as np
 
@@ -23,19 +24,50 @@ from affect.emotions import EMOTIONS
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.expression.human import Rating, TerminalRater
 from affect.expression.moods import describe_mood
+from nicosim.errors import InvalidInput
+from nicosim.replay.record import Take
 
 __all__ = [
-    "PERSONS",
-    "AnnotatorPanel",
+    "Annotators",
+    "BlindPosition",
     "HumanParticipant",
     "Rater",
     "Rating",
+    "RatingRequest",
     "ScriptedParticipant",
 ]
 
-PERSONS = ("human", "web")
-"""Names of the raters that are people (at the terminal, in the browser): their answers are
-journaled, and they rate the two evaluation faces blind."""
+BlindPosition = Literal["first", "second"]
+"""Which face of an evaluation dialogue's blind pair a person is shown (NICO's and the
+baseline's, in an order drawn per dialogue: :mod:`nicosim.replay.rating`)."""
+
+
+@dataclass(frozen=True)
+class RatingRequest:
+    """What a rater is shown of one face, and where it stands in the replay."""
+
+    take: Take
+    """The dialogue told (its phase, index, step, text and portrayed emotion) and its clip."""
+    mood: tuple[float, ...]
+    """NICO's mood toward the participant, which the face answers."""
+    code: tuple[float, ...]
+    """The face's 16 parameters (as the log keeps them)."""
+    image: Path
+    """The face's rendered image (a blind copy for a blind pair)."""
+    header: str
+    """Who, which story and dialogue, and how many faces are left (for a person)."""
+    blind: BlindPosition | None = None
+    """Its place in a blind pair, or None: not blind (every face of a script, and a
+    training dialogue's)."""
+
+    @property
+    def intended(self) -> str:
+        """The emotion the participant meant to portray (the story's), which they judge by."""
+        return self.take.portrayed
+
+    def face(self) -> np.ndarray:
+        """The face's code as the actor gave it (float32)."""
+        return np.asarray(self.code, np.float32)
 
 
 class Rater(Protocol):
@@ -45,13 +77,17 @@ class Rater(Protocol):
 
     @property
     def name(self) -> str:
-        """``scripted``, or one of :data:`PERSONS`."""
+        """What rates: ``scripted``, ``human`` (the terminal) or ``web`` (the browser)."""
         ...
 
-    def rate(self, intended: str, code: np.ndarray, **context: Any) -> Rating:
-        """The rating of face ``code`` after a dialogue portraying ``intended``; ``context``:
-        the dialogue's ``mood``, ``text``, ``face`` (its image), ``header``, ``step``,
-        ``phase`` and ``index``."""
+    @property
+    def is_person(self) -> bool:
+        """A person: their answers are journaled the moment they are given, and they rate
+        the two evaluation faces blind."""
+        ...
+
+    def rate(self, request: RatingRequest) -> Rating:
+        """The rating of the request's face after its dialogue."""
         ...
 
     def kept(self) -> None:
@@ -60,7 +96,7 @@ class Rater(Protocol):
 
 
 @dataclass(frozen=True)
-class AnnotatorPanel:
+class Annotators:
     """Independent raters who see only what the participant expressed."""
 
     n: int = 10
@@ -75,7 +111,10 @@ class AnnotatorPanel:
     def __post_init__(self) -> None:
         lo, hi = self.accuracy
         if not (self.n >= 1 and 0.0 <= lo <= hi <= 1.0 and 0.0 <= self.lapse <= 1.0):
-            raise ValueError(f"bad annotator panel: n={self.n} {self.accuracy} {self.lapse}")
+            raise InvalidInput(
+                f"annotators: n = {self.n}, accuracy = {self.accuracy}, lapse = {self.lapse}: "
+                "expected n >= 1, 0 <= accuracy's low <= its high <= 1 and 0 <= lapse <= 1"
+            )
 
     def accuracies(self) -> np.ndarray:
         """Each annotator's chance of reading the participant's emotion right."""
@@ -111,13 +150,14 @@ class ScriptedParticipant:
     """The participant as an oracle: judges by their intended emotion; graded reward."""
 
     name = "scripted"
+    is_person = False
 
     def __init__(self, oracle: AppropriatenessOracle) -> None:
         self.oracle = oracle
 
-    def rate(self, intended: str, code: np.ndarray, **context: object) -> Rating:
-        """Their rating of ``code`` as a response to a dialogue portraying ``intended``."""
-        ok, score, _ = self.oracle.judge(intended, code)
+    def rate(self, request: RatingRequest) -> Rating:
+        """Their rating of the face as a response to the dialogue's intended emotion."""
+        ok, score, _ = self.oracle.judge(request.intended, request.face())
         return Rating(ok, score, "scripted")
 
     def kept(self) -> None:
@@ -133,22 +173,23 @@ class HumanParticipant(TerminalRater):
     """
 
     name = "human"
+    is_person = True
 
     def __init__(
         self, input_fn: Callable[[str], str] = input, stream: TextIO | None = None
     ) -> None:
         super().__init__(input_fn, stream, introduction=_INTRODUCTION)
 
-    def rate(self, intended: str, code: np.ndarray, **context: object) -> Rating:
+    def rate(self, request: RatingRequest) -> Rating:
         """Show the dialogue, the face's file and the mood; ask until yes, no or skip.
 
         Raises:
             RatingStopped: at the end of input (every answer given before is kept).
         """
-        mood = np.asarray(context.get("mood"), dtype=np.float32)
+        mood = np.asarray(request.mood, dtype=np.float32)
         shown = (
-            f'\n{context.get("header", "")}\n  "{context.get("text", "")}" '
-            f"(portrays {intended})\n  NICO's face: {context.get('face', '?')}\n"
+            f'\n{request.header}\n  "{request.take.text}" '
+            f"(portrays {request.intended})\n  NICO's face: {request.image}\n"
             f"  NICO's mood: {describe_mood(mood)}"
         )
         return self.ask_rating(shown, "Was NICO's expression appropriate? [y/n/s] ")

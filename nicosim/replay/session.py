@@ -60,7 +60,7 @@ from nicosim.replay.log import (
     write_log,
 )
 from nicosim.replay.mirror import Mirror
-from nicosim.replay.raters import AnnotatorPanel, Rater
+from nicosim.replay.raters import Annotators, Rater
 from nicosim.replay.rating import learn, rate
 from nicosim.replay.record import (
     DialogueRecord,
@@ -102,7 +102,7 @@ class Session:
     recordings: Recordings
     participant: Rater
     oracle: AppropriatenessOracle
-    annotators: AnnotatorPanel
+    annotators: Annotators
     learner: Learner
     folder: Path
     state: ParticipantState

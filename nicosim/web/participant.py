@@ -13,9 +13,9 @@ never asks a journaled question again. Closing the browser loses nothing: the qu
 for the next visit. A live participant (``--live``) records each dialogue first
 (:mod:`nicosim.web.live`).
 
-The evaluation story's two faces come as "face 1 of 2" and "face 2 of 2" in the journal's
-keyed order, from the blind copies (:mod:`nicosim.replay.rating`); a question's id is the
-shown image's name, which does not say which actor made it.
+The evaluation story's two faces come as "face 1 of 2" and "face 2 of 2" (the request's
+``blind`` position), from the blind copies (:mod:`nicosim.replay.rating`); a question's id is
+the shown image's name, which does not say which actor made it.
 
 Routes (``T`` the page's token, kept in ``OUT/page-token.txt``, readable by its owner only):
 ``GET /p/T`` the page, ``GET /p/T/state``, ``GET /p/T/face/ID`` and ``/p/T/video/ID`` (the
@@ -32,9 +32,8 @@ import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Final
+from typing import TYPE_CHECKING, Final
 
-import numpy as np
 from starlette.applications import Starlette
 from starlette.requests import Request
 from starlette.responses import FileResponse, HTMLResponse, JSONResponse, Response
@@ -44,8 +43,8 @@ from starlette.types import ASGIApp
 from affect.io import atomic_write
 from affect.perception.encoder import Perception
 from nicosim.participants.story import Story
-from nicosim.replay.log import BLIND_DIR, PHASES
-from nicosim.replay.raters import Rating
+from nicosim.replay.log import PHASES
+from nicosim.replay.raters import Rating, RatingRequest
 from nicosim.replay.state import ParticipantState
 from nicosim.web.app import plain_routes, static_file
 from nicosim.web.desk import Desk, LiveDesk, Plan, Question
@@ -77,7 +76,7 @@ TOKEN_FILE: Final = "page-token.txt"
 
 
 class WebParticipant:
-    """The person in the browser, as the replay's participant rater (name ``web``).
+    """The person in the browser, as the replay's participant rater (name ``web``, a person).
 
     Args:
         folder: the participant's output folder (``OUT/<pid>``).
@@ -87,6 +86,7 @@ class WebParticipant:
     """
 
     name = "web"
+    is_person = True
 
     def __init__(self, folder: Path, desk: Desk, videos: bool = True) -> None:
         self.folder = folder
@@ -95,9 +95,9 @@ class WebParticipant:
         self._head: NicoHead | None = None
         self._pending_step: int | None = None
 
-    def rate(self, intended: str, code: np.ndarray, **context: Any) -> Rating:
+    def rate(self, request: RatingRequest) -> Rating:
         """Show the dialogue and NICO's face on the page; wait for the person's answer."""
-        face = Path(context["face"])
+        face = request.image
         qid = face.stem
         video = self.folder / RESPONSES_DIR / f"{qid}.mp4" if self.videos else face
         if not video.is_file():
@@ -107,14 +107,13 @@ class WebParticipant:
 
                 self._head = NicoHead()
             video.parent.mkdir(parents=True, exist_ok=True)
-            write_response_video(code, video, self._head)
-        step = int(context["step"])
+            write_response_video(request.face(), video, self._head)
+        step = request.take.step
         # The evaluation's first blind face is followed by the second of the same dialogue.
-        first_of_two = face.parent.name == BLIND_DIR and qid.endswith("face1")
-        self._pending_step = step if first_of_two else step + 1
+        self._pending_step = step if request.blind == "first" else step + 1
         done = len(ParticipantState.of(self.folder, "").ratings())
         question = Question(
-            qid, str(context["header"]), str(context["text"]), intended, face, video
+            qid, request.header, request.take.text, request.intended, face, video
         )
         answer = self.desk.ask(question, done)
         reward = ANSWERS[answer]

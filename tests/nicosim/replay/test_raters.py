@@ -15,7 +15,20 @@ from affect.expression.layout import preset
 from affect.expression.rewards import RatingStopped, SymmetryReward
 from nicosim.participants.profile import ExpressivityProfile, SyntheticUser, default_participants
 from nicosim.participants.story import Dialogue
-from nicosim.replay.raters import AnnotatorPanel, HumanParticipant, ScriptedParticipant
+from nicosim.replay.raters import (
+    Annotators,
+    HumanParticipant,
+    RatingRequest,
+    ScriptedParticipant,
+)
+from nicosim.replay.record import Take
+
+
+def _request(intended: str, code: np.ndarray, image: str = "f.png") -> RatingRequest:
+    """A training dialogue's rating request for face ``code`` after one portraying ``intended``."""
+    take = Take("P1", "training", 0, 0, "Hi", intended, intended, "clip.mp4", None, 3.0)
+    mood = tuple(float(v) for v in np.eye(5)[1])
+    return RatingRequest(take, mood, tuple(float(v) for v in code), Path(image), "P1")
 
 
 @pytest.mark.parametrize("emotion", EMOTIONS)
@@ -163,7 +176,7 @@ def test_expressivity_is_deterministic_and_follows_the_profile() -> None:
 
 def test_annotators_judge_what_was_expressed_with_their_own_noise() -> None:
     oracle = AppropriatenessOracle()
-    panel = AnnotatorPanel(10, seed=0)
+    panel = Annotators(10, seed=0)
     votes = [panel.rate(oracle, "anger", "sadness", "P1", "evaluation", i) for i in range(40)]
     assert all(len(v) == 10 for v in votes)
     mean = float(np.mean(votes))
@@ -177,17 +190,16 @@ def test_annotators_judge_what_was_expressed_with_their_own_noise() -> None:
     ]
     # The participant judges by intent: a sad face after a happy-looking clip that meant anger.
     participant = ScriptedParticipant(oracle)
-    assert participant.rate("anger", preset("sadness")).appropriate
+    assert participant.rate(_request("anger", preset("sadness"))).appropriate
 
 
 def test_human_participant_reads_answers_and_stops_at_end_of_input() -> None:
     answers = iter(["maybe", "Y", "n", " s "])
     out = io.StringIO()
     human = HumanParticipant(lambda prompt: next(answers), out)
-    context = {"mood": np.eye(5)[1], "text": "Hi", "face": "f.png", "header": "P1"}
-    r1 = human.rate("happiness", preset("happiness"), **context)
-    r2 = human.rate("happiness", preset("anger"), **context)
-    r3 = human.rate("happiness", preset("anger"), **context)
+    r1 = human.rate(_request("happiness", preset("happiness")))
+    r2 = human.rate(_request("happiness", preset("anger")))
+    r3 = human.rate(_request("happiness", preset("anger")))
     assert (r1.appropriate, r1.reward, r2.reward, r3.reward) == (True, 1.0, 0.0, None)
     assert "please answer yes, no or skip" in out.getvalue() and "f.png" in out.getvalue()
 
@@ -195,7 +207,7 @@ def test_human_participant_reads_answers_and_stops_at_end_of_input() -> None:
         raise EOFError
 
     with pytest.raises(RatingStopped):
-        HumanParticipant(eof, out).rate("happiness", preset("anger"), **context)
+        HumanParticipant(eof, out).rate(_request("happiness", preset("anger")))
 
 
 @pytest.mark.parametrize(("a", "b"), [("anger", "sadness"), ("happiness", "surprise")])
@@ -222,7 +234,7 @@ def test_a_face_from_a_mixed_mood_is_judged_by_the_one_emotion_it_reads_as(
         assert ok == (row[EMOTIONS.index(shown)] >= oracle.threshold)
         assert score == pytest.approx(float(row @ reading.shares))
     # A perfect annotator agrees with the table on the shown emotion for what they saw.
-    panel = AnnotatorPanel(3, accuracy=(1.0, 1.0), lapse=0.0, seed=0)
+    panel = Annotators(3, accuracy=(1.0, 1.0), lapse=0.0, seed=0)
     votes = panel.rate(oracle, a, reading.shown, "P1", "evaluation", 0)
     assert votes == [oracle.appropriate(a, reading.shown)] * 3
 
