@@ -18,6 +18,9 @@ besides the encoding (the neck's angles and the face boxes of every frame, a
 :class:`~nicosim.eyes.sensing.Sight`).
 
 Clips that fail (unreadable, no face) are not cached: the caller skips the dialogue each time.
+
+:func:`loaded_perception` keeps the perception network itself, loaded once per process and
+thread, for every run a worker process makes.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from __future__ import annotations
 import fcntl
 import hashlib
 import os
+import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Final, Protocol, TypeVar
@@ -40,7 +44,7 @@ from nicosim.eyes.config import SensingConfig
 if TYPE_CHECKING:
     from nicosim.eyes.sensing import EyeSensing, Sight
 
-__all__ = ["FORMAT", "ClipEncoder", "PerceptionCache"]
+__all__ = ["FORMAT", "ClipEncoder", "PerceptionCache", "loaded_perception"]
 
 FORMAT: Final = "nicosim.perception_cache"
 _VERSION = 1
@@ -198,3 +202,26 @@ def _load(entry: Path, load: Callable[[dict[str, np.ndarray]], _T]) -> _T | None
         return load(load_npz(entry, FORMAT, _VERSION))
     except (SaveFileError, KeyError, ValueError):
         return None  # a foreign or damaged entry is computed again (and replaced)
+
+
+_MEMO = threading.local()
+
+
+def loaded_perception(path: Path) -> Perception:
+    """The perception of checkpoint ``path``, loaded once per process and thread.
+
+    Building it costs about a second (dlib's face detector is deserialised each time), which
+    every run of a study or replay paid again in the same worker process. It is kept while the
+    file's path, inode, size and modification time stay the same. A
+    :class:`~affect.perception.encoder.Perception` keeps nothing from one clip to the next, so
+    sharing it leaves the results unchanged; it is not shared between threads (a lab's Dask
+    worker may run several tasks at once, and dlib's detector is not documented as safe to
+    call concurrently).
+    """
+    st = Path(path).stat()
+    key = (str(Path(path).resolve()), st.st_ino, st.st_size, st.st_mtime_ns)
+    held: tuple[tuple[str, int, int, int], Perception] | None = getattr(_MEMO, "perception", None)
+    if held is None or held[0] != key:
+        held = (key, Perception.load(path))
+        _MEMO.perception = held
+    return held[1]

@@ -10,7 +10,8 @@ The package, in the order a replay uses it:
 * :mod:`~nicosim.participants.profile`: the participants (expressivity profiles) and their
   recordings;
 * :mod:`~nicosim.cache.models`: the trained models a replay needs, built once and cached;
-* :mod:`~nicosim.replay.run`: the replay of every participant, in parallel worker processes;
+* :mod:`~nicosim.replay.run`: the replay of every participant, each a
+  :mod:`~nicosim.replay.jobs` job, in parallel worker processes (:mod:`~nicosim.replay.pool`);
 * :mod:`~nicosim.replay.conditions`: the conditions, each a strategy (a face policy, ...);
 * :mod:`~nicosim.replay.session`: one participant's dialogues through the whole chain;
 * :mod:`~nicosim.replay.rating` and :mod:`~nicosim.replay.raters`: the participant's and the
@@ -23,8 +24,8 @@ The package, in the order a replay uses it:
   :mod:`~nicosim.replay.output.video`: the numbers, the page, the figures and the story videos.
 
 Lower modules never import higher ones: ``log`` and ``story`` import nothing of the replay;
-``run`` imports the session, which imports rating, state and the rest; ``report`` and ``api``
-sit on top.
+``run`` imports ``pool`` and ``jobs``, ``jobs`` the session, which imports rating, state and
+the rest; ``report`` and ``api`` sit on top.
 """
 
 from __future__ import annotations

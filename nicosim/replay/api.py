@@ -21,15 +21,19 @@ from typing import TYPE_CHECKING, Protocol
 from nicosim.cache.models import Models, ensure_models
 from nicosim.cache.perception import ClipEncoder
 from nicosim.display import ExpressionDisplay
+from nicosim.errors import InvalidInput
 from nicosim.folders import hold_folder
 from nicosim.interrupt import signals_interrupt
 from nicosim.participants.clips import Recordings, synthetic_recordings
 from nicosim.replay.conditions import FacePolicy
 from nicosim.replay.config import ReplayConfig, read_settings, write_settings
+from nicosim.replay.jobs import JobContext
 from nicosim.replay.log import SETTINGS_JSON, DialogueRow
+from nicosim.replay.mirror import Mirror
 from nicosim.replay.plan import ReplayPlan, plan_replay
 from nicosim.replay.raters import Rater
-from nicosim.replay.run import Running, check_out_folder, run_participants
+from nicosim.replay.run import check_out_folder, run_participants
+from nicosim.words import counted
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -68,6 +72,14 @@ class ReplayResult:
         """The dialogues whose clip could not be used."""
         return [r for rows in self.rows.values() for r in rows if r["status"] != "ok"]
 
+    def describe(self) -> str:
+        """One line that says what was replayed, and where (for a command to print)."""
+        dialogues = sum(len(rows) for rows in self.rows.values())
+        return (
+            f"replayed {counted(dialogues, 'dialogue')} of "
+            f"{counted(len(self.rows), 'participant')} into {self.page.parent}"
+        )
+
 
 def resumed_config(out: Path) -> ReplayConfig:
     """The config the replay in ``out`` was started with (for a resume).
@@ -75,8 +87,6 @@ def resumed_config(out: Path) -> ReplayConfig:
     Raises:
         InvalidInput: no replay settings in ``out``.
     """
-    from nicosim.errors import InvalidInput
-
     saved = read_settings(out)
     if saved is None:
         raise InvalidInput(f"{out}: no replay to resume ({SETTINGS_JSON} is missing)")
@@ -129,7 +139,8 @@ def run_replay(
     t0 = time.perf_counter()
     plan = config if isinstance(config, ReplayPlan) else plan_replay(config)
     check_out_folder(out, plan.users, resume, overwrite)  # before models are built
-    how = Running(resume, overwrite, workers, progress, display, rater, input_fn, face)
+    if workers < 1:
+        raise InvalidInput(f"--workers must be >= 1, got {workers}")
     with signals_interrupt(), hold_folder(out):  # a signal: Interrupted, workers ended first
         models = ensure_models(plan.cache, plan.models, progress=progress)
         recordings, encoder = _recordings(plan, models, live)
@@ -137,7 +148,20 @@ def run_replay(
         if not (resume and (out / SETTINGS_JSON).is_file()):  # before any dialogue: a kill
             out.mkdir(parents=True, exist_ok=True)  # mid-replay leaves what --resume needs
             write_settings(out, plan.config)
-        rows = run_participants(out, plan, models, recordings, how, encoder)
+        mirror = None if display is None else Mirror(display)
+        context = JobContext(mirror=mirror, input_fn=input_fn, rater=rater, encoder=encoder)
+        rows = run_participants(
+            out,
+            plan,
+            models,
+            recordings,
+            resume=resume,
+            overwrite=overwrite,
+            workers=workers,
+            progress=progress,
+            face=face,
+            context=context,
+        )
         seconds = {
             "models": round(t1 - t0, 1),
             "replay": round(time.perf_counter() - t1, 1),
@@ -155,7 +179,6 @@ def _recordings(
     """The participants' clips (and, live, their encodings) once the models are there."""
     if plan.config.live:
         from affect.perception.encoder import Perception
-        from nicosim.errors import InvalidInput
 
         if live is None:
             raise InvalidInput("a live replay needs the participant's page (run_replay's live=)")

@@ -40,9 +40,9 @@ from nicosim.interrupt import GRACE_S, Stopped, signals_interrupt
 from nicosim.participants.clips import synthetic_recordings
 from nicosim.participants.population import draw_participants
 from nicosim.participants.profile import SyntheticUser
+from nicosim.replay.jobs import Job, JobContext, run_job, run_key
 from nicosim.replay.log import LOG_JSONL, MOOD_PNG, DialogueRow, read_log
 from nicosim.replay.plan import cache_of, plan_replay
-from nicosim.replay.run import Job, run_job, run_key
 from nicosim.replay.state import ParticipantState
 from nicosim.study.config import StudyConfig, StudyError
 from nicosim.words import counted
@@ -146,6 +146,7 @@ def run_spec(spec: RunSpec, stop: str | None = None) -> str | None:
     dialogue boundary, its state saved (the study is being interrupted).
     """
     job = replace(spec.job, resume=True)
+    context = JobContext()
     if stop is not None:
         from distributed import Event
 
@@ -155,9 +156,9 @@ def run_spec(spec: RunSpec, stop: str | None = None) -> str | None:
             if event.is_set():
                 raise Stopped(f"{spec.name}: stopped at a dialogue boundary by the study")
 
-        job = replace(job, boundary=boundary)
+        context = JobContext(boundary=boundary)
     try:
-        run_job(job)
+        run_job(job, context)
     except Stopped:
         return None  # not an error for Dask to log and retry
     _settle_heap()

@@ -658,7 +658,7 @@ def test_missing_and_corrupt_clips_are_reported_and_the_story_goes_on(
     from nicosim.participants.profile import default_participants
     from nicosim.replay.config import ReplayConfig
     from nicosim.replay.plan import plan_replay
-    from nicosim.replay.run import Running, run_participants
+    from nicosim.replay.run import run_participants
 
     # A RAVDESS-layout folder for actor 01 (clips taken from the perception's synthetic
     # training set): an audio-visual happiness clip; sadness as a video-only take with its
@@ -687,8 +687,7 @@ def test_missing_and_corrupt_clips_are_reported_and_the_story_goes_on(
     models = ensure_models(Path(a[a.index("--cache") + 1]), tiny_models_config())
     assert all(v == 0.0 for v in models.seconds.values())  # the fixture's models, cached
     out = setup["root"] / "data_run"
-    how = Running(progress=False)
-    rows = run_participants(out, plan, models, DatasetRecordings(index), how)["P1"]
+    rows = run_participants(out, plan, models, DatasetRecordings(index), progress=False)["P1"]
     by = {r["expressed"]: r for r in rows}
     assert by["anger"]["status"] == "skipped"
     assert "01-01-05-01-01-01-01.mp4" in by["anger"]["error"]
@@ -789,7 +788,7 @@ def _checkpoint(path: Path, seed: int) -> None:
 
 
 def test_perception_is_loaded_once_and_again_when_its_checkpoint_changes(tmp_path: Path) -> None:
-    from nicosim.replay.run import _perception
+    from nicosim.cache.perception import loaded_perception as _perception
 
     path = tmp_path / "mccnn.pt"
     _checkpoint(path, 0)
