@@ -34,6 +34,7 @@ from torch import Tensor, nn
 from affect.emotions import NUM_EMOTIONS
 from affect.perception.features import FeatureSet
 from affect.perception.mccnn import MCCNN, MCCNNConfig
+from affect.runtime import seeded_torch, torch_threads
 
 __all__ = ["TrainConfig", "TrainResult", "confusion", "split_by_actor", "train_mccnn"]
 
@@ -195,12 +196,19 @@ def train_mccnn(
     Raises:
         ValueError: fewer than two actors, or no training or validation window.
     """
+    cfg = config or TrainConfig()
+    # Dropout and the layers' initialisation draw from torch's global generator: seeded, with
+    # deterministic kernels, on the configured threads, all restored for the caller afterwards.
+    with torch_threads(cfg.threads), seeded_torch(cfg.seed):
+        return _train(data, cfg, net, progress)
+
+
+def _train(
+    data: FeatureSet, cfg: TrainConfig, net: MCCNNConfig | None, progress: bool
+) -> TrainResult:
+    """:func:`train_mccnn`'s body, inside its seeded block."""
     from tqdm import tqdm
 
-    cfg = config or TrainConfig()
-    torch.set_num_threads(cfg.threads)
-    torch.manual_seed(cfg.seed)
-    torch.use_deterministic_algorithms(True)
     gen = torch.Generator().manual_seed(cfg.seed)
     train_actors, val_actors = split_by_actor(data.actors, cfg.val_fraction, cfg.seed)
     is_val = np.isin(np.asarray(data.actors), val_actors)

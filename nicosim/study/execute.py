@@ -177,8 +177,13 @@ def _settle_heap() -> None:
     1-worker cluster took 1.9 s to close, 0.24 s frozen (``benchmarks/bench_study.py``,
     ``fixed_s``). ``gc.freeze`` moves them to the permanent generation once; the objects of
     later runs are collected as before (and frozen ones are still freed when their last
-    reference goes).
+    reference goes). Only in a worker process (a Dask nanny's, or any process multiprocessing
+    started): a process that calls :func:`run_spec` itself keeps its collector as it was.
     """
+    import multiprocessing
+
+    if multiprocessing.parent_process() is None:
+        return
     if not _settled.is_set():
         _settled.set()
         gc.collect()

@@ -33,6 +33,7 @@ from affect.expression.rehearsal import PRETRAINING_BUFFER
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.expression.rewards import RatingStopped, RewardSourceError
 from affect.io import SaveFileError, load_npz, save_npz
+from affect.runtime import torch_threads
 from nicosim.errors import InvalidInput, NicosimError
 from nicosim.training.expression_outputs import plot_reward_curve, render_gallery
 
@@ -214,13 +215,16 @@ def train_expression(cfg: ExpressionTraining) -> ExpressionResult:
             without a checkpoint to continue, a bad moods file.
         NicosimError: the reward source failed (everything before it is saved).
     """
-    import torch
-
-    from nicosim import tasks
-
     # The networks are tiny: one thread avoids thread start-up and contention costs that
-    # exceed the arithmetic (several times faster on a 2-core machine).
-    torch.set_num_threads(1)
+    # exceed the arithmetic (several times faster on a 2-core machine). The caller's thread
+    # count is restored afterwards.
+    with torch_threads(1):
+        return _train_expression(cfg)
+
+
+def _train_expression(cfg: ExpressionTraining) -> ExpressionResult:
+    """:func:`train_expression`'s body, on one torch thread."""
+    from nicosim import tasks
 
     if cfg.episodes <= 0 or cfg.checkpoint_every < 0:
         raise InvalidInput("--episodes must be positive and --checkpoint-every non-negative")

@@ -48,25 +48,26 @@ def expression_config(params: dict[str, Any], seed: int, episodes: int) -> Any:
 def expression_trial(params: dict[str, Any], settings: dict[str, Any]) -> dict[str, Any]:
     """Pre-train and score one configuration (see the module docstring)."""
     import numpy as np
-    import torch
 
     from affect.expression.ddpg import DDPG
     from affect.expression.replay_buffer import ReplayBuffer
+    from affect.runtime import torch_threads
     from nicosim import tasks
     from nicosim.training.expression import held_out_score, pretrain
 
-    torch.set_num_threads(1)  # tiny networks: one thread is the fastest, and reproducible
     t = time.perf_counter()
     scores, last = [], []
-    for seed in settings["seeds"]:
-        config = expression_config(params, seed, settings["episodes"])
-        kwargs = {"random": seed, "moods": None, "reward": "scripted"}
-        env = tasks.load("nico_head", "express", task_kwargs=kwargs)
-        agent, buffer = DDPG(config), ReplayBuffer(config.buffer_size)
-        rewards: list[float] = []
-        pretrain(env, agent, buffer, settings["episodes"], rewards, progress=False)
-        scores.append(held_out_score(seed)(agent))
-        last.append(float(np.mean(rewards[-100:])))
+    # Tiny networks: one thread is the fastest, and reproducible (the caller's count restored).
+    with torch_threads(1):
+        for seed in settings["seeds"]:
+            config = expression_config(params, seed, settings["episodes"])
+            kwargs = {"random": seed, "moods": None, "reward": "scripted"}
+            env = tasks.load("nico_head", "express", task_kwargs=kwargs)
+            agent, buffer = DDPG(config), ReplayBuffer(config.buffer_size)
+            rewards: list[float] = []
+            pretrain(env, agent, buffer, settings["episodes"], rewards, progress=False)
+            scores.append(held_out_score(seed)(agent))
+            last.append(float(np.mean(rewards[-100:])))
     return {
         "value": float(np.mean(scores)),
         "per_seed": scores,
