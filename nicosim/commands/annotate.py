@@ -74,11 +74,11 @@ def register(subparsers: Any) -> None:
 def annotate_command(args: argparse.Namespace) -> int:
     """Run ``nicosim annotate``."""
     from nicosim.web.serve import bind, run
-    from nicosim.web.study import Study, StudyConfig
+    from nicosim.web.study import AnnotationStudyConfig, Study
 
     if args.invite < 0:
         raise InvalidInput(f"--invite: expected a number of annotators >= 0, got {args.invite}")
-    config = StudyConfig(args.seed, args.attention_checks, args.max_failed_checks)
+    config = AnnotationStudyConfig(args.seed, args.attention_checks, args.max_failed_checks)
     bound = None if args.no_serve or args.export or args.report else bind(args.host, args.port)
     study, made = Study.open_or_create(args.out, config, progress=not args.quiet)
     try:

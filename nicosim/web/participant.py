@@ -66,9 +66,9 @@ from nicosim.web.uploads import LiveRecordings
 if TYPE_CHECKING:
     from nicosim.head import NicoHead
 
-__all__ = ["ANSWERS", "ParticipantPage", "WebParticipant", "serve_participant"]
+__all__ = ["ANSWER_REWARDS", "ParticipantPage", "WebParticipant", "serve_participant"]
 
-ANSWERS: Final = {"yes": 1.0, "no": 0.0, "skip": None}
+ANSWER_REWARDS: Final = {"yes": 1.0, "no": 0.0, "skip": None}
 """The page's answers and their rewards (skip: not learnt from)."""
 RESPONSES_DIR: Final = "responses"
 """Per participant: the transition videos the page shows."""
@@ -102,7 +102,6 @@ class WebParticipant:
         video = self.folder / RESPONSES_DIR / f"{qid}.mp4" if self.videos else face
         if not video.is_file():
             if self._head is None:
-                import nicosim  # noqa: F401  (chooses the GL back-end before MuJoCo loads)
                 from nicosim.head import NicoHead
 
                 self._head = NicoHead()
@@ -112,11 +111,9 @@ class WebParticipant:
         # The evaluation's first blind face is followed by the second of the same dialogue.
         self._pending_step = step if request.blind == "first" else step + 1
         done = len(ParticipantState.of(self.folder, "").ratings())
-        question = Question(
-            qid, request.header, request.take.text, request.intended, face, video
-        )
+        question = Question(qid, request.header, request.take.text, request.intended, face, video)
         answer = self.desk.ask(question, done)
-        reward = ANSWERS[answer]
+        reward = ANSWER_REWARDS[answer]
         return Rating(None if reward is None else reward == 1.0, reward, answer)
 
     def kept(self) -> None:
@@ -247,7 +244,7 @@ def participant_app(
         data = await read_json_object(request, limit=512)
         if set(data) != {"question", "answer"} or not isinstance(data["question"], str):
             raise BadRequest(422, 'expected {"question": id, "answer": "yes" | "no" | "skip"}')
-        if data["answer"] not in ANSWERS:
+        if data["answer"] not in ANSWER_REWARDS:
             raise BadRequest(422, "answer: expected yes, no or skip")
         outcome = await asyncio.to_thread(desk.answer, data["question"], data["answer"])
         if outcome == "conflict":

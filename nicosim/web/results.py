@@ -182,13 +182,13 @@ def results_of(out: Path) -> dict[str, Any] | None:
     since its ratings are of other faces.
     """
     from nicosim.web.store import StoreError
-    from nicosim.web.study import DB, STUDY_DIR, StudyError
+    from nicosim.web.study import DB, STUDY_DIR, AnnotationStudyError
 
     if not (out / STUDY_DIR / DB).is_file():
         return None
     try:
         study = Study.open(out)
-    except (StudyError, StoreError) as exc:
+    except (AnnotationStudyError, StoreError) as exc:
         return {"note": f"real ratings left out: {exc}"}
     try:
         if not study.store.ratings():

@@ -44,7 +44,14 @@ from nicosim.web.stimuli import (
 from nicosim.web.store import RESPONSES, Annotator, Store, StoredRating, Trial, TrialSpec, now
 from nicosim.web.tokens import new_token, token_hash, trial_order
 
-__all__ = ["EXPORT_FIELDS", "Study", "StudyConfig", "StudyError", "check_passed", "instruction"]
+__all__ = [
+    "EXPORT_FIELDS",
+    "AnnotationStudyConfig",
+    "AnnotationStudyError",
+    "Study",
+    "check_passed",
+    "instruction",
+]
 
 STUDY_DIR: Final = "study"
 DB: Final = "study.sqlite"
@@ -63,13 +70,15 @@ RESPONSE_LABELS: Final = {"appropriate": "appropriate", "inappropriate": "not ap
 """What the page's buttons say for each response."""
 
 
-class StudyError(NicosimError):
-    """The study folder cannot be made or used as asked (the message says why and what to do)."""
+class AnnotationStudyError(NicosimError):
+    """The annotators' study folder cannot be made or used as asked (the message says why and
+    what to do)."""
 
 
 @dataclass(frozen=True)
-class StudyConfig:
-    """How a study is made (fixed when it is created)."""
+class AnnotationStudyConfig:
+    """How the annotators' study of a replay is made (fixed when it is created): its attention
+    checks and the exclusion rule."""
 
     seed: int = 0
     """Seeds the attention checks (their videos and instructed answers)."""
@@ -150,7 +159,7 @@ class Study:
         self.folder = out / STUDY_DIR
         self.store = store
         meta = store.meta()
-        self.config = StudyConfig(**json.loads(meta["config"]))
+        self.config = AnnotationStudyConfig(**json.loads(meta["config"]))
         self.admin_hash = meta["admin"]
         self.trials = {t.id: t for t in store.trials()}
         self._orders: dict[int, list[Trial]] = {}
@@ -161,19 +170,21 @@ class Study:
         """Open the study of the replay in ``out``.
 
         Raises:
-            StudyError: no study there, or one made from another replay.
+            AnnotationStudyError: no study there, or one made from another replay.
             StoreError: its database is unreadable or of another version.
         """
         root = Path(out)
         db = root / STUDY_DIR / DB
         if not db.is_file():
-            raise StudyError(f"{root}: no study here yet (run `nicosim annotate {root}` first)")
+            raise AnnotationStudyError(
+                f"{root}: no study here yet (run `nicosim annotate {root}` first)"
+            )
         study = cls(root, Store(db))
         if check_replay:
             made_from = study.store.meta().get("replay")
             if made_from != _digest(evaluation_interactions(root)):
                 study.close()
-                raise StudyError(
+                raise AnnotationStudyError(
                     f"{root / STUDY_DIR} was made from another replay of {root} (its evaluation "
                     "logs changed since): move that folder away to start a new study"
                 )
@@ -181,7 +192,7 @@ class Study:
 
     @classmethod
     def open_or_create(
-        cls, out: str | Path, config: StudyConfig | None = None, *, progress: bool = True
+        cls, out: str | Path, config: AnnotationStudyConfig | None = None, *, progress: bool = True
     ) -> tuple[Study, bool]:
         """Open the study of ``out``, making it first if there is none; (study, made now)."""
         root = Path(out)
@@ -190,31 +201,30 @@ class Study:
             if (root / STUDY_DIR / DB).is_file():
                 return cls.open(root), False
             with hold_folder(root):  # not while a replay runs (resumed) in the folder
-                return cls._create(root, config or StudyConfig(), progress), True
+                return cls._create(root, config or AnnotationStudyConfig(), progress), True
 
     @classmethod
     def create(
-        cls, out: str | Path, config: StudyConfig | None = None, *, progress: bool = True
+        cls, out: str | Path, config: AnnotationStudyConfig | None = None, *, progress: bool = True
     ) -> Study:
         """Make the study of the finished replay in ``out``: stimuli, checks, database.
 
         Raises:
             InvalidInput: no finished replay in ``out``, or an unreadable clip.
-            StudyError: there is a study already.
+            AnnotationStudyError: there is a study already.
         """
         root = Path(out)
         evaluation_interactions(root)
         with _locked(root):
             if (root / STUDY_DIR).exists():
-                raise StudyError(f"{root / STUDY_DIR} exists already")
+                raise AnnotationStudyError(f"{root / STUDY_DIR} exists already")
             with hold_folder(root):
-                return cls._create(root, config or StudyConfig(), progress)
+                return cls._create(root, config or AnnotationStudyConfig(), progress)
 
     @classmethod
-    def _create(cls, out: Path, config: StudyConfig, progress: bool) -> Study:
+    def _create(cls, out: Path, config: AnnotationStudyConfig, progress: bool) -> Study:
         from tqdm import tqdm
 
-        import nicosim  # noqa: F401  (chooses the GL back-end before MuJoCo loads)
         from nicosim.head import NicoHead
 
         interactions = evaluation_interactions(out)
@@ -332,7 +342,7 @@ class Study:
         return p
 
 
-def _checks(specs: Sequence[TrialSpec], config: StudyConfig) -> list[TrialSpec]:
+def _checks(specs: Sequence[TrialSpec], config: AnnotationStudyConfig) -> list[TrialSpec]:
     """The attention checks: each shows one of the study's videos (distinct where there are
     enough) with an instructed answer, drawn from the study's seed."""
     rng = np.random.default_rng([config.seed, 4242])
