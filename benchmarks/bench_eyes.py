@@ -34,7 +34,6 @@ from typing import Any
 import numpy as np
 import torch
 
-import nicosim  # noqa: F401  (chooses the GL back-end before MuJoCo loads)
 from affect.data import read_dataset
 from affect.data.real_face import astronaut_clip
 from affect.emotions import EMOTIONS, emotion_index

@@ -43,7 +43,6 @@ from pathlib import Path
 
 import numpy as np
 
-import nicosim  # noqa: F401  (chooses the GL back-end before MuJoCo loads)
 from affect.emotions import EMOTIONS
 from affect.intrinsic import (
     MOOD_RETENTION,

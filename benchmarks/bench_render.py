@@ -21,7 +21,6 @@ then changing, static, ...), so that both see the same load, and each size repor
 scene is timed alongside as the in-process baseline (``bare_scene_fps_<size>``).
 """
 
-# ruff: noqa: I001  (nicosim must be imported before mujoco: it picks the GL back-end)
 from __future__ import annotations
 
 import json
@@ -31,7 +30,6 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import nicosim  # chooses the GL back-end before mujoco is imported
 import mujoco
 import numpy as np
 import numpy.typing as npt
@@ -39,6 +37,7 @@ import numpy.typing as npt
 from affect.emotions import EMOTIONS
 from affect.expression.layout import preset
 from nicosim.head import NicoHead
+from nicosim.render import ensure_gl_backend
 from nicosim.video import render_expression_video
 from nicosim.wavelet import rasterize, rasterize_batch
 
@@ -144,7 +143,7 @@ def main() -> None:
     raster_single = best_rate(lambda n: [rasterize(c) for c in codes[:n]], 2000)
 
     result: dict[str, float | str] = {
-        "backend": nicosim.GL_BACKEND,
+        "backend": ensure_gl_backend(),  # bare_fps makes mujoco.Renderers of its own
         "raster_codes_per_s": round(raster_batch),
         "raster_single_codes_per_s": round(raster_single),
     }

@@ -1,27 +1,35 @@
 """nicosim: a headless MuJoCo testbed of the NICO robot head and its LED face.
 
-Importing nicosim chooses MuJoCo's off-screen OpenGL back-end (see :mod:`nicosim.render`), so
-import it before mujoco or dm_control; it also registers the Gymnasium environment
-``nicosim/Express-v0`` (``import nicosim`` is enough for ``gymnasium.make``).
+Importing nicosim changes no environment variable: the off-screen OpenGL back-end is chosen
+when the first renderer is made (see :mod:`nicosim.render`). It registers the Gymnasium
+environment ``nicosim/Express-v0`` (``import nicosim`` is enough for ``gymnasium.make``).
 """
 
 from __future__ import annotations
 
-from nicosim.render import select_gl_backend
+import os
 
-__all__ = ["GL_BACKEND", "__version__"]
+__all__ = ["__version__"]
 __version__ = "0.1.0"
-
-GL_BACKEND = select_gl_backend()
-"""The off-screen back-end in use: ``MUJOCO_GL`` as the user set it, else egl or osmesa."""
 
 
 def _register_gym() -> None:
-    """Register ``nicosim/Express-v0`` lazily: the entry point is imported by ``gym.make``."""
+    """Register ``nicosim/Express-v0`` lazily: the entry point is imported by ``gym.make``.
+
+    gymnasium's import sets ``PYGAME_HIDE_SUPPORT_PROMPT``; the environment is put back as it
+    was, so that importing nicosim changes no variable.
+    """
+    before = dict(os.environ)
     try:
         import gymnasium
     except ImportError:  # pragma: no cover - a dependency, but the simulator works without it
         return
+    finally:
+        for name in os.environ.keys() - before.keys():
+            del os.environ[name]
+        for name, value in before.items():
+            if os.environ.get(name) != value:
+                os.environ[name] = value
     if "nicosim/Express-v0" not in gymnasium.registry:
         gymnasium.register(id="nicosim/Express-v0", entry_point="nicosim.gym:ExpressEnv")
 

@@ -25,6 +25,7 @@ from affect.expression.layout import preset, validate_code
 from nicosim import paths
 from nicosim.errors import InvalidInput
 from nicosim.leds import LedTextures, bare_gl
+from nicosim.render import DEBIAN_GL_PACKAGES, ensure_gl_backend
 from nicosim.wavelet import LedFace, rasterize, rasterize_valid
 
 if TYPE_CHECKING:
@@ -364,6 +365,7 @@ class NicoHead:
     def _view(self, width: int, height: int) -> _View:
         key = (width, height)
         if key not in self._views:
+            ensure_gl_backend()
             # The off-screen buffer is sized from the model when a context is made: one of
             # exactly the image's size renders faster than a larger one (less to clear).
             vis = self.model.vis.global_
@@ -372,8 +374,6 @@ class NicoHead:
             try:
                 renderer = mujoco.Renderer(self.model, height, width)
             except Exception as exc:  # MuJoCo raises plain exceptions for GL failures
-                from nicosim.render import DEBIAN_GL_PACKAGES
-
                 raise InvalidInput(
                     f"cannot create an off-screen GL context ({exc}); install "
                     f"`apt-get install {DEBIAN_GL_PACKAGES}` or set MUJOCO_GL=egl|osmesa"
@@ -395,6 +395,8 @@ class NicoHead:
                 f"{width}x{height} exceeds the physics' off-screen buffer "
                 f"{vis.offwidth}x{vis.offheight}"
             )
+        if physics._contexts is None:
+            ensure_gl_backend()
         contexts = physics.contexts  # created on first use, with the textures as they are now
         if id(contexts) not in self._seen:
             _track(self)

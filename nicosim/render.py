@@ -1,18 +1,28 @@
 """Off-screen rendering back-end and atomic files: PNG stills (videos: :mod:`nicosim.video`).
 
-MuJoCo reads ``MUJOCO_GL`` once, when it is first imported, so :func:`select_gl_backend` runs
-when :mod:`nicosim` is imported (import nicosim before mujoco or dm_control). It respects a
-``MUJOCO_GL`` the user set, else it tries EGL (Mesa's llvmpipe on a machine without a GPU) and
-falls back to OSMesa; it probes each with a few library calls (about 30 ms), so the choice is
-made before anything has to fail inside MuJoCo.
+The back-end is chosen when the first GL context is made (:func:`ensure_gl_backend`, called by
+:class:`~nicosim.head.NicoHead` before it makes a renderer), not when nicosim is imported:
+importing nicosim changes no environment variable. A ``MUJOCO_GL`` the user set is respected;
+else EGL (Mesa's llvmpipe on a machine without a GPU) and then OSMesa are probed with a few
+library calls (about 30 ms), so the choice is made before anything has to fail inside MuJoCo.
+
+MuJoCo and dm_control read ``MUJOCO_GL`` once, when they are imported, and without it both
+default to GLFW, which needs a display. Where they were imported without it,
+:func:`ensure_gl_backend` points their context factories (``mujoco.GLContext``, dm_control's
+``_render.Renderer``) at the chosen back-end instead of writing the variable; MuJoCo's and
+dm_control's EGL and OSMesa modules set ``PYOPENGL_PLATFORM`` themselves when they are loaded.
 """
 
 from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import importlib
 import os
+import sys
+import threading
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -23,6 +33,7 @@ from nicosim.errors import InvalidInput, NicosimError
 __all__ = [
     "DEBIAN_GL_PACKAGES",
     "GLBackendError",
+    "ensure_gl_backend",
     "select_gl_backend",
     "write_png",
 ]
@@ -92,7 +103,7 @@ def _osmesa_works() -> bool:
 
 
 def select_gl_backend() -> str:
-    """Choose MuJoCo's off-screen back-end and set ``MUJOCO_GL`` (and PyOpenGL's platform).
+    """The off-screen back-end to use; reads the environment, changes nothing.
 
     Returns:
         The back-end name: the user's ``MUJOCO_GL`` if set, else ``"egl"``, else ``"osmesa"``.
@@ -114,10 +125,65 @@ def select_gl_backend() -> str:
             "no off-screen OpenGL: neither EGL nor OSMesa works here; install them with "
             f"`apt-get install {DEBIAN_GL_PACKAGES}` (or set MUJOCO_GL)"
         )
-    os.environ["MUJOCO_GL"] = chosen
-    if chosen in ("egl", "osmesa"):
-        os.environ.setdefault("PYOPENGL_PLATFORM", chosen)
     return chosen
+
+
+_chosen: list[str] = []  # the process's back-end, once chosen
+_choosing = threading.Lock()
+
+
+def ensure_gl_backend() -> str:
+    """Choose the back-end (once per process) and make MuJoCo's and dm_control's GL contexts
+    use it; call it before making a GL context (cheap once chosen).
+
+    Returns:
+        The back-end name (see :func:`select_gl_backend`).
+
+    Raises:
+        GLBackendError: as :func:`select_gl_backend`.
+    """
+    with _choosing:
+        if not _chosen:
+            _chosen.append(select_gl_backend())
+        backend = _chosen[0]
+        _point_mujoco(backend)
+        _point_dm_control(backend)
+    return backend
+
+
+def _point_mujoco(backend: str) -> None:
+    """Make ``mujoco.Renderer`` create ``backend``'s contexts (MuJoCo chose GLFW at import
+    when ``MUJOCO_GL`` was unset then)."""
+    import mujoco
+
+    # mujoco.Renderer looks GLContext up in its gl_context module at each construction: in
+    # mujoco.rendering.classic in recent MuJoCo (mujoco.gl_context re-exports it), in
+    # mujoco.gl_context in older ones.
+    names = ("mujoco.rendering.classic.gl_context", "mujoco.gl_context")
+    modules = [sys.modules[n] for n in names if n in sys.modules]
+    current = getattr(modules[0] if modules else mujoco, "GLContext", None)
+    if getattr(current, "__module__", None) == f"mujoco.{backend}":
+        return
+    try:
+        context = importlib.import_module(f"mujoco.{backend}").GLContext
+    except ImportError as exc:
+        raise GLBackendError(
+            f"MuJoCo's {backend} back-end cannot be loaded ({exc}); install "
+            f"`apt-get install {DEBIAN_GL_PACKAGES}` (or set MUJOCO_GL)"
+        ) from exc
+    for module in (*modules, mujoco):
+        setattr(module, "GLContext", context)  # noqa: B010  (a name mujoco's stubs lack)
+
+
+def _point_dm_control(backend: str) -> None:
+    """Make dm_control's physics create ``backend``'s contexts, if dm_control is loaded (it
+    chose one at import, GLFW first when ``MUJOCO_GL`` was unset then)."""
+    render: Any = sys.modules.get("dm_control._render")
+    if render is None or render.BACKEND == backend:
+        return
+    render.Renderer = getattr(render, f"_import_{backend}")()
+    render.BACKEND = backend
+    render.USING_GPU = backend in ("egl", "glfw")
 
 
 IMAGE_SUFFIXES = {".png": ".png", ".jpg": ".jpg", ".jpeg": ".jpg"}

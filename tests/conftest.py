@@ -1,7 +1,4 @@
-"""Shared test set-up: choose the off-screen GL back-end before any test imports MuJoCo.
-
-MuJoCo reads MUJOCO_GL once, at import; importing nicosim first sets it (respecting a value
-the caller set, else EGL, else OSMesa).
+"""Shared test set-up.
 
 Session fixtures: ``tiny_models`` (the tiny models, built once), ``tiny_replay`` (a finished
 tiny replay on them, its cache beside it) and the annotators' study made from it
@@ -19,8 +16,6 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-
-import nicosim  # noqa: F401
 
 
 def _shared(factory: pytest.TempPathFactory, name: str, build: Callable[[Path], None]) -> Path:

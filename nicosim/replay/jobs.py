@@ -155,7 +155,6 @@ def run_job(job: Job, context: JobContext | None = None) -> list[DialogueRow]:
 
 
 def _run(job: Job, context: JobContext) -> list[DialogueRow]:
-    import nicosim  # noqa: F401  (chooses the GL back-end before MuJoCo loads)
     from affect.intrinsic import PerceptionMemory
     from affect.media import decoder_threads
     from nicosim.cache.perception import PerceptionCache, loaded_perception

@@ -16,15 +16,14 @@ from __future__ import annotations
 
 import collections
 import os
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from dm_control import mujoco
 from dm_control.rl import control
-from dm_control.suite import base
 from dm_control.utils import containers
 from dm_env import specs
 
@@ -42,6 +41,14 @@ from affect.expression.rewards import (
 from nicosim import paths
 from nicosim.errors import InvalidInput
 from nicosim.head import NicoHead
+from nicosim.render import ensure_gl_backend
+
+with warnings.catch_warnings():
+    # Without MUJOCO_GL dm_control tries GLFW first when it is imported, which warns where
+    # there is no display; nicosim chooses the back-end at the first render instead.
+    warnings.filterwarnings("ignore", module="glfw")
+    from dm_control import mujoco
+    from dm_control.suite import base
 
 __all__ = ["SUITE", "ExpressTask", "Physics", "express", "get_model_and_assets"]
 
@@ -110,6 +117,8 @@ class Physics(mujoco.Physics):
 
     def render(self, *args: Any, **kwargs: Any) -> Any:
         """dm_control's render, with the LED texture showing the current code first."""
+        if self._contexts is None:
+            ensure_gl_backend()  # before dm_control makes its GL context
         if not self._code_shown:
             _ = self.head  # rasterises the pending code into the texture
         return super().render(*args, **kwargs)

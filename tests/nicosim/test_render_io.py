@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import resource
 import signal
 from collections.abc import Iterator
@@ -32,7 +33,7 @@ def test_backend_prefers_egl_then_osmesa(monkeypatch: pytest.MonkeyPatch) -> Non
     monkeypatch.setattr(render, "_egl_works", lambda: False)
     monkeypatch.setattr(render, "_osmesa_works", lambda: True)
     assert render.select_gl_backend() == "osmesa"
-    monkeypatch.delenv("MUJOCO_GL")
+    assert "MUJOCO_GL" not in os.environ and "PYOPENGL_PLATFORM" not in os.environ  # only read
     monkeypatch.setattr(render, "_egl_works", lambda: True)
     assert render.select_gl_backend() == "egl"
 
