@@ -26,7 +26,7 @@ from typing import Final
 
 import nicosim.commands
 from nicosim.commands import HelpFormatter
-from nicosim.errors import NicosimError
+from nicosim.errors import InvalidSetting, NicosimError
 
 __all__ = ["EXIT_CLOSED_PIPE", "REFUSALS", "build_parser", "main"]
 
@@ -108,7 +108,7 @@ def _run(argv: Sequence[str] | None) -> int:
     try:
         return int(args.func(args) or 0)
     except NicosimError as exc:
-        print(f"nicosim {args.command}: error: {exc}", file=sys.stderr)
+        print(f"nicosim {args.command}: error: {_message(exc)}", file=sys.stderr)
         return 2
     except OSError as exc:
         if exc.errno not in REFUSALS or exc.filename is None:
@@ -118,6 +118,16 @@ def _run(argv: Sequence[str] | None) -> int:
     except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM/SIGHUP (nicosim.interrupt)
         print(f"nicosim {args.command}: interrupted", file=sys.stderr)
         return 128 + getattr(exc, "signum", 2)
+
+
+def _message(exc: NicosimError) -> str:
+    """The error as the person at the command line wrote it: a setting named by the library
+    (:class:`~nicosim.errors.InvalidSetting`, by its field) is shown as its option."""
+    if not isinstance(exc, InvalidSetting):
+        return str(exc)
+    from nicosim.replay.config import flag
+
+    return exc.named(flag)
 
 
 def _silence_stdout() -> None:

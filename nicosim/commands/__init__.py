@@ -11,9 +11,14 @@ import argparse
 import re
 import shlex
 import textwrap
+from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-__all__ = ["HelpFormatter", "open_hint"]
+if TYPE_CHECKING:
+    from nicosim.replay.config import Option, ReplayConfig
+
+__all__ = ["HelpFormatter", "add_settings", "open_hint"]
 
 
 class HelpFormatter(argparse.HelpFormatter):
@@ -56,3 +61,23 @@ def open_hint(*paths: Path) -> str:
     """The closing line that names a command's results: ``open PATH [and PATH]``, each path
     quoted for a shell (a folder with a space in its name pastes as one argument)."""
     return "open " + " and ".join(shlex.quote(str(p)) for p in paths)
+
+
+_METAVARS: dict[Any, str] = {int: "N", float: "X", Path: "PATH"}
+"""An option's value in the help, by its type (unless the option names its own)."""
+
+
+def add_settings(
+    options: Iterable[Option],
+    base: ReplayConfig,
+    group: Callable[[Option], Any],
+) -> None:
+    """Add each of a replay's setting ``options`` to the parser ``group(option)`` returns,
+    its help's default that of ``base`` (the config the command starts from) and its value
+    None unless given, so a command tells a given option from a default."""
+    for o in options:
+        kind: dict[str, Any] = {"action": "store_true"}
+        if o.type is not None:
+            metavar = o.metavar or (None if o.choices else _METAVARS.get(o.type))
+            kind = {"type": o.type, "choices": o.choices, "metavar": metavar}
+        group(o).add_argument(o.option, default=None, help=o.help_for(base), **kind)

@@ -17,7 +17,7 @@ from pathlib import Path
 from shlex import quote
 from typing import TYPE_CHECKING, Any
 
-from nicosim.commands import open_hint
+from nicosim.commands import add_settings, open_hint
 from nicosim.errors import InvalidInput
 
 if TYPE_CHECKING:
@@ -57,7 +57,7 @@ def register(subparsers: Any) -> None:
     """Add ``nicosim replay``: its run's options here, every setting from the config's table
     (:data:`nicosim.replay.config.OPTIONS`), each absent unless given (None), so that
     ``--resume`` can tell a given option from a default."""
-    from nicosim.replay.config import OPTIONS
+    from nicosim.replay.config import OPTIONS, ReplayConfig
     from nicosim.web.serve import DEFAULT_PORT
 
     p = subparsers.add_parser(
@@ -97,12 +97,9 @@ def register(subparsers: Any) -> None:
         default=DEFAULT_PORT,
         help=f"port (default {DEFAULT_PORT}; 0: any free one)",
     )
-    for o in OPTIONS:
-        g = groups.get(_GROUPS.get(o.field.split(".")[0], ""), p)
-        kind: dict[str, Any] = {"action": "store_true"}
-        if o.type is not None:
-            kind = {"type": o.type, "choices": o.choices}
-        g.add_argument(o.option, default=None, help=o.help, **kind)
+    add_settings(
+        OPTIONS, ReplayConfig(), lambda o: groups.get(_GROUPS.get(o.field.split(".")[0], ""), p)
+    )
     robot = p.add_argument_group("NICO's physical face")
     robot.add_argument(
         "--robot-face",

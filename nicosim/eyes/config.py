@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Final, Literal, get_args
 
-from nicosim.errors import InvalidInput
+from nicosim.errors import InvalidInput, InvalidSetting
 
 __all__ = [
     "DEFAULT_DISTANCE_M",
@@ -60,25 +60,27 @@ class SensingConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "resolution", tuple(self.resolution))
         if self.sensing not in SENSINGS:
-            raise InvalidInput(f"--sensing {self.sensing!r}: expected one of {', '.join(SENSINGS)}")
-        for option, value, lo, hi in (
-            ("--participant-distance", self.distance_m, MIN_DISTANCE_M, MAX_DISTANCE_M),
-            ("--participant-offset", self.offset_m, -MAX_OFFSET_M, MAX_OFFSET_M),
-            ("--participant-height", self.height_m, -MAX_HEIGHT_M, MAX_HEIGHT_M),
-            ("--participant-sway", self.sway_m, 0.0, MAX_SWAY_M),
+            raise InvalidSetting(
+                f"{{sensing}} {self.sensing!r}: expected one of {', '.join(SENSINGS)}"
+            )
+        for name, value, lo, hi in (
+            ("distance_m", self.distance_m, MIN_DISTANCE_M, MAX_DISTANCE_M),
+            ("offset_m", self.offset_m, -MAX_OFFSET_M, MAX_OFFSET_M),
+            ("height_m", self.height_m, -MAX_HEIGHT_M, MAX_HEIGHT_M),
+            ("sway_m", self.sway_m, 0.0, MAX_SWAY_M),
         ):
             number = isinstance(value, int | float) and math.isfinite(value)
             if not number or not lo <= value <= hi:
                 where = " (a distance behind the robot's eyes)" if value < 0 and lo > 0 else ""
-                raise InvalidInput(
-                    f"{option} {value!r}{where}: expected metres in [{lo:g}, {hi:g}]"
+                raise InvalidSetting(
+                    f"{{{name}}} {value!r}{where}: expected metres in [{lo:g}, {hi:g}]"
                 )
         w, h = self.resolution if len(self.resolution) == 2 else (0, 0)
         if len(self.resolution) != 2 or not all(
             isinstance(v, int) and 16 <= v <= MAX_PIXELS for v in (w, h)
         ):
-            raise InvalidInput(
-                f"--eye-resolution {'x'.join(map(str, self.resolution))}: expected WIDTHxHEIGHT, "
+            raise InvalidSetting(
+                f"{{resolution}} {'x'.join(map(str, self.resolution))}: expected WIDTHxHEIGHT, "
                 f"each an integer in [16, {MAX_PIXELS}], e.g. 1920x1080"
             )
 

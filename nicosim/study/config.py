@@ -1,19 +1,10 @@
-"""A study's design: conditions x participants x seeds, the population and the models.
+"""A study's design: conditions x participants x seeds, the population and the runs' replay.
 
 A study file is TOML (every key optional; the defaults are those of :class:`StudyConfig`)::
 
-    format = 1
+    format = 2
     conditions = ["full", "no-memory", "mimicry", "pretrained", "random"]
-    participants = 12
     seeds = [0, 1]
-    annotators = 10
-    updates_per_dialogue = 50
-    batch_size = 32
-    rehearsal = true        # replay the pre-training's experience beside the ratings
-    rated_fraction = 0.5
-    video = false
-    training_story = "my_training.toml"     # relative to the study file; default built-in
-    evaluation_story = "my_evaluation.toml"
 
     [population]            # see nicosim.participants.population
     kind = "drawn"          # or "paper": the replay's six profiles
@@ -23,21 +14,33 @@ A study file is TOML (every key optional; the defaults are those of :class:`Stud
     substitution_probability = 0.5
     strong_probability = 0.3
 
-    [models]                # nicosim.cache.models.ModelsConfig: built once for the study
+    [replay]                # every run's ReplayConfig, as settings.json's "config" holds it
+    participants = 12
+    annotators = 10
+    video = false
+    training_story = "my_training.toml"     # paths relative to the study file
+    evaluation_story = "my_evaluation.toml"
+
+    [replay.learner]        # nicosim.replay.config.Learner
+    updates_per_dialogue = 50
+    rehearsal = true
+
+    [replay.models]         # nicosim.cache.models.ModelsConfig: built once for the study
     seed = 0
     actors = 16
-    expression_episodes = 1000
 
-    [sensing]               # nicosim.eyes.config.SensingConfig: how the clips are seen
-    sensing = "eyes"        # or "direct" (the default): through NICO's left eye
+    [replay.sensing]        # nicosim.eyes.config.SensingConfig: how the clips are seen
+    sensing = "eyes"
     distance_m = 1.0
-    resolution = [1920, 1080]
 
-The keys from ``participants`` to ``evaluation_story`` and the ``[models]`` and ``[sensing]``
-tables are the
-runs' :class:`~nicosim.replay.config.ReplayConfig` (:attr:`StudyConfig.replay`; the learner's
-two keys are its ``learner``'s): a study's run is that replay with a condition and a seed.
-A bad file stops with :class:`StudyError` naming the file, the key and what was expected.
+``[replay]`` is read by :meth:`~nicosim.replay.config.ReplayConfig.from_json` over the study's
+defaults (:data:`STUDY_REPLAY`), so every replay setting is a study setting, checked by the
+replay's own rules; a study's run is that replay with a condition and a seed. Format 1 (the
+replay's keys at the top, with ``[models]`` and ``[sensing]`` tables) is read by translating it.
+``nicosim study``'s options for the runs are the replay's options marked for studies
+(:attr:`~nicosim.replay.config.Option.study`), applied over the file
+(:func:`study_from_options`). A bad file stops with :class:`StudyError` naming the file, the key
+and what was expected.
 """
 
 from __future__ import annotations
@@ -45,18 +48,18 @@ from __future__ import annotations
 import dataclasses
 import os
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Final, Literal, cast
 
 from nicosim.cache.models import ModelsConfig
-from nicosim.errors import InvalidInput
-from nicosim.eyes.config import SensingConfig
+from nicosim.errors import InvalidInput, InvalidSetting
 from nicosim.participants.population import PopulationConfig
 from nicosim.replay.conditions import CONDITIONS, Condition, check_condition
-from nicosim.replay.config import Learner, ReplayConfig
+from nicosim.replay.config import PATH_FIELDS, ReplayConfig
 
-__all__ = ["StudyConfig", "StudyError", "load_study", "study_from_options"]
+__all__ = ["STUDY_REPLAY", "StudyConfig", "StudyError", "load_study", "study_from_options"]
 
 
 class StudyError(InvalidInput):
@@ -118,63 +121,89 @@ class StudyConfig:
         return dataclasses.replace(self.replay, condition=condition, seed=seed)
 
     def to_json(self) -> dict[str, Any]:
-        """Plain JSON types (``study.json``)."""
+        """Plain JSON types (``study.json``, the design a rerun must match)."""
         return {
             "conditions": list(self.conditions),
             "seeds": list(self.seeds),
             "population": dataclasses.asdict(self.population),
-            "replay": self.replay.to_json(),
+            # The models cache does not change the results: a study goes on from another.
+            "replay": {k: v for k, v in self.replay.to_json().items() if k != "cache"},
         }
 
 
-_REPLAY_KEYS = ("participants", "annotators", "video", "training_story", "evaluation_story")
-_LEARNER_KEYS = ("updates_per_dialogue", "batch_size", "rehearsal", "rated_fraction")
-_TOP = {
-    "format",
-    "conditions",
-    "seeds",
-    "population",
-    "models",
-    "sensing",
-    *_REPLAY_KEYS,
-    *_LEARNER_KEYS,
+STUDY_FORMAT: Final = 2
+"""2: the runs' replay in a ``[replay]`` table (1: its keys at the top level)."""
+_TOP: Final = ("format", "conditions", "seeds", "population", "replay")
+_FORMAT_1: Final = {
+    **{k: k for k in ("participants", "annotators", "video")},
+    **{k: k for k in ("training_story", "evaluation_story")},
+    **{
+        k: f"learner.{k}"
+        for k in ("updates_per_dialogue", "batch_size", "rehearsal", "rated_fraction")
+    },
+    "models": "models",
+    "sensing": "sensing",
 }
+"""Each format-1 top-level key, as its place in format 2's ``[replay]`` (dotted)."""
 
 
-def _table(raw: Any, cls: type, where: str) -> Any:
-    if not isinstance(raw, dict):
+def _format_1(raw: dict[str, Any]) -> dict[str, Any]:
+    """A format-1 document as format 2: its replay keys and tables moved into ``replay``."""
+    unknown = sorted(set(raw) - {*_TOP, *_FORMAT_1} - {"replay"})
+    if unknown:
+        raise ValueError(
+            f"{unknown[0]}: unknown key; expected one of {sorted({*_TOP, *_FORMAT_1} - {'replay'})}"
+        )
+    if "replay" in raw:
+        raise ValueError("replay: a [replay] table needs format = 2")
+    out = {k: v for k, v in raw.items() if k not in _FORMAT_1}
+    replay: dict[str, Any] = {}
+    for key, place in _FORMAT_1.items():
+        if key in raw:
+            head, _, tail = place.partition(".")
+            if tail:
+                replay.setdefault(head, {})[tail] = raw[key]
+            else:
+                replay[head] = raw[key]
+    if replay:
+        out["replay"] = replay
+    return out
+
+
+def _merged(base: dict[str, Any], table: Any, where: str) -> dict[str, Any]:
+    """``base`` (a config's JSON) with ``table``'s keys in place of its own, table by table."""
+    if not isinstance(table, dict):
         raise ValueError(f"[{where}]: expected a table")
-    names = {f.name for f in dataclasses.fields(cls)}
+    out = dict(base)
+    for k, v in table.items():
+        if isinstance(v, dict) and isinstance(base.get(k), dict):
+            out[k] = _merged(base[k], v, f"{where}.{k}")
+        else:
+            out[k] = v
+    return out
+
+
+def _resolved(table: dict[str, Any], folder: Path) -> dict[str, Any]:
+    """The ``[replay]`` table with its paths relative to ``folder`` (the study file's)."""
+    return {
+        k: str((folder / v).expanduser()) if k in PATH_FIELDS and isinstance(v, str) else v
+        for k, v in table.items()
+    }
+
+
+def _population(raw: Any) -> PopulationConfig:
+    if not isinstance(raw, dict):
+        raise ValueError("[population]: expected a table")
+    names = {f.name for f in dataclasses.fields(PopulationConfig)}
     unknown = sorted(set(raw) - names)
     if unknown:
-        raise ValueError(f"[{where}] {unknown[0]}: unknown key; expected one of {sorted(names)}")
-    return {k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()}
+        raise ValueError(f"[population] {unknown[0]}: unknown key; expected one of {sorted(names)}")
+    values: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()}
+    return PopulationConfig(**values)
 
 
-def _study(
-    raw: dict[str, Any],
-    models: dict[str, Any] | None = None,
-    sensing: dict[str, Any] | None = None,
-) -> StudyConfig:
-    """A study from the file's (or the options') keys: the replay's keys go into its replay."""
-    replay = {k: raw.pop(k) for k in _REPLAY_KEYS if raw.get(k) is not None}
-    learner = {k: raw.pop(k) for k in _LEARNER_KEYS if raw.get(k) is not None}
-    for k in (*_REPLAY_KEYS, *_LEARNER_KEYS):
-        raw.pop(k, None)
-    base = STUDY_REPLAY
-    if learner:
-        replay["learner"] = dataclasses.replace(Learner(), **learner)
-    if models:
-        replay["models"] = dataclasses.replace(base.models, **models)
-    if sensing:
-        replay["sensing"] = dataclasses.replace(base.sensing, **sensing)
-    if replay:
-        raw["replay"] = dataclasses.replace(base, **replay)
-    return StudyConfig(**raw)
-
-
-def load_study(path: str | os.PathLike[str], **overrides: Any) -> StudyConfig:
-    """Read a study file; ``overrides`` (not None) replace its top-level keys.
+def load_study(path: str | os.PathLike[str]) -> StudyConfig:
+    """Read a study file (format 2, or format 1 translated).
 
     Raises:
         StudyError: missing file, bad TOML, unknown key or bad value (naming it).
@@ -187,33 +216,71 @@ def load_study(path: str | os.PathLike[str], **overrides: Any) -> StudyConfig:
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise StudyError(f"{p}: not a readable TOML study file ({exc})") from None
     try:
-        if raw.get("format", 1) != 1:
-            raise ValueError(f"format = {raw['format']!r}: this version reads format 1")
-        unknown = sorted(set(raw) - _TOP)
+        version = raw.pop("format", 1)
+        if version == 1:
+            raw = _format_1(raw)
+        elif version != STUDY_FORMAT:
+            raise ValueError(f"format = {version!r}: this version reads formats 1 and 2")
+        unknown = sorted(set(raw) - set(_TOP))
         if unknown:
             raise ValueError(f"{unknown[0]}: unknown key; expected one of {sorted(_TOP)}")
-        raw.pop("format", None)
+        kwargs: dict[str, Any] = {
+            k: tuple(raw[k]) if isinstance(raw[k], list) else raw[k]
+            for k in ("conditions", "seeds")
+            if k in raw
+        }
         if "population" in raw:
-            raw["population"] = PopulationConfig(
-                **_table(raw["population"], PopulationConfig, "population")
-            )
-        models = _table(raw.pop("models"), ModelsConfig, "models") if "models" in raw else None
-        sensing = _table(raw.pop("sensing"), SensingConfig, "sensing") if "sensing" in raw else None
-        for key in ("training_story", "evaluation_story"):
-            if isinstance(raw.get(key), str):
-                raw[key] = str((p.parent / raw[key]).resolve())
-        for key in ("conditions", "seeds"):
-            if isinstance(raw.get(key), list):
-                raw[key] = tuple(raw[key])
-        raw.update({k: v for k, v in overrides.items() if v is not None})
-        return _study(raw, models, sensing)
+            kwargs["population"] = _population(raw["population"])
+        if "replay" in raw:
+            table = _resolved(_merged({}, raw["replay"], "replay"), p.parent)
+            doc = _merged(STUDY_REPLAY.to_json(), table, "replay")
+            try:
+                kwargs["replay"] = ReplayConfig.from_json(doc, "replay")
+            except InvalidSetting as exc:  # named as the file names it
+                named = exc.named(lambda field: _file_key(field, version))
+                raise StudyError(f"{p}: {named.removeprefix('replay: ')}") from None
+        return StudyConfig(**kwargs)
     except (TypeError, ValueError) as exc:
         raise StudyError(f"{p}: {exc}") from None
 
 
-def study_from_options(**options: Any) -> StudyConfig:
-    """A study from options alone (None: the default)."""
+def _file_key(field: str, version: int) -> str:
+    """How a study file of ``version`` names a replay's setting (a dotted field)."""
+    head, _, key = field.rpartition(".")
+    if version == 1:
+        if head in ("", "learner"):
+            return key
+        return f"[{head}] {key}"
+    return f"[replay{'.' + head if head else ''}] {key}"
+
+
+def study_from_options(
+    path: str | os.PathLike[str] | None = None,
+    *,
+    conditions: tuple[str, ...] | None = None,
+    seeds: tuple[int, ...] | None = None,
+    population: str | None = None,
+    replay: Mapping[str, Any] | None = None,
+) -> StudyConfig:
+    """The study of a command line: the study file at ``path`` (None: the defaults), with the
+    options given (None: not given) in place of its keys; ``replay``: the runs' options by
+    :attr:`~nicosim.replay.config.Option.name` (a study's, :attr:`Option.study`).
+
+    Raises:
+        StudyError: a bad file or design.
+        InvalidSetting: a run option that cannot be used (naming the setting).
+    """
+    study = load_study(path) if path is not None else StudyConfig()
+    runs = study.replay.with_options(replay or {})
     try:
-        return _study({k: v for k, v in options.items() if v is not None})
+        changes: dict[str, Any] = {"replay": runs}
+        if conditions is not None:
+            changes["conditions"] = conditions
+        if seeds is not None:
+            changes["seeds"] = seeds
+        if population is not None:
+            kind = cast(Literal["drawn", "paper"], population)  # checked by the population
+            changes["population"] = dataclasses.replace(study.population, kind=kind)
+        return dataclasses.replace(study, **changes)
     except (TypeError, ValueError) as exc:
         raise StudyError(str(exc)) from None

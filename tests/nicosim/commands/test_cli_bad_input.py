@@ -305,7 +305,7 @@ def test_a_study_refused_leaves_an_empty_folder_empty(
         (["--expression-episodes", "-7"], "--expression-episodes"),
         (["--model-seed", "-7"], "--model-seed"),
         (["--statements", "-7"], "--statements"),
-        (["--config", "s.toml"], "s.toml: --epochs-audio: expected a whole"),
+        (["--config", "s.toml"], "s.toml: [models] epochs_audio: expected a whole"),
     ]
     for bad, named in cases:
         assert main(["study", "--out", "D", *bad]) == 2, bad

@@ -20,14 +20,14 @@ from affect.media import write_mp4
 from affect.perception.encoder import Perception
 from affect.perception.faces import FaceConfig, FaceDetector
 from nicosim.cache.perception import PerceptionCache
-from nicosim.errors import InvalidInput
+from nicosim.errors import InvalidInput, InvalidSetting
 from nicosim.eyes.camera import EyeView
 from nicosim.eyes.config import SensingConfig, parse_resolution
 from nicosim.eyes.neck import NeckConfig
 from nicosim.eyes.sensing import EyeSensing, box_of
 from nicosim.eyes.stand_in import SeatedScene, seat_still
 from nicosim.head import NicoHead
-from nicosim.replay.config import ReplayConfig
+from nicosim.replay.config import ReplayConfig, flag
 from tests.support import TINY_MODEL_OPTIONS, kill_after, write_story
 
 CENTRED_WITHIN_FRAMES = 20
@@ -55,24 +55,28 @@ def perception(tiny_models: Path) -> Perception:
 
 
 def test_a_bad_scene_parameter_is_refused_by_name() -> None:
-    with pytest.raises(InvalidInput, match=r"--participant-distance -0.5 \(a distance behind"):
+    """By its field for a Python caller, by its option at the command line (:func:`flag`)."""
+    with pytest.raises(InvalidSetting, match=r"^distance_m -0.5 \(a distance behind"):
         SensingConfig(sensing="eyes", distance_m=-0.5)
-    with pytest.raises(InvalidInput, match=r"--eye-resolution 0x0: expected WIDTHxHEIGHT"):
+    with pytest.raises(InvalidSetting, match=r"resolution 0x0: expected WIDTHxHEIGHT"):
         SensingConfig(resolution=(0, 0))
     with pytest.raises(InvalidInput, match="--eye-resolution 'wide'"):
         parse_resolution("wide")
-    with pytest.raises(InvalidInput, match="--participant-sway nan"):
+    with pytest.raises(InvalidSetting, match="sway_m nan"):
         SensingConfig(sway_m=float("nan"))
-    with pytest.raises(InvalidInput, match="--sensing 'ears'"):
+    with pytest.raises(InvalidSetting, match="sensing 'ears'"):
         SensingConfig(sensing="ears")  # type: ignore[arg-type]
     assert parse_resolution("1280x720") == (1280, 720)
     # On the replay's configuration, from its options and from a settings file alike.
-    with pytest.raises(InvalidInput, match=r"--participant-distance 9\.0"):
+    with pytest.raises(InvalidSetting) as caught:
         ReplayConfig.from_options({"sensing": "eyes", "participant_distance": 9.0})
-    with pytest.raises(InvalidInput, match=r"config.sensing: .*--eye-resolution 16x5"):
+    assert caught.value.named(flag).startswith("--participant-distance 9.0")
+    with pytest.raises(InvalidSetting) as caught:
         ReplayConfig.from_json({"sensing": {"resolution": [16, 5]}})
-    with pytest.raises(InvalidInput, match="--live: a live participant"):
+    assert caught.value.named(flag).startswith("config: --eye-resolution 16x5")
+    with pytest.raises(InvalidSetting) as caught:
         ReplayConfig.from_options({"live": True, "sensing": "eyes"})
+    assert caught.value.named(flag).startswith("--live: a live participant")
 
 
 def test_the_eye_cameras_resolution_is_a_property_of_the_model() -> None:
@@ -309,7 +313,7 @@ def test_a_study_sees_through_the_eyes_from_its_file(tmp_path: Path) -> None:
     assert study.run("full", 0).sensing == SensingConfig("eyes", 1.2, resolution=(1280, 720))
     bad = tmp_path / "bad.toml"
     bad.write_text('[sensing]\nsensing = "eyes"\ndistance_m = -1.0\n')
-    with pytest.raises(StudyError, match=r"bad.toml: --participant-distance -1.0 \(a distance"):
+    with pytest.raises(StudyError, match=r"bad.toml: \[sensing\] distance_m -1.0 \(a distance"):
         load_study(bad)
     bad.write_text("[sensing]\nears = 2\n")
     with pytest.raises(StudyError, match=r"\[sensing\] ears: unknown key"):

@@ -4,6 +4,7 @@ contradiction by name; the dialogue records and the conditions' strategies."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -11,12 +12,15 @@ import pytest
 
 from affect.io import SaveFileError
 from nicosim.cache.models import ModelsConfig
-from nicosim.errors import InvalidInput
+from nicosim.errors import InvalidInput, InvalidSetting
+from nicosim.eyes.config import SensingConfig
 from nicosim.replay.conditions import BEHAVIOURS, CONDITIONS, FaceInput, RandomFace
 from nicosim.replay.config import (
+    FLAGS,
     OPTIONS,
     Learner,
     ReplayConfig,
+    flag,
     read_settings,
     write_settings,
 )
@@ -36,26 +40,34 @@ from nicosim.replay.record import (
     ("changes", "message"),
     [
         ({"participants": 0}, "--participants must be >= 1, got 0"),
-        ({"participants": 100}, "--participants must be at most 99, got 100"),
-        ({"annotators": 1001}, "--annotators must be at most 1000, got 1001"),
+        ({"participants": 100}, "--participants must be <= 99, got 100"),
+        ({"annotators": 1001}, "--annotators must be <= 1000, got 1001"),
         ({"learner": Learner(batch_size=0)}, "--batch-size must be >= 1, got 0"),
         ({"learner": Learner(updates_per_dialogue=-1)}, "--updates-per-dialogue must be >= 0"),
         ({"models": ModelsConfig(seed=-1)}, "--model-seed must be >= 0, got -1"),
         ({"models": ModelsConfig(epochs_joint=0)}, "--epochs-joint must be >= 1, got 0"),
-        ({"models": ModelsConfig(actors=1)}, "--actors must be in 2..99"),
-        ({"models": ModelsConfig(held_out=("01",))}, "follow from data, dataset"),
+        ({"models": ModelsConfig(actors=1)}, "--actors must be >= 2, got 1"),
+        ({"models": ModelsConfig(held_out=("01",))}, "follow from --data, --dataset"),
         ({"reward": "web", "participants": 2}, "--reward web: one participant rates"),
         ({"live": True}, "--live: one person .* leave --reward out .* not --reward scripted"),
         ({"live": True, "reward": "web", "participants": 1}, "--live: no story video"),
         ({"condition": "telepathy"}, "--condition = 'telepathy': expected one of full"),
         ({"reward": "dice"}, "--reward 'dice': expected one of scripted"),
+        ({"sensing": SensingConfig(distance_m=2.0)}, "--participant-distance does nothing"),
+        ({"learner": Learner(rehearsal=False, rated_fraction=0.2)}, "--rated-fraction does"),
     ],
 )
-def test_a_config_no_replay_can_run_is_refused_by_option(
+def test_a_config_no_replay_can_run_is_refused_by_setting(
     changes: dict[str, object], message: str
 ) -> None:
-    with pytest.raises(InvalidInput, match=message):
+    """The library names the settings by field (a Python caller's names); the command line
+    shows each as its option."""
+    with pytest.raises(InvalidSetting) as caught:
         ReplayConfig(**changes)  # type: ignore[arg-type]
+    assert re.search(message, caught.value.named(flag)), caught.value.named(flag)
+    assert caught.value.settings and all(f in FLAGS or "." in f for f in caught.value.settings)
+    assert "--" not in str(caught.value)  # the fields, not the flags
+    assert str(caught.value) == caught.value.named(lambda field: field)
 
 
 def test_the_config_is_its_json_and_paths_are_absolute(tmp_path: Path) -> None:
@@ -74,7 +86,7 @@ def test_the_config_is_its_json_and_paths_are_absolute(tmp_path: Path) -> None:
     assert Path(config.training_story or "").is_absolute()
     write_settings(tmp_path, config)
     assert read_settings(tmp_path) == config
-    with pytest.raises(InvalidInput, match=r"config\.models\.colour: unknown key"):
+    with pytest.raises(InvalidInput, match=r"config: models\.colour: unknown key"):
         ReplayConfig.from_json(doc | {"models": doc["models"] | {"colour": 1}})
 
 
@@ -100,14 +112,15 @@ def test_options_map_onto_fields_and_a_resume_refuses_a_contradiction_by_name() 
     # A resume: the saved config, the same values given again are no contradiction.
     assert ReplayConfig.from_options({"actors": 2, "seed": 3}, config, "out") == config
     assert ReplayConfig.from_options({}, config, "out") == config
-    with pytest.raises(InvalidInput) as info:
+    with pytest.raises(InvalidSetting) as info:
         ReplayConfig.from_options({"updates_per_dialogue": 12}, config, "out")
-    assert str(info.value) == (
+    assert info.value.settings == ("learner.updates_per_dialogue",)
+    assert info.value.named(flag) == (
         "--updates-per-dialogue 12 contradicts the replay in out, saved with "
         "--updates-per-dialogue 11: leave --updates-per-dialogue out to continue it as it was "
         "started, or give another --out folder for new settings"
     )
-    with pytest.raises(InvalidInput, match=r"--live \(given\) contradicts .* --live \(not given"):
+    with pytest.raises(InvalidSetting, match=r"^live \(given\) contradicts .* live \(not given"):
         ReplayConfig.from_options({"live": True}, config, "out")
     # The cache does not change the results: another one is no contradiction.
     moved = ReplayConfig.from_options({"cache": Path("/elsewhere")}, config, "out")
@@ -115,8 +128,9 @@ def test_options_map_onto_fields_and_a_resume_refuses_a_contradiction_by_name() 
     # --live implies the web reward, one participant and no video, unless given otherwise.
     live = ReplayConfig.from_options({"live": True})
     assert (live.reward, live.participants, live.video) == ("web", 1, False)
-    with pytest.raises(InvalidInput, match=r"leave --participants out .* not --participants 2"):
+    with pytest.raises(InvalidSetting) as info:
         ReplayConfig.from_options({"live": True, "participants": 2})
+    assert re.search(r"leave --participants out .* not --participants 2", info.value.named(flag))
 
 
 def test_the_summary_describes_every_setting_by_option() -> None:
