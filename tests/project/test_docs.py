@@ -199,3 +199,19 @@ def test_the_python_examples_run(doc: Path) -> None:
     for code in blocks:
         with contextlib.redirect_stdout(io.StringIO()):
             exec(compile(code, str(doc), "exec"), {"__name__": "__docs__"})
+
+
+def test_the_map_is_short_and_names_every_package() -> None:
+    """docs/design.md is a map (issue 30): at most 250 lines of at most 100 characters, with a
+    paragraph for every package of the library."""
+    lines = (ROOT / "docs" / "design.md").read_text(encoding="utf-8").splitlines()
+    assert len(lines) <= 250
+    assert [n for n, line in enumerate(lines, 1) if len(line) > 100] == []
+    text = "\n".join(lines)
+    missing = []
+    for init in sorted([*ROOT.glob("affect/*/__init__.py"), *ROOT.glob("nicosim/*/__init__.py")]):
+        folder = init.parent.relative_to(ROOT)
+        name = f"`{folder}/`" if folder.parts[0] == "nicosim" else f"`{folder.name}/`"
+        if name not in text:
+            missing.append(str(folder))
+    assert missing == []
