@@ -65,18 +65,24 @@ def contact_sheet(
 def run_demo(out: Path, size: tuple[int, int] = (640, 480), seconds_per: float = 1.5) -> Path:
     """Render the gallery, LED matrices and transition video into ``out``; return index.md.
 
+    ``out`` becomes a gallery's folder (:func:`nicosim.folders.claim_folder`): a replay's, a
+    study's or a tuning's folder is refused, unchanged.
+
     Raises:
-        InvalidInput: ``out`` exists and is not a folder, or cannot be created.
+        InvalidInput: ``out`` exists and is not a folder, cannot be created, or holds another
+            command's output.
     """
     from affect.io import atomic_write
+    from nicosim.folders import claim_folder
     from nicosim.head import NicoHead
     from nicosim.render import write_png
     from nicosim.video import render_expression_video
 
     if out.exists() and not out.is_dir():
         raise InvalidInput(f"output folder {out} exists and is not a folder")
+    claim_folder(out, "gallery")
     try:
-        (out / "faces").mkdir(parents=True, exist_ok=True)
+        (out / "faces").mkdir(exist_ok=True)
     except OSError as exc:
         raise InvalidInput(f"cannot create output folder {out}: {exc.strerror}") from None
     started = time.perf_counter()

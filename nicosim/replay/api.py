@@ -22,7 +22,7 @@ from nicosim.cache.models import Models, ensure_models
 from nicosim.cache.perception import ClipEncoder
 from nicosim.display import ExpressionDisplay
 from nicosim.errors import InvalidInput
-from nicosim.folders import hold_folder
+from nicosim.folders import claim_folder, hold_folder
 from nicosim.interrupt import signals_interrupt
 from nicosim.participants.clips import Recordings, synthetic_recordings
 from nicosim.replay.conditions import FacePolicy
@@ -145,9 +145,9 @@ def run_replay(
         models = ensure_models(plan.cache, plan.models, progress=progress)
         recordings, encoder = _recordings(plan, models, live)
         t1 = time.perf_counter()
+        claim_folder(out, "replay")  # the folder says what made it (others refuse it)
         if not (resume and (out / SETTINGS_JSON).is_file()):  # before any dialogue: a kill
-            out.mkdir(parents=True, exist_ok=True)  # mid-replay leaves what --resume needs
-            write_settings(out, plan.config)
+            write_settings(out, plan.config)  # mid-replay leaves what --resume needs
         mirror = None if display is None else Mirror(display)
         context = JobContext(mirror=mirror, input_fn=input_fn, rater=rater, encoder=encoder)
         rows = run_participants(

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 
 from nicosim.cache.models import Models
 from nicosim.errors import InvalidInput
-from nicosim.folders import hold_folder
+from nicosim.folders import check_folder_kind, hold_folder
 from nicosim.interrupt import signals_interrupt
 from nicosim.participants.clips import Recordings
 from nicosim.participants.profile import SyntheticUser
@@ -49,6 +49,7 @@ def check_out_folder(
         raise InvalidInput("--resume and --overwrite contradict each other: choose one")
     if out.exists() and not out.is_dir():
         raise InvalidInput(f"--out {out} is a file, not a folder")
+    check_folder_kind(out, "replay")  # a study's, a gallery's folder: refused, unchanged
     if resume and not (out / SETTINGS_JSON).is_file():
         raise InvalidInput(
             f"--resume: no replay in {out} to continue (no {SETTINGS_JSON}): leave out --resume "

@@ -32,10 +32,10 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from affect.io import make_folder, write_json
+from affect.io import write_json
 from nicosim.cache.models import Models, ensure_models
 from nicosim.cluster import dask_client
-from nicosim.folders import LOCK_FILE, hold_folder
+from nicosim.folders import KIND_FILE, LOCK_FILE, check_folder_kind, claim_folder, hold_folder
 from nicosim.interrupt import GRACE_S, Stopped, signals_interrupt
 from nicosim.participants.clips import synthetic_recordings
 from nicosim.participants.population import draw_participants
@@ -215,6 +215,7 @@ def _check_design(out: Path, study: StudyConfig) -> bool:
     path = out / STUDY_JSON
     if out.exists() and not out.is_dir():
         raise StudyError(f"--out {out} is a file, not a folder")
+    check_folder_kind(out, "study")  # a replay's, a gallery's folder: refused, unchanged
     doc = json.loads(json.dumps(study.to_json()))
     if path.is_file():
         try:
@@ -227,7 +228,7 @@ def _check_design(out: Path, study: StudyConfig) -> bool:
                 f"{out} holds another study (it differs in {', '.join(changed) or 'format'}): "
                 "use another --out folder"
             )
-    make_folder(out, "--out")
+    claim_folder(out, "study")
     if path.is_file():
         return False
     write_json(path, doc)
@@ -237,8 +238,9 @@ def _check_design(out: Path, study: StudyConfig) -> bool:
 def _remove_if_new(out: Path, wrote: bool) -> None:
     """Take away the design written now when the folder holds nothing else (the folder's lock
     takes the folder away if it made it)."""
-    if wrote and sorted(p.name for p in out.iterdir() if p.name != LOCK_FILE) == [STUDY_JSON]:
+    if wrote and {p.name for p in out.iterdir()} - {LOCK_FILE, KIND_FILE} == {STUDY_JSON}:
         (out / STUDY_JSON).unlink(missing_ok=True)
+        (out / KIND_FILE).unlink(missing_ok=True)  # claimed with it: the folder is free again
 
 
 def run_study(

@@ -31,10 +31,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final, Literal
 
-from affect.io import make_folder
 from nicosim.cache.models import VISION_CHANNELS
 from nicosim.cluster import dask_client
 from nicosim.errors import InvalidInput, NicosimError
+from nicosim.folders import claim_folder
 from nicosim.interrupt import signals_interrupt
 from nicosim.tune.space import SPACES, defaults, suggest
 
@@ -268,7 +268,7 @@ def run_tuning(
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     if out.exists() and not out.is_dir():
         raise TuneError(f"--out {out} is a file, not a folder")
-    make_folder(out, "--out")
+    claim_folder(out, "tuning")  # a replay's, a study's folder: refused, unchanged
     # A signal: Interrupted, once the cluster (the trials in flight) is closed, before the lock.
     with signals_interrupt(), _lock(out):
         settings = cfg.settings(out)

@@ -379,10 +379,11 @@ def refresh_outputs(out: str | os.PathLike[str]) -> Path:
         FolderInUse: a replay runs in ``out`` (its summary is then not touched).
     """
     from affect.io import read_json
-    from nicosim.folders import hold_folder
+    from nicosim.folders import check_folder_kind, hold_folder
     from nicosim.replay.log import read_log
 
     root = Path(out)
+    check_folder_kind(root, "replay")  # a study's summary.json is not a replay's
     path = root / SUMMARY_JSON
     if not path.is_file():
         raise InvalidInput(f"{root}: no finished replay here ({SUMMARY_JSON} is missing)")
