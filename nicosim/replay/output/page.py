@@ -3,8 +3,9 @@
 One self-contained HTML file (its style inline, nothing fetched from anywhere): the headline
 numbers, the figures, the real annotators' results when a study has them
 (:mod:`nicosim.web.results`), what "appropriate" means (:mod:`nicosim.replay.output.criteria`), what
-was run, and per participant the story video, the mood
-figure, the measures and every dialogue with links to its faces. Every link is relative and
+was run, the face gallery of ``nicosim demo --out OUT/faces`` when there is one
+(:func:`gallery_of`), and per participant the story video, the mood figure, the measures
+and every dialogue with links to its faces. Every link is relative and
 names a file that exists, so the page reads the same from the file system and from
 ``nicosim annotate`` or ``nicosim replay --reward web``, which serve it.
 """
@@ -13,12 +14,13 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from affect.io import atomic_write
+from nicosim.errors import InvalidInput
 from nicosim.pages import Cell, render
 from nicosim.replay.log import (
     APPROPRIATENESS_PNG,
@@ -34,7 +36,16 @@ from nicosim.replay.log import (
 )
 from nicosim.replay.output.criteria import empathy_section
 
-__all__ = ["write_html_page"]
+__all__ = [
+    "DIALOGUE_HEADER",
+    "GALLERY_DIR",
+    "MEASURES",
+    "dialogue_table",
+    "gallery_of",
+    "measure_rows",
+    "text_of",
+    "write_html_page",
+]
 
 TEMPLATE = "replay.html"
 """The page's template (``nicosim/templates/``)."""
@@ -51,21 +62,97 @@ class _File:
     text: str
 
 
-def _fmt(value: Any) -> str:
+GALLERY_DIR = "faces"
+"""Where the face gallery of a replay goes (``nicosim demo --out OUT/faces``,
+``scripts/demo.sh``): the pages link it when it is there."""
+
+MEASURES: dict[str, str] = {
+    "evaluation_dialogues": "evaluation dialogues",
+    "skipped": "skipped dialogues",
+    "appropriateness": "appropriateness, online-trained actor: participant",
+    "annotator_appropriateness": "appropriateness, online-trained actor: mean simulated annotator",
+    "baseline_appropriateness": "appropriateness, pre-trained actor: participant",
+    "baseline_annotator_appropriateness": (
+        "appropriateness, pre-trained actor: mean simulated annotator"
+    ),
+    "kappa": "Cohen's kappa, participant vs mean simulated annotator",
+    "training_mean_reward": "mean reward on the training story",
+}
+"""A participant's measures (:func:`~nicosim.replay.output.summary.evaluation_summary`) as
+both pages label them; a key not here reads as its words."""
+
+DIALOGUE_HEADER = (
+    "#",
+    "phase",
+    "text",
+    "portrayed",
+    "expressed",
+    "NICO's face",
+    "participant",
+    "simulated annotators",
+    "real annotators",
+    "pre-trained face",
+    "participant",
+)
+"""The columns of a participant's "every dialogue" table, on both pages."""
+
+
+def _number(value: float) -> str:
+    """A number as a person wrote it: ``1000`` and ``0.001``, not ``1e+03``; a measured one
+    (``0.8333333``, ``1023.456``) to three significant digits, never in exponents above 1."""
+    if math.isnan(value) or math.isinf(value):
+        return str(value)
+    if value.is_integer() and abs(value) < 1e15:
+        return str(int(value))
+    written = repr(value)
+    if len(written.lstrip("-")) <= 7 and "e" not in written:
+        return written
+    if abs(value) >= 100:
+        return f"{value:.1f}"
+    return f"{value:.3g}"
+
+
+def text_of(value: Any) -> str:
+    """A value as both pages show it: None as ``-``, yes/no, numbers as written
+    (:func:`_number`), a size ``(1920, 1080)`` as ``1920x1080``, other sequences by commas."""
     if value is None:
         return "-"
     if isinstance(value, bool):
         return "yes" if value else "no"
     if isinstance(value, float):
-        return "nan" if math.isnan(value) else f"{value:.3g}"
+        return _number(value)
+    if isinstance(value, tuple) and len(value) == 2 and all(type(v) is int for v in value):
+        return f"{value[0]}x{value[1]}"
+    if isinstance(value, list | tuple):
+        return ", ".join(text_of(v) for v in value) or "-"
     return str(value)
+
+
+def measure_rows(measures: Mapping[str, Any]) -> list[tuple[str, Any]]:
+    """A participant's measures as (label, value) rows (:data:`MEASURES`)."""
+    return [(MEASURES.get(k, k.replace("_", " ")), v) for k, v in measures.items()]
+
+
+def gallery_of(out: Path) -> dict[str, str | None] | None:
+    """The face gallery in ``out/faces`` (:data:`GALLERY_DIR`): its sheet, its transition video
+    and its ``index.md`` as relative paths (None: not written); None when there is none."""
+    from nicosim.folders import folder_kind
+
+    folder = out / GALLERY_DIR
+    try:
+        if folder_kind(folder) != "gallery":
+            return None
+    except InvalidInput:  # a marker of no known kind: not a gallery
+        return None
+    files = {"sheet": "gallery.png", "video": "faces.mp4", "index": "index.md"}
+    return {k: f"{GALLERY_DIR}/{f}" if (folder / f).is_file() else None for k, f in files.items()}
 
 
 def _cell(value: Any) -> Cell:
     if isinstance(value, Cell):
         return value
     number = isinstance(value, int | float) and not isinstance(value, bool)
-    return Cell(_fmt(value), numeric=number)
+    return Cell(text_of(value), numeric=number)
 
 
 def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> Table:
@@ -79,7 +166,7 @@ def _file(out: Path, rel: str, text: str) -> _File:
 def _face(out: Path, pid: str, face: str | None, shown: str | None) -> Cell:
     """A face's thumbnail linked to its image, with the emotion it shows."""
     rel = f"{pid}/{face}" if face else None
-    return Cell(_fmt(shown), image=rel if rel and (out / rel).is_file() else None)
+    return Cell(text_of(shown), image=rel if rel and (out / rel).is_file() else None)
 
 
 def _votes(row: DialogueRow) -> str:
@@ -121,14 +208,17 @@ def _real_section(real: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
-def _participant(
-    out: Path, pid: str, rows: Sequence[DialogueRow], s: Mapping[str, Any], real: Any
-) -> dict[str, Any]:
-    """One participant's section, as the template shows it."""
-    video = f"{pid}/{VIDEO_MP4}"
+def dialogue_table(
+    out: Path,
+    pid: str,
+    rows: Sequence[DialogueRow],
+    real: Any,
+    face: Callable[[Path, str, str | None, str | None], Any],
+) -> list[list[Any]]:
+    """Every dialogue of a participant, training and evaluation, a row of
+    :data:`DIALOGUE_HEADER` each; ``face(out, pid, file, shown)`` shows a face (each page its
+    way: a thumbnail, a link)."""
     trials = real.get("trials", {}) if isinstance(real, Mapping) else {}
-    header = ["#", "phase", "text", "portrayed", "expressed", "NICO's face", "participant"]
-    header += ["simulated annotators", "real annotators", "pre-trained face", "participant"]
     table = []
     for r in rows:
         b: Baseline | dict[str, Any] = r.get("baseline") or {}
@@ -145,22 +235,42 @@ def _participant(
                 text,
                 r["portrayed"],
                 r["expressed"],
-                _face(out, pid, r.get("face"), r.get("shown")),
+                face(out, pid, r.get("face"), r.get("shown")),
                 r.get("participant_rating"),
                 _votes(r),
                 real_cell,
-                _face(out, pid, b.get("face"), b.get("shown")) if b else "-",
+                face(out, pid, b.get("face"), b.get("shown")) if b else "-",
                 b.get("participant_rating") if b else "-",
             ]
         )
+    return table
+
+
+def _participant(
+    out: Path, pid: str, rows: Sequence[DialogueRow], s: Mapping[str, Any], real: Any
+) -> dict[str, Any]:
+    """One participant's section, as the template shows it."""
+    video = f"{pid}/{VIDEO_MP4}"
     return {
         "pid": pid,
         "video": _file(out, video, "story video"),
         "eyes": _file(out, f"{pid}/{EYES_MP4}", "what NICO saw"),
         "log": _file(out, f"{pid}/{LOG_JSONL}", "log"),
-        "measures": _table(["measure", "value"], list(s.items())),
+        "measures": _table(["measure", "value"], measure_rows(s)),
         "mood": _file(out, f"{pid}/{MOOD_PNG}", f"{pid}: mood"),
-        "dialogues": _table(header, table),
+        "dialogues": _table(DIALOGUE_HEADER, dialogue_table(out, pid, rows, real, _face)),
+    }
+
+
+def _gallery(out: Path) -> dict[str, Any] | None:
+    """The gallery section (:func:`gallery_of`) as the template shows it."""
+    found = gallery_of(out)
+    if found is None:
+        return None
+    return {
+        "sheet": _File(found["sheet"], "NICO's face gallery"),
+        "video": _File(found["video"], "transitions between the emotions"),
+        "index": _File(found["index"], "the gallery's page (Markdown)"),
     }
 
 
@@ -206,8 +316,8 @@ def write_html_page(
         )
     page = render(
         TEMPLATE,
-        overall={k: _fmt(o[k]) for k in ("participants", "improvement", "kappa", "skipped")},
-        real_kappa=_fmt(ro["kappa"]) if has_real else None,
+        overall={k: text_of(o[k]) for k in ("participants", "improvement", "kappa", "skipped")},
+        real_kappa=text_of(ro["kappa"]) if has_real else None,
         pids=list(rows_by_participant),
         summary_json=_file(out, SUMMARY_JSON, "summary.json"),
         headline=_table(
@@ -221,6 +331,7 @@ def write_html_page(
         real=_real_section(real) if real is not None else None,
         appropriate=empathy_section(out, oracle) if oracle is not None else None,
         settings=_table(["setting", "value"], settings),
+        gallery=_gallery(out),
         participants=[
             _participant(out, pid, rows, summary["participants"][pid], real)
             for pid, rows in rows_by_participant.items()

@@ -31,6 +31,7 @@ from nicosim.participants.story import Story
 from nicosim.replay.config import ReplayConfig
 from nicosim.replay.log import (
     APPROPRIATENESS_PNG,
+    EYES_MP4,
     INDEX_HTML,
     INDEX_MD,
     LOG_JSONL,
@@ -38,11 +39,17 @@ from nicosim.replay.log import (
     MOOD_PNG,
     SUMMARY_JSON,
     VIDEO_MP4,
-    Baseline,
     DialogueRow,
 )
 from nicosim.replay.output.criteria import empathy_sentences
 from nicosim.replay.output.figures import plot_appropriateness, plot_mood_grid
+from nicosim.replay.output.page import (
+    DIALOGUE_HEADER,
+    dialogue_table,
+    gallery_of,
+    measure_rows,
+    text_of,
+)
 from nicosim.replay.output.summary import (
     evaluation_summary,
     mood_summary,
@@ -97,13 +104,8 @@ def rounded(value: Any) -> str:
 
 
 def _fmt(value: Any) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, bool):
-        return "yes" if value else "no"
-    if isinstance(value, float):
-        return "nan" if math.isnan(value) else f"{value:.3g}"
-    return str(value).replace("|", "\\|").replace("\n", " ")
+    """A table cell: the page's text of the value (:func:`text_of`), pipes escaped."""
+    return text_of(value).replace("|", "\\|").replace("\n", " ")
 
 
 def _words(value: Any) -> str:
@@ -168,28 +170,35 @@ def _face(out: Path, pid: str, face: str | None, shown: str | None) -> str | Non
 
 
 def _participant_section(
-    out: Path, pid: str, rows: Sequence[DialogueRow], s: Mapping[str, Any]
+    out: Path, pid: str, rows: Sequence[DialogueRow], s: Mapping[str, Any], real: Any = None
 ) -> list[str]:
+    """A participant's section: what ``index.html`` has, with links for its thumbnails."""
     lines = [f"## {pid}", ""]
-    video, log = f"{pid}/{VIDEO_MP4}", f"{pid}/{LOG_JSONL}"
-    lines += [f"{_link(out, video, 'video')} · {_link(out, log, 'log')}", ""]
-    lines += [*_table(["measure", "value"], [(k, v) for k, v in s.items()]), ""]
+    links = [_link(out, f"{pid}/{VIDEO_MP4}", "story video")]
+    if (out / pid / EYES_MP4).is_file():
+        links.append(_link(out, f"{pid}/{EYES_MP4}", "what NICO saw"))
+    lines += [" · ".join([*links, _link(out, f"{pid}/{LOG_JSONL}", "log")]), ""]
+    lines += [*_table(["measure", "value"], measure_rows(s)), ""]
     lines += [_link(out, f"{pid}/{MOOD_PNG}", f"{pid} mood", image=True), ""]
-    header = ["#", "text", "portrayed", "expressed", "shown", "participant", "annotators"]
-    header += ["pre-trained shown", "pre-trained participant"]
-    table = []
-    for r in (r for r in rows if r["phase"] == "evaluation"):
-        b: Baseline | dict[str, Any] = r.get("baseline") or {}
-        text = r["text"] if r["status"] == "ok" else f"(skipped: {r.get('error')}) {r['text']}"
-        table.append([int(r["index"]) + 1, text, r["portrayed"], r["expressed"]])
-        table[-1] += [
-            _face(out, pid, r.get("face"), r.get("shown")),
-            r.get("participant_rating"),
-            _votes(r),
-            _face(out, pid, b.get("face"), b.get("shown")),
-            b.get("participant_rating"),
+    table = dialogue_table(out, pid, rows, real, _face)
+    return [*lines, "Every dialogue:", "", *_table(DIALOGUE_HEADER, table), ""]
+
+
+def _gallery_section(out: Path) -> list[str]:
+    """The face gallery beside the replay (``nicosim demo --out OUT/faces``), if it is there."""
+    found = gallery_of(out)
+    if found is None:
+        return []
+    lines = ["## NICO's face gallery", ""]
+    lines += ["The five learned emotions and a mixed one, rendered by `nicosim demo`: "]
+    video, index = found["video"], found["index"]
+    lines[-1] += " · ".join(
+        [
+            _link(out, video or "-", "transitions between the emotions"),
+            _link(out, index or "-", "the gallery's page"),
         ]
-    return [*lines, "Evaluation story:", "", *_table(header, table), ""]
+    )
+    return [*lines, "", _link(out, found["sheet"] or "-", "NICO's face gallery", image=True), ""]
 
 
 def _headline(o: Mapping[str, Any], ro: Mapping[str, Any]) -> list[str]:
@@ -258,13 +267,14 @@ def write_summary_page(
     lines += _headline(o, ro)
     lines += ["", _link(out, APPROPRIATENESS_PNG, "appropriateness", image=True), ""]
     lines += [_link(out, MOOD_GRID_PNG, "mood of every participant", image=True), ""]
+    lines += _gallery_section(out)
     if oracle is not None:
         lines += ['## What "appropriate" means', ""]
         lines += [f"- {s}" for s in empathy_sentences(oracle)]
         lines += ["", f"(The faces and the table: {INDEX_HTML}.)", ""]
     lines += _skipped_section(rows_by_participant)
     for pid, rows in rows_by_participant.items():
-        lines += _participant_section(out, pid, rows, summary["participants"][pid])
+        lines += _participant_section(out, pid, rows, summary["participants"][pid], real)
     path = out / INDEX_MD
     with atomic_write(path, mode="w") as fh:
         fh.write("\n".join(lines))

@@ -23,12 +23,18 @@ from tests.support import tiny_args
 
 # What each command leaves in its folder (the bytes do not matter, only that they stay).
 FILES = {
-    "replay": ["settings.json", "summary.json", "index.md", "index.html", "appropriateness.png"]
-    + ["P1/log.jsonl", "P1/video.mp4", LOCK_FILE],
-    "study": ["study.json", "summary.json", "index.md", "index.html", "learning.png"]
-    + ["runs/full/seed-0/P1/log.jsonl", LOCK_FILE],
-    "gallery": ["index.md", "gallery.png", "faces.mp4", "faces/happiness_leds.txt"]
-    + ["faces/happiness_front.png"],
+    "replay": [
+        *("settings.json", "summary.json", "index.md", "index.html", "appropriateness.png"),
+        *("P1/log.jsonl", "P1/video.mp4", LOCK_FILE),
+    ],
+    "study": [
+        *("study.json", "summary.json", "index.md", "index.html", "learning.png"),
+        *("runs/full/seed-0/P1/log.jsonl", LOCK_FILE),
+    ],
+    "gallery": [
+        *("index.md", "gallery.png", "faces.mp4"),
+        *("faces/happiness_leds.txt", "faces/happiness_front.png"),
+    ],
     "tuning": ["tune.journal", "trials.csv", "best.json", ".nicosim-tune.lock"],
 }
 
