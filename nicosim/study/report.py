@@ -32,7 +32,13 @@ from nicosim.study.execute import StudyResult
 from nicosim.study.stats import MEASURES, study_statistics
 from nicosim.words import counted
 
-__all__ = ["CONDITIONS_HEADER", "conditions_table", "conditions_text", "write_study_report"]
+__all__ = [
+    "CONDITIONS_HEADER",
+    "conditions_table",
+    "conditions_text",
+    "learning_figure",
+    "write_study_report",
+]
 
 _LABEL = {"appropriateness": "participant", "annotator_appropriateness": "mean annotator"}
 MOOD_PARTICIPANTS = 3
@@ -144,6 +150,14 @@ def _kappa(stats: dict[str, Any], path: Path) -> None:
 
 
 def _learning(stats: dict[str, Any], path: Path) -> None:
+    _save(learning_figure(stats), path)
+
+
+def learning_figure(stats: dict[str, Any]) -> Any:
+    """``learning.png``: each condition's rated-appropriate fraction per training dialogue,
+    its ticks at whole dialogue numbers (1, 2, 3, never 2.5)."""
+    from matplotlib.ticker import MaxNLocator
+
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 3.4))
     for c, entry in stats["conditions"].items():
@@ -155,12 +169,13 @@ def _learning(stats: dict[str, Any], path: Path) -> None:
         ax.plot(x, m, marker=".", label=c)
         ax.fill_between(x, lo, hi, alpha=0.15)
     ax.set_xlabel("training dialogue")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_ylabel("rated appropriate (fraction)")
     ax.set_ylim(-0.05, 1.05)
     ax.set_title("Learning over the training story (95 % CI over participants)")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    _save(fig, path)
+    return fig
 
 
 def _fmt(v: float | None) -> str:
