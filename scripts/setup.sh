@@ -3,7 +3,9 @@
 #  - Debian packages for off-screen OpenGL (EGL on Mesa, OSMesa as the fallback), and
 #    Chromium for the browser tests (Playwright drives it; no browser is downloaded), and
 #    espeak-ng (speech: the astronaut clip of affect.data.real_face, the live participant's
-#    fake microphone in the tests)
+#    fake microphone in the tests), and the story video's fonts: Chinese and Japanese
+#    (fonts-droid-fallback, 7 MB; fonts-noto-cjk would be 91 MB) and FriBiDi, which PIL's
+#    raqm layout loads to shape Arabic and Hebrew (DejaVu Sans, matplotlib's, has their letters)
 #  - .venv in the repository root: the CPU build of torch first, then the project (editable)
 #  - librosa's numba kernels compiled once, so no test or job pays for it
 set -euo pipefail
@@ -11,6 +13,7 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 
 apt_packages=(libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libosmesa6 chromium espeak-ng)
+apt_packages+=(fonts-droid-fallback libfribidi0)
 python_bin="${PYTHON:-$(command -v python3.11 || command -v python3)}"
 
 missing=()

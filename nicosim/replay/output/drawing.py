@@ -1,16 +1,21 @@
 """The panels of the story video: layout, the mood bars, the caption and the grey panel.
 
-Everything draws into a view of one canvas with OpenCV's Hershey fonts (ASCII only: text in
-other scripts is spelled by :func:`ascii_text`), scaled with the frame height, so that a
-640x360 and a 1280x720 video look alike.
+Everything draws into a view of one canvas, scaled with the frame height, so that a 640x360
+and a 1280x720 video look alike. Text is drawn with OpenCV's Hershey fonts where ASCII can
+spell it (accents dropped, :func:`ascii_text`: "Grüße" reads "Grusse"); a line in a script
+ASCII cannot spell (Japanese, Chinese, Arabic, Hebrew, Greek, Cyrillic) is drawn with PIL in
+the first of :data:`UNICODE_FONTS` that has its letters (:func:`unicode_font`), Arabic shaped
+and right to left where PIL has raqm (:data:`SHAPED`). A letter no such font has stays ``?``.
 """
 
 from __future__ import annotations
 
+import functools
 import unicodedata
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Final
+from pathlib import Path
+from typing import Any, Final
 
 import numpy as np
 import numpy.typing as npt
@@ -21,13 +26,17 @@ from nicosim.replay.log import DialogueRow
 from nicosim.replay.output.figures import emotion_rgb
 
 __all__ = [
+    "SHAPED",
+    "UNICODE_FONTS",
     "Image",
     "Layout",
     "ascii_text",
     "draw_caption",
     "draw_mood",
+    "drawn_text",
     "fit_size",
     "grey_panel",
+    "unicode_font",
 ]
 
 Image = npt.NDArray[np.uint8]
@@ -113,15 +122,196 @@ def ascii_text(text: object) -> str:
     return bare.encode("ascii", "replace").decode("ascii")
 
 
+def _matplotlib_font() -> str:
+    import matplotlib
+
+    return str(Path(matplotlib.__file__).parent / "mpl-data" / "fonts" / "ttf" / "DejaVuSans.ttf")
+
+
+UNICODE_FONTS: Final = (
+    _matplotlib_font(),
+    "/usr/share/fonts/truetype/droid/DroidSansFallbackFull.ttf",
+    "/usr/share/fonts/opentype/noto/NotoSansCJK-Regular.ttc",
+    "/usr/share/fonts/truetype/wqy/wqy-zenhei.ttc",
+)
+"""The fonts for text ASCII cannot spell, the first that has every letter of a line wins:
+DejaVu Sans, which matplotlib ships (Latin, Greek, Cyrillic, Arabic, Hebrew), then Droid Sans
+Fallback (Chinese and Japanese; ``fonts-droid-fallback``, installed by ``scripts/setup.sh``)
+and the larger CJK fonts a machine may have (``fonts-noto-cjk``, ``fonts-wqy-zenhei``)."""
+
+
+def _shaping() -> bool:
+    from PIL import features
+
+    return bool(features.check("raqm"))
+
+
+SHAPED: Final = _shaping()
+"""Whether PIL lays text out with raqm (HarfBuzz, FriBiDi): Arabic letters joined and right to
+left. Without it, Arabic is drawn letter by letter in their isolated forms, left to right."""
+
+_PX_PER_SCALE: Final = 30.0
+"""A PIL font's size in pixels per Hershey scale: the same height of capitals (22 px at 1)."""
+
+
+def _needs_unicode(text: str) -> bool:
+    """Whether ASCII cannot spell ``text`` (:func:`ascii_text` would show a ``?``)."""
+    return any(c != "?" and "?" in ascii_text(c) for c in text if not c.isascii())
+
+
+@functools.cache
+def _letters(path: str) -> frozenset[int]:
+    """The code points the font at ``path`` has (none when it is not there)."""
+    from fontTools.ttLib import TTFont
+
+    if not Path(path).is_file():
+        return frozenset()
+    try:
+        with TTFont(path, fontNumber=0, lazy=True) as font:
+            return frozenset(font.getBestCmap() or {})
+    except Exception:  # an unreadable font file: as if it were not there
+        return frozenset()
+
+
+def unicode_font(text: str) -> str | None:
+    """The first of :data:`UNICODE_FONTS` with every letter of ``text``, or None."""
+    wanted = {ord(c) for c in text if not c.isspace()}
+    return next((p for p in UNICODE_FONTS if wanted <= _letters(p)), None)
+
+
+@functools.cache
+def _pil_font(path: str, px: int) -> Any:
+    from PIL import ImageFont
+
+    engine = ImageFont.Layout.RAQM if SHAPED else ImageFont.Layout.BASIC
+    return ImageFont.truetype(path, px, layout_engine=engine)
+
+
+def _runs(text: str) -> list[tuple[str, str]]:
+    """``text`` as (font, piece) runs: one run where one font has it all; else each letter in
+    the first font that has it (a letter none has: ``?``)."""
+    whole = unicode_font(text)
+    if whole is not None:
+        return [(whole, text)]
+    runs: list[tuple[str, str]] = []
+    for c in text:
+        font = unicode_font(c)
+        if font is None:
+            font, c = UNICODE_FONTS[0], "?"
+        if runs and runs[-1][0] == font:
+            runs[-1] = (font, runs[-1][1] + c)
+        else:
+            runs.append((font, c))
+    return runs
+
+
+def _px(s: float) -> int:
+    return max(6, round(_PX_PER_SCALE * s))
+
+
+def _unicode_width(text: str, s: float) -> float:
+    return sum(_pil_font(f, _px(s)).getlength(t) for f, t in _runs(text))
+
+
+@functools.lru_cache(maxsize=256)
+def _unicode_mask(text: str, px: int) -> tuple[npt.NDArray[np.uint8], int]:
+    """``text`` drawn white on black (its coverage, 0..255) and its baseline's row."""
+    from PIL import Image as PILImage
+    from PIL import ImageDraw
+
+    runs = [(_pil_font(f, px), t) for f, t in _runs(text)]
+    ascent = max(f.getmetrics()[0] for f, _ in runs)
+    descent = max(f.getmetrics()[1] for f, _ in runs)
+    width = max(1, int(np.ceil(sum(f.getlength(t) for f, t in runs))) + 2)
+    mask = PILImage.new("L", (width, ascent + descent + 2), 0)
+    draw = ImageDraw.Draw(mask)
+    x = 0.0
+    for font, piece in runs:
+        draw.text((x, ascent), piece, fill=255, font=font, anchor="ls")
+        x += font.getlength(piece)
+    return np.asarray(mask, dtype=np.uint8), ascent
+
+
+def drawn_text(text: str) -> str:
+    """What a caption line shows of ``text``: itself where a font has its letters (or ASCII
+    spells it), else its letters that no font has as ``?``."""
+    if not _needs_unicode(text):
+        return ascii_text(text)
+    return "".join(t for _, t in _runs(text))
+
+
 def _text(img: Image, text: str, x: int, y: int, s: float, colour: tuple[int, ...]) -> None:
+    """``text`` with its baseline's left end at (x, y)."""
     import cv2
 
-    cv2.putText(img, ascii_text(text), (x, y), _FONT, s, colour, 1, cv2.LINE_AA)
+    if not _needs_unicode(text):
+        cv2.putText(img, ascii_text(text), (x, y), _FONT, s, colour, 1, cv2.LINE_AA)
+        return
+    mask, baseline = _unicode_mask(text, _px(s))
+    top = y - baseline
+    h, w = img.shape[:2]
+    y0, x0 = max(0, top), max(0, x)
+    y1, x1 = min(h, top + mask.shape[0]), min(w, x + mask.shape[1])
+    if y1 <= y0 or x1 <= x0:
+        return
+    alpha = mask[y0 - top : y1 - top, x0 - x : x1 - x, None].astype(np.float32) / 255.0
+    region = img[y0:y1, x0:x1].astype(np.float32)
+    ink = np.asarray(colour[: img.shape[2]], dtype=np.float32)
+    img[y0:y1, x0:x1] = np.rint(region * (1.0 - alpha) + ink * alpha).astype(np.uint8)
+
+
+def _tokens(text: str) -> list[tuple[str, bool]]:
+    """``text`` as (piece, a space before it) for wrapping: its words, a CJK word letter by
+    letter (those scripts break between any two letters)."""
+    out: list[tuple[str, bool]] = []
+    for word in text.split():
+        space = True
+        piece = ""
+        for c in word:
+            if unicodedata.east_asian_width(c) in ("W", "F"):
+                if piece:
+                    out.append((piece, space))
+                    space = False
+                out.append((c, space))
+                space, piece = False, ""
+            else:
+                piece += c
+        if piece:
+            out.append((piece, space))
+    return out
+
+
+def _wrap_unicode(text: str, width_px: int, s: float, lines: int) -> list[str]:
+    """:func:`_wrap` for a line drawn with :data:`UNICODE_FONTS`."""
+
+    def fits(t: str) -> bool:
+        return _unicode_width(t, s) <= width_px
+
+    out: list[str] = []
+    tokens = _tokens(text)
+    while tokens and len(out) < lines:
+        line = tokens.pop(0)[0]
+        while tokens:
+            piece, space = tokens[0]
+            joined = f"{line} {piece}" if space else line + piece
+            if not fits(joined):
+                break
+            line = joined
+            tokens.pop(0)
+        out.append(line)
+    if tokens and out:
+        while out[-1] and not fits(out[-1] + "..."):
+            out[-1] = out[-1][:-1]
+        out[-1] += "..."
+    return out
 
 
 def _wrap(text: str, width_px: int, s: float, lines: int) -> list[str]:
     """Greedy word wrap to ``lines`` lines of at most ``width_px``; "..." marks a cut."""
     import cv2
+
+    if _needs_unicode(text):
+        return _wrap_unicode(text, width_px, s, lines)
 
     def fits(t: str) -> bool:
         return cv2.getTextSize(t, _FONT, s, 1)[0][0] <= width_px
