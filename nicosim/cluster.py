@@ -12,17 +12,33 @@ The local cluster runs with Dask's diagnostics that only a dashboard would show 
 second and the client's process (scheduler, nannies) about 45 ms, which a replay's worker,
 competing for the same cores and for its own GIL, pays for in every run; with them, 4 and 8 ms.
 A ``--scheduler`` cluster keeps its own configuration.
+
+The local cluster has no dashboard, nor any other HTTP page (:data:`NO_DASHBOARD`): a Dask
+scheduler starts an HTTP server even without its dashboard, on port 8787 unless told otherwise,
+and warned that the port was in use whenever another study or tuning was running; it now
+listens on a free loopback port and serves nothing.
+
+On an interrupt (a :class:`KeyboardInterrupt`, :class:`nicosim.interrupt.Interrupted`
+included) the local cluster's worker processes are ended first, at once, and only then the
+nannies, the client and the scheduler closed. A graceful close cannot finish anyway while a
+task still runs (a trial has no dialogue boundary to stop at; a study's runs have been asked to
+stop at theirs and waited for before): the nanny would wait 4 s and kill the process all the
+same, and meanwhile the worker, closing its connections under a heartbeat in flight, logged the
+heartbeat's failure with a traceback.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any, Final
 
 from nicosim.errors import InvalidInput
 
-__all__ = ["QUIET_LOCAL_CLUSTER", "check_scheduler", "dask_client"]
+__all__ = ["NO_DASHBOARD", "QUIET_LOCAL_CLUSTER", "check_scheduler", "dask_client"]
 
 QUIET_LOCAL_CLUSTER: Final[dict[str, Any]] = {
     # The statistical profiler samples every thread's stack every 10 ms, for the dashboard's
@@ -47,6 +63,14 @@ QUIET_LOCAL_CLUSTER: Final[dict[str, Any]] = {
 }
 """Dask settings of the local cluster (its scheduler, nannies and worker processes)."""
 
+NO_DASHBOARD: Final[dict[str, Any]] = {
+    # The pages a scheduler's and a worker's HTTP server serve without the dashboard
+    # (health, Prometheus metrics, info, the workers' proxy): none.
+    "distributed.scheduler.http.routes": [],
+    "distributed.worker.http.routes": [],
+}
+"""Dask settings of the local cluster, quiet or not: no HTTP pages (it has no dashboard)."""
+
 
 def check_scheduler(address: str | None) -> None:
     """Refuse a ``--scheduler`` that is not ``tcp://HOST:PORT`` (or ``tls://``)."""
@@ -68,15 +92,32 @@ def dask_client(scheduler: str | None, workers: int, *, quiet: bool = True) -> I
         return
     with (
         # Set for the cluster's whole life: a nanny restarting a killed worker passes it on.
-        dask.config.set(QUIET_LOCAL_CLUSTER if quiet else {}),
+        dask.config.set({**NO_DASHBOARD, **(QUIET_LOCAL_CLUSTER if quiet else {})}),
         LocalCluster(
             n_workers=workers,
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",
-            dashboard_address=None,
+            dashboard_address=None,  # no dashboard (its Bokeh pages)
+            # ... and the HTTP server a scheduler starts all the same on a free port, not on
+            # 8787 (taken by another study's cluster: a warning); loopback only.
+            scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
             silence_logs=40,
         ) as cluster,
         Client(cluster) as client,
     ):
-        yield client
+        try:
+            yield client
+        except KeyboardInterrupt:
+            _end_workers(cluster)
+            raise
+
+
+def _end_workers(cluster: Any) -> None:
+    """End a local cluster's worker processes at once (SIGKILL), their nannies told not to
+    restart them; the cluster's close then finds them ended."""
+    for nanny in list(cluster.workers.values()):
+        with contextlib.suppress(Exception):  # a nanny or a process already gone
+            nanny.close_gracefully()  # the status under which it restarts no worker
+            if (pid := nanny.pid) is not None:
+                os.kill(pid, signal.SIGKILL)
