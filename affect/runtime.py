@@ -5,14 +5,26 @@ process. A library function that needs one thread (a replay worker beside others
 each) or a seeded, deterministic training sets them here, in a ``with`` block, so that its
 caller finds them as they were: ``run_replay(workers=1)`` leaves ``torch.get_num_threads()``
 unchanged. The same shape as :func:`affect.media.decoder_threads`.
+
+:func:`user_cache` is the one reader of ``XDG_CACHE_HOME`` (docs/environment.md lists every
+variable the project reads).
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 from collections.abc import Iterator
+from pathlib import Path
 
-__all__ = ["seeded_torch", "torch_threads"]
+__all__ = ["seeded_torch", "torch_threads", "user_cache"]
+
+
+def user_cache() -> Path:
+    """The user's cache folder of nicosim: ``$XDG_CACHE_HOME/nicosim``, else
+    ``~/.cache/nicosim`` (the models cache's default and the FER2013 weights' are in it)."""
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "nicosim"
 
 
 @contextlib.contextmanager

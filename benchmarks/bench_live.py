@@ -42,6 +42,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests.support's 
 
 import numpy as np
 
+from nicosim.cache import cache_root
 from tests.support import speech, start_participant_page, write_webm
 
 TINY = [
@@ -161,7 +162,9 @@ def main() -> None:
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    p.add_argument("--cache", type=Path, help="models cache (default $NICOSIM_CACHE)")
+    p.add_argument(
+        "--cache", type=Path, help="models cache (default $NICOSIM_CACHE, else ~/.cache/nicosim)"
+    )
     p.add_argument("--uploads", type=int, default=8, help="timed dialogues (default 8)")
     p.add_argument(
         "--default-models", action="store_true", help="the default models, not the tiny ones"
@@ -170,9 +173,7 @@ def main() -> None:
         "--no-previews", action="store_true", help="upload only at the end (no page previews)"
     )
     args = p.parse_args()
-    cache = args.cache or Path(os.environ.get("NICOSIM_CACHE", ""))
-    if not str(cache):
-        raise SystemExit("give --cache or set NICOSIM_CACHE")
+    cache = args.cache or cache_root()
     with tempfile.TemporaryDirectory(prefix="bench-live-") as tmp:
         root = Path(tmp)
         voice = speech(root / "speech.wav")

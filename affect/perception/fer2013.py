@@ -37,6 +37,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from affect.errors import InvalidInput
+from affect.runtime import user_cache
 
 __all__ = [
     "FER2013_CLASSES",
@@ -79,13 +80,11 @@ class FER2013Weights:
 
 
 def default_weights() -> Path:
-    """The weights' path: ``$NICOSIM_WEIGHTS``, else ``$XDG_CACHE_HOME/nicosim/weights``, else
-    ``~/.cache/nicosim/weights``; the file is ``fer2013_mini_xception.hdf5`` there."""
-    if os.environ.get("NICOSIM_WEIGHTS"):
-        root = Path(os.environ["NICOSIM_WEIGHTS"])
-    else:
-        xdg = os.environ.get("XDG_CACHE_HOME")
-        root = (Path(xdg) if xdg else Path.home() / ".cache") / "nicosim" / "weights"
+    """The weights' path: ``$NICOSIM_WEIGHTS``, else ``weights/`` in
+    :func:`affect.runtime.user_cache` (``$XDG_CACHE_HOME/nicosim``, else ``~/.cache/nicosim``);
+    the file is ``fer2013_mini_xception.hdf5`` there."""
+    override = os.environ.get("NICOSIM_WEIGHTS")
+    root = Path(override) if override else user_cache() / "weights"
     return root / WEIGHTS_FILE
 
 

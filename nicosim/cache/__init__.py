@@ -8,4 +8,17 @@
 
 from __future__ import annotations
 
-__all__: list[str] = []
+import os
+from pathlib import Path
+
+from affect.runtime import user_cache
+
+__all__ = ["cache_root"]
+
+
+def cache_root() -> Path:
+    """The models cache folder: ``$NICOSIM_CACHE``, else :func:`affect.runtime.user_cache`
+    (``$XDG_CACHE_HOME/nicosim``, else ``~/.cache/nicosim``); the one reader of
+    ``NICOSIM_CACHE``."""
+    override = os.environ.get("NICOSIM_CACHE")
+    return Path(override) if override else user_cache()

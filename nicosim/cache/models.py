@@ -19,9 +19,10 @@ Every key holds :data:`CACHE_VERSION` and, on synthetic actors, their drawing ve
 participants' recordings (:func:`nicosim.participants.clips.synthetic_recordings`): a cache of an
 earlier version, or of faces drawn before, is never served; it is built again beside it.
 
-The cache defaults to ``$NICOSIM_CACHE``, else ``$XDG_CACHE_HOME/nicosim``, else
-``~/.cache/nicosim``. Every file in it is written atomically, and a model's folder counts
-only once its ``complete.json`` is written (last), so a build killed half-way is built again.
+The cache defaults to :func:`nicosim.cache.cache_root`: ``$NICOSIM_CACHE``, else
+``$XDG_CACHE_HOME/nicosim``, else ``~/.cache/nicosim``. Every file in it is written atomically,
+and a model's folder counts only once its ``complete.json`` is written (last), so a build
+killed half-way is built again.
 Two replays needing the same model do not build it twice: each build holds a lock
 (:func:`nicosim.folders.build_lock`), and the second waits for it, then uses the model.
 """
@@ -30,7 +31,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import shutil
 import sys
 import time
@@ -42,6 +42,7 @@ from typing import TYPE_CHECKING, Any, Final
 from affect.data.synthetic.actors import DRAWING
 from affect.io import write_json
 from affect.perception.faces import DetectorName
+from nicosim.cache import cache_root
 from nicosim.folders import build_lock
 
 if TYPE_CHECKING:
@@ -52,6 +53,7 @@ __all__ = [
     "VISION_CHANNELS",
     "Models",
     "ModelsConfig",
+    "cache_root",
     "default_cache",
     "ensure_models",
 ]
@@ -66,12 +68,8 @@ VISION_CHANNELS: Final[tuple[VisionName, ...]] = ("paper", "fer2013")
 that checking a configuration or parsing ``--vision`` does not import torch)."""
 
 
-def default_cache() -> Path:
-    """The models cache folder (see the module docstring)."""
-    if os.environ.get("NICOSIM_CACHE"):
-        return Path(os.environ["NICOSIM_CACHE"])
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "nicosim"
+default_cache = cache_root
+"""The models cache folder: :func:`nicosim.cache.cache_root` (see the module docstring)."""
 
 
 @dataclass(frozen=True)
