@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -176,3 +177,32 @@ def test_a_refused_hold_leaves_no_folder_and_a_failed_first_run_frees_it(tmp_pat
     with pytest.raises(InvalidInput, match="holds a face gallery"), hold_folder(gallery):
         pass
     assert not (gallery / LOCK_FILE).exists()
+
+
+def test_a_finished_replay_is_refused_by_a_study_and_the_demo(
+    tiny_replay: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The real thing: a finished tiny replay, its pages and summary kept byte for byte."""
+    out = tmp_path / "replay"
+    shutil.copytree(tiny_replay, out)
+    for p in [out, *out.rglob("*")]:
+        p.chmod(p.stat().st_mode | 0o200)  # the fixture is read-only; its copy is not
+    assert folder_kind(out) == "replay"
+    design = tmp_path / "study.toml"
+    design.write_text('format = 1\nconditions = ["full"]\nparticipants = 1\nseeds = [0]\n')
+    argv = ["study", "--out", str(out), "--config", str(design), "--quiet"]
+    _refused(capsys, [*argv, "--cache", str(tmp_path / "cache")], out, "replay")
+    _refused(capsys, ["demo", "--out", str(out)], out, "replay")
+
+
+def test_the_demo_marks_its_gallery_and_a_replay_refuses_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from nicosim.demo import run_demo
+
+    gallery = tmp_path / "out" / "faces"
+    run_demo(gallery, size=(160, 120), seconds_per=0.2)
+    assert json.loads((gallery / KIND_FILE).read_text()) == {"kind": "gallery", "format": 1}
+    args = tiny_args(tmp_path, tmp_path / "cache")
+    _refused(capsys, ["replay", "--out", str(gallery), *args], gallery, "demo")
+    run_demo(gallery, size=(160, 120), seconds_per=0.2)  # its own folder: written again
