@@ -25,7 +25,7 @@ from collections.abc import Sequence
 from typing import Final
 
 import nicosim.commands
-from nicosim.commands import HelpFormatter
+from nicosim.commands import CommandParser, HelpFormatter
 from nicosim.errors import InvalidSetting, NicosimError
 
 __all__ = ["EXIT_CLOSED_PIPE", "REFUSALS", "build_parser", "main"]
@@ -66,7 +66,7 @@ examples:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every sub-command of :mod:`nicosim.commands`."""
-    parser = argparse.ArgumentParser(prog="nicosim", description=_DESCRIPTION)
+    parser = CommandParser(prog="nicosim", description=_DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"nicosim {nicosim.__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", help="what to do")
     for info in sorted(pkgutil.iter_modules(nicosim.commands.__path__), key=lambda m: m.name):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -23,14 +24,29 @@ rerun the same command to continue: finished runs are skipped.
 
 
 def _csv(text: str) -> tuple[str, ...]:
-    return tuple(t.strip() for t in text.split(",") if t.strip())
+    """``"full,no-memory"`` -> its items; an empty item (``full,``, ``0,,1``) is refused, not
+    dropped: it is a slip of the hand, and the study it leaves is not the one meant."""
+    items = tuple(t.strip() for t in text.split(","))
+    if not all(items):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: an empty item (expected names separated by single commas, e.g. a,b)"
+            if any(items)
+            else f"{text!r}: expected at least one item, separated by commas, e.g. a,b"
+        )
+    return items
 
 
 def _seeds(text: str) -> tuple[int, ...]:
+    """``"0,1"`` -> ``(0, 1)``: whole numbers in ASCII digits, no empty item."""
     try:
-        return tuple(int(t) for t in _csv(text))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected integers, e.g. 0,1") from None
+        items = _csv(text)
+    except argparse.ArgumentTypeError:
+        items = ()
+    if not items or not all(re.fullmatch(r"[+-]?[0-9]+", t) for t in items):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected whole numbers separated by single commas, e.g. 0,1"
+        )
+    return tuple(int(t) for t in items)
 
 
 def register(subparsers: Any) -> None:

@@ -1,0 +1,135 @@
+"""The command line's usage errors and list options (issue 33, items 6 and 9): one line from
+the sub-command the error is about, naming the near option or command; empty list items
+refused by name."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from nicosim.cli import main
+
+
+class _Started(Exception):
+    """Raised where a command would start its work: every case here is refused before."""
+
+
+@pytest.fixture(autouse=True)
+def _no_work(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    def started(*args: object, **kwargs: object) -> None:
+        raise _Started
+
+    monkeypatch.setenv("NICOSIM_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr("nicosim.study.execute.run_study", started)
+    monkeypatch.setattr("nicosim.replay.api.run_replay", started)
+    monkeypatch.setattr("nicosim.training.perception.train_perception", started)
+
+
+def _refused(argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:
+    """The one line ``nicosim ARGV`` says on stderr, after checking it exits with 2."""
+    with pytest.raises(SystemExit) as exited:
+        main(argv)
+    assert exited.value.code == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    (line,) = captured.err.splitlines()
+    return line
+
+
+@pytest.mark.parametrize(
+    ("argv", "said"),
+    [
+        (
+            ["replay", "--particpants", "3"],
+            "nicosim replay: error: unrecognized option --particpants "
+            "(did you mean --participants?)",
+        ),
+        (
+            ["train", "perception", "--ot", "x"],  # a mistyped --out, not a missing one
+            "nicosim train perception: error: unrecognized option --ot (did you mean --out?)",
+        ),
+        (
+            ["study", "--out", "s", "--sede=3"],  # (--seed=3 is argparse's --seeds=3)
+            "nicosim study: error: unrecognized option --sede (did you mean --seeds?)",
+        ),
+        (
+            ["replay", "--zzzzzz"],
+            "nicosim replay: error: unrecognized option --zzzzzz "
+            "(`nicosim replay --help` lists the options)",
+        ),
+        (
+            ["replay", "extra"],
+            "nicosim replay: error: unexpected argument 'extra' "
+            "(`nicosim replay --help` lists the options)",
+        ),
+        (["replya"], "nicosim: error: unknown command 'replya' (did you mean replay?)"),
+        (
+            ["train", "perceptoin"],
+            "nicosim train: error: unknown command 'perceptoin' (did you mean perception?)",
+        ),
+        (
+            ["replay", "--participants", "x"],
+            "nicosim replay: error: argument --participants: invalid int value: 'x'",
+        ),
+        (["study"], "nicosim study: error: the following arguments are required: --out"),
+    ],
+)
+def test_a_usage_error_is_one_line_from_its_sub_command(
+    argv: list[str], said: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert _refused(argv, capsys) == said
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "said"),
+    [
+        ("--seeds", "0,,1", "'0,,1': expected whole numbers separated by single commas"),
+        ("--seeds", "0,", "'0,': expected whole numbers"),
+        ("--seeds", ",", "',': expected whole numbers"),
+        ("--seeds", "0,x", "'0,x': expected whole numbers"),
+        ("--seeds", "٣", "'٣': expected whole numbers"),
+        ("--conditions", "full,", "'full,': an empty item"),
+        ("--conditions", ",full", "',full': an empty item"),
+        ("--conditions", ",", "',': expected at least one item"),
+    ],
+)
+def test_an_empty_list_item_is_refused_by_name(
+    option: str,
+    value: str,
+    said: str,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    out = tmp_path / "s"
+    line = _refused(["study", "--out", str(out), f"{option}={value}"], capsys)
+    assert line.startswith(f"nicosim study: error: argument {option}: {said}"), line
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "said"),
+    [
+        ("--seeds", "0,0", "seeds = [0, 0]: expected distinct integers"),
+        ("--conditions", "full,full", "each at most once"),
+    ],
+)
+def test_a_repeated_seed_or_condition_is_refused_before_the_folder(
+    option: str,
+    value: str,
+    said: str,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    out = tmp_path / "s"
+    assert main(["study", "--out", str(out), option, value]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("nicosim study: error: ") and said in line, line
+    assert not out.exists()
+
+
+def test_list_items_are_read_with_spaces_around_them() -> None:
+    from nicosim.commands.study import _csv, _seeds
+
+    assert _csv(" full , no-memory") == ("full", "no-memory")
+    assert _seeds("0, 1,2") == (0, 1, 2)
