@@ -51,6 +51,8 @@ class CommandParser(argparse.ArgumentParser):
             self.unrecognized(message.removeprefix(_UNRECOGNIZED).split())
         if message.startswith(_REQUIRED) and unknown:
             self.unrecognized(unknown)
+        if (said := re.match(r"argument (\S+): (\1 .*)", message)) is not None:
+            message = said.group(2)  # a type's own message naming its option, once
         self.exit(2, f"{self.prog}: error: {' '.join(message.split())}\n")
 
     def _knows(self, arg: str) -> bool:

@@ -9,7 +9,9 @@ microphones are not simulated.
 
 from __future__ import annotations
 
+import argparse
 import math
+import re
 from dataclasses import dataclass
 from typing import Final, Literal, get_args
 
@@ -96,17 +98,22 @@ class SensingConfig:
         return repr(self)
 
 
+class _ResolutionError(InvalidInput, argparse.ArgumentTypeError):
+    """A resolution that is no WIDTHxHEIGHT: the library's error, and one argparse shows as
+    its message (not as "invalid parse_resolution value") where it parses an option."""
+
+
 def parse_resolution(text: str) -> tuple[int, int]:
     """``1920x1080`` as (1920, 1080).
 
     Raises:
-        InvalidInput: not WIDTHxHEIGHT with integers.
+        InvalidInput: not WIDTHxHEIGHT with whole numbers (an ``argparse.ArgumentTypeError``
+            too, so that the command line says what was expected).
     """
     parts = text.lower().split("x")
-    try:
-        w, h = (int(p) for p in parts)
-    except ValueError:
-        raise InvalidInput(
+    if len(parts) != 2 or not all(re.fullmatch(r"\s*[+-]?[0-9]+\s*", p) for p in parts):
+        raise _ResolutionError(
             f"--eye-resolution {text!r}: expected WIDTHxHEIGHT in pixels, e.g. 1920x1080"
-        ) from None
+        )
+    w, h = (int(p) for p in parts)
     return w, h

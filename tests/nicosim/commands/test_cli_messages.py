@@ -133,3 +133,27 @@ def test_list_items_are_read_with_spaces_around_them() -> None:
 
     assert _csv(" full , no-memory") == ("full", "no-memory")
     assert _seeds("0, 1,2") == (0, 1, 2)
+
+
+@pytest.mark.parametrize("value", ["1920*1080", "wide", "", "1x2x3", "٣x٣"])
+def test_a_bad_eye_resolution_says_what_is_expected(
+    value: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["replay", "--out", str(tmp_path / "r"), "--sensing", "eyes"]
+    line = _refused([*argv, f"--eye-resolution={value}"], capsys)
+    assert line == (
+        f"nicosim replay: error: --eye-resolution {value!r}: expected WIDTHxHEIGHT in pixels, "
+        "e.g. 1920x1080"
+    )
+
+
+def test_parse_resolution_is_the_librarys_error_and_argparses() -> None:
+    import argparse
+
+    from nicosim.errors import InvalidInput
+    from nicosim.eyes.config import parse_resolution
+
+    with pytest.raises(InvalidInput) as caught:
+        parse_resolution("1920*1080")
+    assert isinstance(caught.value, argparse.ArgumentTypeError)
+    assert parse_resolution("1280X720") == (1280, 720)
