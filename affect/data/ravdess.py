@@ -90,9 +90,14 @@ def read_ravdess(root: str | os.PathLike[str]) -> DatasetIndex:
     """Index a RAVDESS-layout folder (see the module docstring for what is kept).
 
     Raises:
-        FileNotFoundError: ``root`` is not a folder.
+        FileNotFoundError: ``root`` is not a folder (a plain file is said to be one).
     """
     base = Path(root)
+    if base.is_file():
+        raise FileNotFoundError(
+            f"{base}: a file, not a data folder (expected a folder of RAVDESS-named clips, "
+            "e.g. Actor_01/01-01-03-01-01-01-01.mp4, or a .csv manifest of your own clips)"
+        )
     if not base.is_dir():
         raise FileNotFoundError(f"{base}: no such data folder")
     index = DatasetIndex("ravdess", base)

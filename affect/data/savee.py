@@ -49,6 +49,11 @@ def read_savee(root: str | os.PathLike[str]) -> DatasetIndex:
         FileNotFoundError: ``root`` is not a folder, or has no video folder.
     """
     base = Path(root)
+    if base.is_file():
+        raise FileNotFoundError(
+            f"{base}: a file, not a data folder (expected the SAVEE folder, with its "
+            f"{AUDIO_FOLDER} and video folders, or a .csv manifest of your own clips)"
+        )
     if not base.is_dir():
         raise FileNotFoundError(f"{base}: no such data folder")
     vroot = next((base / v for v in VIDEO_FOLDERS if (base / v).is_dir()), None)

@@ -139,6 +139,7 @@ def replay_command(args: argparse.Namespace) -> int:
     saved = read_settings(args.out) if resume else None
     config = ReplayConfig.from_options(given, saved, where=str(args.out))
     plan = plan_replay(config)  # a bad story, table or data set stops here
+    _left_out(plan)
     check_out_folder(args.out, plan.users, resume, args.overwrite)  # before the models
     again = f"nicosim replay --out {quote(str(args.out))} --resume"  # to paste into a shell
     with (
@@ -174,6 +175,22 @@ def replay_command(args: argparse.Namespace) -> int:
             return EXIT_UNFINISHED
         _finished(result.page, len(result.skipped), page)
     return 0
+
+
+def _left_out(plan: ReplayPlan) -> None:
+    """Say which of a data set's media files were left out for their names (a misnamed clip
+    would otherwise be missed without a word)."""
+    index = getattr(plan.recordings, "index", None)
+    if index is None or not index.unparsed:
+        return
+    n, first = len(index.unparsed), index.unparsed[0]
+    example = first.relative_to(index.root) if first.is_relative_to(index.root) else first
+    print(
+        f"nicosim replay: {n} file{'s' if n > 1 else ''} in {index.root} not named as "
+        f"{index.name.upper()} names its clips {'were' if n > 1 else 'was'} left out "
+        f"(e.g. {example})",
+        file=sys.stderr,
+    )
 
 
 def _finished(index: Path, skipped: int, page: ParticipantPage | None) -> None:

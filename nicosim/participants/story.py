@@ -24,8 +24,10 @@ and the field, and says what was expected. The project's own stories are
 
 from __future__ import annotations
 
+import difflib
 import os
 import tomllib
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
@@ -52,6 +54,9 @@ MAX_DURATION_S: Final = 6.0
 MAX_TEXT: Final = 200
 BUILTIN_STORIES: Final = ("training", "evaluation", "outlier", "outlier-mirror")
 """Names of the stories shipped in ``assets/stories/``."""
+_TOP_FIELDS: Final = ("format", "title", "dialogue")
+_FIELDS: Final = ("text", "emotion", "duration")
+"""A story's fields, and each dialogue's."""
 
 
 class StoryError(InvalidInput):
@@ -107,10 +112,29 @@ def _text(value: Any, where: str) -> str:
     return value.strip()
 
 
+def _one_of(names: Sequence[str]) -> str:
+    """``a, b or c``: a list of names as a sentence says it."""
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} or {names[-1]}"
+
+
+def _near(name: object, names: Sequence[str]) -> str:
+    """`` (did you mean NAME?)`` for the one of ``names`` nearest ``name``, or nothing."""
+    near = difflib.get_close_matches(name, names, n=1) if isinstance(name, str) else []
+    return f" (did you mean {near[0]}?)" if near else ""
+
+
+def _unknown(keys: Iterable[str], known: Sequence[str]) -> str:
+    """``a, b (did you mean c?)``: the unknown ``keys``, with the known one nearest each."""
+    return ", ".join(f"{k}{_near(k, known)}" for k in sorted(keys))
+
+
 def _emotion(value: Any, where: str) -> str:
     name = value.strip().lower() if isinstance(value, str) else value
     if name not in EMOTIONS:
-        raise StoryError(f"{where}, emotion {value!r} is unknown; expected one of {EMOTIONS}")
+        raise StoryError(
+            f"{where}, emotion {value!r} is unknown{_near(name, EMOTIONS)}; expected one of "
+            f"{_one_of(EMOTIONS)}"
+        )
     return str(name)
 
 
@@ -134,9 +158,9 @@ def parse_story(data: dict[str, Any], source: str) -> Story:
     """
     if data.get("format") != FORMAT:
         raise StoryError(f"{source}: format must be {FORMAT}, got {data.get('format')!r}")
-    unknown = sorted(set(data) - {"format", "title", "dialogue"})
+    unknown = set(data) - set(_TOP_FIELDS)
     if unknown:
-        raise StoryError(f"{source}: unknown top-level field(s) {', '.join(unknown)}")
+        raise StoryError(f"{source}: unknown top-level field(s) {_unknown(unknown, _TOP_FIELDS)}")
     title = data.get("title")
     if not isinstance(title, str) or not title.strip() or not title.isprintable():
         raise StoryError(
@@ -151,12 +175,13 @@ def parse_story(data: dict[str, Any], source: str) -> Story:
         where = f"{source}: dialogue {k}"
         if not isinstance(item, dict):
             raise StoryError(f"{where}: expected a table with text, emotion and duration")
-        missing = [f for f in ("text", "emotion", "duration") if f not in item]
+        # An unknown field first: ``duraton`` is a mistyped duration, not a missing one.
+        extra = set(item) - set(_FIELDS)
+        if extra:
+            raise StoryError(f"{where}: unknown field(s) {_unknown(extra, _FIELDS)}")
+        missing = [f for f in _FIELDS if f not in item]
         if missing:
             raise StoryError(f"{where}: missing field(s) {', '.join(missing)}")
-        extra = sorted(set(item) - {"text", "emotion", "duration"})
-        if extra:
-            raise StoryError(f"{where}: unknown field(s) {', '.join(extra)}")
         dialogues.append(
             Dialogue(
                 _text(item["text"], where),
@@ -189,5 +214,8 @@ def builtin_story(name: str) -> Story:
     """One of the project's stories: ``training`` (21 dialogues), ``evaluation`` (10), or the
     outlier stories ``outlier`` and ``outlier-mirror`` (10 each, :mod:`affect.intrinsic`)."""
     if name not in BUILTIN_STORIES:
-        raise StoryError(f"unknown built-in story {name!r}; expected one of {BUILTIN_STORIES}")
+        raise StoryError(
+            f"unknown built-in story {name!r}{_near(name, BUILTIN_STORIES)}; expected one of "
+            f"{_one_of(BUILTIN_STORIES)}"
+        )
     return load_story(assets_dir() / "stories" / f"{name}.toml")

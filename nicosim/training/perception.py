@@ -143,6 +143,12 @@ def _check(cfg: PerceptionTraining) -> None:
         raise InvalidInput(f"real_face_clip {cfg.real_face_clip}: no such file")
     if cfg.dataset == "synthetic":
         check_synthetic(cfg.actors, cfg.statements, cfg.difficulty)
+        if cfg.data is not None and Path(cfg.data).is_file():
+            raise InvalidInput(
+                f"--data {cfg.data}: a file, not a folder (expected the folder to generate "
+                "the synthetic actors into, a data set's folder with --dataset, or a .csv "
+                "manifest of your own clips)"
+            )
     elif cfg.data is None:
         raise InvalidInput(f"--data is required for --dataset {cfg.dataset}")
     elif cfg.dataset == "manifest":
@@ -152,6 +158,11 @@ def _check(cfg: PerceptionTraining) -> None:
             read_manifest(cfg.data)
         except (FileNotFoundError, ValueError) as exc:
             raise InvalidInput(str(exc)) from None
+    elif Path(cfg.data).is_file():
+        raise InvalidInput(
+            f"--data {cfg.data}: a file, not a folder (expected a {cfg.dataset} data set's "
+            "folder, or a .csv manifest of your own clips)"
+        )
     elif not Path(cfg.data).is_dir():
         raise InvalidInput(f"--data {cfg.data}: no such folder (a {cfg.dataset} data set)")
     if not 0 < cfg.val_fraction < 1:

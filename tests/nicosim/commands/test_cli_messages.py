@@ -23,7 +23,7 @@ def _no_work(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     monkeypatch.setenv("NICOSIM_CACHE", str(tmp_path / "cache"))
     monkeypatch.setattr("nicosim.study.execute.run_study", started)
     monkeypatch.setattr("nicosim.replay.api.run_replay", started)
-    monkeypatch.setattr("nicosim.training.perception.train_perception", started)
+    monkeypatch.setattr("nicosim.training.perception.make_folder", started)
 
 
 def _refused(argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:
@@ -157,3 +157,52 @@ def test_parse_resolution_is_the_librarys_error_and_argparses() -> None:
         parse_resolution("1920*1080")
     assert isinstance(caught.value, argparse.ArgumentTypeError)
     assert parse_resolution("1280X720") == (1280, 720)
+
+
+# -- --data: a plain file, misnamed clips -----------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("argv", "said"),
+    [
+        (["replay"], "plain.txt: a file, not a data folder (expected a folder of RAVDESS-named"),
+        (["replay", "--dataset", "savee"], "plain.txt: a file, not a data folder (expected the"),
+        (["train", "perception"], "plain.txt: a file, not a folder (expected the folder to"),
+        (
+            ["train", "perception", "--dataset", "ravdess"],
+            "plain.txt: a file, not a folder (expected a ravdess data set's folder, or a .csv",
+        ),
+    ],
+)
+def test_a_plain_file_as_data_says_it_is_a_file_and_what_is_expected(
+    argv: list[str], said: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    plain = tmp_path / "plain.txt"
+    plain.write_text("a file")
+    out = tmp_path / "out"
+    assert main([*argv, "--out", str(out), "--data", str(plain)]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert said in line and "no such" not in line, line
+    assert ".csv manifest" in line
+    assert not out.exists()
+
+
+def test_misnamed_clips_of_a_ravdess_folder_are_counted_before_the_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    data = tmp_path / "ravdess"
+    for actor in (1, 2, 3):
+        folder = data / f"Actor_{actor:02d}"
+        folder.mkdir(parents=True)
+        for code in (1, 3, 4, 5, 8):  # the five emotions
+            (folder / f"01-01-{code:02d}-01-01-01-{actor:02d}.mp4").write_bytes(b"")
+    (data / "Actor_01" / "happy take.mp4").write_bytes(b"")
+    (data / "Actor_02" / "01-01-03-01.mp4").write_bytes(b"")
+    (data / "Actor_02" / "notes.txt").write_text("not a clip: not counted")
+    with pytest.raises(_Started):  # the run itself is not this test's business
+        main(["replay", "--out", str(tmp_path / "r"), "--data", str(data), "--participants", "1"])
+    err = capsys.readouterr().err
+    assert (
+        f"nicosim replay: 2 files in {data} not named as RAVDESS names its clips were left out "
+        "(e.g. Actor_01/happy take.mp4)"
+    ) in err.splitlines()
