@@ -223,9 +223,27 @@ def _check_design(out: Path, study: StudyConfig) -> bool:
         except (OSError, ValueError) as exc:
             raise StudyError(f"{path}: unreadable ({exc}); remove it to start afresh") from None
         if saved != doc:
-            changed = sorted(k for k in doc if saved.get(k) != doc[k])
+            unset = object()  # a key one of the designs lacks
+
+            def differences(a: Any, b: Any, at: str) -> list[str]:
+                """Each dotted setting whose value differs, with both values."""
+                if isinstance(a, dict) and isinstance(b, dict):
+                    keys = sorted(set(a) | set(b))
+                    return [
+                        d
+                        for k in keys
+                        for d in differences(a.get(k, unset), b.get(k, unset), f"{at}{k}.")
+                    ]
+                if a == b:
+                    return []
+                there, now = ("unset" if v is unset else json.dumps(v) for v in (a, b))
+                return [f"{at.removesuffix('.')}: {there} there, {now} now"]
+
+            changed = differences(saved, doc, "")
+            more = f"; and {len(changed) - 3} more" if changed[3:] else ""
+            shown = "; ".join(changed[:3]) + more
             raise StudyError(
-                f"{out} holds another study (it differs in {', '.join(changed) or 'format'}): "
+                f"{out} holds another study (it differs in {shown or 'format'}): "
                 "use another --out folder"
             )
     claim_folder(out, "study")

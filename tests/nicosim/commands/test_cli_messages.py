@@ -206,3 +206,29 @@ def test_misnamed_clips_of_a_ravdess_folder_are_counted_before_the_run(
         f"nicosim replay: 2 files in {data} not named as RAVDESS names its clips were left out "
         "(e.g. Actor_01/happy take.mp4)"
     ) in err.splitlines()
+
+
+# -- a study's folder holding another design ---------------------------------------------------
+
+
+def test_a_study_rerun_with_other_settings_names_each_setting_and_both_values(
+    tmp_path: Path,
+) -> None:
+    from dataclasses import replace
+
+    from nicosim.study.config import STUDY_REPLAY, StudyConfig, StudyError
+    from nicosim.study.execute import _check_design
+
+    out = tmp_path / "study"
+    first = StudyConfig(seeds=(0,))
+    assert _check_design(out, first) is True
+    assert _check_design(out, first) is False  # the same design: it continues
+    learner = replace(STUDY_REPLAY.learner, batch_size=64)
+    other = replace(first, seeds=(0, 1), replay=replace(STUDY_REPLAY, learner=learner))
+    with pytest.raises(StudyError) as caught:
+        _check_design(out, other)
+    said = str(caught.value)
+    assert said == (
+        f"{out} holds another study (it differs in replay.learner.batch_size: 32 there, "
+        "64 now; seeds: [0] there, [0, 1] now): use another --out folder"
+    )
