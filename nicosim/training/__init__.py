@@ -12,3 +12,11 @@
 ``nicosim train perception|expression`` are thin adapters over these; the story replay's
 model cache (:mod:`nicosim.cache.models`) calls them directly.
 """
+
+from typing import Final
+
+__all__ = ["SEED_MOST"]
+
+SEED_MOST: Final = 2**32 - 1
+"""The largest seed a training takes (as the replay's ``--seed``): numpy's legacy seeding,
+which the dm_control task uses, takes 32 bits."""

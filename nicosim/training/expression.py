@@ -35,6 +35,7 @@ from affect.expression.rewards import RatingStopped, RewardSourceError
 from affect.io import SaveFileError, load_npz, save_npz
 from affect.runtime import torch_threads
 from nicosim.errors import InvalidInput, NicosimError
+from nicosim.training import SEED_MOST
 from nicosim.training.expression_outputs import plot_reward_curve, render_gallery
 
 __all__ = [
@@ -228,6 +229,10 @@ def _train_expression(cfg: ExpressionTraining) -> ExpressionResult:
 
     if cfg.episodes <= 0 or cfg.checkpoint_every < 0:
         raise InvalidInput("--episodes must be positive and --checkpoint-every non-negative")
+    if not 0 <= cfg.seed <= SEED_MOST:  # before the folder: the task's seeding refuses it
+        raise InvalidInput(f"--seed must be in 0..{SEED_MOST}, got {cfg.seed}")
+    if cfg.updates_per_episode < 0:
+        raise InvalidInput(f"--updates-per-episode must be >= 0, got {cfg.updates_per_episode}")
     if cfg.moods is not None:  # a bad moods file is refused before the folder is made
         from affect.expression.moods import load_moods
 

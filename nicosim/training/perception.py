@@ -27,6 +27,7 @@ from affect.perception.faces import DetectorName, FaceConfig
 from affect.perception.mccnn import MCCNN, VISIONS, MCCNNConfig, VisionName
 from affect.perception.training import TrainConfig
 from nicosim.errors import InvalidInput
+from nicosim.training import SEED_MOST
 
 __all__ = [
     "DATASETS",
@@ -131,6 +132,8 @@ def _check(cfg: PerceptionTraining) -> None:
     ):
         if value < least:
             raise InvalidInput(f"{option} must be >= {least}, got {value}")
+    if cfg.seed > SEED_MOST:  # the data's and torch's seeding would refuse it mid-run
+        raise InvalidInput(f"--seed must be in 0..{SEED_MOST}, got {cfg.seed}")
     if not 0.0 <= cfg.audio_swap < 1.0:
         raise InvalidInput(f"--audio-swap must be in [0, 1), got {cfg.audio_swap}")
     if cfg.vision not in VISIONS:
