@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # The main job on the embedded default: no data set, no network, no GPU.
-# `nicosim replay`: six synthetic participants tell NICO a training and an evaluation story;
-# open out/index.md. The first run trains and caches the models (~/.cache/nicosim); a run
-# that was interrupted continues where it stopped, a finished one only refreshes its pages
-# (--resume-if-any: --resume alone refuses a folder with no replay to continue). Then `nicosim demo`
-# writes the gallery of NICO's emotions into out/faces/ (or the --out folder's faces/).
+# `nicosim demo` writes the gallery of NICO's emotions into out/faces/ (or the --out folder's
+# faces/) first, so the replay's pages link it; then `nicosim replay`: six synthetic
+# participants tell NICO a training and an evaluation story; open out/index.html. The first
+# run trains and caches the models (~/.cache/nicosim); a run that was interrupted continues
+# where it stopped, a finished one only refreshes its pages (--resume-if-any: --resume alone
+# refuses a folder with no replay to continue).
 # Extra arguments go to `nicosim replay` (see `nicosim replay --help`).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -20,5 +21,5 @@ for ((i = 0; i < ${#args[@]}; i++)); do
     --out=*) out="${args[i]#--out=}" ;;
   esac
 done
-.venv/bin/nicosim replay --out out --resume-if-any "$@"
 .venv/bin/nicosim demo --out "$out/faces"
+.venv/bin/nicosim replay --out out --resume-if-any "$@"

@@ -92,7 +92,7 @@ def study_command(args: argparse.Namespace) -> int:
     """Run ``nicosim study``."""
     from affect.io import read_json
     from nicosim.cluster import check_scheduler
-    from nicosim.folders import hold_folder
+    from nicosim.folders import check_folder_kind, hold_folder
     from nicosim.replay.config import STUDY_OPTIONS
     from nicosim.study.config import study_from_options
     from nicosim.study.execute import run_study
@@ -108,6 +108,7 @@ def study_command(args: argparse.Namespace) -> int:
         population=args.population,
         replay={o.name: getattr(args, o.name) for o in STUDY_OPTIONS},
     )
+    check_folder_kind(args.out, "study")  # another command's folder: refused, untouched
     with hold_folder(args.out):  # the report too: one study per folder
         result = run_study(
             args.out,

@@ -13,9 +13,10 @@ File format (``format = 1``; UTF-8 TOML, read with the standard library's ``toml
     duration = 5.5                     # seconds, 5.0 to 6.0
 
 Titles and texts may be in any language (printable Unicode: no tabs, newlines or control
-characters). The story video draws them with ASCII fonts, so it shows their closest ASCII
-spelling (:func:`nicosim.replay.output.drawing.ascii_text`: "Grüße" reads "Grusse"); the pages, logs
-and summaries keep them as written. No file name is made from a story's title or text.
+characters). The story video draws a line ASCII can spell in its own font ("Grüße" reads
+"Grusse") and any other line as written, in a font that has its script
+(:mod:`nicosim.replay.output.drawing` says which scripts are drawn); the pages, logs and
+summaries keep them as written. No file name is made from a story's title or text.
 
 Every field is checked before anything runs; an error names the file, the dialogue (1-based)
 and the field, and says what was expected. The project's own stories are
