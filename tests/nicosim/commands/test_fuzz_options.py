@@ -70,14 +70,30 @@ def _numeric(action: argparse.Action) -> bool:
     )
 
 
+KNOWN: dict[tuple[str, str], str] = {
+    ("face", "--baud"): "--emulate --baud -7: the emulator's ValueError, a traceback "
+    "(nicosim.robot.emulator; the command does not check --baud)",
+    ("tune expression", "--sampler-seed"): "-7 and 99999999999999999999: numpy's seeding "
+    "refuses them in Optuna's sampler, a traceback, after tune.journal is made "
+    "(nicosim.tune.run.TuneConfig bounds neither --sampler-seed nor --seeds from above)",
+    ("tune perception", "--sampler-seed"): "as tune expression's",
+}
+"""Failures the fuzz finds in code outside the CLI's and the trainings' checks, to be fixed
+there (strict: a fix makes the case pass, and then its line here goes)."""
+
+
 def _cases() -> list[Any]:
     cases = []
     for path, parser in _leaves(build_parser()):
         for action in parser._actions:
             if _numeric(action):
                 option = action.option_strings[-1]
+                known = KNOWN.get((" ".join(path), option))
+                marks = [pytest.mark.xfail(strict=True, reason=known)] if known else []
                 cases.append(
-                    pytest.param(path, option, action.nargs, id=f"{' '.join(path)} {option}")
+                    pytest.param(
+                        path, option, action.nargs, id=f"{' '.join(path)} {option}", marks=marks
+                    )
                 )
     return cases
 
@@ -91,9 +107,10 @@ def _base(path: tuple[str, ...], option: str, tmp: Path) -> tuple[list[str], Pat
     out = tmp / outputs.get(command, "out")
     if command == "annotate":
         return [*path, str(out)], out
-    if command == "face":
+    if command == "face":  # on a port that is not there, but the emulator's for --baud
         acting = [] if option == "--code" else ["--clear"]
-        return [*path, "--port", str(tmp / "no-such-port"), *acting], out
+        port = ["--emulate"] if option == "--baud" else ["--port", str(tmp / "no-such-port")]
+        return [*path, *port, *acting], out
     argv = [*path, "--out", str(out)]
     if command in ("replay", "study"):
         for o in OPTIONS:  # what the option acts through, so that its value is what is tried
@@ -124,11 +141,14 @@ def no_work(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Iterator[None]:
         "nicosim.study.execute.run_study",
         "nicosim.training.perception.make_folder",  # after every check of the training
         "nicosim.training.expression.pretrain",  # train expression: after its task and agent
-        "nicosim.tune.run.run_tuning",
+        "nicosim.tune.run.dask_client",  # tune: after its study (and its sampler) is made
+        "nicosim.robot.face.NicoFace",  # face: after the emulator took its --baud
         "nicosim.web.study.Study.open_or_create",  # annotate: after its port is bound
         "nicosim.web.participant.start_in_thread",  # replay --live: the same
     ):
         monkeypatch.setattr(work, started)
+
+    monkeypatch.setattr("nicosim.tune.objectives.prepare_perception", lambda *a, **k: None)
 
     def hung(signum: int, frame: FrameType | None) -> None:
         raise TimeoutError(f"a command ran for more than {SECONDS} s")
