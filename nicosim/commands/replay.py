@@ -173,6 +173,7 @@ def replay_command(args: argparse.Namespace) -> int:
                 f"(exit code {EXIT_UNFINISHED})"
             )
             return EXIT_UNFINISHED
+        print(result.describe(), file=sys.stderr)  # what was replayed, into where
         _finished(result.page, len(result.skipped), page)
     return 0
 
