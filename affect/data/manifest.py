@@ -32,7 +32,7 @@ from typing import Final
 from affect.data.base import ClipItem, DatasetIndex
 from affect.emotions import EMOTIONS, parse_emotion
 
-__all__ = ["COLUMNS", "REQUIRED", "ManifestError", "read_manifest"]
+__all__ = ["COLUMNS", "REQUIRED", "ManifestError", "actor_lines", "read_manifest"]
 
 REQUIRED: Final = ("clip", "emotion", "actor")
 """The columns every manifest has."""
@@ -52,15 +52,8 @@ def _file(value: str, folder: Path, where: str) -> Path:
     return path
 
 
-def read_manifest(path: str | os.PathLike[str]) -> DatasetIndex:
-    """Index the clips a manifest lists (see the module docstring for the format).
-
-    Raises:
-        FileNotFoundError: no such manifest.
-        ManifestError: unreadable, no header or rows, a missing or unknown column, or a bad
-            field (naming the file, the line and the field).
-    """
-    p = Path(path)
+def _numbered(p: Path) -> list[tuple[int, list[str]]]:
+    """The manifest's rows that are not blank, with their line numbers (the header's is 1)."""
     if not p.is_file():
         raise FileNotFoundError(f"{p}: no such manifest (a CSV file of clip,emotion,actor)")
     try:
@@ -71,7 +64,32 @@ def read_manifest(path: str | os.PathLike[str]) -> DatasetIndex:
         lines = list(csv.reader(text.splitlines()))
     except csv.Error as exc:
         raise ManifestError(f"{p}: not a CSV file ({exc})") from None
-    numbered = [(n, row) for n, row in enumerate(lines, start=1) if any(c.strip() for c in row)]
+    return [(n, row) for n, row in enumerate(lines, start=1) if any(c.strip() for c in row)]
+
+
+def actor_lines(path: str | os.PathLike[str], actor: str) -> list[int]:
+    """The lines of a (readable) manifest that list ``actor``'s clips, for a message that
+    says where they are."""
+    numbered = _numbered(Path(path))
+    if not numbered:
+        return []
+    header = [c.strip().lower() for c in numbered[0][1]]
+    if "actor" not in header:
+        return []
+    col = header.index("actor")
+    return [n for n, row in numbered[1:] if len(row) > col and row[col].strip() == actor]
+
+
+def read_manifest(path: str | os.PathLike[str]) -> DatasetIndex:
+    """Index the clips a manifest lists (see the module docstring for the format).
+
+    Raises:
+        FileNotFoundError: no such manifest.
+        ManifestError: unreadable, no header or rows, a missing or unknown column, or a bad
+            field (naming the file, the line and the field).
+    """
+    p = Path(path)
+    numbered = _numbered(p)
     if not numbered:
         raise ManifestError(f"{p}: empty; expected a header row {','.join(COLUMNS)}")
     head_line, head = numbered[0]

@@ -3,15 +3,18 @@
 :class:`SyntheticRecordings` renders each clip with the procedural actors of
 :mod:`affect.data.synthetic` (unseen actors: numbers above the perception's training actors)
 and keeps it as an MP4 in a cache folder, like a recorded session; :class:`DatasetRecordings`
-takes the actor's clips of that emotion from a data set (RAVDESS), in turn. A missing or
-unreadable clip is the replay's business (it is reported and the dialogue skipped), not this
-module's. A clip is a :class:`Recording`: a video, and a separate audio file where the data set
-keeps the sound apart (SAVEE, RAVDESS video-only takes).
+takes the actor's clips of that emotion from a data set (RAVDESS, a CSV manifest), in turn;
+:meth:`DatasetRecordings.check` refuses, before the run, a participant without a clip of an
+emotion the stories need. A clip that is listed but unreadable is the replay's business (it is
+reported and the dialogue skipped), not this module's. A clip is a :class:`Recording`: a
+video, and a separate audio file where the data set keeps the sound apart (SAVEE, RAVDESS
+video-only takes).
 """
 
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Protocol
@@ -19,11 +22,12 @@ from typing import Protocol
 import numpy as np
 
 from affect.data.base import DatasetIndex
+from affect.data.manifest import actor_lines
 from affect.data.synthetic import SyntheticConfig, render_clip
 from affect.media import write_mp4
 from nicosim.cache.models import ModelsConfig
 from nicosim.participants.profile import SyntheticUser
-from nicosim.participants.story import Dialogue
+from nicosim.participants.story import Dialogue, Story
 
 __all__ = [
     "DatasetRecordings",
@@ -132,6 +136,51 @@ class DatasetRecordings:
             return Recording(self.index.root / f"<no {expressed} clip of actor {user.actor}>")
         offset = 0 if phase == "training" else 7  # another take for the evaluation story
         return clips[(index + offset) % len(clips)]
+
+    def check(self, users: Sequence[SyntheticUser], stories: Sequence[Story]) -> None:
+        """Refuse participants who lack a clip of an emotion the stories need: each emotion the
+        stories portray, and each that a participant shows instead (their profile's misses).
+
+        Raises:
+            ValueError: naming the first such participant, its actor and the emotion, the
+                dialogue that needs it, the data set (a manifest: the lines of the actor's
+                clips), and how many more are missing.
+        """
+        phases = ("training", "evaluation")
+        missing: list[tuple[SyntheticUser, str, str]] = []
+        for user in users:
+            needs: dict[str, str] = {}  # emotion -> the first dialogue that needs it
+            for phase, story in zip(phases, stories, strict=True):
+                for i, d in enumerate(story.dialogues):
+                    shown = user.expressed(phase, i, d)
+                    why = f"the {phase} story's dialogue {i + 1}"
+                    if shown != d.emotion:
+                        why += f" (where {user.pid} shows {shown} for {d.emotion})"
+                    needs.setdefault(shown, why)
+            for phase, story in zip(phases, stories, strict=True):
+                for i, d in enumerate(story.dialogues):
+                    needs.setdefault(d.emotion, f"the {phase} story's dialogue {i + 1}")
+            missing += [
+                (user, e, why) for e, why in needs.items() if (user.actor, e) not in self._by
+            ]
+        if not missing:
+            return
+        user, emotion, why = missing[0]
+        root = self.index.root
+        where = f"{root}: participant {user.pid} (actor {user.actor})"
+        if self.index.name == "manifest":
+            lines = actor_lines(root, user.actor)
+            listed = ", ".join(map(str, lines[:8])) + (", ..." if len(lines) > 8 else "")
+            where += f", whose clips are on line{'s' * (len(lines) != 1)} {listed},"
+        more = ""
+        if len(missing) > 1:
+            rest = sorted({f"{u.pid} {e}" for u, e, _ in missing[1:]})
+            more = f"; {len(missing) - 1} more missing: " + ", ".join(rest[:6])
+            more += ", ..." if len(rest) > 6 else ""
+        raise ValueError(
+            f"{where} has no {emotion} clip, which {why} needs: add one for actor "
+            f"{user.actor}{more}"
+        )
 
 
 def synthetic_recordings(cache: Path, models: ModelsConfig) -> SyntheticRecordings:

@@ -98,7 +98,9 @@ def plan_replay(config: ReplayConfig) -> ReplayPlan:
     """Check what ``config`` names and plan the replay (nothing is built or written).
 
     Raises:
-        InvalidInput: a bad story, appropriateness table or data set (naming the file).
+        InvalidInput: a bad story, appropriateness table or data set (naming the file), or a
+            participant without a clip of an emotion the stories need (naming the participant,
+            the emotion and the data set: a manifest's lines of that actor).
     """
     try:
         stories = _stories(config)  # a bad story file stops here, before anything runs
@@ -110,9 +112,12 @@ def plan_replay(config: ReplayConfig) -> ReplayPlan:
         recordings: Recordings | None = None
         models = replace(config.models, dataset="synthetic")
         if config.data is not None:
-            users, recordings = held_out_participants(config)
+            users, dataset = held_out_participants(config)
             held_out = tuple(sorted(u.actor for u in users))
             models = replace(models, dataset=config.dataset, data=config.data, held_out=held_out)
+            recordings = dataset
+            if not config.live:  # a clip of every emotion the stories need, before the run
+                dataset.check(users, stories)
         else:
             users = default_participants(config.participants, config.seed)
         if config.live:
