@@ -36,7 +36,7 @@ from affect.data.synthetic import SyntheticConfig, render_clip
 from affect.emotions import EMOTIONS
 from affect.media import write_mp4
 from affect.perception.clip import clip_inputs
-from affect.perception.faces import FaceConfig, FaceDetector
+from affect.perception.face_crops import FaceConfig, FaceDetector
 from affect.perception.fer2013 import (
     FER2013_CLASSES,
     FER2013_TO_NICO,

@@ -38,7 +38,7 @@ import numpy as np
 import torch
 
 from affect.expression.ddpg import DDPG, DDPGConfig
-from affect.expression.moods import plausible_moods, softmax_noise_moods
+from affect.expression.mood_vectors import plausible_moods, softmax_noise_moods
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.expression.rewards import SymmetryReward, optimal_code
 from nicosim import tasks

@@ -38,7 +38,7 @@ from affect.data import read_dataset
 from affect.data.real_face import astronaut_clip
 from affect.emotions import EMOTIONS, emotion_index
 from affect.perception.encoder import Encoding, Perception
-from affect.perception.faces import NoFaceError
+from affect.perception.face_crops import NoFaceError
 from nicosim.cache.models import ModelsConfig, default_cache, ensure_models
 from nicosim.eyes.config import EYE_RESOLUTION, SensingConfig
 from nicosim.eyes.sensing import EyeSensing

@@ -45,7 +45,7 @@ import numpy as np
 
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.expression.ddpg import DDPG
-from affect.expression.moods import plausible_moods
+from affect.expression.mood_vectors import plausible_moods
 from affect.expression.rehearsal import pretraining_experience
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.expression.rewards import SymmetryReward

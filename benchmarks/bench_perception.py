@@ -33,7 +33,7 @@ from affect.data.synthetic import SyntheticConfig, render_clip
 from affect.media import iter_frames, probe, read_audio, write_mp4
 from affect.perception.audio import AudioConfig, audio_mels
 from affect.perception.clip import clip_inputs
-from affect.perception.faces import FaceConfig, FaceDetector, crop_face
+from affect.perception.face_crops import FaceConfig, FaceDetector, crop_face
 from affect.perception.mccnn import MCCNN
 
 

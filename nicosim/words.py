@@ -1,7 +1,7 @@
 """Counts as a reader reads them: "1 participant", "2 participants" (never "1 seeds").
 
 Everything nicosim prints or shows with a count (the console, the pages, the figures' titles)
-says it with :func:`counted`; the templates have it as ``counted`` too (:mod:`nicosim.pages`).
+says it with :func:`counted`; the templates have it as ``counted`` too (:mod:`nicosim.templating`).
 """
 
 from __future__ import annotations

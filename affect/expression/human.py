@@ -24,7 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from affect.expression.layout import validate_code
-from affect.expression.moods import describe_mood, validate_mood
+from affect.expression.mood_vectors import describe_mood, validate_mood
 from affect.expression.rewards import RatingStopped, RewardSourceError
 from affect.io import atomic_write
 from affect.types import FloatArray

@@ -55,7 +55,7 @@ import numpy.typing as npt
 from affect.emotions import EMOTIONS
 from affect.errors import NicosimError
 from affect.expression.layout import CODE_SIZE, WAVELETS, validate_code, wavelet_slice
-from affect.expression.moods import validate_mood, validate_moods
+from affect.expression.mood_vectors import validate_mood, validate_moods
 from affect.types import FloatArray
 
 __all__ = [

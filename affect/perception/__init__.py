@@ -2,7 +2,7 @@
 
 Modules, in the order data flows (clips are read by :mod:`affect.media`):
 
-* :mod:`~affect.perception.faces`: dlib/Haar face detection, 64x64 crops, 12-frame means.
+* :mod:`~affect.perception.face_crops`: dlib/Haar face detection, 64x64 crops, 12-frame means.
 * :mod:`~affect.perception.audio`: 16 kHz mono, pre-emphasis, 0.5 s windows, 64x65 log-mels.
 * :mod:`~affect.perception.clip`: one clip -> aligned face means and log-mels.
 * :mod:`~affect.perception.mccnn`: the MCCNN (shunting inhibition, 300-d features, 5 classes).

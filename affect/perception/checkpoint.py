@@ -24,7 +24,7 @@ import torch
 from affect.emotions import EMOTIONS
 from affect.io import SaveFileError, atomic_write, load_torch, same_format
 from affect.perception.audio import AudioConfig
-from affect.perception.faces import FaceConfig
+from affect.perception.face_crops import FaceConfig
 from affect.perception.mccnn import MCCNN, MCCNNConfig
 
 __all__ = ["FORMAT", "VERSION", "Checkpoint", "load_checkpoint", "save_checkpoint"]

@@ -24,7 +24,7 @@ import numpy.typing as npt
 
 from affect.media import MediaError, iter_frames, probe, read_audio
 from affect.perception.audio import AudioConfig, audio_mels, prepare
-from affect.perception.faces import Detector, FaceConfig, FaceWindows, face_windows
+from affect.perception.face_crops import Detector, FaceConfig, FaceWindows, face_windows
 
 __all__ = ["ClipInputs", "clip_inputs", "decoded_inputs"]
 

@@ -15,7 +15,7 @@ import torch
 from affect.emotions import EMOTIONS
 from affect.perception.checkpoint import Checkpoint, load_checkpoint
 from affect.perception.clip import ClipInputs, clip_inputs
-from affect.perception.faces import FaceDetector
+from affect.perception.face_crops import FaceDetector
 
 __all__ = ["Encoding", "Perception", "encode"]
 

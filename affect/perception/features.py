@@ -25,7 +25,7 @@ from affect.io import SaveFileError, load_npz, save_npz
 from affect.media import MediaError
 from affect.perception.audio import AudioConfig, prepare
 from affect.perception.clip import clip_inputs
-from affect.perception.faces import FaceConfig, FaceDetector, NoFaceError
+from affect.perception.face_crops import FaceConfig, FaceDetector, NoFaceError
 
 __all__ = ["FeatureSet", "NoUsableDataError", "extract_dataset"]
 

@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING, Any, Final
 
 from affect.data.synthetic.actors import DRAWING
 from affect.io import write_json
-from affect.perception.faces import DetectorName
+from affect.perception.face_crops import DetectorName
 from nicosim.cache import cache_root
 from nicosim.folders import build_lock
 

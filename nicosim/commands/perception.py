@@ -216,7 +216,7 @@ def encode_command(args: argparse.Namespace) -> int:
     from affect.io import save_npz, write_json
     from affect.media import MediaError
     from affect.perception.encoder import Perception
-    from affect.perception.faces import NoFaceError
+    from affect.perception.face_crops import NoFaceError
 
     if args.out is not None and args.out.suffix.lower() not in (".npz", ".json"):
         raise InvalidInput(f"--out {args.out}: use a .npz or .json file name")

@@ -23,7 +23,7 @@ from nicosim.errors import InvalidInput
 if TYPE_CHECKING:
     from nicosim.replay.plan import ReplayPlan
     from nicosim.robot.face import NicoFace
-    from nicosim.web.participant import ParticipantPage
+    from nicosim.web.participant_page import ParticipantPage
 
 __all__ = ["EXIT_UNFINISHED", "register", "replay_command"]
 
@@ -216,7 +216,7 @@ def _participant_page(
     """The participant's page for the web reward (a context manager), else a null one."""
     if plan.config.reward != "web":
         return contextlib.nullcontext(None)
-    from nicosim.web.participant import serve_participant
+    from nicosim.web.participant_page import serve_participant
 
     @contextlib.contextmanager
     def served() -> Iterator[ParticipantPage]:

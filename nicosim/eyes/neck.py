@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from affect.perception.faces import Box
+from affect.perception.face_crops import Box
 from nicosim.head import NeckPose, NicoHead
 
 __all__ = ["NeckConfig", "NeckTracker"]

@@ -24,7 +24,7 @@ import numpy.typing as npt
 from affect.media import MediaError, iter_frames, probe, read_audio
 from affect.perception.clip import decoded_inputs
 from affect.perception.encoder import Encoding, Perception
-from affect.perception.faces import Box, FaceDetector
+from affect.perception.face_crops import Box, FaceDetector
 from nicosim.eyes.camera import EyeView
 from nicosim.eyes.config import SensingConfig
 from nicosim.eyes.neck import NeckConfig, NeckTracker

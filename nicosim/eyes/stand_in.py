@@ -23,7 +23,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from affect.perception.faces import Box
+from affect.perception.face_crops import Box
 from nicosim.eyes.config import SensingConfig
 from nicosim.head import NicoHead
 from nicosim.leds import respecify, upload_rows
@@ -203,7 +203,7 @@ def seat_still(
 ) -> SeatedScene:
     """Seat the participant in ``head``'s scene showing ``frame`` on their screen, for renders
     of ``size`` (a still picture: :mod:`nicosim.eyes.sensing` plays clips)."""
-    from affect.perception.faces import FaceDetector
+    from affect.perception.face_crops import FaceDetector
 
     scene = SeatedScene(head, config or SensingConfig(sensing="eyes"), size)
     scene.screen.frame_on(frame.shape, FaceDetector().detect(frame))

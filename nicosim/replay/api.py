@@ -48,7 +48,7 @@ class LiveClips(Recordings, ClipEncoder, Protocol):
 
 
 class LivePage(Protocol):
-    """The live participant's page (:class:`nicosim.web.participant.ParticipantPage`)."""
+    """The live participant's page (:class:`nicosim.web.participant_page.ParticipantPage`)."""
 
     def recordings(self, perception: Perception) -> LiveClips:
         """The person's recordings, perceived by ``perception`` (the replay's)."""

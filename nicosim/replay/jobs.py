@@ -158,7 +158,7 @@ def _run(job: Job, context: JobContext) -> list[DialogueRow]:
     from affect.intrinsic import PerceptionMemory
     from affect.media import decoder_threads
     from nicosim.cache.perception import PerceptionCache, loaded_perception
-    from nicosim.replay.output.participant import write_participant_outputs
+    from nicosim.replay.output.participant_files import write_participant_outputs
     from nicosim.replay.session import Session
 
     context.boundary()

@@ -23,7 +23,7 @@ import numpy as np
 from affect.emotions import EMOTIONS
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.expression.human import Rating, TerminalRater
-from affect.expression.moods import describe_mood
+from affect.expression.mood_vectors import describe_mood
 from nicosim.errors import InvalidInput
 from nicosim.replay.record import Take
 
@@ -73,7 +73,7 @@ class RatingRequest:
 class Rater(Protocol):
     """Who rates NICO's faces for the participant: their script, a person at the terminal
     (:class:`HumanParticipant`), or a person in the browser
-    (:class:`nicosim.web.participant.WebParticipant`)."""
+    (:class:`nicosim.web.participant_page.WebParticipant`)."""
 
     @property
     def name(self) -> str:

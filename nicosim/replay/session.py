@@ -38,7 +38,7 @@ from affect.intrinsic import AffectState, IntrinsicEmotions, PerceptionMemory
 from affect.io import save_npz
 from affect.media import MediaError
 from affect.perception.encoder import Encoding, Perception
-from affect.perception.faces import NoFaceError
+from affect.perception.face_crops import NoFaceError
 from nicosim.cache.perception import ClipEncoder, PerceptionCache
 from nicosim.eyes.sensing import SIGHT_FORMAT, SIGHT_VERSION, EyeSensing, Sight
 from nicosim.head import NicoHead

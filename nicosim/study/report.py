@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from affect.io import atomic_write, write_json
-from nicosim.pages import render
+from nicosim.templating import render
 from nicosim.replay.output.criteria import empathy_section
 from nicosim.replay.output.figures import _pyplot, _save, plot_mood_grid
 from nicosim.study.config import StudyConfig

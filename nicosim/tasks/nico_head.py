@@ -7,7 +7,7 @@ source: a callback or a person). Every expression is a terminal state: an episod
 and ends with discount 0, as in the paper.
 
 Moods come from a mood source built when the task is: the paper's pre-training set of 1000 mood
-vectors (from a file of moods saved by :func:`affect.expression.moods.save_moods`, e.g. by the
+vectors (from a file of moods saved by :func:`affect.expression.mood_vectors.save_moods`, e.g. by the
 story replay, or else from the documented generator of plausible moods) mixed with 500
 softmax-normal noise moods. Each episode draws one of them with the task's random state.
 """
@@ -29,7 +29,7 @@ from dm_env import specs
 
 from affect.emotions import NUM_EMOTIONS
 from affect.expression.layout import CODE_SIZE, preset, validate_code
-from affect.expression.moods import training_moods, validate_moods
+from affect.expression.mood_vectors import training_moods, validate_moods
 from affect.expression.rewards import (
     CallbackReward,
     RatingStopped,
@@ -161,7 +161,7 @@ class ExpressTask(base.Task):
     """Express the mood: one step per episode, reward from a reward source.
 
     Args:
-        moods: the data moods, as a file from :func:`~affect.expression.moods.save_moods`,
+        moods: the data moods, as a file from :func:`~affect.expression.mood_vectors.save_moods`,
             an (N, 5) array, or None for the plausible-mood generator.
         n_data: data moods in the mood pool (paper: 1000).
         n_noise: softmax-normal noise moods added to the pool (paper: 500).

@@ -199,7 +199,7 @@ class _Run:
 
 def held_out_score(seed: int) -> Callable[[DDPG], float]:
     """Mean scripted reward of the noise-free actor on 200 held-out moods (as the benchmark)."""
-    from affect.expression.moods import plausible_moods, softmax_noise_moods
+    from affect.expression.mood_vectors import plausible_moods, softmax_noise_moods
     from affect.expression.rewards import SymmetryReward
 
     rng = np.random.default_rng(seed + 10_000)
@@ -234,7 +234,7 @@ def _train_expression(cfg: ExpressionTraining) -> ExpressionResult:
     if cfg.updates_per_episode < 0:
         raise InvalidInput(f"--updates-per-episode must be >= 0, got {cfg.updates_per_episode}")
     if cfg.moods is not None:  # a bad moods file is refused before the folder is made
-        from affect.expression.moods import load_moods
+        from affect.expression.mood_vectors import load_moods
 
         load_moods(cfg.moods)
     out = cfg.out

@@ -9,7 +9,7 @@ import numpy as np
 
 from affect.emotions import EMOTIONS
 from affect.expression.ddpg import DDPG
-from affect.expression.moods import one_hot
+from affect.expression.mood_vectors import one_hot
 
 __all__ = ["GALLERY_MOODS", "plot_reward_curve", "render_gallery"]
 

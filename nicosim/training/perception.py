@@ -23,7 +23,7 @@ from typing import Any
 from affect.data.synthetic import SyntheticConfig
 from affect.io import make_folder
 from affect.perception.audio import AudioConfig
-from affect.perception.faces import DetectorName, FaceConfig
+from affect.perception.face_crops import DetectorName, FaceConfig
 from affect.perception.mccnn import MCCNN, VISIONS, MCCNNConfig, VisionName
 from affect.perception.training import TrainConfig
 from nicosim.errors import InvalidInput

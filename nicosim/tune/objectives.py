@@ -103,7 +103,7 @@ def prepare_perception(settings: dict[str, Any], progress: bool = True) -> None:
     from affect.data import read_dataset
     from affect.data.synthetic import SyntheticConfig, generate
     from affect.perception.audio import AudioConfig
-    from affect.perception.faces import FaceConfig
+    from affect.perception.face_crops import FaceConfig
     from affect.perception.features import extract_dataset
 
     if settings["vision"] == "fer2013":
@@ -129,7 +129,7 @@ def perception_trial(params: dict[str, Any], settings: dict[str, Any]) -> dict[s
 
     from affect.data import read_dataset
     from affect.perception.audio import AudioConfig
-    from affect.perception.faces import FaceConfig
+    from affect.perception.face_crops import FaceConfig
     from affect.perception.features import extract_dataset
     from affect.perception.training import train_mccnn
 

@@ -15,7 +15,7 @@ independent annotators (the paper's ten annotators, section III-B), from a study
   :mod:`nicosim.web.files` the only way it serves files, :mod:`nicosim.web.serve` runs it
   on uvicorn.
 
-The participant's page of ``nicosim replay --reward web`` is :mod:`nicosim.web.participant`,
+The participant's page of ``nicosim replay --reward web`` is :mod:`nicosim.web.participant_page`,
 whose rater meets the server at a :mod:`nicosim.web.desk`; a live participant (``--live``)
 adds :mod:`nicosim.web.take` (one recording's rules and perception),
 :mod:`nicosim.web.uploads` (the session's recordings, from the page's uploads) and

@@ -37,7 +37,7 @@ from starlette.routing import Route
 from starlette.types import ASGIApp
 
 from affect.emotions import EMOTIONS
-from nicosim.pages import render
+from nicosim.templating import render
 from nicosim.web.files import Refused, media_type, safe_file
 from nicosim.web.guard import BadRequest, answering, error, read_json_object, secure
 from nicosim.web.results import annotator_status

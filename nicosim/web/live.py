@@ -1,6 +1,6 @@
 """A live participant's routes: the page's uploads and previews of the person's recordings.
 
-``nicosim replay --live`` is the browser study's participant page (:mod:`nicosim.web.participant`)
+``nicosim replay --live`` is the browser study's participant page (:mod:`nicosim.web.participant_page`)
 with one more step per dialogue: the page shows the dialogue's text and records the person
 telling it (``getUserMedia`` + ``MediaRecorder``: WebM, VP8 video and Opus audio), then uploads
 the recording (``POST /p/T/recording/STEP``). The replay's session asks its

@@ -29,7 +29,7 @@ import numpy.typing as npt
 from affect.media import MediaError, probe, read_audio, read_frames_at
 from affect.perception.clip import decoded_inputs
 from affect.perception.encoder import Encoding, Perception
-from affect.perception.faces import Box, Detector, FaceDetector, NoFaceError
+from affect.perception.face_crops import Box, Detector, FaceDetector, NoFaceError
 
 __all__ = [
     "FPS",

@@ -31,7 +31,7 @@ from affect.io import atomic_write
 from affect.perception.audio import audio_mels, prepare
 from affect.perception.clip import ClipInputs
 from affect.perception.encoder import Encoding, Perception
-from affect.perception.faces import FaceDetector, NoFaceError, face_windows
+from affect.perception.face_crops import FaceDetector, NoFaceError, face_windows
 from nicosim.participants.clips import Recording
 from nicosim.participants.profile import SyntheticUser
 from nicosim.participants.story import Dialogue

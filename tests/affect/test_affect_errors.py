@@ -9,7 +9,7 @@ from affect.expression.rewards import RewardSourceError
 from affect.io import SaveFileError
 from affect.media import MediaError
 from affect.perception.audio import AudioTooShortError
-from affect.perception.faces import NoFaceError
+from affect.perception.face_crops import NoFaceError
 from affect.perception.features import NoUsableDataError
 
 

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from affect.expression.ddpg import CHECKPOINT_FORMAT, DDPG, DDPGConfig
-from affect.expression.moods import MOOD_FILE_FORMAT, load_moods
+from affect.expression.mood_vectors import MOOD_FILE_FORMAT, load_moods
 from affect.expression.replay_buffer import BUFFER_FORMAT, ReplayBuffer
 from affect.gwr import FORMAT as GWR_FORMAT
 from affect.intrinsic.user import IntrinsicEmotions

@@ -271,20 +271,6 @@ KNOWN_PLURALS: frozenset[tuple[str, str]] = frozenset(
         # affect.perception.clip (one clip into the network's windows) and
         # nicosim.participants.clips (where a participant's recordings come from: Recordings).
         ("clip", "clips"),
-        # nicosim.robot.face (the LED face's driver), affect.data.synthetic.face (the synthetic
-        # actors' drawn faces), nicosim.commands.face (`nicosim face`) and
-        # affect.perception.faces (the face detector and crop, the vision front-end).
-        ("face", "faces"),
-        # affect.intrinsic.mood (a user's memory and the robot's mood) and
-        # affect.expression.moods (the mood vectors the actor learns from).
-        ("mood", "moods"),
-        # nicosim.replay.output.page (the replay's index.html) and nicosim.pages (the Jinja2
-        # rendering that page, the study's report and the admin page share).
-        ("page", "pages"),
-        # nicosim.web.participant (the person rating in the browser), nicosim.replay.output.
-        # participant (a participant folder's figure and videos) and nicosim.participants (the
-        # simulated participants).
-        ("participant", "participants"),
     }
 )
 """Names that still differ only by a plural (issue 30, item 3): each to be renamed."""

@@ -8,7 +8,7 @@
 * :mod:`~nicosim.replay.output.drawing`: the story video's frame layout, captions and mood
   chart; :mod:`~nicosim.replay.output.video` the story video,
   :mod:`~nicosim.replay.output.eye_video` what the left eye saw;
-* :mod:`~nicosim.replay.output.participant`: what one participant's folder gets once their
+* :mod:`~nicosim.replay.output.participant_files`: what one participant's folder gets once their
   stories are told (their mood figure and videos).
 """
 

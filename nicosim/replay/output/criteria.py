@@ -17,7 +17,7 @@ from typing import Any, Final
 
 from affect.emotions import EMOTIONS
 from affect.io import atomic_write
-from nicosim.pages import Cell
+from nicosim.templating import Cell
 
 __all__ = ["PRESETS_DIR", "empathy_section", "empathy_sentences", "preset_faces"]
 

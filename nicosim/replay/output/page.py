@@ -21,7 +21,7 @@ from typing import Any
 
 from affect.io import atomic_write
 from nicosim.errors import InvalidInput
-from nicosim.pages import Cell, render
+from nicosim.templating import Cell, render
 from nicosim.replay.log import (
     APPROPRIATENESS_PNG,
     EYES_MP4,

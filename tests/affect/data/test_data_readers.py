@@ -12,7 +12,7 @@ from affect.data.savee import read_savee
 from affect.emotions import Emotion
 from affect.media import write_mp4, write_wav
 from affect.perception.clip import clip_inputs
-from affect.perception.faces import FaceConfig
+from affect.perception.face_crops import FaceConfig
 from tests.support import face_frames, tone, write_avi
 
 FRAMED = FaceConfig(detector="none")

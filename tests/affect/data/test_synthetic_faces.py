@@ -19,7 +19,7 @@ from affect.data.synthetic.face import (
     render_face,
 )
 from affect.emotions import EMOTIONS
-from affect.perception.faces import FaceConfig, FaceDetector, face_windows
+from affect.perception.face_crops import FaceConfig, FaceDetector, face_windows
 from affect.perception.fer2013 import (
     FER2013_CLASSES,
     FER2013_TO_NICO,

@@ -11,7 +11,7 @@ import torch
 
 from affect.expression.ddpg import DDPG, Actor, Critic, DDPGConfig
 from affect.expression.layout import wavelet_slice
-from affect.expression.moods import plausible_moods, softmax_noise_moods, training_moods
+from affect.expression.mood_vectors import plausible_moods, softmax_noise_moods, training_moods
 from affect.expression.noise import GaussianNoise, OrnsteinUhlenbeckNoise, make_noise
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.expression.rewards import SymmetryReward

@@ -12,7 +12,7 @@ import pytest
 
 from affect.expression.human import HumanReward
 from affect.expression.layout import preset
-from affect.expression.moods import one_hot
+from affect.expression.mood_vectors import one_hot
 from affect.expression.rewards import RatingStopped, RewardSource, RewardSourceError
 
 pytestmark = pytest.mark.render

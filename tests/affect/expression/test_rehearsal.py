@@ -14,7 +14,7 @@ import torch
 from affect.emotions import EMOTIONS
 from affect.expression.appropriateness import AppropriatenessOracle
 from affect.expression.ddpg import DDPG, DDPGConfig
-from affect.expression.moods import plausible_moods, training_moods
+from affect.expression.mood_vectors import plausible_moods, training_moods
 from affect.expression.rehearsal import PRETRAINING_BUFFER, mixed_batch, pretraining_experience
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.expression.rewards import SymmetryReward

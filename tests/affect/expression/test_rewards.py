@@ -9,7 +9,7 @@ import pytest
 
 from affect.emotions import EMOTIONS
 from affect.expression.layout import PRESETS, WAVELETS, wavelet_slice
-from affect.expression.moods import (
+from affect.expression.mood_vectors import (
     describe_mood,
     load_moods,
     one_hot,

@@ -14,7 +14,7 @@ from affect.media import ClipInfo, decoder_threads, iter_frames, probe, write_mp
 from affect.perception import clip as clip_module
 from affect.perception.audio import AudioConfig, clip_mels
 from affect.perception.clip import clip_inputs
-from affect.perception.faces import FaceConfig, NoFaceError, face_windows
+from affect.perception.face_crops import FaceConfig, NoFaceError, face_windows
 from tests.support import (
     face_frames,
     tone,

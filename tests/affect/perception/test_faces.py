@@ -7,7 +7,7 @@ import pytest
 from skimage import data
 
 from affect.data.synthetic import SyntheticConfig, render_clip
-from affect.perception.faces import (
+from affect.perception.face_crops import (
     Box,
     FaceConfig,
     FaceDetector,

@@ -13,7 +13,7 @@ import torch
 from affect.io import SaveFileError
 from affect.perception.audio import AudioConfig
 from affect.perception.checkpoint import load_checkpoint, save_checkpoint
-from affect.perception.faces import FaceConfig
+from affect.perception.face_crops import FaceConfig
 from affect.perception.features import FeatureSet
 from affect.perception.fer2013 import default_weights, load_fer2013
 from affect.perception.mccnn import MCCNN, MCCNNConfig, fer_input

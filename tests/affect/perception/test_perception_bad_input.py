@@ -12,7 +12,7 @@ from affect.data import read_dataset
 from affect.media import MediaError, write_mp4, write_wav
 from affect.perception.audio import AudioConfig
 from affect.perception.clip import clip_inputs
-from affect.perception.faces import FaceConfig, NoFaceError
+from affect.perception.face_crops import FaceConfig, NoFaceError
 from affect.perception.features import NoUsableDataError, extract_dataset
 from tests.support import face_frames, tone
 

@@ -9,7 +9,7 @@ import torch
 from affect.data import read_dataset
 from affect.data.synthetic import SyntheticConfig, generate
 from affect.perception.audio import AudioConfig
-from affect.perception.faces import FaceConfig
+from affect.perception.face_crops import FaceConfig
 from affect.perception.features import FeatureSet, extract_dataset
 from affect.perception.training import TrainConfig, confusion, split_by_actor, train_mccnn
 

@@ -147,7 +147,7 @@ def test_a_bad_value_is_one_line_and_exit_2_leaving_nothing(
 
 
 def test_a_corrupt_npz_says_corrupt_not_allow_pickle(workdir: Path) -> None:
-    from affect.expression.moods import load_moods
+    from affect.expression.mood_vectors import load_moods
     from affect.io import SaveFileError
 
     with pytest.raises(SaveFileError) as info:

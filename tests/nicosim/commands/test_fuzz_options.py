@@ -144,7 +144,7 @@ def no_work(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Iterator[None]:
         "nicosim.tune.run.dask_client",  # tune: after its study (and its sampler) is made
         "nicosim.robot.face.NicoFace",  # face: after the emulator took its --baud
         "nicosim.web.study.Study.open_or_create",  # annotate: after its port is bound
-        "nicosim.web.participant.start_in_thread",  # replay --live: the same
+        "nicosim.web.participant_page.start_in_thread",  # replay --live: the same
     ):
         monkeypatch.setattr(work, started)
 

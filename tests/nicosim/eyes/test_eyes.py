@@ -18,7 +18,7 @@ from affect.data.synthetic import SyntheticConfig
 from affect.data.synthetic.actors import render_clip
 from affect.media import write_mp4
 from affect.perception.encoder import Perception
-from affect.perception.faces import FaceConfig, FaceDetector
+from affect.perception.face_crops import FaceConfig, FaceDetector
 from nicosim.cache.perception import PerceptionCache
 from nicosim.errors import InvalidInput, InvalidSetting
 from nicosim.eyes.camera import EyeView

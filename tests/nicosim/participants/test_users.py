@@ -10,7 +10,7 @@ from affect.data.savee import read_savee
 from affect.data.synthetic import SyntheticConfig
 from affect.media import write_wav
 from affect.perception.clip import clip_inputs
-from affect.perception.faces import FaceConfig
+from affect.perception.face_crops import FaceConfig
 from nicosim.participants.clips import DatasetRecordings, Recording, SyntheticRecordings
 from nicosim.participants.profile import default_participants
 from nicosim.participants.story import Dialogue

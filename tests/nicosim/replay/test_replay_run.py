@@ -28,7 +28,7 @@ from sklearn.metrics import cohen_kappa_score
 
 from affect.perception.audio import AudioConfig
 from affect.perception.checkpoint import save_checkpoint
-from affect.perception.faces import FaceConfig
+from affect.perception.face_crops import FaceConfig
 from affect.perception.mccnn import MCCNN, MCCNNConfig
 from nicosim.cli import main
 from tests.support import (

@@ -189,7 +189,7 @@ def test_express_bad_actions_and_reward_sources() -> None:
 
 
 def test_express_mood_file(tmp_path: Path) -> None:
-    from affect.expression.moods import save_moods
+    from affect.expression.mood_vectors import save_moods
 
     path = tmp_path / "story_moods.npz"
     save_moods(path, np.eye(5))

@@ -12,7 +12,7 @@ import pytest
 import torch
 
 from affect.expression.ddpg import DDPG
-from affect.expression.moods import save_moods
+from affect.expression.mood_vectors import save_moods
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.expression.rewards import SymmetryReward
 from affect.io import load_npz
