@@ -204,7 +204,8 @@ def test_replay_and_train_take_a_manifest_and_refuse_a_bad_one_before_anything(
     from nicosim.replay.config import ReplayConfig
     from nicosim.replay.plan import plan_replay
 
-    pairs = [(a, e) for a in ("a1", "a2", "a3") for e in ("anger", "neutral")]
+    # Every emotion for every actor: a participant without one the stories need is refused.
+    pairs = [(a, e.label) for a in ("a1", "a2", "a3") for e in Emotion]
     rows = "".join(f"{a}/{e}.mp4,{e},{a}\n" for a, e in pairs)
     files = tuple(r.split(",")[0] for r in rows.splitlines())
     path = _manifest(tmp_path, "clip,emotion,actor\n" + rows, files)
