@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 from typing import Any
 
 import dask
@@ -40,19 +41,27 @@ def test_local_cluster_runs_without_the_dashboards_diagnostics() -> None:
     assert dask.config.get("distributed.worker.profile.enabled") == before  # restored
 
 
-def test_a_worker_freezes_its_long_lived_heap_once() -> None:
+def test_a_worker_freezes_its_long_lived_heap_once(tmp_path: Path) -> None:
     # After its first run a worker's modules and networks stay out of the collector's walks
-    # (nicosim.study.execute._settle_heap); later objects are collected as before.
+    # (nicosim.study.execute._settle_heap); later objects are collected as before. Only in a
+    # worker process: a process that runs a study's run itself keeps its collector as it was.
     import subprocess
     import sys
 
-    code = (
+    script = tmp_path / "settle.py"
+    script.write_text(
         "import gc\n"
+        "import multiprocessing\n"
         "from nicosim.study.execute import _settle_heap\n"
-        "assert gc.get_freeze_count() == 0\n"
-        "_settle_heap(); n = gc.get_freeze_count(); assert n > 1000, n\n"
-        "cycle = []; cycle.append(cycle); _settle_heap()\n"
-        "assert gc.get_freeze_count() == n  # once per process\n"
-        "del cycle; assert gc.collect() >= 1  # a later cycle is still collected\n"
+        "def worker():\n"
+        "    assert gc.get_freeze_count() == 0\n"
+        "    _settle_heap(); n = gc.get_freeze_count(); assert n > 1000, n\n"
+        "    cycle = []; cycle.append(cycle); _settle_heap()\n"
+        "    assert gc.get_freeze_count() == n  # once per process\n"
+        "    del cycle; assert gc.collect() >= 1  # a later cycle is still collected\n"
+        "if __name__ == '__main__':\n"
+        "    p = multiprocessing.get_context('spawn').Process(target=worker)\n"
+        "    p.start(); p.join(); assert p.exitcode == 0, p.exitcode\n"
+        "    _settle_heap(); assert gc.get_freeze_count() == 0  # not in the main process\n"
     )
-    subprocess.run([sys.executable, "-c", code], check=True)
+    subprocess.run([sys.executable, str(script)], check=True, cwd=tmp_path)
