@@ -54,7 +54,7 @@ from affect.intrinsic import (
 from affect.perception.encoder import Perception
 from nicosim.cache.models import ModelsConfig, default_cache, ensure_models
 from nicosim.cache.perception import PerceptionCache
-from nicosim.participants.clips import synthetic_recordings
+from nicosim.participants.recordings import synthetic_recordings
 from nicosim.participants.profile import default_participants
 from nicosim.participants.story import builtin_story
 

@@ -16,7 +16,7 @@ changed setting builds a new one and never overwrites another:
 
 Every key holds :data:`CACHE_VERSION` and, on synthetic actors, their drawing version
 (:data:`affect.data.synthetic.DRAWING`), as does ``participants-<key>/``, the synthetic
-participants' recordings (:func:`nicosim.participants.clips.synthetic_recordings`): a cache of an
+participants' recordings (:func:`nicosim.participants.recordings.synthetic_recordings`): a cache of an
 earlier version, or of faces drawn before, is never served; it is built again beside it.
 
 The cache defaults to :func:`nicosim.cache.cache_root`: ``$NICOSIM_CACHE``, else

@@ -4,7 +4,7 @@
 * :mod:`~nicosim.participants.profile`: who they are and how faithfully they show the story's
   emotion (:class:`~nicosim.participants.profile.ExpressivityProfile`);
 * :mod:`~nicosim.participants.population`: the population a study draws them from;
-* :mod:`~nicosim.participants.clips`: where their clips come from (synthetic actors or a data
+* :mod:`~nicosim.participants.recordings`: where their clips come from (synthetic actors or a data
   set).
 """
 

@@ -7,7 +7,7 @@ another emotion than the one they intended (section IV), and the annotators, who
 clip, judge by what was expressed. The draw is keyed by (seed, participant, phase, dialogue),
 so it is the same in every run and after a resume.
 
-Their clips come from :mod:`nicosim.participants.clips`.
+Their clips come from :mod:`nicosim.participants.recordings`.
 """
 
 from __future__ import annotations

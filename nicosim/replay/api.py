@@ -24,7 +24,7 @@ from nicosim.display import ExpressionDisplay
 from nicosim.errors import InvalidInput
 from nicosim.folders import claim_folder, hold_folder
 from nicosim.interrupt import signals_interrupt
-from nicosim.participants.clips import Recordings, synthetic_recordings
+from nicosim.participants.recordings import Recordings, synthetic_recordings
 from nicosim.replay.conditions import FacePolicy
 from nicosim.replay.config import ReplayConfig, read_settings, write_settings
 from nicosim.replay.jobs import JobContext

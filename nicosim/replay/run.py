@@ -26,7 +26,7 @@ from nicosim.cache.models import Models
 from nicosim.errors import InvalidInput
 from nicosim.folders import check_folder_kind, hold_folder
 from nicosim.interrupt import signals_interrupt
-from nicosim.participants.clips import Recordings
+from nicosim.participants.recordings import Recordings
 from nicosim.participants.profile import SyntheticUser
 from nicosim.replay.conditions import FacePolicy
 from nicosim.replay.jobs import Job, JobContext, run_key

@@ -37,7 +37,7 @@ from nicosim.cache.models import Models, ensure_models
 from nicosim.cluster import dask_client
 from nicosim.folders import KIND_FILE, LOCK_FILE, check_folder_kind, claim_folder, hold_folder
 from nicosim.interrupt import GRACE_S, Stopped, signals_interrupt
-from nicosim.participants.clips import synthetic_recordings
+from nicosim.participants.recordings import synthetic_recordings
 from nicosim.participants.population import draw_participants
 from nicosim.participants.profile import SyntheticUser
 from nicosim.replay.jobs import Job, JobContext, run_job, run_key

@@ -2,7 +2,7 @@
 by the page, checked and perceived before they are kept.
 
 The replay's session (:mod:`nicosim.replay.session`) asks its
-:class:`~nicosim.participants.clips.Recordings` for each dialogue's clip; :class:`LiveRecordings`
+:class:`~nicosim.participants.recordings.Recordings` for each dialogue's clip; :class:`LiveRecordings`
 asks the page for it through the :class:`~nicosim.web.desk.LiveDesk` and waits. An upload
 is perceived here (:func:`~nicosim.web.take.perceive_recording`: a recording without a
 face is refused with a message and the person records again), and the session takes that
@@ -32,7 +32,7 @@ from affect.perception.audio import audio_mels, prepare
 from affect.perception.clip import ClipInputs
 from affect.perception.encoder import Encoding, Perception
 from affect.perception.face_crops import FaceDetector, NoFaceError, face_windows
-from nicosim.participants.clips import Recording
+from nicosim.participants.recordings import Recording
 from nicosim.participants.profile import SyntheticUser
 from nicosim.participants.story import Dialogue
 from nicosim.web.desk import LiveDesk
@@ -51,7 +51,7 @@ RECORDINGS_DIR: Final = "recordings"
 
 
 class LiveRecordings:
-    """The person's recordings, as the session's :class:`~nicosim.participants.clips.Recordings`
+    """The person's recordings, as the session's :class:`~nicosim.participants.recordings.Recordings`
     and as its clip encoder (the perception ran on the upload).
 
     Args:

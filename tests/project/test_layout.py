@@ -266,14 +266,8 @@ def _plural_pairs(stems: dict[str, list[str]]) -> set[tuple[str, str]]:
     return pairs
 
 
-KNOWN_PLURALS: frozenset[tuple[str, str]] = frozenset(
-    {
-        # affect.perception.clip (one clip into the network's windows) and
-        # nicosim.participants.clips (where a participant's recordings come from: Recordings).
-        ("clip", "clips"),
-    }
-)
-"""Names that still differ only by a plural (issue 30, item 3): each to be renamed."""
+KNOWN_PLURALS: frozenset[tuple[str, str]] = frozenset()
+"""Names that differ only by a plural, allowed (none: issue 30, item 3 renamed the last)."""
 
 
 def test_the_plural_check_sees_a_plural() -> None:

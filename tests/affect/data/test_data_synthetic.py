@@ -77,7 +77,7 @@ def test_caches_are_named_by_the_drawing_and_the_cache_version(
     import nicosim.cache.models as models
     from affect.data.synthetic import DRAWING
     from nicosim.cache.models import ModelsConfig
-    from nicosim.participants.clips import synthetic_recordings
+    from nicosim.participants.recordings import synthetic_recordings
 
     synthetic = ModelsConfig()
     ravdess = ModelsConfig(dataset="ravdess", data="/data/RAVDESS")

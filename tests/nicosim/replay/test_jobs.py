@@ -17,7 +17,7 @@ import torch
 from affect.expression.layout import preset
 from nicosim.cache.models import Models
 from nicosim.interrupt import Stopped
-from nicosim.participants.clips import synthetic_recordings
+from nicosim.participants.recordings import synthetic_recordings
 from nicosim.replay.conditions import FaceInput
 from nicosim.replay.config import Learner, ReplayConfig
 from nicosim.replay.jobs import Job, JobContext, run_job, run_key
