@@ -6,6 +6,7 @@ import argparse
 import re
 import sys
 from pathlib import Path
+from shlex import quote
 from typing import Any
 
 from nicosim.commands import add_settings, open_hint
@@ -94,6 +95,7 @@ def study_command(args: argparse.Namespace) -> int:
     from nicosim.cluster import check_scheduler
     from nicosim.folders import check_folder_kind, hold_folder
     from nicosim.replay.config import STUDY_OPTIONS
+    from nicosim.rerun import typed_command
     from nicosim.study.config import study_from_options
     from nicosim.study.execute import run_study
     from nicosim.study.report import conditions_text, write_study_report
@@ -110,14 +112,25 @@ def study_command(args: argparse.Namespace) -> int:
     )
     check_folder_kind(args.out, "study")  # another command's folder: refused, untouched
     with hold_folder(args.out):  # the report too: one study per folder
-        result = run_study(
-            args.out,
-            study,
-            scheduler=args.scheduler,
-            workers=args.workers,
-            share_perception=not args.no_shared_perception,
-            progress=not args.quiet,
-        )
+        try:
+            result = run_study(
+                args.out,
+                study,
+                scheduler=args.scheduler,
+                workers=args.workers,
+                share_perception=not args.no_shared_perception,
+                progress=not args.quiet,
+            )
+        except KeyboardInterrupt:
+            same = typed_command(
+                "study", f"nicosim study --out {quote(str(args.out))} (with the same options)"
+            )
+            print(
+                "interrupted: every finished run is kept, and each run stopped at its last "
+                f"saved dialogue; `{same}` continues the study from there",
+                file=sys.stderr,
+            )
+            raise
         page = write_study_report(args.out, study, result)
     stats = read_json(args.out / "summary.json")["statistics"]
     print(conditions_text(stats))  # the page's first table

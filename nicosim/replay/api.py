@@ -32,7 +32,8 @@ from nicosim.replay.log import SETTINGS_JSON, DialogueRow
 from nicosim.replay.mirror import Mirror
 from nicosim.replay.plan import ReplayPlan, plan_replay
 from nicosim.replay.raters import Rater
-from nicosim.replay.run import check_out_folder, run_participants
+from nicosim.replay.run import check_out_folder, run_participants, worker_processes
+from nicosim.spawning import check_guarded, refuse_in_reimported_main
 from nicosim.words import counted
 
 if TYPE_CHECKING:
@@ -115,7 +116,8 @@ def run_replay(
         resume: continue the replay in ``out`` (to an uninterrupted run's results) with the
             config it was started with (:func:`resumed_config`).
         overwrite: delete a replay in ``out`` first.
-        workers: participants in parallel (the results do not depend on it).
+        workers: participants in parallel, in worker processes (1: in this process; the
+            results do not depend on it).
         rater: the person's rater for the ``web`` reward (one participant; the caller serves
             their page).
         live: the live participant's page (``config.live``), whose recordings are perceived
@@ -127,7 +129,8 @@ def run_replay(
 
     Raises:
         InvalidInput: a bad config, story, table or data set; a replay in ``out`` without
-            ``resume`` or ``overwrite``.
+            ``resume`` or ``overwrite``; a call that would start worker processes from a
+            script's unguarded top level (:func:`nicosim.spawning.check_guarded`).
         FolderInUse: another process replays into ``out``.
         RatingStopped: a person's input ended before the last rating (every one given is kept).
         Interrupted: SIGINT, SIGTERM or SIGHUP (a :class:`KeyboardInterrupt`); the workers
@@ -136,11 +139,14 @@ def run_replay(
     """
     from nicosim.replay.output.report import write_outputs
 
+    refuse_in_reimported_main("run_replay")
     t0 = time.perf_counter()
     plan = config if isinstance(config, ReplayPlan) else plan_replay(config)
     check_out_folder(out, plan.users, resume, overwrite)  # before models are built
     if workers < 1:
         raise InvalidInput(f"--workers must be >= 1, got {workers}")
+    if worker_processes(plan, workers, shown=display is not None, live=plan.config.live):
+        check_guarded("run_replay")  # spawned workers import the script again
     with signals_interrupt(), hold_folder(out):  # a signal: Interrupted, workers ended first
         models = ensure_models(plan.cache, plan.models, progress=progress)
         recordings, encoder = _recordings(plan, models, live)
@@ -168,7 +174,15 @@ def run_replay(
             **{f"build_{k}": v for k, v in models.seconds.items()},
         }
         page = write_outputs(
-            out, rows, list(plan.users), plan.stories, models, plan.config, plan.oracle, seconds
+            out,
+            rows,
+            list(plan.users),
+            plan.stories,
+            models,
+            plan.config,
+            plan.oracle,
+            seconds,
+            face=face,
         )
     return ReplayResult(rows, page, models, seconds)
 

@@ -37,13 +37,14 @@ from nicosim.cache.models import Models, ensure_models
 from nicosim.cluster import dask_client
 from nicosim.folders import KIND_FILE, LOCK_FILE, check_folder_kind, claim_folder, hold_folder
 from nicosim.interrupt import GRACE_S, Stopped, signals_interrupt
-from nicosim.participants.recordings import synthetic_recordings
 from nicosim.participants.population import draw_participants
 from nicosim.participants.profile import SyntheticUser
+from nicosim.participants.recordings import synthetic_recordings
 from nicosim.replay.jobs import Job, JobContext, run_job, run_key
 from nicosim.replay.log import LOG_JSONL, MOOD_PNG, DialogueRow, read_log
 from nicosim.replay.plan import cache_of, plan_replay
 from nicosim.replay.state import ParticipantState
+from nicosim.spawning import check_guarded, refuse_in_reimported_main
 from nicosim.study.config import StudyConfig, StudyError
 from nicosim.words import counted
 
@@ -274,10 +275,22 @@ def run_study(
     """Run every unfinished replay of ``study`` into ``out`` on Dask; return all rows.
 
     ``cache`` is the models cache (default: the study's replay's, else
-    :func:`~nicosim.cache.models.default_cache`)."""
+    :func:`~nicosim.cache.models.default_cache`). With ``workers=1`` and no ``scheduler`` the
+    runs go one after another in this process (no cluster, the same results); a local cluster
+    of more workers is refused from a script's unguarded top level
+    (:func:`nicosim.spawning.check_guarded`), before anything is built.
+
+    Raises:
+        InvalidInput: the call is in a script's unguarded top level (or in a worker importing
+            such a script) and would start worker processes.
+    """
     from distributed import as_completed
     from tqdm import tqdm
 
+    refuse_in_reimported_main("run_study")
+    here = scheduler is None and workers == 1  # no cluster: the runs one after another here
+    if scheduler is None and not here:
+        check_guarded("run_study")  # a local cluster's workers import the script again
     t0 = time.perf_counter()
     plan_replay(study.replay)  # a bad story or table stops here, before the folder is made
     # One study per folder; a signal ends the runs (at a dialogue boundary) before the lock.
@@ -292,7 +305,20 @@ def run_study(
         specs = plan_study(out, study, models, cache, share_perception=share_perception)
         todo = [s for s in specs if not s.finished()]
         t1 = t2 = t3 = time.perf_counter()
-        if todo:
+        if todo and here:
+            t2 = time.perf_counter()
+            with tqdm(
+                total=len(specs),
+                initial=len(specs) - len(todo),
+                desc="study",
+                unit="run",
+                disable=not progress,
+            ) as bar:
+                for s in todo:
+                    run_spec(s)
+                    bar.update(1)
+            t3 = time.perf_counter()
+        elif todo:
             with dask_client(scheduler, workers) as client:
                 t2 = time.perf_counter()
                 stop = f"nicosim-stop-{uuid.uuid4().hex}"

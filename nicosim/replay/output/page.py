@@ -21,7 +21,6 @@ from typing import Any
 
 from affect.io import atomic_write
 from nicosim.errors import InvalidInput
-from nicosim.templating import Cell, render
 from nicosim.replay.log import (
     APPROPRIATENESS_PNG,
     EYES_MP4,
@@ -35,12 +34,16 @@ from nicosim.replay.log import (
     DialogueRow,
 )
 from nicosim.replay.output.criteria import empathy_section
+from nicosim.templating import Cell, render
 
 __all__ = [
     "DIALOGUE_HEADER",
     "GALLERY_DIR",
     "MEASURES",
+    "ONLINE",
+    "FacesLabels",
     "dialogue_table",
+    "faces_labels",
     "gallery_of",
     "measure_rows",
     "text_of",
@@ -128,9 +131,45 @@ def text_of(value: Any) -> str:
     return str(value)
 
 
-def measure_rows(measures: Mapping[str, Any]) -> list[tuple[str, Any]]:
-    """A participant's measures as (label, value) rows (:data:`MEASURES`)."""
-    return [(MEASURES.get(k, k.replace("_", " ")), v) for k, v in measures.items()]
+ONLINE = "online-trained actor"
+"""What made NICO's evaluation faces, by default: the actor, trained online in the story."""
+
+
+@dataclass(frozen=True)
+class FacesLabels:
+    """How both pages say what produced NICO's faces: the online-trained actor, or a custom
+    face policy (``run_replay(..., face=)``, recorded in ``summary.json``'s ``face_policy``)."""
+
+    faces: str
+    """The faces' column and measures: ``online-trained actor``, ``face policy NAME``."""
+    change: str
+    """The headline's change in appropriateness, from the pre-trained actor's faces."""
+    intro: str
+    """The pages' first sentence's note on the training story."""
+
+
+def faces_labels(policy: Mapping[str, Any] | None) -> FacesLabels:
+    """The labels for ``policy`` (:func:`nicosim.replay.run.face_record`'s, or None)."""
+    if not policy:
+        return FacesLabels(
+            ONLINE, "Change after online training", "the robot learned online from their ratings"
+        )
+    name = str(policy.get("name"))
+    described = f": {policy['description']}" if policy.get("description") else ""
+    return FacesLabels(
+        f"face policy {name}",
+        f"Change with the face policy {name}, from the pre-trained actor's faces",
+        f"NICO's faces came from the custom face policy {name}{described}",
+    )
+
+
+def measure_rows(measures: Mapping[str, Any], faces: str = ONLINE) -> list[tuple[str, Any]]:
+    """A participant's measures as (label, value) rows (:data:`MEASURES`), ``faces`` saying
+    what produced the faces (:attr:`FacesLabels.faces`)."""
+    return [
+        (MEASURES.get(k, k.replace("_", " ")).replace(ONLINE, faces), v)
+        for k, v in measures.items()
+    ]
 
 
 def gallery_of(out: Path) -> dict[str, str | None] | None:
@@ -174,13 +213,13 @@ def _votes(row: DialogueRow) -> str:
     return "-" if votes is None else f"{sum(bool(v) for v in votes)}/{len(votes)}"
 
 
-def _real_section(real: Mapping[str, Any]) -> dict[str, Any]:
+def _real_section(real: Mapping[str, Any], faces: str = ONLINE) -> dict[str, Any]:
     """The real annotators' measures, as the template shows them."""
     if "note" in real:
         return {"note": real["note"]}
     a, o = real["annotators"], real["overall"]
     measures = [
-        ("appropriateness, online-trained actor", o["appropriateness"]),
+        (f"appropriateness, {faces}", o["appropriateness"]),
         ("appropriateness, pre-trained actor", o["baseline_appropriateness"]),
         ("Cohen's kappa, participant vs mean real annotator", o["kappa"]),
         ("Fleiss' kappa among the annotators", o["fleiss_kappa"]),
@@ -198,7 +237,7 @@ def _real_section(real: Mapping[str, Any]) -> dict[str, Any]:
         else None,
         "measures": _table(["measure (real annotators counted)", "value"], measures),
         "participants": _table(
-            ["participant", "online-trained", "pre-trained", "kappa"],
+            ["participant", faces.removesuffix(" actor"), "pre-trained", "kappa"],
             [(p, v["appropriateness"], v["baseline_appropriateness"], v["kappa"]) for p, v in per],
         ),
         "checks": _table(
@@ -247,7 +286,12 @@ def dialogue_table(
 
 
 def _participant(
-    out: Path, pid: str, rows: Sequence[DialogueRow], s: Mapping[str, Any], real: Any
+    out: Path,
+    pid: str,
+    rows: Sequence[DialogueRow],
+    s: Mapping[str, Any],
+    real: Any,
+    faces: str = ONLINE,
 ) -> dict[str, Any]:
     """One participant's section, as the template shows it."""
     video = f"{pid}/{VIDEO_MP4}"
@@ -256,7 +300,7 @@ def _participant(
         "video": _file(out, video, "story video"),
         "eyes": _file(out, f"{pid}/{EYES_MP4}", "what NICO saw"),
         "log": _file(out, f"{pid}/{LOG_JSONL}", "log"),
-        "measures": _table(["measure", "value"], measure_rows(s)),
+        "measures": _table(["measure", "value"], measure_rows(s, faces)),
         "mood": _file(out, f"{pid}/{MOOD_PNG}", f"{pid}: mood"),
         "dialogues": _table(DIALOGUE_HEADER, dialogue_table(out, pid, rows, real, _face)),
     }
@@ -281,6 +325,7 @@ def write_html_page(
     settings: Sequence[tuple[str, Any]],
     real: Mapping[str, Any] | None = None,
     oracle: Mapping[str, Any] | None = None,
+    policy: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write ``out_dir/index.html`` (atomically).
 
@@ -294,12 +339,15 @@ def write_html_page(
         oracle: the appropriateness oracle that rated the replay
             (:meth:`~affect.expression.appropriateness.AppropriatenessOracle.to_json`): the
             page says what "appropriate" means with it (None: it does not).
+        policy: the custom face policy that produced the faces
+            (:func:`nicosim.replay.run.face_record`'s), or None: the labels say so.
 
     Returns:
         The page's path.
     """
     out = Path(out_dir)
     o = summary["overall"]
+    labels = faces_labels(policy)
     has_real = real is not None and "overall" in real
     ro = real["overall"] if real is not None and has_real else {}
     headline = [
@@ -321,19 +369,20 @@ def write_html_page(
         pids=list(rows_by_participant),
         summary_json=_file(out, SUMMARY_JSON, "summary.json"),
         headline=_table(
-            ["evaluation story, fraction appropriate", "pre-trained actor", "online-trained actor"],
+            ["evaluation story, fraction appropriate", "pre-trained actor", labels.faces],
             headline,
         ),
+        labels=labels,
         figures=[
             _file(out, APPROPRIATENESS_PNG, "appropriateness (Fig. 9)"),
             _file(out, MOOD_GRID_PNG, "the mood of every participant (Fig. 7)"),
         ],
-        real=_real_section(real) if real is not None else None,
+        real=_real_section(real, labels.faces) if real is not None else None,
         appropriate=empathy_section(out, oracle) if oracle is not None else None,
         settings=_table(["setting", "value"], settings),
         gallery=_gallery(out),
         participants=[
-            _participant(out, pid, rows, summary["participants"][pid], real)
+            _participant(out, pid, rows, summary["participants"][pid], real, labels.faces)
             for pid, rows in rows_by_participant.items()
         ],
     )

@@ -28,6 +28,7 @@ from affect.io import atomic_write, write_json
 from nicosim.cache.models import Models
 from nicosim.participants.profile import SyntheticUser
 from nicosim.participants.story import Story
+from nicosim.replay.conditions import FacePolicy
 from nicosim.replay.config import ReplayConfig
 from nicosim.replay.log import (
     APPROPRIATENESS_PNG,
@@ -45,7 +46,10 @@ from nicosim.replay.output.criteria import empathy_sentences
 from nicosim.replay.output.figures import plot_appropriateness, plot_mood_grid
 from nicosim.replay.output.page import (
     DIALOGUE_HEADER,
+    ONLINE,
+    FacesLabels,
     dialogue_table,
+    faces_labels,
     gallery_of,
     measure_rows,
     text_of,
@@ -56,6 +60,7 @@ from nicosim.replay.output.summary import (
     stored_figures,
     timing_summary,
 )
+from nicosim.replay.run import face_record
 from nicosim.words import counted
 
 __all__ = [
@@ -170,7 +175,12 @@ def _face(out: Path, pid: str, face: str | None, shown: str | None) -> str | Non
 
 
 def _participant_section(
-    out: Path, pid: str, rows: Sequence[DialogueRow], s: Mapping[str, Any], real: Any = None
+    out: Path,
+    pid: str,
+    rows: Sequence[DialogueRow],
+    s: Mapping[str, Any],
+    real: Any = None,
+    faces: str = ONLINE,
 ) -> list[str]:
     """A participant's section: what ``index.html`` has, with links for its thumbnails."""
     lines = [f"## {pid}", ""]
@@ -178,7 +188,7 @@ def _participant_section(
     if (out / pid / EYES_MP4).is_file():
         links.append(_link(out, f"{pid}/{EYES_MP4}", "what NICO saw"))
     lines += [" · ".join([*links, _link(out, f"{pid}/{LOG_JSONL}", "log")]), ""]
-    lines += [*_table(["measure", "value"], measure_rows(s)), ""]
+    lines += [*_table(["measure", "value"], measure_rows(s, faces)), ""]
     lines += [_link(out, f"{pid}/{MOOD_PNG}", f"{pid} mood", image=True), ""]
     table = dialogue_table(out, pid, rows, real, _face)
     return [*lines, "Every dialogue:", "", *_table(DIALOGUE_HEADER, table), ""]
@@ -201,11 +211,14 @@ def _gallery_section(out: Path) -> list[str]:
     return [*lines, "", _link(out, found["sheet"] or "-", "NICO's face gallery", image=True), ""]
 
 
-def _headline(o: Mapping[str, Any], ro: Mapping[str, Any]) -> list[str]:
+def _headline(
+    o: Mapping[str, Any], ro: Mapping[str, Any], labels: FacesLabels | None = None
+) -> list[str]:
     """The headline section: appropriateness before and after, kappa, skipped dialogues."""
+    labels = labels or faces_labels(None)
     lines = ["## Headline", ""]
     lines += _table(
-        ["evaluation story, fraction appropriate", "pre-trained actor", "online-trained actor"],
+        ["evaluation story, fraction appropriate", "pre-trained actor", labels.faces],
         [
             ("participant", o["baseline_appropriateness"], o["appropriateness"]),
             (
@@ -220,7 +233,7 @@ def _headline(o: Mapping[str, Any], ro: Mapping[str, Any]) -> list[str]:
             ),
         ],
     )
-    lines += ["", f"Change after online training (participant): {_fmt(o['improvement'])}; "]
+    lines += ["", f"{labels.change} (participant): {_fmt(o['improvement'])}; "]
     lines[-1] += f"Cohen's kappa, participant vs mean annotator: {_fmt(o['kappa'])}; "
     lines[-1] += f"skipped dialogues: {o['skipped']}"
     lines[-1] += " (listed below)." if o["skipped"] else "."
@@ -237,6 +250,7 @@ def write_summary_page(
     extra: Mapping[str, Any],
     real: Mapping[str, Any] | None = None,
     oracle: Mapping[str, Any] | None = None,
+    policy: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write ``out_dir/index.md`` (atomically): provenance, headline numbers, figures, and a
     section per participant. Links and images are relative and name only files that exist.
@@ -249,22 +263,25 @@ def write_summary_page(
             of a row per key; nested mappings are written out in words.
         real: the real annotators' measures (:func:`nicosim.web.results.results_of`).
         oracle: the appropriateness oracle's document: what "appropriate" means, in words.
+        policy: the custom face policy that produced the faces
+            (:func:`nicosim.replay.run.face_record`'s), or None: the labels say so.
 
     Returns:
         The page's path.
     """
     out = Path(out_dir)
     o = summary["overall"]
+    labels = faces_labels(policy)
     ro = real["overall"] if real is not None and "overall" in real else {}
     lines = ["# NICO story replay", ""]
     lines += [
         f"{counted(o['participants'], 'synthetic participant')} told NICO a training story "
-        "(the robot learned online from their ratings), then an evaluation story rated by the "
+        f"({labels.intro}), then an evaluation story rated by the "
         "participant and by simulated annotators.",
         "",
     ]
     lines += ["## What was run", "", *_table(["setting", "value"], _what_was_run(extra)), ""]
-    lines += _headline(o, ro)
+    lines += _headline(o, ro, labels)
     lines += ["", _link(out, APPROPRIATENESS_PNG, "appropriateness", image=True), ""]
     lines += [_link(out, MOOD_GRID_PNG, "mood of every participant", image=True), ""]
     lines += _gallery_section(out)
@@ -274,7 +291,8 @@ def write_summary_page(
         lines += ["", f"(The faces and the table: {INDEX_HTML}.)", ""]
     lines += _skipped_section(rows_by_participant)
     for pid, rows in rows_by_participant.items():
-        lines += _participant_section(out, pid, rows, summary["participants"][pid], real)
+        s = summary["participants"][pid]
+        lines += _participant_section(out, pid, rows, s, real, labels.faces)
     path = out / INDEX_MD
     with atomic_write(path, mode="w") as fh:
         fh.write("\n".join(lines))
@@ -290,13 +308,17 @@ def write_outputs(
     cfg: ReplayConfig,
     oracle: AppropriatenessOracle,
     seconds: dict[str, float],
+    face: FacePolicy | None = None,
 ) -> Path:
     """Write the figures, ``summary.json``, ``index.md`` and ``index.html``; print the headline;
     return the HTML page.
 
     Every setting of ``cfg``, by option (:meth:`ReplayConfig.described`), goes into
-    ``summary.json`` (``settings``) and the pages' "What was run" table.
+    ``summary.json`` (``settings``) and the pages' "What was run" table; a custom face
+    ``policy`` (run_replay's ``face=``) goes there too, by name and its own description
+    (``summary.json``'s ``face_policy``), and the pages' labels say it produced the faces.
     """
+    policy = face_record(face)
     summary = evaluation_summary(rows_by)
     timing = timing_summary(rows_by)
     settings = settings_of(cfg)
@@ -306,6 +328,7 @@ def write_outputs(
         "nicosim": f"version {built['version']}"
         + (f", git commit {built['git_commit']}" if built["git_commit"] else ""),
         **settings,
+        **({"face policy": _policy_words(policy)} if policy else {}),
         "participants": {u.pid: f"actor {u.actor}: {u.profile.description}" for u in users},
         "stories": {s.title: f"{counted(len(s), 'dialogue')}, {s.seconds:.1f} s" for s in stories},
         "online learning": {k.replace("_", " "): v for k, v in asdict(cfg.learner).items()},
@@ -326,17 +349,27 @@ def write_outputs(
         "oracle": oracle.to_json(),
         "config": cfg.to_json(),
         "settings": settings,
+        **({"face_policy": policy} if policy else {}),
         "nicosim": built,
         "models": {k: str(v) if isinstance(v, Path) else v for k, v in asdict(models).items()},
         "run": extra,
     }
     page = _write_pages(out, rows_by, doc)
-    _print_headline(summary, doc["mood"], timing)
+    _print_headline(summary, doc["mood"], timing, policy)
     return page
 
 
+def _policy_words(policy: Mapping[str, Any]) -> str:
+    """A custom face policy as "What was run" shows it: its name, then its description."""
+    described = f": {policy['description']}" if policy.get("description") else ""
+    return f"{policy['name']} (it produced NICO's faces){described}"
+
+
 def _print_headline(
-    summary: Mapping[str, Any], mood: Mapping[str, Any], timing: Mapping[str, Any]
+    summary: Mapping[str, Any],
+    mood: Mapping[str, Any],
+    timing: Mapping[str, Any],
+    policy: Mapping[str, Any] | None = None,
 ) -> None:
     if mood["mixed_share"] is not None:
         print(
@@ -345,9 +378,10 @@ def _print_headline(
             file=sys.stderr,
         )
     overall = summary.get("overall", {})
+    after = f"with the face policy {policy['name']}" if policy else "after online training"
     print(
         "evaluation appropriateness (participants): pre-trained "
-        f"{rounded(overall.get('baseline_appropriateness'))}, after online training "
+        f"{rounded(overall.get('baseline_appropriateness'))}, {after} "
         f"{rounded(overall.get('appropriateness'))}; kappa {rounded(overall.get('kappa'))}; "
         f"realtime factor {rounded(timing.get('realtime_factor'))}",
         file=sys.stderr,
@@ -375,9 +409,9 @@ def _write_pages(
     else:
         plot_appropriateness(rows_by, out / APPROPRIATENESS_PNG, summary["overall"]["kappa"])
     write_json(out / SUMMARY_JSON, stored_figures(doc))
-    oracle = doc.get("oracle")
-    write_summary_page(out, rows_by, summary, extra, real, oracle)
-    return write_html_page(out, rows_by, summary, _what_was_run(extra), real, oracle)
+    oracle, policy = doc.get("oracle"), doc.get("face_policy")
+    write_summary_page(out, rows_by, summary, extra, real, oracle, policy)
+    return write_html_page(out, rows_by, summary, _what_was_run(extra), real, oracle, policy)
 
 
 def refresh_outputs(out: str | os.PathLike[str]) -> Path:
