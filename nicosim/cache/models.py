@@ -16,8 +16,9 @@ changed setting builds a new one and never overwrites another:
 
 Every key holds :data:`CACHE_VERSION` and, on synthetic actors, their drawing version
 (:data:`affect.data.synthetic.DRAWING`), as does ``participants-<key>/``, the synthetic
-participants' recordings (:func:`nicosim.participants.recordings.synthetic_recordings`): a cache of an
-earlier version, or of faces drawn before, is never served; it is built again beside it.
+participants' recordings (:func:`nicosim.participants.recordings.synthetic_recordings`): a
+cache of an earlier version, or of faces drawn before, is never served; it is built again
+beside it.
 
 The cache defaults to :func:`nicosim.cache.cache_root`: ``$NICOSIM_CACHE``, else
 ``$XDG_CACHE_HOME/nicosim``, else ``~/.cache/nicosim``. Every file in it is written atomically,
@@ -277,15 +278,42 @@ def _build(
         if folder is not None:  # what a killed build left: never taken for a model
             shutil.rmtree(folder, ignore_errors=True)
         path.parent.mkdir(parents=True, exist_ok=True)
-        build()
+        try:
+            build()
+        except BaseException:  # an interruption, a failure: no half-built model is left
+            if folder is not None:
+                shutil.rmtree(folder, ignore_errors=True)
+            path.unlink(missing_ok=True)
+            raise
         seconds = round(time.perf_counter() - t, 2)
         if folder is not None:
             write_json(folder / COMPLETE_JSON, {"model": name, "seconds": seconds})
     return seconds
 
 
+BUILD_TIME: Final = "about 3 min on a 2-core machine without a GPU"
+"""How long the default models take to build (the README's figure)."""
+
+
+def _building(cache: Path, cfg: ModelsConfig, missing: list[tuple[str, Path]]) -> str:
+    """The line said before a build: which models, why (none in the cache for these settings
+    and this model seed, by folder) and how long it takes."""
+    names = " and ".join(dict.fromkeys(n.removesuffix("_gwr") for n, _ in missing))
+    folders = ", ".join(dict.fromkeys(p.name for _, p in missing))
+    took = BUILD_TIME
+    if cfg != ModelsConfig(seed=cfg.seed):
+        took += " with the default settings (more or less with these)"
+    return (
+        f"nicosim replay: building the {names} models, {took}, once: the cache {cache} has "
+        f"none for these model settings and model seed {cfg.seed} (--model-seed, which "
+        f"follows --seed unless given; {folders}); later runs with the same ones use them"
+    )
+
+
 def ensure_models(cache: Path, cfg: ModelsConfig, *, progress: bool = True) -> Models:
-    """Build whatever is missing from ``cache`` (progress bars unless not ``progress``)."""
+    """Build whatever is missing from ``cache`` (progress bars unless not ``progress``),
+    saying first which models, why and about how long; an interrupted or failed build leaves
+    no half-built model folder (the next call builds it again)."""
     perception = cache / f"perception-{cfg.key(*PERCEPTION_FIELDS)}"
     gwr_key = cfg.key(*PERCEPTION_FIELDS, "gwr_epochs")
     expression = cache / f"expression-{cfg.key('seed', 'expression_episodes')}"
@@ -310,6 +338,11 @@ def ensure_models(cache: Path, cfg: ModelsConfig, *, progress: bool = True) -> M
             lambda: _train_expression(expression, cfg, progress),
         ),
     )
+    missing = [
+        (name, folder or path) for name, folder, path, _ in steps if not _complete(folder, path)
+    ]
+    if missing:
+        print(_building(cache, cfg, missing), file=sys.stderr, flush=True)
     seconds = {
         name: _build(cache, name, folder, path, build) for name, folder, path, build in steps
     }

@@ -131,6 +131,7 @@ def replay_command(args: argparse.Namespace) -> int:
     from nicosim.replay.log import SETTINGS_JSON
     from nicosim.replay.plan import plan_replay
     from nicosim.replay.run import check_out_folder
+    from nicosim.rerun import typed_command
 
     given = {o.name: getattr(args, o.name) for o in OPTIONS}
     if args.resume_if_any and args.overwrite:
@@ -160,11 +161,21 @@ def replay_command(args: argparse.Namespace) -> int:
                 progress=not args.quiet,
             )
         except KeyboardInterrupt:
-            print(
-                f"interrupted: every completed dialogue is saved in {args.out}; "
-                f"`{again}` continues from there, to the results of an uninterrupted run",
-                file=sys.stderr,
-            )
+            if resume or (args.out / SETTINGS_JSON).is_file():
+                print(
+                    f"interrupted: every completed dialogue is saved in {args.out}; "
+                    f"`{again}` continues from there, to the results of an uninterrupted run",
+                    file=sys.stderr,
+                )
+            else:  # before the replay's settings: while its models were built
+                same = typed_command("replay", f"nicosim replay --out {quote(str(args.out))}")
+                print(
+                    "interrupted: the model build was interrupted, before the replay started "
+                    f"(no half-built model is left in the cache, and no replay in {args.out} "
+                    f"to resume); run the same command again to build the models and replay: "
+                    f"`{same}`",
+                    file=sys.stderr,
+                )
             raise
         except RatingStopped:
             print(
