@@ -84,11 +84,19 @@ def _serve(emulator: Any) -> int:
         return 0
 
 
+MAX_BAUD = 4_000_000
+"""The fastest line rate a USB serial adapter of the face is driven at."""
+
+
 def _face(args: argparse.Namespace) -> int:
     from nicosim.robot.emulator import FirmwareEmulator
     from nicosim.robot.face import NicoFace
     from nicosim.robot.routing import DEFAULT_PANELS, load_panels
 
+    if not 1 <= args.baud <= MAX_BAUD:
+        raise InvalidInput(
+            f"--baud {args.baud}: expected a line rate in 1..{MAX_BAUD}, e.g. 115200"
+        )
     panels = load_panels(args.panels) if args.panels else DEFAULT_PANELS
     acting = args.clear or args.calibrate or args.code is not None or args.emotion is not None
     if args.emulate:

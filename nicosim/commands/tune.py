@@ -23,10 +23,12 @@ rerun the same command to continue: the study is kept in OUT/tune.journal (or --
 
 
 def _seeds(text: str) -> tuple[int, ...]:
-    try:
-        return tuple(int(t) for t in text.split(",") if t.strip())
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected integers, e.g. 0,1") from None
+    items = [t.strip() for t in text.split(",")]
+    if not all(t.isascii() and t.isdigit() for t in items):
+        raise argparse.ArgumentTypeError(
+            f"--seeds {text!r}: expected integers >= 0 separated by commas, none empty, e.g. 0,1"
+        )
+    return tuple(int(t) for t in items)
 
 
 def _dataset(args: argparse.Namespace) -> str:

@@ -36,6 +36,7 @@ from nicosim.cluster import dask_client
 from nicosim.errors import InvalidInput, NicosimError
 from nicosim.folders import claim_folder
 from nicosim.interrupt import signals_interrupt
+from nicosim.training import SEED_MOST
 from nicosim.tune.space import SPACES, defaults, suggest
 
 __all__ = ["JOURNAL", "TuneConfig", "TuneError", "TuneResult", "open_study", "run_tuning"]
@@ -98,8 +99,18 @@ class TuneConfig:
             raise ValueError(f"kind = {self.kind!r}: expected one of {', '.join(SPACES)}")
         if self.trials < 1:
             raise ValueError(f"--trials must be >= 1, got {self.trials}")
-        if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
-            raise ValueError(f"--seeds {list(self.seeds)}: expected distinct integers >= 0")
+        if (
+            not self.seeds
+            or len(set(self.seeds)) != len(self.seeds)
+            or not all(0 <= s <= SEED_MOST for s in self.seeds)
+        ):
+            raise ValueError(
+                f"--seeds {list(self.seeds)}: expected distinct integers in 0..{SEED_MOST}"
+            )
+        if not 0 <= self.sampler_seed <= SEED_MOST:
+            raise ValueError(
+                f"--sampler-seed {self.sampler_seed}: expected an integer in 0..{SEED_MOST}"
+            )
         if self.episodes < 1:
             raise ValueError(f"--episodes must be >= 1, got {self.episodes}")
         if self.kind == "perception":

@@ -70,14 +70,7 @@ def _numeric(action: argparse.Action) -> bool:
     )
 
 
-KNOWN: dict[tuple[str, str], str] = {
-    ("face", "--baud"): "--emulate --baud -7: the emulator's ValueError, a traceback "
-    "(nicosim.robot.emulator; the command does not check --baud)",
-    ("tune expression", "--sampler-seed"): "-7 and 99999999999999999999: numpy's seeding "
-    "refuses them in Optuna's sampler, a traceback, after tune.journal is made "
-    "(nicosim.tune.run.TuneConfig bounds neither --sampler-seed nor --seeds from above)",
-    ("tune perception", "--sampler-seed"): "as tune expression's",
-}
+KNOWN: dict[tuple[str, str], str] = {}
 """Failures the fuzz finds in code outside the CLI's and the trainings' checks, to be fixed
 there (strict: a fix makes the case pass, and then its line here goes)."""
 
