@@ -262,10 +262,16 @@ def _check_loadable(mccnn: Path, gwr: Path, agent: Path) -> None:
 
 
 def _build(
-    cache: Path, name: str, folder: Path | None, path: Path, build: Callable[[], None]
+    cache: Path,
+    name: str,
+    folder: Path | None,
+    path: Path,
+    build: Callable[[], None],
+    announce: Callable[[], None],
 ) -> float:
     """Build one model unless it is complete in the cache (waiting for another replay that
-    builds it); return the build's seconds (0 when it came from the cache)."""
+    builds it), after ``announce()``; return the build's seconds (0 when it came from the
+    cache)."""
     if _complete(folder, path):
         return 0.0
     what = f"the {name} model into {path.parent}"
@@ -273,6 +279,7 @@ def _build(
         if _complete(folder, path):  # another replay built it while this one waited
             print(f"nicosim replay: using {what}, built by another replay", file=sys.stderr)
             return 0.0
+        announce()
         print(f"nicosim replay: building {what}", file=sys.stderr)
         t = time.perf_counter()
         if folder is not None:  # what a killed build left: never taken for a model
@@ -338,13 +345,19 @@ def ensure_models(cache: Path, cfg: ModelsConfig, *, progress: bool = True) -> M
             lambda: _train_expression(expression, cfg, progress),
         ),
     )
-    missing = [
-        (name, folder or path) for name, folder, path, _ in steps if not _complete(folder, path)
-    ]
-    if missing:
-        print(_building(cache, cfg, missing), file=sys.stderr, flush=True)
+    said: list[bool] = []
+
+    def announce() -> None:
+        """Before the first build of this call (not for a model another process built): what
+        is built, why and how long it takes."""
+        if not said:
+            said.append(True)
+            missing = [(n, f or p) for n, f, p, _ in steps if not _complete(f, p)]
+            print(_building(cache, cfg, missing), file=sys.stderr, flush=True)
+
     seconds = {
-        name: _build(cache, name, folder, path, build) for name, folder, path, build in steps
+        name: _build(cache, name, folder, path, build, announce)
+        for name, folder, path, build in steps
     }
     _check_loadable(perception / "mccnn.pt", gwr_path, expression / "agent.pt")
     metrics_file = perception / "metrics.json"
