@@ -54,8 +54,8 @@ from affect.intrinsic import (
 from affect.perception.encoder import Perception
 from nicosim.cache.models import ModelsConfig, default_cache, ensure_models
 from nicosim.cache.perception import PerceptionCache
-from nicosim.participants.recordings import synthetic_recordings
 from nicosim.participants.profile import default_participants
+from nicosim.participants.recordings import synthetic_recordings
 from nicosim.participants.story import builtin_story
 
 READINGS: dict[str, dict[str, str]] = {

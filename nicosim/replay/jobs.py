@@ -27,8 +27,8 @@ from nicosim.cache.models import CACHE_VERSION, Models
 from nicosim.cache.perception import ClipEncoder
 from nicosim.errors import InvalidInput
 from nicosim.interrupt import at_boundary
-from nicosim.participants.recordings import Recordings
 from nicosim.participants.profile import SyntheticUser
+from nicosim.participants.recordings import Recordings
 from nicosim.participants.story import Story
 from nicosim.replay.conditions import Behaviour, FacePolicy, behaviour
 from nicosim.replay.config import ReplayConfig

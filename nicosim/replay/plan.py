@@ -15,8 +15,8 @@ from pathlib import Path
 from affect.expression.appropriateness import AppropriatenessOracle
 from nicosim.cache.models import ModelsConfig, default_cache
 from nicosim.errors import InvalidInput
-from nicosim.participants.recordings import DatasetRecordings, Recordings
 from nicosim.participants.profile import ExpressivityProfile, SyntheticUser, default_participants
+from nicosim.participants.recordings import DatasetRecordings, Recordings
 from nicosim.participants.story import Story, builtin_story, load_story
 from nicosim.replay.config import ReplayConfig
 

@@ -42,8 +42,8 @@ from affect.perception.face_crops import NoFaceError
 from nicosim.cache.perception import ClipEncoder, PerceptionCache
 from nicosim.eyes.sensing import SIGHT_FORMAT, SIGHT_VERSION, EyeSensing, Sight
 from nicosim.head import NicoHead
-from nicosim.participants.recordings import Recording, Recordings
 from nicosim.participants.profile import SyntheticUser
+from nicosim.participants.recordings import Recording, Recordings
 from nicosim.participants.story import Dialogue, Story
 from nicosim.render import write_png
 from nicosim.replay.conditions import BEHAVIOURS, Behaviour, FaceInput

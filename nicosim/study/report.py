@@ -24,12 +24,12 @@ from typing import Any
 import numpy as np
 
 from affect.io import atomic_write, write_json
-from nicosim.templating import render
 from nicosim.replay.output.criteria import empathy_section
 from nicosim.replay.output.figures import _pyplot, _save, plot_mood_grid
 from nicosim.study.config import StudyConfig
 from nicosim.study.execute import StudyResult
 from nicosim.study.stats import MEASURES, study_statistics
+from nicosim.templating import render
 from nicosim.words import counted
 
 __all__ = [

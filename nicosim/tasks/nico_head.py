@@ -7,8 +7,8 @@ source: a callback or a person). Every expression is a terminal state: an episod
 and ends with discount 0, as in the paper.
 
 Moods come from a mood source built when the task is: the paper's pre-training set of 1000 mood
-vectors (from a file of moods saved by :func:`affect.expression.mood_vectors.save_moods`, e.g. by the
-story replay, or else from the documented generator of plausible moods) mixed with 500
+vectors (from a file of moods saved by :func:`affect.expression.mood_vectors.save_moods`, e.g. by
+the story replay, or else from the documented generator of plausible moods) mixed with 500
 softmax-normal noise moods. Each episode draws one of them with the task's random state.
 """
 

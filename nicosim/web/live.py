@@ -1,14 +1,14 @@
 """A live participant's routes: the page's uploads and previews of the person's recordings.
 
-``nicosim replay --live`` is the browser study's participant page (:mod:`nicosim.web.participant_page`)
-with one more step per dialogue: the page shows the dialogue's text and records the person
-telling it (``getUserMedia`` + ``MediaRecorder``: WebM, VP8 video and Opus audio), then uploads
-the recording (``POST /p/T/recording/STEP``). The replay's session asks its
-:class:`~nicosim.web.uploads.LiveRecordings` for each dialogue's clip, which waits at the
-:class:`~nicosim.web.desk.LiveDesk` for the upload; so everything after that is the replay's
-real chain: the perception (MCCNN), the Perception GWR, the affective memory and the mood, the
-DDPG actor, MuJoCo's face, the rating on the page and the online update, with the replay's
-storage, ``--resume`` and summary.
+``nicosim replay --live`` is the browser study's participant page
+(:mod:`nicosim.web.participant_page`) with one more step per dialogue: the page shows the dialogue's
+text and records the person telling it (``getUserMedia`` + ``MediaRecorder``: WebM, VP8 video and
+Opus audio), then uploads the recording (``POST /p/T/recording/STEP``). The replay's session asks
+its :class:`~nicosim.web.uploads.LiveRecordings` for each dialogue's clip, which waits at the
+:class:`~nicosim.web.desk.LiveDesk` for the upload; so everything after that is the replay's real
+chain: the perception (MCCNN), the Perception GWR, the affective memory and the mood, the DDPG
+actor, MuJoCo's face, the rating on the page and the online update, with the replay's storage,
+``--resume`` and summary.
 
 An upload is checked before anything is kept or advanced: it must have the length its
 ``Content-Length`` announced (and the SHA-256 the page computed, when sent), and meet the

@@ -2,14 +2,14 @@
 by the page, checked and perceived before they are kept.
 
 The replay's session (:mod:`nicosim.replay.session`) asks its
-:class:`~nicosim.participants.recordings.Recordings` for each dialogue's clip; :class:`LiveRecordings`
-asks the page for it through the :class:`~nicosim.web.desk.LiveDesk` and waits. An upload
-is perceived here (:func:`~nicosim.web.take.perceive_recording`: a recording without a
-face is refused with a message and the person records again), and the session takes that
-encoding (:meth:`LiveRecordings.encode`) instead of perceiving the file once more. Only then
-is the recording kept, atomically, as ``OUT/<pid>/recordings/<phase>-<NN>.webm`` (exactly the
-bytes the browser recorded), and handed to the session. A recording whose dialogue a kill
-interrupted is found there by ``--resume`` and not asked for again.
+:class:`~nicosim.participants.recordings.Recordings` for each dialogue's clip;
+:class:`LiveRecordings` asks the page for it through the :class:`~nicosim.web.desk.LiveDesk` and
+waits. An upload is perceived here (:func:`~nicosim.web.take.perceive_recording`: a recording
+without a face is refused with a message and the person records again), and the session takes that
+encoding (:meth:`LiveRecordings.encode`) instead of perceiving the file once more. Only then is the
+recording kept, atomically, as ``OUT/<pid>/recordings/<phase>-<NN>.webm`` (exactly the bytes the
+browser recorded), and handed to the session. A recording whose dialogue a kill interrupted is found
+there by ``--resume`` and not asked for again.
 
 The previews of the recording so far (the page sends one every 0.5 s while the person speaks)
 fill the detector's memo (:class:`~nicosim.web.take.KnownFaces`) and are never kept.
@@ -32,8 +32,8 @@ from affect.perception.audio import audio_mels, prepare
 from affect.perception.clip import ClipInputs
 from affect.perception.encoder import Encoding, Perception
 from affect.perception.face_crops import FaceDetector, NoFaceError, face_windows
-from nicosim.participants.recordings import Recording
 from nicosim.participants.profile import SyntheticUser
+from nicosim.participants.recordings import Recording
 from nicosim.participants.story import Dialogue
 from nicosim.web.desk import LiveDesk
 from nicosim.web.take import (
@@ -51,8 +51,9 @@ RECORDINGS_DIR: Final = "recordings"
 
 
 class LiveRecordings:
-    """The person's recordings, as the session's :class:`~nicosim.participants.recordings.Recordings`
-    and as its clip encoder (the perception ran on the upload).
+    """The person's recordings, as the session's
+    :class:`~nicosim.participants.recordings.Recordings` and as its clip encoder (the perception ran
+    on the upload).
 
     Args:
         folder: the participant's folder (``OUT/<pid>``); recordings go to ``recordings/``.

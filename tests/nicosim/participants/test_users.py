@@ -11,8 +11,8 @@ from affect.data.synthetic import SyntheticConfig
 from affect.media import write_wav
 from affect.perception.clip import clip_inputs
 from affect.perception.face_crops import FaceConfig
-from nicosim.participants.recordings import DatasetRecordings, Recording, SyntheticRecordings
 from nicosim.participants.profile import default_participants
+from nicosim.participants.recordings import DatasetRecordings, Recording, SyntheticRecordings
 from nicosim.participants.story import Dialogue
 from tests.support import face_frames, tone, write_avi
 

@@ -654,8 +654,8 @@ def test_missing_and_corrupt_clips_are_reported_and_the_story_goes_on(
     from affect.data import read_dataset
     from affect.media import read_audio, read_frames, write_mp4, write_wav
     from nicosim.cache.models import ensure_models
-    from nicosim.participants.recordings import DatasetRecordings
     from nicosim.participants.profile import default_participants
+    from nicosim.participants.recordings import DatasetRecordings
     from nicosim.replay.config import ReplayConfig
     from nicosim.replay.plan import plan_replay
     from nicosim.replay.run import run_participants
