@@ -115,8 +115,9 @@ def _report(out: Path) -> int:
     from nicosim.replay.output.report import refresh_outputs
     from nicosim.web.results import results_of
 
-    if results_of(out) is None:
+    real = results_of(out)
+    if real is None:
         print(f"no real ratings yet: the summary of {out} is unchanged", file=sys.stderr)
         return 0
-    print(f"the summary with the real ratings: {refresh_outputs(out)}", file=sys.stderr)
+    print(f"the summary with the real ratings: {refresh_outputs(out, real)}", file=sys.stderr)
     return 0

@@ -137,7 +137,7 @@ def run_replay(
             stopped at a dialogue boundary before the folder's lock was released, and
             ``resume`` continues.
     """
-    from nicosim.replay.output.report import write_outputs
+    from nicosim.replay.output.report import saved_real_annotators, write_outputs
 
     refuse_in_reimported_main("run_replay")
     t0 = time.perf_counter()
@@ -147,6 +147,7 @@ def run_replay(
         raise InvalidInput(f"--workers must be >= 1, got {workers}")
     if worker_processes(plan, workers, shown=display is not None, live=plan.config.live):
         check_guarded("run_replay")  # spawned workers import the script again
+    real = saved_real_annotators(out) if resume else None
     with signals_interrupt(), hold_folder(out):  # a signal: Interrupted, workers ended first
         models = ensure_models(plan.cache, plan.models, progress=progress)
         recordings, encoder = _recordings(plan, models, live)
@@ -183,6 +184,7 @@ def run_replay(
             plan.oracle,
             seconds,
             face=face,
+            real=real,  # a resumed replay's faces are the same: its real ratings still hold
         )
     return ReplayResult(rows, page, models, seconds)
 

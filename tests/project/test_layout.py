@@ -34,15 +34,7 @@ rest of nicosim (the head, the eyes, the robot, rendering, training) is common g
 layer may use, but a climb through it counts (a ``cache -> training -> replay`` chain would be
 one); ``affect`` is below all of it."""
 
-KNOWN_CLIMBS: frozenset[tuple[str, str]] = frozenset(
-    {
-        # The replay's summary pages show the real annotators' measures once `nicosim annotate`
-        # has some: `_write_pages` (a deferred import) reads them from the browser study's
-        # store. To go: the annotate command (above both) hands them down, or the study writes
-        # them into the replay folder for the report to read.
-        ("nicosim.replay.output.report", "nicosim.web.results"),
-    }
-)
+KNOWN_CLIMBS: frozenset[tuple[str, str]] = frozenset()
 """Imports that still climb a layer, by (importer, imported) module: each to be removed."""
 
 

@@ -24,7 +24,7 @@ from typing import Any
 
 from affect.errors import InvalidInput
 from affect.expression.appropriateness import AppropriatenessOracle
-from affect.io import atomic_write, write_json
+from affect.io import SaveFileError, atomic_write, write_json
 from nicosim.cache.models import Models
 from nicosim.participants.profile import SyntheticUser
 from nicosim.participants.story import Story
@@ -67,6 +67,7 @@ __all__ = [
     "provenance",
     "refresh_outputs",
     "rounded",
+    "saved_real_annotators",
     "settings_of",
     "write_outputs",
     "write_summary_page",
@@ -309,9 +310,10 @@ def write_outputs(
     oracle: AppropriatenessOracle,
     seconds: dict[str, float],
     face: FacePolicy | None = None,
+    real: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write the figures, ``summary.json``, ``index.md`` and ``index.html``; print the headline;
-    return the HTML page.
+    return the HTML page (``real``: the real annotators' measures to show, if any).
 
     Every setting of ``cfg``, by option (:meth:`ReplayConfig.described`), goes into
     ``summary.json`` (``settings``) and the pages' "What was run" table; a custom face
@@ -354,7 +356,7 @@ def write_outputs(
         "models": {k: str(v) if isinstance(v, Path) else v for k, v in asdict(models).items()},
         "run": extra,
     }
-    page = _write_pages(out, rows_by, doc)
+    page = _write_pages(out, rows_by, doc, real)
     _print_headline(summary, doc["mood"], timing, policy)
     return page
 
@@ -388,15 +390,33 @@ def _print_headline(
     )
 
 
+def saved_real_annotators(out: Path) -> dict[str, Any] | None:
+    """The real annotators' measures the replay's ``summary.json`` in ``out`` holds (what
+    ``nicosim annotate --results`` put there), or None: a resumed replay, whose faces are the
+    same, keeps showing them."""
+    from affect.io import read_json
+
+    path = out / SUMMARY_JSON
+    try:
+        doc = read_json(path) if path.is_file() else None
+    except SaveFileError:
+        return None
+    real = doc.get("real_annotators") if isinstance(doc, dict) else None
+    return real if isinstance(real, dict) else None
+
+
 def _write_pages(
-    out: Path, rows_by: Mapping[str, Sequence[DialogueRow]], doc: dict[str, Any]
+    out: Path,
+    rows_by: Mapping[str, Sequence[DialogueRow]],
+    doc: dict[str, Any],
+    real: Mapping[str, Any] | None,
 ) -> Path:
-    """Fig. 9, ``summary.json`` and both pages, with the real annotators' measures if any."""
+    """Fig. 9, ``summary.json`` and both pages, with the real annotators' measures if any
+    (given by the caller: the browser study sits above the replay)."""
     from nicosim.replay.output.page import write_html_page
-    from nicosim.web.results import results_of
 
     summary, extra = doc["evaluation"], doc.get("run", {})
-    real = results_of(out)
+    real = dict(real) if real is not None else None
     doc.pop("real_annotators", None)
     if real is not None:
         doc["real_annotators"] = real
@@ -414,9 +434,10 @@ def _write_pages(
     return write_html_page(out, rows_by, summary, _what_was_run(extra), real, oracle, policy)
 
 
-def refresh_outputs(out: str | os.PathLike[str]) -> Path:
+def refresh_outputs(out: str | os.PathLike[str], real: Mapping[str, Any] | None = None) -> Path:
     """Rewrite the summary of the finished replay in ``out`` from its logs (after new real
-    ratings, say): Fig. 9, ``summary.json``, ``index.md`` and ``index.html``.
+    ratings, say): Fig. 9, ``summary.json``, ``index.md`` and ``index.html``, with ``real``,
+    the real annotators' measures (:func:`nicosim.web.results.results_of`), if given.
 
     Raises:
         InvalidInput: no finished replay there.
@@ -438,4 +459,4 @@ def refresh_outputs(out: str | os.PathLike[str]) -> Path:
     with hold_folder(root):
         rows_by = {p: read_log(root / p / LOG_JSONL) for p in pids}
         doc["evaluation"] = evaluation_summary(rows_by)
-        return _write_pages(root, rows_by, doc)
+        return _write_pages(root, rows_by, doc, real)
