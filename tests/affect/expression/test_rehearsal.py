@@ -19,8 +19,8 @@ from affect.expression.rehearsal import PRETRAINING_BUFFER, mixed_batch, pretrai
 from affect.expression.replay_buffer import ReplayBuffer
 from affect.expression.rewards import SymmetryReward
 from affect.io import SaveFileError
-from nicosim.errors import InvalidInput
-from nicosim.replay.config import Learner, ReplayConfig
+from nicosim.errors import InvalidSetting
+from nicosim.replay.config import Learner, ReplayConfig, flag
 
 torch.set_num_threads(1)  # tiny networks: threads only add overhead
 REWARD = SymmetryReward()
@@ -83,13 +83,19 @@ def test_a_model_cache_without_its_pre_training_buffer_is_refused_before_a_repla
         ensure_models(cache, tiny_models_config(), progress=False)
 
 
-def test_the_learner_settings_are_validated_by_option() -> None:
-    with pytest.raises(InvalidInput, match=r"--rated-fraction must be <= 1, got 2"):
+def test_the_learner_settings_are_validated_by_setting() -> None:
+    """By field for a Python caller, by option at the command line; a rated fraction without
+    the rehearsal does nothing, so it is refused."""
+    with pytest.raises(InvalidSetting, match=r"^learner.rated_fraction must be <= 1, got 2"):
         ReplayConfig(learner=Learner(rated_fraction=2))
-    with pytest.raises(InvalidInput, match=r"--rated-fraction must be >= 0, got -0.5"):
+    with pytest.raises(InvalidSetting) as caught:
         ReplayConfig.from_options({"rated_fraction": -0.5})
-    config = ReplayConfig.from_options({"no_rehearsal": True, "rated_fraction": 0.25})
-    assert config.learner == Learner(rehearsal=False, rated_fraction=0.25)
+    assert caught.value.named(flag) == "--rated-fraction must be >= 0, got -0.5"
+    with pytest.raises(InvalidSetting) as caught:
+        ReplayConfig.from_options({"no_rehearsal": True, "rated_fraction": 0.25})
+    assert caught.value.named(flag).startswith("--rated-fraction does nothing here")
+    config = ReplayConfig.from_options({"no_rehearsal": True})
+    assert config.learner == Learner(rehearsal=False)
 
 
 def _critic_fit(agent: DDPG, rng: np.random.Generator) -> float:
