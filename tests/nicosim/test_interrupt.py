@@ -28,7 +28,7 @@ import psutil
 import pytest
 
 from nicosim.cli import main
-from tests.support import ROOT, tiny_args
+from tests.support import ROOT, TINY_MODEL_OPTIONS, tiny_args
 
 pytestmark = pytest.mark.slow
 
@@ -185,20 +185,7 @@ def _study_args(root: Path, cache: Path) -> list[str]:
         "2",
         "--seeds",
         "0",
-        "--actors",
-        "2",
-        "--statements",
-        "1",
-        "--epochs-vision",
-        "1",
-        "--epochs-audio",
-        "1",
-        "--epochs-joint",
-        "1",
-        "--gwr-epochs",
-        "3",
-        "--expression-episodes",
-        "40",
+        *TINY_MODEL_OPTIONS,
         "--updates-per-dialogue",
         "10",
         "--annotators",
